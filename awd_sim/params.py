@@ -355,9 +355,19 @@ def _effects(data: Any, file: str, ptype: str) -> dict[str, EffectSetting]:
     unknown = sorted(set(data) - set(CATALOGUE))
     if unknown:
         raise _fail(file, f"effects.{unknown[0]}", f"unknown effect; the catalogue has {sorted(CATALOGUE)}")
+    missing = [n for n, e in CATALOGUE.items() if ptype in e.applies_to and n not in data]
+    if missing:
+        raise _fail(
+            file,
+            "effects",
+            f"effect(s) {missing} not listed; every catalogue effect that applies to a {ptype!r} powertrain must "
+            "be listed with 'enabled: true' and all its parameters, or 'enabled: false' (a missing effect is "
+            "never taken as disabled)",
+        )
     out = {}
     for name, eff in CATALOGUE.items():
         key = f"effects.{name}"
+        # only an effect for another powertrain may be left out: it can never be enabled on this vehicle
         entry = data.get(name, {"enabled": False})
         if not isinstance(entry, dict) or not isinstance(entry.get("enabled"), bool):
             raise _fail(file, f"{key}.enabled", "expected true or false")
