@@ -48,6 +48,7 @@ __all__ = [
     "vehicle_to_dict",
     "save_vehicle",
     "with_effect",
+    "read_text_file",
 ]
 
 
@@ -329,12 +330,34 @@ def _value(typ: Any, v: Any, file: str, key: str, meta: dict) -> Any:
     raise TypeError(f"unsupported field type {typ}")
 
 
+def read_text_file(path: str | Path, expected: str, error: type[Exception] = ParamsError) -> str:
+    """The UTF-8 text of ``path``; a missing file, a directory, an unreadable, binary or non-UTF-8 file raises
+    ``error`` naming the file and ``expected`` (e.g. "a ROS 2 params file (YAML)")."""
+    file = str(path)
+    p = Path(path)
+    if p.is_dir():
+        raise error(f"{file}: is a directory; expected {expected}")
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise error(f"{file}: file not found; expected {expected}") from None
+    except OSError as e:
+        raise error(f"{file}: cannot read ({e.strerror or e}); expected {expected}") from None
+    if b"\x00" in data:
+        raise error(f"{file}: binary file (contains NUL bytes); expected {expected} as UTF-8 text")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise error(
+            f"{file}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); expected {expected} as UTF-8"
+        ) from None
+
+
 def _read(path: str | Path, section: str) -> tuple[dict, str]:
     file = str(path)
+    text = read_text_file(path, "a ROS 2 params file (YAML)", ParamsError)
     try:
-        raw = yaml.safe_load(Path(path).read_text())
-    except FileNotFoundError:
-        raise ParamsError(f"{file}: file not found") from None
+        raw = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise ParamsError(f"{file}: not valid YAML: {e}") from None
     if not isinstance(raw, dict) or len(raw) != 1:

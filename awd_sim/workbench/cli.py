@@ -36,6 +36,7 @@ from awd_sim.bag.errors import BagError
 from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.params import ParamsError, Vehicle, load_vehicle
 from awd_sim.simulation import SimulationError
+from awd_sim.table import TableError, read_csv_text
 from awd_sim.workbench.compare import CompareResult, compare
 from awd_sim.workbench.measurement import Measurement, MeasurementError, load_measurement, measurement_from_table
 from awd_sim.workbench.thresholds import ThresholdsError
@@ -45,7 +46,7 @@ __all__ = ["add_commands", "load_any_measurement", "compare_log", "format_result
 #: inputs a log must carry; the open loop takes a missing ``awd_pressure_cmd`` as 0 Pa (awd_sim.workbench.openloop)
 REQUIRED_INPUTS: tuple[str, ...] = tuple(c for c in INPUT_SIGNALS if c != "awd_pressure_cmd")
 
-_BAD_INPUT = (MeasurementError, ParamsError, BagError, ThresholdsError)
+_BAD_INPUT = (MeasurementError, ParamsError, BagError, ThresholdsError, TableError)
 
 
 class InputError(ValueError):
@@ -71,6 +72,7 @@ def load_any_measurement(path: str | Path) -> Measurement:
         return measurement_from_table(bag_to_table(p), str(p), required_inputs=REQUIRED_INPUTS)
     if not p.exists():
         raise MeasurementError(f"{p}: no such file or bag directory; expected a canonical CSV log or a rosbag2 bag")
+    read_csv_text(p)  # binary / non-UTF-8 file -> TableError naming the file and what was expected
     return load_measurement(p, required_inputs=REQUIRED_INPUTS)
 
 
@@ -199,6 +201,9 @@ def _guarded(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Name
         except SimulationError as e:
             _err(f"the model run failed: {e}")
             return 1
+        except OSError as e:  # an output path that cannot be written (a directory, no permission, ...)
+            _err(f"{e.filename or ''}: cannot write or read ({e.strerror or e})")
+            return 2
 
     return run
 
