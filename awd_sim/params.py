@@ -74,6 +74,12 @@ class Body:
     track_front: float = spec("m", "front track width", 1.0, 2.5)
     track_rear: float = spec("m", "rear track width", 1.0, 2.5)
     roll_stiffness_share_front: float = spec("1", "front share of the lateral load transfer", 0.2, 0.8)
+    pitch_time_constant: float = spec(
+        "s", "first-order lag of the longitudinal load transfer behind a_x (0 = quasi-static)", 0.0, 1.0, 0.0
+    )
+    roll_time_constant: float = spec(
+        "s", "first-order lag of the lateral load transfer behind a_y (0 = quasi-static)", 0.0, 1.0, 0.0
+    )
 
 
 @dataclass(frozen=True)
@@ -97,6 +103,22 @@ class Tire:
     cornering_stiffness_front: float = spec("N/rad", "front axle cornering stiffness C_af at static load", 1e4, 5e5)
     cornering_stiffness_rear: float = spec("N/rad", "rear axle cornering stiffness C_ar at static load", 1e4, 5e5)
     low_speed_damping_ratio: float = spec("1", "damping ratio of the wheel-tire mode added below 2 m/s", 0.0, 2.0)
+    lateral_low_speed_damping_ratio: float = spec(
+        "1", "damping ratio of the lateral tire mode added below 2 m/s (0 = none)", 0.0, 2.0, 0.0
+    )
+    shape_factor_lateral: float = spec(
+        "1", "Magic Formula shape factor C of the lateral curve (0 = same as shape_factor)", 0.0, 2.0, 0.0
+    )
+    curvature_factor_lateral: float = spec(
+        "1", "Magic Formula curvature factor E of the lateral curve (with shape_factor_lateral > 0)", -3.0, 1.0, 0.0
+    )
+    cornering_stiffness_load_sensitivity: float = spec(
+        "1",
+        "q in C_alpha(F_z) = C_alpha,0 F_z/F_z0 (1 - q (F_z/F_z0 - 1)): degressive cornering stiffness (0 = linear)",
+        0.0,
+        0.5,
+        0.0,
+    )
 
 
 @dataclass(frozen=True)

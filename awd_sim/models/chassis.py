@@ -12,8 +12,9 @@ alpha = F_y / C_alpha (eq 7), delta = L/R + alpha_f - alpha_r (eq 8 in rad; the 
 which holds for a rear slip angle counted with the opposite sign; tests/test_vehicle_physics.py checks eq 8).
 
 Wheel loads (effect ``load_transfer``; seed 001): F_zf = m/L (g l_r - h a_x), F_zr = m/L (g l_f + h a_x),
-split left/right by m a_y h / track times the axle's roll-stiffness share. The accelerations are
-taken from the previous internal step (an explicit one-step lag of the algebraic loop).
+each wheel changed by m a_y h / track times the axle's roll-stiffness share (the roll moment balances
+m a_y h). The accelerations are those of the previous internal step (a one-step lag of the algebraic
+loop), optionally lagged further by the body's pitch / roll time constants (first order).
 
 Wheels (seed 001 / seed 000 eq 4): J dw/dt = T_t - F_x r - T_b. The open differential gives both
 wheels of an axle the same torque; the powertrain's inertia J_pt (reflected to the carrier, see
@@ -38,7 +39,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
+from typing import NamedTuple
 
+from awd_sim.models.friction import friction_torque, stuck
 from awd_sim.models.tire import shape_b, tire_forces
 from awd_sim.params import Vehicle
 
@@ -50,6 +53,8 @@ __all__ = [
     "Energy",
     "ChassisModel",
     "NonFiniteStateError",
+    "StateBoundsError",
+    "RUNAWAY_LIMITS",
     "G",
 ]
 
@@ -70,6 +75,14 @@ class NonFiniteStateError(FloatingPointError):
     """The chassis state turned NaN or infinite; the message names the time and the state."""
 
 
+class StateBoundsError(NonFiniteStateError):
+    """The chassis state left the physically possible range (a diverged run); names time, state and bound."""
+
+
+#: |value| beyond which a state is a numerical runaway, not a vehicle: SI units (m/s, rad/s, m/s^2)
+RUNAWAY_LIMITS = {"vx": 150.0, "vy": 60.0, "yaw_rate": 15.0, "ax": 150.0, "ay": 150.0, "wheel_surface_speed": 250.0}
+
+
 @dataclass
 class ChassisState:
     """Named chassis states; per-wheel lists are ordered as WHEELS = (fl, fr, rl, rr)."""
@@ -88,6 +101,8 @@ class ChassisState:
     coupling_locked: bool = False
     ax: float = 0.0  # [m/s^2] body acceleration of the last internal step
     ay: float = 0.0  # [m/s^2]
+    ax_load: float = 0.0  # [m/s^2] a_x the wheel loads follow (lagged by the pitch time constant)
+    ay_load: float = 0.0  # [m/s^2] a_y the wheel loads follow (lagged by the roll time constant)
     t: float = 0.0  # [s]
 
 
@@ -101,6 +116,8 @@ class ChassisInputs:
     powertrain_torque_rear: float = 0.0  # [N*m] at the rear carrier
     driveline_inertia_front: float = 0.0  # [kg*m^2]
     driveline_inertia_rear: float = 0.0  # [kg*m^2]
+    driveline_damping_front: float = 0.0  # [N*m*s/rad] dT/d(omega) of powertrain_torque_front, <= 0
+    driveline_damping_rear: float = 0.0  # [N*m*s/rad] dT/d(omega) of powertrain_torque_rear, <= 0
     awd_capacity: float = 0.0  # [N*m]
 
     @classmethod
@@ -127,6 +144,19 @@ class Energy:
         return (
             self.aero + self.rolling + self.grade + self.tire_long + self.tire_lat + self.clutch + self.brake
         ) + self.shaft_damping
+
+
+class Driveline(NamedTuple):
+    """One substep's driveline solution (see ChassisModel._driveline)."""
+
+    alpha_w: list[float]  # [rad/s^2] wheel accelerations
+    alpha_c: tuple[float, float]  # [rad/s^2] front, rear carrier accelerations
+    tc: float  # [N*m] pack torque, front -> rear
+    tb: list[float]  # [N*m] brake torques
+    slip: float  # [rad/s] pack slip at the start of the substep
+    speeds: tuple[float, float]  # [rad/s] front, rear carrier speeds at the start of the substep
+    t_in: tuple[float, float]  # [N*m] torque delivered to each carrier (powertrain -/+ pack)
+    j_eff: float  # [kg*m^2] effective inertia of the pack's relative motion
 
 
 class ChassisModel:
@@ -171,6 +201,9 @@ class ChassisModel:
         self.k_shaft = vehicle.value("driveline_compliance", "stiffness")
         self.c_shaft = vehicle.value("driveline_compliance", "damping")
         self.h_cg, self.share_f = b.cg_height, b.roll_stiffness_share_front
+        # per-substep gains of the load-transfer lags: exact first order, 1 = quasi-static (one-step lag)
+        self.pitch_gain = -math.expm1(-self.h / b.pitch_time_constant) if b.pitch_time_constant > 0 else 1.0
+        self.roll_gain = -math.expm1(-self.h / b.roll_time_constant) if b.roll_time_constant > 0 else 1.0
         # static cornering stiffness per tire and static loads
         fz_f, fz_r = 0.5 * self.m * G * self.lr / self.L, 0.5 * self.m * G * self.lf / self.L
         self.fz_static = (fz_f, fz_f, fz_r, fz_r)
@@ -189,10 +222,17 @@ class ChassisModel:
         self._trig_steer, self._trig_cs = 0.0, (1.0, 0.0)
         self.coupling_torque = 0.0  # [N*m] front -> rear, mean over the last co-simulation step
         self.axle_torque = [0.0, 0.0]  # [N*m] delivered to the front / rear carrier, mean over the last step
+        self._carrier_speed_at_exchange = (initial_speed / self.r, initial_speed / self.r)  # [rad/s]
+        self.wheel_speed_limit = RUNAWAY_LIMITS["wheel_surface_speed"] / self.r  # [rad/s]
 
     # ------------------------------------------------------------------------------------------
     def wheel_loads(self, ax: float, ay: float) -> list[float]:
-        """F_z per wheel [N] (seed 001 load transfer, plus lateral transfer), never negative."""
+        """F_z per wheel [N] for body accelerations ``ax``, ``ay`` [m/s^2], never negative.
+
+        Longitudinal (seed 001): F_zf = m/L (g l_r - h a_x), split equally left/right. Lateral: each axle
+        carries its roll-stiffness share of the roll moment m a_y h, dF_z = m a_y h share / track per wheel, so
+        sum(y_i F_z,i) = -m a_y h and sum(x_i F_z,i) = -m a_x h (statics; tests/test_wheel_loads.py).
+        """
         m, g_cos = self.m, self.g_cos
         fz_f, fz_r = 0.5 * m * g_cos * self.lr / self.L, 0.5 * m * g_cos * self.lf / self.L
         if not self.load_transfer:
@@ -201,10 +241,10 @@ class ChassisModel:
         d_lat_f = m * ay * self.h_cg / self.v.body.track_front * self.share_f
         d_lat_r = m * ay * self.h_cg / self.v.body.track_rear * (1.0 - self.share_f)
         return [
-            max(fz_f - d_long - 0.5 * d_lat_f, 0.0),
-            max(fz_f - d_long + 0.5 * d_lat_f, 0.0),
-            max(fz_r + d_long - 0.5 * d_lat_r, 0.0),
-            max(fz_r + d_long + 0.5 * d_lat_r, 0.0),
+            max(fz_f - d_long - d_lat_f, 0.0),
+            max(fz_f - d_long + d_lat_f, 0.0),
+            max(fz_r + d_long - d_lat_r, 0.0),
+            max(fz_r + d_long + d_lat_r, 0.0),
         ]
 
     def _trig(self, steer: float) -> tuple[float, float]:
@@ -226,7 +266,7 @@ class ChassisModel:
 
     def forces(self, st: ChassisState, steer: float):
         """Tire forces in the wheel frame and loads: (fx, fy, fz, vxw, vyw) per wheel [N, m/s]."""
-        fz = self.wheel_loads(st.ax, st.ay)
+        fz = self.wheel_loads(st.ax_load, st.ay_load)
         vxw, vyw = self.contact_velocities(st, steer)
         fx, fy = [0.0] * 4, [0.0] * 4
         for i in range(4):
@@ -264,52 +304,80 @@ class ChassisModel:
         return ax, fyb / self.m, mz / self.iz
 
     # ------------------------------------------------------------------------------------------
-    def _driveline(self, st: ChassisState, u: ChassisInputs, fx: list[float]):
-        """Wheel and carrier accelerations and the coupling torque (stick/slip)."""
-        r, jw = self.r, self.jw
-        tb = [0.0] * 4
-        if u.brake > 0.0:
-            # Brakes are friction elements: each holds its wheel (the torque that stops it within this
-            # internal step) up to its capacity, else slips at capacity. Implicit, so no chatter at standstill.
-            drive = (0.5 * u.powertrain_torque_front, 0.5 * u.powertrain_torque_rear)
-            for i in range(4):
-                cap_b = u.brake * self.tb_max[i]
-                t_stop = jw * st.wheel_speed[i] / self.h + drive[i // 2] - r * fx[i]
-                tb[i] = max(-cap_b, min(cap_b, t_stop))
-        load = [r * fx[i] + tb[i] for i in range(4)]
-        cap = max(u.awd_capacity, 0.0)
+    def _brake_torques(self, st: ChassisState, u: ChassisInputs, fx: list[float]) -> list[float]:
+        """Brake torque per wheel [N*m]: the friction element between wheel and ground (slip = wheel speed)."""
+        if u.brake <= 0.0:
+            return [0.0] * 4
+        drive = (0.5 * u.powertrain_torque_front, 0.5 * u.powertrain_torque_rear)
+        return [
+            friction_torque(
+                drive[i // 2] - self.r * fx[i], st.wheel_speed[i], self.jw, self.h, u.brake * self.tb_max[i]
+            )
+            for i in range(4)
+        ]
+
+    def _carrier_torques(self, u: ChassisInputs, speeds: tuple[float, float]) -> tuple[float, float]:
+        """Powertrain torque at each carrier at the start of the substep [N*m]: T0 + D (omega - omega_0)."""
+        w0 = self._carrier_speed_at_exchange
+        return (
+            u.powertrain_torque_front + u.driveline_damping_front * (speeds[0] - w0[0]),
+            u.powertrain_torque_rear + u.driveline_damping_rear * (speeds[1] - w0[1]),
+        )
+
+    def _driveline(self, st: ChassisState, u: ChassisInputs, fx: list[float]) -> Driveline:
+        """Wheel and carrier accelerations, the pack torque (friction element) and the brake torques.
+
+        Implicit in the three stiff couplings: the pack (friction element), the powertrain's speed slope D
+        (carrier inertia J - h D) and, with ``driveline_compliance``, the half-shaft spring-damper (backward
+        Euler on the carrier-wheel twist), so no value of k, c, D or J makes the step unstable.
+        """
+        h, jw = self.h, self.jw
+        tb = self._brake_torques(st, u, fx)
+        load = [self.r * fx[i] + tb[i] for i in range(4)]
+        res = (load[0] + load[1], load[2] + load[3])
+        damping = (min(u.driveline_damping_front, 0.0), min(u.driveline_damping_rear, 0.0))
+        jp = (u.driveline_inertia_front, u.driveline_inertia_rear)
+        if self.compliance:
+            speeds = (st.carrier_speed[0], st.carrier_speed[1])
+            j_c = tuple(max(jp[a], 1e-3) - h * damping[a] for a in range(2))
+        else:
+            speeds = carrier_speeds(st.wheel_speed)
+            j_c = tuple(2 * jw + jp[a] - h * damping[a] for a in range(2))
+        t_pt = self._carrier_torques(u, speeds)
+        # carrier a's net torque is e0[a] + sign[a] * (1 - b[a]) * T_c (sign -1 front, +1 rear)
         if self.compliance:
             w_mean = carrier_speeds(st.wheel_speed)
-            shaft = [
-                self.k_shaft * st.shaft_twist[a] + self.c_shaft * (st.carrier_speed[a] - w_mean[a]) for a in range(2)
-            ]
-            j_b = (max(u.driveline_inertia_front, 1e-3), max(u.driveline_inertia_rear, 1e-3))
-            res = (shaft[0], shaft[1])
-            speeds = (st.carrier_speed[0], st.carrier_speed[1])
+            cc = self.c_shaft + h * self.k_shaft
+            shaft0, b = [0.0, 0.0], [0.0, 0.0]
+            for a in range(2):
+                den = 1.0 + h * cc * (1.0 / j_c[a] + 1.0 / (2 * jw))
+                rel = st.carrier_speed[a] - w_mean[a]
+                shaft0[a] = (
+                    self.k_shaft * st.shaft_twist[a] + cc * (rel + h * t_pt[a] / j_c[a] + h * res[a] / (2 * jw))
+                ) / den
+                b[a] = h * cc / (j_c[a] * den)
+            e0 = (t_pt[0] - shaft0[0], t_pt[1] - shaft0[1])
         else:
-            j_b = (2 * jw + u.driveline_inertia_front, 2 * jw + u.driveline_inertia_rear)
-            res = (load[0] + load[1], load[2] + load[3])
-            speeds = carrier_speeds(st.wheel_speed)
-        tf, tr = u.powertrain_torque_front, u.powertrain_torque_rear
-        t_req = (j_b[1] * (tf - res[0]) - j_b[0] * (tr - res[1])) / (j_b[0] + j_b[1])
+            b, e0 = [0.0, 0.0], (t_pt[0] - res[0], t_pt[1] - res[1])
+        inv_eff = (1.0 - b[0]) / j_c[0] + (1.0 - b[1]) / j_c[1]
+        j_eff = 1.0 / inv_eff
+        t_free = j_eff * (e0[0] / j_c[0] - e0[1] / j_c[1])
         slip = speeds[0] - speeds[1]
-        if st.coupling_locked and cap > 0.0 and abs(t_req) <= cap:
-            tc = t_req
-        else:
-            st.coupling_locked = False
-            tc = math.copysign(cap, slip if slip != 0.0 else t_req) if cap > 0.0 else 0.0
-        alpha_c = ((tf - tc - res[0]) / j_b[0], (tr + tc - res[1]) / j_b[1])
+        cap = max(u.awd_capacity, 0.0)
+        tc = friction_torque(t_free, slip, j_eff, h, cap)
+        st.coupling_locked = stuck(t_free, slip, j_eff, h, cap)
+        alpha_c = ((e0[0] - (1.0 - b[0]) * tc) / j_c[0], (e0[1] + (1.0 - b[1]) * tc) / j_c[1])
+        t_in = (t_pt[0] + h * damping[0] * alpha_c[0] - tc, t_pt[1] + h * damping[1] * alpha_c[1] + tc)
         alpha_w = [0.0] * 4
         if self.compliance:
+            shaft = (shaft0[0] - b[0] * tc, shaft0[1] + b[1] * tc)
             for i in range(4):
-                alpha_w[i] = (0.5 * res[i // 2] - load[i]) / jw
+                alpha_w[i] = (0.5 * shaft[i // 2] - load[i]) / jw
         else:
-            t_in = (tf - tc, tr + tc)
-            jp = (u.driveline_inertia_front, u.driveline_inertia_rear)
             for i in range(4):
                 a = i // 2
                 alpha_w[i] = (0.5 * (t_in[a] - jp[a] * alpha_c[a]) - load[i]) / jw
-        return alpha_w, alpha_c, tc, tb, slip, speeds, j_b
+        return Driveline(alpha_w, alpha_c, tc, tb, slip, speeds, t_in, j_eff)
 
     # ------------------------------------------------------------------------------------------
     def substep(self, u: ChassisInputs) -> tuple[float, float, float]:
@@ -317,27 +385,33 @@ class ChassisModel:
         st, h, r = self.state, self.h, self.r
         fx, fy, fz, vxw, vyw = self.forces(st, u.steer)
         ax, ay, dr = self.body_accelerations(st, u, fx, fy, fz)
-        alpha_w, alpha_c, tc, tb, slip, speeds, j_b = self._driveline(st, u, fx)
+        d = self._driveline(st, u, fx)
         en = self.energy
-        en.drive += h * (u.powertrain_torque_front * speeds[0] + u.powertrain_torque_rear * speeds[1])
         en.aero += h * self.cda_half * abs(st.vx) ** 3
         en.rolling += h * self.f_roll * sum(fz) * math.tanh(st.vx / 0.1) * st.vx
         en.grade += h * self.m * self.g_sin * st.vx
-        en.clutch += h * tc * slip
+        w_old = list(st.wheel_speed)
         for i in range(4):
             en.tire_long += h * fx[i] * (st.wheel_speed[i] * r - vxw[i])
             en.tire_lat += -h * fy[i] * vyw[i]
-            en.brake += h * tb[i] * st.wheel_speed[i]
         # semi-implicit Euler: velocities first
         for i in range(4):
-            st.wheel_speed[i] += h * alpha_w[i]
+            st.wheel_speed[i] += h * d.alpha_w[i]
+            en.brake += 0.5 * h * d.tb[i] * (w_old[i] + st.wheel_speed[i])
         if self.compliance:
             w_mean = carrier_speeds(st.wheel_speed)
             for a in range(2):
+                st.carrier_speed[a] += h * d.alpha_c[a]
                 rel = st.carrier_speed[a] - w_mean[a]
                 en.shaft_damping += h * self.c_shaft * rel * rel
-                st.carrier_speed[a] += h * alpha_c[a]
-                st.shaft_twist[a] += h * (st.carrier_speed[a] - w_mean[a])
+                st.shaft_twist[a] += h * rel  # backward Euler, as the shaft torque in _driveline
+            speeds_new = (st.carrier_speed[0], st.carrier_speed[1])
+        else:
+            speeds_new = carrier_speeds(st.wheel_speed)
+        slip_new = speeds_new[0] - speeds_new[1]
+        en.clutch += 0.5 * h * d.tc * (d.slip + slip_new)  # exact work of a constant torque, linear speeds
+        for a in range(2):
+            en.drive += 0.5 * h * (d.t_in[a] + (d.tc if a == 0 else -d.tc)) * (d.speeds[a] + speeds_new[a])
         vx_dot = ax + st.vy * st.yaw_rate
         vy_dot = ay - st.vx * st.yaw_rate
         st.vx += h * vx_dot
@@ -348,44 +422,25 @@ class ChassisModel:
         st.y += h * (st.vx * sy + st.vy * cy)
         st.yaw += h * st.yaw_rate
         st.ax, st.ay = ax, ay
+        st.ax_load += (ax - st.ax_load) * self.pitch_gain
+        st.ay_load += (ay - st.ay_load) * self.roll_gain
         # relaxed slips, exact over h for frozen contact velocities
         vxw, vyw = self.contact_velocities(st, u.steer)
         for i in range(4):
             speed = abs(vxw[i])
             st.kappa[i] = _relax(st.kappa[i], st.wheel_speed[i] * r - vxw[i], speed, self.sigma_x, h)
             st.slip_y[i] = _relax(st.slip_y[i], vyw[i], speed, self.sigma_y, h)
-        self._lock_check(u, slip, j_b)
         st.t += h
-        return tc, u.powertrain_torque_front - tc, u.powertrain_torque_rear + tc
-
-    def _lock_check(self, u: ChassisInputs, slip_before: float, j_b: tuple[float, float]) -> None:
-        """Lock the pack when the slip speed crosses zero (momentum-conserving speed equalisation)."""
-        st = self.state
-        if st.coupling_locked or u.awd_capacity <= 0.0:
-            return
-        if self.compliance:
-            s = st.carrier_speed
-            slip = s[0] - s[1]
-        else:
-            front, rear = carrier_speeds(st.wheel_speed)
-            slip = front - rear
-        if slip == 0.0 or (slip > 0.0) != (slip_before > 0.0):
-            common_shift_f = -slip * j_b[1] / (j_b[0] + j_b[1])
-            common_shift_r = slip * j_b[0] / (j_b[0] + j_b[1])
-            if self.compliance:
-                st.carrier_speed[0] += common_shift_f
-                st.carrier_speed[1] += common_shift_r
-            else:
-                for i in (0, 1):
-                    st.wheel_speed[i] += common_shift_f
-                for i in (2, 3):
-                    st.wheel_speed[i] += common_shift_r
-            st.coupling_locked = True
+        return d.tc, d.t_in[0], d.t_in[1]
 
     def step(self, u: ChassisInputs) -> None:
         """Advance one co-simulation step with inputs ``u`` held; checks the state stays finite."""
         tc_sum = tf_sum = tr_sum = 0.0
         self.steer = u.steer
+        st = self.state
+        self._carrier_speed_at_exchange = (
+            (st.carrier_speed[0], st.carrier_speed[1]) if self.compliance else carrier_speeds(st.wheel_speed)
+        )
         for _ in range(self.n_sub):
             tc, tf, tr = self.substep(u)
             tc_sum += tc
@@ -394,6 +449,19 @@ class ChassisModel:
         n = self.n_sub
         self.coupling_torque, self.axle_torque = tc_sum / n, [tf_sum / n, tr_sum / n]
         self._check_finite()
+        self._check_bounds()
+
+    def _check_bounds(self) -> None:
+        """A state beyond any road vehicle's reach (RUNAWAY_LIMITS) is a diverged run, not a result."""
+        st = self.state
+        values = [(n, getattr(st, n), RUNAWAY_LIMITS[n]) for n in ("vx", "vy", "yaw_rate", "ax", "ay")]
+        values += [(f"wheel_speed_{w}", st.wheel_speed[i], self.wheel_speed_limit) for i, w in enumerate(WHEELS)]
+        for name, val, limit in values:
+            if abs(val) > limit:
+                raise StateBoundsError(
+                    f"chassis state '{name}' = {val:.6g} at t = {st.t:.6f} s is beyond the physical bound "
+                    f"{limit:g} (the run diverged; a smaller cosim_step or internal_step may help)"
+                )
 
     def _check_finite(self) -> None:
         st = self.state

@@ -47,6 +47,8 @@ class EvPowertrainModel:
             "powertrain_torque_rear": t_r,
             "driveline_inertia_front": mf.inertia * mf.reduction_ratio**2 + self.v.driveline.diff_inertia_front,
             "driveline_inertia_rear": mr.inertia * mr.reduction_ratio**2 + self.v.driveline.diff_inertia_rear,
+            "driveline_damping_front": 0.0,  # torque-limited motors: no speed slope modelled
+            "driveline_damping_rear": 0.0,
             "engine_speed": 0.0,
             "gear": 0.0,
             "motor_speed_front": cf * mf.reduction_ratio,

@@ -153,6 +153,8 @@ class IcePowertrainModel:
             "powertrain_torque_rear": 0.0,
             "driveline_inertia_front": inertia + self.v.driveline.diff_inertia_front,
             "driveline_inertia_rear": self.v.driveline.diff_inertia_rear,
+            "driveline_damping_front": 0.0,  # dT/d(omega_carrier) [N*m*s/rad]; 0 = explicit exchange
+            "driveline_damping_rear": 0.0,
             "engine_speed": omega_e,
             "gear": float(st.gear),
             "motor_speed_front": 0.0,
