@@ -42,7 +42,7 @@ from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
 from awd_sim.models.friction import friction_torque, stuck
-from awd_sim.models.tire import shape_b, tire_forces
+from awd_sim.models.tire import cornering_stiffness, friction_ellipse_scale, shape_b, tire_forces
 from awd_sim.params import Vehicle
 
 __all__ = [
@@ -176,6 +176,11 @@ class ChassisModel:
         self.mu = t.peak_friction
         self.b_shape, self.c_shape, self.e_shape = shape_b(t.shape_factor), t.shape_factor, t.curvature_factor
         self.k_peak = t.slip_at_peak
+        c_y = t.shape_factor_lateral or t.shape_factor
+        e_y = t.curvature_factor_lateral if t.shape_factor_lateral else t.curvature_factor
+        self.lateral_shape = (shape_b(c_y), c_y, e_y)
+        self.q_load = t.cornering_stiffness_load_sensitivity
+        self.zeta_y = t.lateral_low_speed_damping_ratio
         on = vehicle.on
         self.slip_limited = on("tire_slip")
         self.lat_sat = on("tire_lateral_saturation")
@@ -207,11 +212,11 @@ class ChassisModel:
         # static cornering stiffness per tire and static loads
         fz_f, fz_r = 0.5 * self.m * G * self.lr / self.L, 0.5 * self.m * G * self.lf / self.L
         self.fz_static = (fz_f, fz_f, fz_r, fz_r)
-        self.calpha_per_n = (
-            0.5 * t.cornering_stiffness_front / fz_f,
-            0.5 * t.cornering_stiffness_front / fz_f,
-            0.5 * t.cornering_stiffness_rear / fz_r,
-            0.5 * t.cornering_stiffness_rear / fz_r,
+        self.calpha_static = (  # [N/rad] per tire at its static load
+            0.5 * t.cornering_stiffness_front,
+            0.5 * t.cornering_stiffness_front,
+            0.5 * t.cornering_stiffness_rear,
+            0.5 * t.cornering_stiffness_rear,
         )
         self.zeta = t.low_speed_damping_ratio
         self.state = ChassisState(vx=initial_speed, wheel_speed=[initial_speed / self.r] * 4)
@@ -270,22 +275,40 @@ class ChassisModel:
         vxw, vyw = self.contact_velocities(st, steer)
         fx, fy = [0.0] * 4, [0.0] * 4
         for i in range(4):
-            c_alpha = self.calpha_per_n[i] * fz[i]
+            if fz[i] <= 0.0:
+                continue
+            c_alpha = cornering_stiffness(self.calpha_static[i], fz[i], self.fz_static[i], self.q_load)
             fxi, fyi = tire_forces(
                 st.kappa[i], st.slip_y[i], fz[i], self.mu, self.mu_y, self.k_peak, c_alpha,
-                self.b_shape, self.c_shape, self.e_shape, self.slip_limited, self.lat_sat,
+                self.b_shape, self.c_shape, self.e_shape, self.slip_limited, self.lat_sat, self.lateral_shape,
             )  # fmt: skip
             speed = abs(vxw[i])
-            if self.zeta > 0.0 and speed < LOW_SPEED and fz[i] > 0.0:
-                c_k = self.mu * fz[i] * self.b_shape * self.c_shape / self.k_peak
-                omega_n = math.sqrt(self.r * self.r * c_k / (self.jw * self.sigma_x))
-                d = 2.0 * self.zeta * omega_n * self.jw / (self.r * self.r)
-                limit = self.mu * fz[i]
-                fxi = max(
-                    -limit, min(limit, fxi + d * (1.0 - speed / LOW_SPEED) * (st.wheel_speed[i] * self.r - vxw[i]))
+            if speed < LOW_SPEED and (self.zeta > 0.0 or self.zeta_y > 0.0):
+                fxi, fyi = self._low_speed_damping(
+                    i, fxi, fyi, fz[i], c_alpha, speed, st.wheel_speed[i], vxw[i], vyw[i]
                 )
             fx[i], fy[i] = fxi, fyi
         return fx, fy, fz, vxw, vyw
+
+    def _low_speed_damping(self, i, fx, fy, fz, c_alpha, speed, omega, vxw, vyw) -> tuple[float, float]:
+        """Damping of the wheel-tire spin mode and the lateral tire mode, fading out at LOW_SPEED [N].
+
+        d_x = 2 zeta omega_n J / r^2 with omega_n^2 = r^2 C_k / (J sigma_x); d_y = 2 zeta_y omega_y m_i with
+        omega_y^2 = C_alpha / (sigma_y m_i), m_i = F_z / g. The sum stays inside the friction ellipse
+        (mu F_z, mu_y F_z), so the damping never lets a tire exceed its friction.
+        """
+        fade = 1.0 - speed / LOW_SPEED
+        if self.zeta > 0.0:
+            c_k = self.mu * fz * self.b_shape * self.c_shape / self.k_peak
+            omega_n = math.sqrt(self.r * self.r * c_k / (self.jw * self.sigma_x))
+            fx += 2.0 * self.zeta * omega_n * self.jw / (self.r * self.r) * fade * (omega * self.r - vxw)
+        if self.zeta_y > 0.0:
+            m_i = fz / G
+            fy -= 2.0 * self.zeta_y * math.sqrt(c_alpha * m_i / self.sigma_y) * fade * vyw
+        if not self.slip_limited:
+            return fx, fy
+        k = friction_ellipse_scale(fx, fy, self.mu * fz, self.mu_y * fz if self.lat_sat else math.inf)
+        return fx * k, fy * k
 
     def body_accelerations(self, st: ChassisState, u: ChassisInputs, fx, fy, fz) -> tuple[float, float, float]:
         """(a_x, a_y, dr/dt): body-frame accelerations [m/s^2] and yaw acceleration [rad/s^2]."""

@@ -20,15 +20,23 @@ Forces from the relaxed slips, normalised by their peak slips k_M and s_M:
 
 With ``tire_lateral_saturation`` off, F_y = -C_alpha(F_z) s' (seed 000 eq 7, linear) and F_x uses
 k_n alone. With ``tire_slip`` off, F_x = C_k k' without a friction limit (near pure rolling).
-The cornering stiffness scales with the load: C_alpha(F_z) = C_alpha,static * F_z / F_z,static;
-the lateral peak slip follows as s_M = mu_y F_z B C / C_alpha(F_z) (load independent).
+The cornering stiffness scales with the load, degressively with the load sensitivity q:
+C_alpha(F_z) = C_alpha,static (F_z / F_z0) (1 - q (F_z / F_z0 - 1)) (q = 0: proportional); the lateral peak
+slip follows as s_M = mu_y F_z B_y C_y / C_alpha(F_z). The lateral curve may have its own shape (B_y, C_y, E_y).
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["shape_b", "normalized_curve", "curve_slope_at_zero", "tire_forces"]
+__all__ = [
+    "shape_b",
+    "normalized_curve",
+    "curve_slope_at_zero",
+    "tire_forces",
+    "friction_ellipse_scale",
+    "cornering_stiffness",
+]
 
 
 def shape_b(c: float, e: float = 0.0) -> float:
@@ -40,6 +48,12 @@ def normalized_curve(rho: float, b: float, c: float, e: float) -> float:
     """f(rho) = sin(C atan(B rho - E (B rho - atan(B rho)))) for rho >= 0 (peak 1 at rho = 1)."""
     br = b * rho
     return math.sin(c * math.atan(br - e * (br - math.atan(br))))
+
+
+def cornering_stiffness(c_static: float, fz: float, fz0: float, q: float) -> float:
+    """C_alpha(F_z) = C_static (F_z/F_z0) (1 - q (F_z/F_z0 - 1)) [N/rad], floored at 5 % of C_static F_z/F_z0."""
+    ratio = fz / fz0
+    return c_static * ratio * max(1.0 - q * (ratio - 1.0), 0.05)
 
 
 def curve_slope_at_zero(b: float, c: float) -> float:
@@ -60,29 +74,41 @@ def tire_forces(
     e: float,
     slip_limited: bool,
     lateral_saturation: bool,
+    lateral_shape: tuple[float, float, float] | None = None,
 ) -> tuple[float, float]:
     """(F_x, F_y) [N] of one tire from relaxed slips ``kappa`` [-], ``slip_y`` [-], load ``fz`` [N].
 
-    ``c_alpha`` is this tire's cornering stiffness at load ``fz`` [N/rad].
+    ``c_alpha`` is this tire's cornering stiffness at load ``fz`` [N/rad]; (b, c, e) shape the longitudinal
+    curve, ``lateral_shape`` = (B_y, C_y, E_y) the lateral one (default: the same).
     """
     if fz <= 0.0:
         return 0.0, 0.0
+    by, cy, ey = lateral_shape if lateral_shape is not None else (b, c, e)
     kn = kappa / kappa_peak
     if not slip_limited:
         fx = mu * fz * b * c * kn
         fy = -c_alpha * slip_y
         if lateral_saturation:
-            s_m = mu_y * fz * b * c / c_alpha
+            s_m = mu_y * fz * by * cy / c_alpha
             an = slip_y / s_m
-            fy = -mu_y * fz * normalized_curve(abs(an), b, c, e) * math.copysign(1.0, an) if an else 0.0
+            fy = -mu_y * fz * normalized_curve(abs(an), by, cy, ey) * math.copysign(1.0, an) if an else 0.0
         return fx, fy
     if not lateral_saturation:
         fx = mu * fz * math.copysign(normalized_curve(abs(kn), b, c, e), kn) if kn else 0.0
         return fx, -c_alpha * slip_y
-    s_m = mu_y * fz * b * c / c_alpha
+    s_m = mu_y * fz * by * cy / c_alpha
     an = slip_y / s_m
     rho = math.hypot(kn, an)
     if rho < 1e-12:
         return 0.0, 0.0
-    f = normalized_curve(rho, b, c, e) / rho
-    return mu * fz * f * kn, -mu_y * fz * f * an
+    return mu * fz * normalized_curve(rho, b, c, e) / rho * kn, -mu_y * fz * normalized_curve(
+        rho, by, cy, ey
+    ) / rho * an
+
+
+def friction_ellipse_scale(fx: float, fy: float, fx_max: float, fy_max: float) -> float:
+    """Factor <= 1 that brings (F_x, F_y) [N] inside the ellipse (F_x/F_x,max)^2 + (F_y/F_y,max)^2 <= 1."""
+    if fx_max <= 0.0 or fy_max <= 0.0:
+        return 0.0
+    q = math.hypot(fx / fx_max, fy / fy_max)
+    return 1.0 / q if q > 1.0 else 1.0
