@@ -17,7 +17,6 @@ Resampling rule per signal (times in s):
 from __future__ import annotations
 
 import csv
-import io
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -85,28 +84,44 @@ def _warn(msgs: list[str], text: str) -> None:
     warnings.warn(text, MeasurementWarning, stacklevel=3)
 
 
-def _check_csv_structure(text: str, source: str) -> None:
-    """Empty file, header only, rows with a wrong number of fields, cut last line."""
-    if not text.strip():
-        raise MeasurementError(f"{source}: file is empty; expected a CSV header with a 't' column and data rows")
-    rows = list(csv.reader(io.StringIO(text)))
-    header = rows[0]
-    n = len(header)
-    dup = sorted({c for c in header if header.count(c) > 1})
-    if dup:
-        raise MeasurementError(f"{source}: duplicate column names {dup}")
-    data_rows = [(i + 1, r) for i, r in enumerate(rows[1:], start=1) if r]
-    if not data_rows:
+def _check_csv_structure(path: Path, source: str) -> list[str]:
+    """Empty file, header only, rows with a wrong number of fields, cut last line; returns the header.
+
+    Streams the file (one row in memory at a time), so a log of millions of rows is checked in bounded memory.
+    """
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header: list[str] | None = None
+        for row in reader:
+            if row and any(x.strip() for x in row):
+                header = row
+                break
+        if header is None:
+            raise MeasurementError(f"{source}: file is empty; expected a CSV header with a 't' column and data rows")
+        n = len(header)
+        dup = sorted({c for c in header if header.count(c) > 1})
+        if dup:
+            raise MeasurementError(f"{source}: duplicate column names {dup}")
+        last_line, last_row = 0, None
+        for row in reader:
+            if not row:
+                continue
+            line = reader.line_num
+            if len(row) != n:
+                is_last = next((r for r in reader if r), None) is None
+                what = "last line is incomplete (file truncated?)" if is_last else "malformed row"
+                raise MeasurementError(f"{source}: line {line} has {len(row)} fields, header has {n}: {what}")
+            last_line, last_row = line, row
+    if last_row is None:
         raise MeasurementError(f"{source}: no data rows after the header")
-    last_line = data_rows[-1][0]
-    for line, r in data_rows:
-        if len(r) != n:
-            what = "last line is incomplete (file truncated?)" if line == last_line else "malformed row"
-            raise MeasurementError(f"{source}: line {line} has {len(r)} fields, header has {n}: {what}")
-    if not text.endswith(("\n", "\r")) and data_rows[-1][1][-1].strip() == "":
+    with open(path, "rb") as fb:
+        fb.seek(-1, 2)
+        ends_in_newline = fb.read(1) in (b"\n", b"\r")
+    if not ends_in_newline and last_row[-1].strip() == "":
         raise MeasurementError(
             f"{source}: last line {last_line} ends in an empty field without a newline (file truncated?)"
         )
+    return [str(c).strip() for c in header]
 
 
 def _parse_numeric(raw: pd.DataFrame, source: str) -> pd.DataFrame:
@@ -238,16 +253,20 @@ def measurement_from_table(
     rate_hz: float = DEFAULT_RATE_HZ,
     max_gap_s: float = DEFAULT_MAX_GAP_S,
     required_inputs: Sequence[str] = INPUT_SIGNALS,
+    ignored_columns: Sequence[str] = (),
 ) -> Measurement:
-    """Check a raw (possibly multi-rate, NaN-holed) table and resample it onto a ``rate_hz`` grid."""
+    """Check a raw (possibly multi-rate, NaN-holed) table and resample it onto a ``rate_hz`` grid.
+
+    ``ignored_columns``: names of further source columns that were not read (reported like unknown columns)."""
     msgs: list[str] = []
     if "t" not in raw.columns:
         raise MeasurementError(f"{source}: missing time column 't' [s]; columns are {list(raw.columns)}")
     unknown = [str(c) for c in raw.columns if c not in TABLE_COLUMNS]
+    unknown += [str(c) for c in ignored_columns if str(c) not in unknown]
     if unknown:
         _warn(msgs, f"{source}: ignoring columns that are not canonical signal names: {unknown}")
     known = [c for c in TABLE_COLUMNS if c in raw.columns]
-    data = raw[known]
+    data = raw if list(raw.columns) == known else raw[known]
     if len(data) == 0:
         raise MeasurementError(f"{source}: no data rows")
     t = data["t"].to_numpy(dtype=float)
@@ -291,18 +310,38 @@ def load_measurement(
     """
     path = Path(path)
     source = str(path)
+    if not path.is_file():
+        raise MeasurementError(f"{source}: cannot read measured log: no such file")
     try:
-        text = path.read_text()
+        header = _check_csv_structure(path, source)
     except OSError as e:
         raise MeasurementError(f"{source}: cannot read measured log: {e}") from e
-    _check_csv_structure(text, source)
-    try:
-        raw = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=True)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError) as e:
-        raise MeasurementError(f"{source}: not a readable CSV: {e}") from e
-    raw.columns = [str(c).strip() for c in raw.columns]
-    if "t" not in raw.columns:
-        raise MeasurementError(f"{source}: missing time column 't' [s]; columns are {list(raw.columns)}")
+    except UnicodeDecodeError as e:
+        raise MeasurementError(f"{source}: not a text CSV file: {e}") from e
+    if "t" not in header:
+        raise MeasurementError(f"{source}: missing time column 't' [s]; columns are {header}")
+    raw, ignored = _read_columns(path, source, header)
     return measurement_from_table(
-        _parse_numeric(raw, source), source, rate_hz=rate_hz, max_gap_s=max_gap_s, required_inputs=required_inputs
+        raw, source, rate_hz=rate_hz, max_gap_s=max_gap_s, required_inputs=required_inputs, ignored_columns=ignored
     )
+
+
+def _read_columns(path: Path, source: str, header: list[str]) -> tuple[pd.DataFrame, list[str]]:
+    """The canonical columns of the CSV as float64 (other columns are not parsed, only named: they are ignored
+    with a warning). Memory: 8 bytes per value of the canonical columns; a 5e6-row, 13-column log is ~0.5 GB.
+
+    A value the fast float parser rejects sends the file through the text parser, whose error names the signal,
+    the value and the row."""
+    keep = [c for c in header if c in TABLE_COLUMNS]
+    ignored = [c for c in header if c not in TABLE_COLUMNS]
+    try:
+        raw = pd.read_csv(path, usecols=lambda c: str(c).strip() in TABLE_COLUMNS, dtype=np.float64)
+        raw.columns = [str(c).strip() for c in raw.columns]
+    except (ValueError, pd.errors.ParserError):
+        try:
+            text = pd.read_csv(path, usecols=lambda c: str(c).strip() in TABLE_COLUMNS, dtype=str)
+        except (pd.errors.ParserError, pd.errors.EmptyDataError) as e:
+            raise MeasurementError(f"{source}: not a readable CSV: {e}") from e
+        text.columns = [str(c).strip() for c in text.columns]
+        raw = _parse_numeric(text, source)
+    return raw[keep], ignored

@@ -6,6 +6,10 @@ whose time starts at 0; missing samples are bridged by linear interpolation (end
 in the first ``v0_window_s`` seconds, taken as 0 (standstill) below ``STANDSTILL_SPEED`` (a noisy zero would
 start the wheels slipping). The simulated table is shifted back onto the measured time base, so
 ``t`` [s] of the result equals ``t`` of the log.
+
+Length limit: :func:`awd_sim.simulation.simulate` keeps every step's row in memory (about 1.7 kB per step,
+measured), so a replay longer than :data:`MAX_REPLAY_STEPS` co-simulation steps (6000 s at the default 10 ms,
+about 1 GB) is refused before it starts with a :class:`MeasurementError` that says how to split the log.
 """
 
 from __future__ import annotations
@@ -18,12 +22,16 @@ import pandas as pd
 from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.params import Scenario, Vehicle
 from awd_sim.simulation import SimulationError, simulate
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.measurement import Measurement, MeasurementError
 
 STANDSTILL_SPEED = 0.2  # [m/s]
+MAX_REPLAY_STEPS = 600_000  # co-simulation steps of one replay (~1.7 kB each in simulate's table: ~1 GB)
+STEP_BYTES = 1700  # [B] memory per simulated step, measured on the ICE SUV (29 columns as Python floats)
 
 __all__ = [
     "STANDSTILL_SPEED",
+    "MAX_REPLAY_STEPS",
+    "check_replay_length",
     "replay_table",
     "replay_scenario",
     "initial_speed",
@@ -97,6 +105,20 @@ def replay_scenario(
     )
 
 
+def check_replay_length(scenario: Scenario, source: str = "<measured log>") -> None:
+    """MeasurementError if the replay has more than :data:`MAX_REPLAY_STEPS` steps (memory, module doc)."""
+    n = int(round(scenario.duration / scenario.cosim_step))
+    if n > MAX_REPLAY_STEPS:
+        gb = n * STEP_BYTES / 1e9
+        piece = MAX_REPLAY_STEPS * scenario.cosim_step
+        raise MeasurementError(
+            f"{source}: the log spans {scenario.duration:.0f} s = {n} simulation steps of {scenario.cosim_step:g} s; "
+            f"the simulated table would need about {gb:.1f} GB (limit {MAX_REPLAY_STEPS} steps, {piece:.0f} s). "
+            f"Split the log into pieces of at most {piece:.0f} s (rows with t in [t0, t0 + {piece:.0f}) s) and "
+            "compare each piece"
+        )
+
+
 def _shift(sim: pd.DataFrame, t0: float) -> pd.DataFrame:
     out = sim.copy()
     out["t"] = out["t"].to_numpy() + t0
@@ -109,6 +131,7 @@ def simulate_open_loop(
     """Simulated table of ``vehicle`` driven by the measured inputs, on the measured time base [s]."""
     tab = _table(measured)
     sc = scenario or replay_scenario(tab)
+    check_replay_length(sc, measured.source if isinstance(measured, Measurement) else "<measured log>")
     return _shift(simulate(vehicle, sc, replay=replay_table(tab)).table, float(tab["t"].iloc[0]))
 
 
