@@ -18,6 +18,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from awd_sim.bag import (
     BagWriter,
     CorruptBagError,
+    DamagedBagWarning,
     MissingMetadataError,
     NoConventionTopicsError,
     TopicTypeMismatchError,
@@ -130,15 +131,19 @@ def test_garbage_metadata_is_a_corrupt_bag(tmp_path):
         list(read_bag(tmp_path / "bag"))
 
 
-def test_flipped_bytes_inside_a_chunk_are_a_corrupt_bag(tmp_path):
+def test_flipped_bytes_inside_a_chunk_recover_the_chunks_before_it_with_a_warning(tmp_path):
     mcap = _chunked_bag(tmp_path / "bag", n=1000)
-    chunk = _chunk_indexes(mcap)[2]
+    indexes = _chunk_indexes(mcap)
+    chunk = indexes[2]
+    before = indexes[1].message_end_time // 1_000_000 + 1  # messages i * 1 ms in chunks 0 and 1
     data = bytearray(mcap.read_bytes())
     mid = chunk.chunk_start_offset + chunk.chunk_length - 40
     data[mid : mid + 16] = bytes(b ^ 0xFF for b in data[mid : mid + 16])
     mcap.write_bytes(bytes(data))
-    with pytest.raises(CorruptBagError, match=str(mcap.name)):
-        list(read_bag(tmp_path / "bag"))
+    with pytest.warns(DamagedBagWarning, match=f"damaged: invalid MCAP record .* at byte {chunk.chunk_start_offset}"):
+        got = [ns for _, ns, _ in read_bag(tmp_path / "bag")]
+    assert 0 < before < 1000
+    assert got == [i * 1_000_000 for i in range(before)]
 
 
 @pytest.mark.parametrize("content", [b"", b"not an mcap file at all"])

@@ -5,6 +5,7 @@ from awd_sim.bag.codec import decode, fill, ns_to_seconds, seconds_to_ns, second
 from awd_sim.bag.errors import (
     BagError,
     CorruptBagError,
+    DamagedBagWarning,
     MissingMetadataError,
     NoConventionTopicsError,
     TopicTypeMismatchError,
@@ -21,6 +22,7 @@ __all__ = [
     "BagInfo",
     "BagWriter",
     "CorruptBagError",
+    "DamagedBagWarning",
     "MissingMetadataError",
     "NoConventionTopicsError",
     "TopicTypeMismatchError",

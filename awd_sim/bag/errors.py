@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = [
@@ -12,6 +13,8 @@ __all__ = [
     "TopicTypeMismatchError",
     "NoConventionTopicsError",
     "TruncatedBagWarning",
+    "DamagedBagWarning",
+    "Recovered",
 ]
 
 
@@ -48,5 +51,32 @@ class NoConventionTopicsError(BagError):
     """The bag contains none of the topics of msg_conventions/signals.yaml."""
 
 
+@dataclass(frozen=True)
+class Recovered:
+    """What a partial read recovered: file, byte offset where reading stopped, messages (all and per topic, of
+    the topics read) and the last log time [ns] (None if no message)."""
+
+    path: Path
+    offset: int
+    messages: int
+    per_topic: dict[str, int] = field(default_factory=dict)
+    last_ns: int | None = None
+
+    def describe(self) -> str:
+        topics = ", ".join(f"{t} {n}" for t, n in sorted(self.per_topic.items())) or "none"
+        last = "no message" if self.last_ns is None else f"last log time {self.last_ns / 1e9:.6f} s"
+        return f"{self.messages} messages ({last}; per topic: {topics})"
+
+
 class TruncatedBagWarning(UserWarning):
-    """The MCAP file ends before its footer (writer killed); only the complete records were read."""
+    """The MCAP file ends before its footer (writer killed); only the complete records were read.
+    ``recovered``: :class:`Recovered` (None if raised without figures)."""
+
+    def __init__(self, message: str, recovered: Recovered | None = None) -> None:
+        super().__init__(message)
+        self.recovered = recovered
+
+
+class DamagedBagWarning(TruncatedBagWarning):
+    """A record in the middle of the MCAP file is damaged (bad CRC, compression or layout); the messages before
+    it were read, nothing after it. A subclass of TruncatedBagWarning: both mean "partial read"."""

@@ -7,17 +7,22 @@ topic repeats a stamp the later message wins. Columns: ``t`` and the table signa
 signals.yaml order; a signal that is NaN in every message counts as not found.
 ``yaw`` is unwrapped along time (``numpy.unwrap``, steps < pi between samples),
 starting from the wrapped value of its first sample.
+
+A bag read only in part (truncated or damaged MCAP, see awd_sim.bag.reader) gives the table of what was
+recovered: the reader's TruncatedBagWarning / DamagedBagWarning is re-issued, and the table's
+``attrs["note"]`` says where reading stopped (``attrs["partial"]`` is True); a complete bag has no note.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from awd_sim.bag import codec
-from awd_sim.bag.errors import NoConventionTopicsError, TopicTypeMismatchError
+from awd_sim.bag.errors import NoConventionTopicsError, TopicTypeMismatchError, TruncatedBagWarning
 from awd_sim.bag.reader import read_bag, read_metadata
 from awd_sim.conventions import TABLE_COLUMNS, conventions
 
@@ -53,12 +58,19 @@ def bag_to_table(bag_dir: str | Path) -> pd.DataFrame:
     data_topics = [t for t in present if t != clock] or present
     wanted = {t: [s.name for s in conv.on_topic(t) if s.name in TABLE_COLUMNS and s.name != "t"] for t in data_topics}
     rows: dict[int, dict[str, float]] = {}
-    for topic, _, msg in read_bag(info.path, topics=data_topics):
-        values = codec.decode(topic, msg)
-        row = rows.setdefault(codec.stamp_ns(msg), {})
-        for name in wanted[topic]:
-            if name in values:
-                row[name] = values[name]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for topic, _, msg in read_bag(info.path, topics=data_topics):
+            values = codec.decode(topic, msg)
+            row = rows.setdefault(codec.stamp_ns(msg), {})
+            for name in wanted[topic]:
+                if name in values:
+                    row[name] = values[name]
+    notes = []
+    for w in caught:
+        if issubclass(w.category, TruncatedBagWarning):
+            notes.append(str(w.message))
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     stamps = sorted(rows)
     found = {name for row in rows.values() for name in row}
     columns: dict[str, np.ndarray] = {"t": np.array([codec.ns_to_seconds(ns) for ns in stamps], dtype=np.float64)}
@@ -71,4 +83,8 @@ def bag_to_table(bag_dir: str | Path) -> pd.DataFrame:
                 ok = ~np.isnan(col)
                 col[ok] = np.unwrap(col[ok])
             columns[name] = col
-    return pd.DataFrame(columns)
+    table = pd.DataFrame(columns)
+    if notes:
+        table.attrs["partial"] = True
+        table.attrs["note"] = f"partial table ({len(table)} rows): " + "; ".join(notes)
+    return table

@@ -1,9 +1,13 @@
 """rosbag2 MCAP bag reader without ROS, tolerant of truncated files.
 
 The MCAP file is scanned record by record from the start (no summary needed), so a file whose
-writer was killed is read up to its last complete chunk, with a :class:`TruncatedBagWarning`
-giving the count recovered. Anything else that is not valid MCAP raises :class:`CorruptBagError`.
-Messages come in file order, which is write order for :class:`awd_sim.bag.writer.BagWriter`.
+writer was killed is read up to its last complete chunk, with a :class:`TruncatedBagWarning`, and a
+file damaged in the middle (a chunk whose CRC, compression or layout is broken) is read up to the
+damage, with a :class:`DamagedBagWarning`. Both warnings say where reading stopped (byte offset),
+how many messages were recovered per topic and the last log time; the same figures are in the
+warning's ``recovered`` attribute (:class:`Recovered`). A file that is not MCAP at all (bad magic)
+and a bad metadata.yaml raise :class:`CorruptBagError`. Messages come in file order, which is write
+order for :class:`awd_sim.bag.writer.BagWriter`.
 """
 
 from __future__ import annotations
@@ -24,7 +28,14 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import breakup_chunk
 
 from awd_sim.bag import msgtypes
-from awd_sim.bag.errors import CorruptBagError, MissingMetadataError, TruncatedBagWarning, UnknownMessageTypeError
+from awd_sim.bag.errors import (
+    CorruptBagError,
+    DamagedBagWarning,
+    MissingMetadataError,
+    Recovered,
+    TruncatedBagWarning,
+    UnknownMessageTypeError,
+)
 
 __all__ = ["BagInfo", "read_metadata", "read_bag"]
 
@@ -77,6 +88,11 @@ class _Truncated(Exception):
         self.offset = offset
 
 
+class _Damaged(Exception):
+    def __init__(self, offset: int, reason: str) -> None:
+        self.offset, self.reason = offset, reason
+
+
 def _parse(opcode: int, body: bytes, length: int) -> list[Schema | Channel | Message]:
     if opcode == Opcode.CHUNK:  # schemas, channels and messages, CRC checked
         return breakup_chunk(Chunk.read(ReadDataStream(BytesIO(body))), validate_crc=True)
@@ -113,7 +129,7 @@ def _records(path: Path) -> Iterator[Schema | Channel | Message]:
             try:
                 records = _parse(opcode, body, length)
             except Exception as exc:  # bad CRC, decompression, record layout
-                raise CorruptBagError(path, f"invalid MCAP record (opcode {opcode:#x}) at byte {pos}: {exc}") from exc
+                raise _Damaged(pos, f"invalid MCAP record (opcode {opcode:#x}) at byte {pos}: {exc}") from exc
             yield from records
 
 
@@ -140,6 +156,12 @@ def _read_file(path: Path, wanted: set[str], raw: bool) -> Iterator[tuple[str, i
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str] | None] = {}
     count = 0
+    per_topic: dict[str, int] = {}
+    last = {"ns": None}
+
+    def recovered(offset: int) -> Recovered:
+        return Recovered(path, offset, count, dict(per_topic), last["ns"])
+
     try:
         for rec in _records(path):
             if isinstance(rec, Message):
@@ -150,6 +172,9 @@ def _read_file(path: Path, wanted: set[str], raw: bool) -> Iterator[tuple[str, i
                         raise CorruptBagError(path, f"message on undeclared channel {rec.channel_id}")
                     continue
                 topic, msgtype = chan
+                per_topic[topic] = per_topic.get(topic, 0) + 1
+                if last["ns"] is None or rec.log_time > last["ns"]:
+                    last["ns"] = rec.log_time
                 if raw:
                     yield topic, rec.log_time, rec.data
                 else:
@@ -175,10 +200,18 @@ def _read_file(path: Path, wanted: set[str], raw: bool) -> Iterator[tuple[str, i
                     raise UnknownMessageTypeError(path, rec.topic, msgtype or "<no schema>")
                 channels[rec.id] = (rec.topic, msgtype)
     except _Truncated as cut:
+        rec = recovered(cut.offset)
         warnings.warn(
             TruncatedBagWarning(
                 f"{path}: MCAP ends at byte {cut.offset} before its footer (writer interrupted?); "
-                f"recovered {count} messages from the complete chunks"
+                f"recovered {rec.describe()} from the complete chunks",
+                rec,
             ),
+            stacklevel=3,
+        )
+    except _Damaged as bad:
+        rec = recovered(bad.offset)
+        warnings.warn(
+            DamagedBagWarning(f"{path}: damaged: {bad.reason}; read stopped there; recovered {rec.describe()}", rec),
             stacklevel=3,
         )
