@@ -42,7 +42,13 @@ from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
 from awd_sim.models.friction import friction_torque, stuck
-from awd_sim.models.tire import cornering_stiffness, friction_ellipse_scale, shape_b, tire_forces
+from awd_sim.models.tire import (
+    cornering_stiffness,
+    friction_ellipse_scale,
+    longitudinal_slope,
+    shape_b,
+    tire_forces,
+)
 from awd_sim.params import Vehicle
 
 __all__ = [
@@ -271,44 +277,54 @@ class ChassisModel:
 
     def forces(self, st: ChassisState, steer: float):
         """Tire forces in the wheel frame and loads: (fx, fy, fz, vxw, vyw) per wheel [N, m/s]."""
+        return self._tire_state(st, steer)[:5]
+
+    def _tire_state(self, st: ChassisState, steer: float):
+        """forces() plus, per wheel, dF_x/dkappa [N] and the low-speed damping dF_x/d(omega r) [N*s/m]."""
         fz = self.wheel_loads(st.ax_load, st.ay_load)
         vxw, vyw = self.contact_velocities(st, steer)
-        fx, fy = [0.0] * 4, [0.0] * 4
+        fx, fy, slope, damp = [0.0] * 4, [0.0] * 4, [0.0] * 4, [0.0] * 4
         for i in range(4):
             if fz[i] <= 0.0:
                 continue
             c_alpha = cornering_stiffness(self.calpha_static[i], fz[i], self.fz_static[i], self.q_load)
-            fxi, fyi = tire_forces(
+            args = (
                 st.kappa[i], st.slip_y[i], fz[i], self.mu, self.mu_y, self.k_peak, c_alpha,
                 self.b_shape, self.c_shape, self.e_shape, self.slip_limited, self.lat_sat, self.lateral_shape,
             )  # fmt: skip
+            fxi, fyi = tire_forces(*args)
+            slope[i] = longitudinal_slope(*args)
             speed = abs(vxw[i])
             if speed < LOW_SPEED and (self.zeta > 0.0 or self.zeta_y > 0.0):
-                fxi, fyi = self._low_speed_damping(
-                    i, fxi, fyi, fz[i], c_alpha, speed, st.wheel_speed[i], vxw[i], vyw[i]
+                fxi, fyi, damp[i], scale = self._low_speed_damping(
+                    fxi, fyi, fz[i], c_alpha, speed, st.wheel_speed[i], vxw[i], vyw[i]
                 )
+                slope[i] *= scale
             fx[i], fy[i] = fxi, fyi
-        return fx, fy, fz, vxw, vyw
+        return fx, fy, fz, vxw, vyw, slope, damp
 
-    def _low_speed_damping(self, i, fx, fy, fz, c_alpha, speed, omega, vxw, vyw) -> tuple[float, float]:
-        """Damping of the wheel-tire spin mode and the lateral tire mode, fading out at LOW_SPEED [N].
+    def _low_speed_damping(self, fx, fy, fz, c_alpha, speed, omega, vxw, vyw):
+        """Damping of the wheel-tire spin mode and the lateral tire mode, fading out at LOW_SPEED.
 
         d_x = 2 zeta omega_n J / r^2 with omega_n^2 = r^2 C_k / (J sigma_x); d_y = 2 zeta_y omega_y m_i with
         omega_y^2 = C_alpha / (sigma_y m_i), m_i = F_z / g. The sum stays inside the friction ellipse
         (mu F_z, mu_y F_z), so the damping never lets a tire exceed its friction.
+        Returns (F_x [N], F_y [N], dF_x/d(omega r) [N*s/m], ellipse scale [-]).
         """
         fade = 1.0 - speed / LOW_SPEED
+        d_x = 0.0
         if self.zeta > 0.0:
             c_k = self.mu * fz * self.b_shape * self.c_shape / self.k_peak
             omega_n = math.sqrt(self.r * self.r * c_k / (self.jw * self.sigma_x))
-            fx += 2.0 * self.zeta * omega_n * self.jw / (self.r * self.r) * fade * (omega * self.r - vxw)
+            d_x = 2.0 * self.zeta * omega_n * self.jw / (self.r * self.r) * fade
+            fx += d_x * (omega * self.r - vxw)
         if self.zeta_y > 0.0:
             m_i = fz / G
             fy -= 2.0 * self.zeta_y * math.sqrt(c_alpha * m_i / self.sigma_y) * fade * vyw
         if not self.slip_limited:
-            return fx, fy
+            return fx, fy, d_x, 1.0
         k = friction_ellipse_scale(fx, fy, self.mu * fz, self.mu_y * fz if self.lat_sat else math.inf)
-        return fx * k, fy * k
+        return fx * k, fy * k, d_x * k, k
 
     def body_accelerations(self, st: ChassisState, u: ChassisInputs, fx, fy, fz) -> tuple[float, float, float]:
         """(a_x, a_y, dr/dt): body-frame accelerations [m/s^2] and yaw acceleration [rad/s^2]."""
@@ -327,15 +343,13 @@ class ChassisModel:
         return ax, fyb / self.m, mz / self.iz
 
     # ------------------------------------------------------------------------------------------
-    def _brake_torques(self, st: ChassisState, u: ChassisInputs, fx: list[float]) -> list[float]:
+    def _brake_torques(self, st: ChassisState, u: ChassisInputs, fx: list[float], jw: list[float]) -> list[float]:
         """Brake torque per wheel [N*m]: the friction element between wheel and ground (slip = wheel speed)."""
         if u.brake <= 0.0:
             return [0.0] * 4
         drive = (0.5 * u.powertrain_torque_front, 0.5 * u.powertrain_torque_rear)
         return [
-            friction_torque(
-                drive[i // 2] - self.r * fx[i], st.wheel_speed[i], self.jw, self.h, u.brake * self.tb_max[i]
-            )
+            friction_torque(drive[i // 2] - self.r * fx[i], st.wheel_speed[i], jw[i], self.h, u.brake * self.tb_max[i])
             for i in range(4)
         ]
 
@@ -347,17 +361,23 @@ class ChassisModel:
             u.powertrain_torque_rear + u.driveline_damping_rear * (speeds[1] - w0[1]),
         )
 
-    def _driveline(self, st: ChassisState, u: ChassisInputs, fx: list[float]) -> Driveline:
+    def _driveline(self, st: ChassisState, u: ChassisInputs, fx: list[float], jw: list[float]) -> Driveline:
         """Wheel and carrier accelerations, the pack torque (friction element) and the brake torques.
 
         Implicit in the three stiff couplings: the pack (friction element), the powertrain's speed slope D
         (carrier inertia J - h D) and, with ``driveline_compliance``, the half-shaft spring-damper (backward
-        Euler on the carrier-wheel twist), so no value of k, c, D or J makes the step unstable.
+        Euler on the carrier-wheel twist), so no value of k, c, D or J makes the step unstable. ``fx`` [N] and
+        ``jw`` [kg*m^2] are each wheel's tire force and inertia of the implicit wheel-tire coupling (substep);
+        an open differential's two wheels act on its carrier as inertia 4/(1/J_1 + 1/J_2) against the load
+        2 (L_1/J_1 + L_2/J_2)/(1/J_1 + 1/J_2) (equal torque to both wheels).
         """
-        h, jw = self.h, self.jw
-        tb = self._brake_torques(st, u, fx)
+        h = self.h
+        tb = self._brake_torques(st, u, fx, jw)
         load = [self.r * fx[i] + tb[i] for i in range(4)]
-        res = (load[0] + load[1], load[2] + load[3])
+        inv = [1.0 / j for j in jw]
+        s_ax = (inv[0] + inv[1], inv[2] + inv[3])
+        j_pair = (4.0 / s_ax[0], 4.0 / s_ax[1])
+        res = tuple(2.0 * (load[2 * a] * inv[2 * a] + load[2 * a + 1] * inv[2 * a + 1]) / s_ax[a] for a in range(2))
         damping = (min(u.driveline_damping_front, 0.0), min(u.driveline_damping_rear, 0.0))
         jp = (u.driveline_inertia_front, u.driveline_inertia_rear)
         if self.compliance:
@@ -365,7 +385,7 @@ class ChassisModel:
             j_c = tuple(max(jp[a], 1e-3) - h * damping[a] for a in range(2))
         else:
             speeds = carrier_speeds(st.wheel_speed)
-            j_c = tuple(2 * jw + jp[a] - h * damping[a] for a in range(2))
+            j_c = tuple(j_pair[a] + jp[a] - h * damping[a] for a in range(2))
         t_pt = self._carrier_torques(u, speeds)
         # carrier a's net torque is e0[a] + sign[a] * (1 - b[a]) * T_c (sign -1 front, +1 rear)
         if self.compliance:
@@ -373,10 +393,10 @@ class ChassisModel:
             cc = self.c_shaft + h * self.k_shaft
             shaft0, b = [0.0, 0.0], [0.0, 0.0]
             for a in range(2):
-                den = 1.0 + h * cc * (1.0 / j_c[a] + 1.0 / (2 * jw))
+                den = 1.0 + h * cc * (1.0 / j_c[a] + 1.0 / j_pair[a])
                 rel = st.carrier_speed[a] - w_mean[a]
                 shaft0[a] = (
-                    self.k_shaft * st.shaft_twist[a] + cc * (rel + h * t_pt[a] / j_c[a] + h * res[a] / (2 * jw))
+                    self.k_shaft * st.shaft_twist[a] + cc * (rel + h * t_pt[a] / j_c[a] + h * res[a] / j_pair[a])
                 ) / den
                 b[a] = h * cc / (j_c[a] * den)
             e0 = (t_pt[0] - shaft0[0], t_pt[1] - shaft0[1])
@@ -395,20 +415,52 @@ class ChassisModel:
         if self.compliance:
             shaft = (shaft0[0] - b[0] * tc, shaft0[1] + b[1] * tc)
             for i in range(4):
-                alpha_w[i] = (0.5 * shaft[i // 2] - load[i]) / jw
+                alpha_w[i] = (0.5 * shaft[i // 2] - load[i]) / jw[i]
         else:
             for i in range(4):
                 a = i // 2
-                alpha_w[i] = (0.5 * (t_in[a] - jp[a] * alpha_c[a]) - load[i]) / jw
+                alpha_w[i] = (0.5 * (t_in[a] - jp[a] * alpha_c[a]) - load[i]) / jw[i]
         return Driveline(alpha_w, alpha_c, tc, tb, slip, speeds, t_in, j_eff)
+
+    def _implicit_tire(self, st: ChassisState, fx, vxw, slope, damp):
+        """Linearly implicit wheel-tire coupling over one substep (stable for any relaxation length).
+
+        F_x,new = F_x + C dk_0 + (C g + d) r h alpha_w, with C = dF_x/dkappa, d the low-speed damping and
+        dk_0 = kappa (e - 1) + (omega r - v) g the relaxed slip's own change (g = (1 - e)/|v|, e = exp(-|v| h/
+        sigma_x)). Returns (F_x + C dk_0 [N], dF_x/dalpha_w [N*s^2], wheel inertia J + r dF_x/dalpha_w)."""
+        h, r = self.h, self.r
+        f0, dfda, jw = [0.0] * 4, [0.0] * 4, [0.0] * 4
+        for i in range(4):
+            speed = abs(vxw[i])
+            a = speed * h / self.sigma_x
+            if a < 1e-9:
+                e, g = 1.0, h / self.sigma_x
+            else:
+                e, g = math.exp(-a), -math.expm1(-a) / speed
+            dk0 = st.kappa[i] * (e - 1.0) + (st.wheel_speed[i] * r - vxw[i]) * g
+            f0[i] = fx[i] + slope[i] * dk0
+            dfda[i] = (slope[i] * g + damp[i]) * r * h
+            jw[i] = self.jw + r * dfda[i]
+        return f0, dfda, jw
+
+    def _clip_fx(self, fx: float, fy: float, fz: float) -> float:
+        """F_x [N] limited to what the friction ellipse leaves beside F_y (slip-limited tire only)."""
+        if not self.slip_limited or fz <= 0.0:
+            return fx if fz > 0.0 else 0.0
+        fy_max = self.mu_y * fz if self.lat_sat else math.inf
+        lim = self.mu * fz * math.sqrt(max(1.0 - (fy / fy_max) ** 2, 0.0))
+        return max(-lim, min(lim, fx))
 
     # ------------------------------------------------------------------------------------------
     def substep(self, u: ChassisInputs) -> tuple[float, float, float]:
         """One internal step of length h; returns (coupling torque, front and rear carrier torque) [N*m]."""
         st, h, r = self.state, self.h, self.r
-        fx, fy, fz, vxw, vyw = self.forces(st, u.steer)
+        fx, fy, fz, vxw, vyw, slope, damp = self._tire_state(st, u.steer)
+        f0, dfda, jw = self._implicit_tire(st, fx, vxw, slope, damp)
+        d = self._driveline(st, u, f0, jw)
+        for i in range(4):
+            fx[i] = self._clip_fx(f0[i] + dfda[i] * d.alpha_w[i], fy[i], fz[i])
         ax, ay, dr = self.body_accelerations(st, u, fx, fy, fz)
-        d = self._driveline(st, u, fx)
         en = self.energy
         en.aero += h * self.cda_half * abs(st.vx) ** 3
         en.rolling += h * self.f_roll * sum(fz) * math.tanh(st.vx / 0.1) * st.vx

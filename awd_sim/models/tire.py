@@ -106,6 +106,39 @@ def tire_forces(
     ) / rho * an
 
 
+def curve_slope(rho: float, b: float, c: float, e: float) -> float:
+    """df/drho of the normalised curve at rho >= 0."""
+    br = b * rho
+    x = br - e * (br - math.atan(br))
+    return math.cos(c * math.atan(x)) * c / (1.0 + x * x) * b * (1.0 - e + e / (1.0 + br * br))
+
+
+def longitudinal_slope(
+    kappa: float, slip_y: float, fz: float, mu: float, mu_y: float, kappa_peak: float, c_alpha: float,
+    b: float, c: float, e: float, slip_limited: bool, lateral_saturation: bool,
+    lateral_shape: tuple[float, float, float] | None = None,
+) -> float:  # fmt: skip
+    """dF_x/dkappa [N per unit slip] of :func:`tire_forces` at the same arguments, floored at 0 (past the peak).
+
+    Combined: dF_x/dk_n = mu F_z [f'(rho) (k_n/rho)^2 + f(rho)/rho (1 - (k_n/rho)^2)], dk_n/dkappa = 1/k_M.
+    """
+    if fz <= 0.0:
+        return 0.0
+    kn = kappa / kappa_peak
+    if not slip_limited:
+        return mu * fz * b * c / kappa_peak
+    if not lateral_saturation:
+        return max(mu * fz * curve_slope(abs(kn), b, c, e) / kappa_peak, 0.0)
+    by, cy, _ = lateral_shape if lateral_shape is not None else (b, c, e)
+    an = slip_y / (mu_y * fz * by * cy / c_alpha)
+    rho = math.hypot(kn, an)
+    if rho < 1e-9:
+        return mu * fz * b * c / kappa_peak
+    w = (kn / rho) ** 2
+    slope = curve_slope(rho, b, c, e) * w + normalized_curve(rho, b, c, e) / rho * (1.0 - w)
+    return max(mu * fz * slope / kappa_peak, 0.0)
+
+
 def friction_ellipse_scale(fx: float, fy: float, fx_max: float, fy_max: float) -> float:
     """Factor <= 1 that brings (F_x, F_y) [N] inside the ellipse (F_x/F_x,max)^2 + (F_y/F_y,max)^2 <= 1."""
     if fx_max <= 0.0 or fy_max <= 0.0:
