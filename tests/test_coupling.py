@@ -53,3 +53,16 @@ def test_without_hydraulic_lag_pressure_follows_the_command(ice):
     m = AwdModule(with_effect(ice, "hydraulic_lag", False), 0.005)
     m.step(2e6)
     assert m.outputs()["awd_pressure"] == 2e6
+
+
+@pytest.mark.parametrize("dead_time", [0.0, 0.006, 0.01, 0.014, 0.037])
+def test_hydraulic_dead_time_is_fractional_and_the_lag_exact_for_a_pressure_step(ice, dead_time):
+    """p(t) = P (1 - exp(-(t - T_d)/tau)) for t > T_d, 0 before: at every sample, for any T_d (not whole steps)."""
+    tau, dt, p_step = 0.05, 0.01, 2.0e6
+    v = with_effect(ice, "hydraulic_lag", True, time_constant=tau, dead_time=dead_time)
+    module = AwdModule(v, dt)
+    for k in range(1, 30):
+        module.step(p_step)
+        t = k * dt
+        expected = p_step * -math.expm1(-(t - dead_time) / tau) if t > dead_time else 0.0
+        assert module.outputs()["awd_pressure"] == pytest.approx(expected, rel=1e-9, abs=1e-6)

@@ -61,8 +61,9 @@ class HydraulicState:
 class AwdModule:
     """Commanded pressure -> actual pressure -> torque capacity (the ``awd_module`` node's model).
 
-    Effect ``hydraulic_lag``: tau dp/dt = p_cmd(t - T_d) - p (dead time as a delay line of co-simulation
-    steps, first-order lag integrated exactly per step). Off: p = p_cmd.
+    Effect ``hydraulic_lag``: tau dp/dt = p_cmd(t - T_d) - p, solved exactly for the zero-order-held
+    command: with T_d = (n + f) dt (n whole steps, 0 <= f < 1), step k sees p_cmd[k-n-1] for its first f dt and
+    p_cmd[k-n] for the rest, so any dead time is honoured, not rounded to whole steps. Off: p = p_cmd.
     Effect ``clutch_return_spring``: F_spring subtracted in eq 15. Off: F_spring = 0.
     """
 
@@ -73,12 +74,16 @@ class AwdModule:
         self.dt = cosim_step
         self.lag = vehicle.on("hydraulic_lag")
         self.tau = vehicle.value("hydraulic_lag", "time_constant")
-        self.n_delay = int(round(vehicle.value("hydraulic_lag", "dead_time") / cosim_step)) if self.lag else 0
+        delay_steps = vehicle.value("hydraulic_lag", "dead_time") / cosim_step if self.lag else 0.0
+        self.n_delay = int(math.floor(delay_steps + 1e-9))
+        self.frac = max(delay_steps - self.n_delay, 0.0) if delay_steps - self.n_delay > 1e-9 else 0.0
         self.f_spring = (
             vehicle.value("clutch_return_spring", "preload_force") if vehicle.on("clutch_return_spring") else 0.0
         )
-        self.decay = math.exp(-cosim_step / self.tau)  # first-order lag factor per co-simulation step
-        self.state = HydraulicState(delay_line=deque([0.0] * self.n_delay))
+        # first-order lag factors over the two parts of a step (exact for a piecewise-constant input)
+        self.decay_first = math.exp(-self.frac * cosim_step / self.tau)
+        self.decay_rest = math.exp(-(1.0 - self.frac) * cosim_step / self.tau)
+        self.state = HydraulicState(delay_line=deque([0.0] * (self.n_delay + 1)))
 
     def outputs(self) -> dict[str, float]:
         """Signals at the current time: ``awd_pressure`` [Pa], ``awd_capacity`` [N*m at the rear carrier]."""
@@ -92,7 +97,11 @@ class AwdModule:
         if not self.lag:
             st.pressure = cmd
             return
-        if self.n_delay:
-            st.delay_line.append(cmd)
-            cmd = st.delay_line.popleft()
-        st.pressure = cmd + (st.pressure - cmd) * self.decay
+        line = st.delay_line  # line[0] = p_cmd[k-n-1], line[-1] = p_cmd[k-1]; append p_cmd[k]
+        line.append(cmd)
+        older, current = line[0], line[1]  # p_cmd[k-n-1], p_cmd[k-n]
+        line.popleft()
+        p = st.pressure
+        if self.frac > 0.0:
+            p = older + (p - older) * self.decay_first
+        st.pressure = current + (p - current) * self.decay_rest
