@@ -1,5 +1,15 @@
-# Pass/fail thresholds of the validation workbench (awd_sim.workbench.compare).
-# A signal passes when every non-null check holds. Metric definitions: awd_sim/workbench/metrics.py.
+# Pass/fail thresholds of the validation workbench (awd_sim.workbench.compare). Metric definitions and the
+# noise-floor estimate: awd_sim/workbench/metrics.py.
+#   required          output signals without which a comparison fails ("no data" -> overall FAIL, exit 1)
+# How a signal is judged:
+#   * noise floor sigma_n measurable in the log (white noise found on the signal, see metrics.noise_floor) and
+#     noise_k not null: PASS iff RMSE(sim - meas) <= noise_k * sigma_n ("within noise"); the checks below are
+#     reported but do not decide: the log cannot tell a model from the truth inside its own noise, and an error
+#     above it is a real difference. A signal whose measured std < excitation_k * sigma_n is "not excited":
+#     r, fit and ISO are not judged on it (they only measure noise).
+#   * otherwise (a noise-free or integer signal, or noise_k: null): PASS iff every non-null check below holds.
+#   noise_k           pass band in multiples of the noise floor (3: white noise plus a bias of up to ~2.8 sigma)
+#   excitation_k      "excited" means std(measured) >= excitation_k * sigma_n
 #   r_min             Pearson r >= r_min                         (seed 000: correlation > 99 % for vx, ay, yaw_rate)
 #   nrmse_max         RMSE / range(measured) <= nrmse_max
 #   fit_percent_min   MATLAB compare fit [%] >= fit_percent_min
@@ -11,7 +21,10 @@
 #   corridor_frac     half-width of the residual tolerance corridor used to find failing time windows,
 #                     as a fraction of max |measured|
 version: 1
+required: [vx]
 default:
+  noise_k: 3.0
+  excitation_k: 3.0
   r_min: null
   nrmse_max: 0.10
   fit_percent_min: null

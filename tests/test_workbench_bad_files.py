@@ -23,7 +23,7 @@ COMMANDS = {
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("bad")
-    sc = scenario("ice_slalom_4wd", duration=1.0)
+    sc = scenario("ice_slalom_4wd", duration=3.0, internal_step=0.001)
     good = save_csv(simulate(load_vehicle(VEHICLE), sc).table, d / "good.csv")
     latin = d / "latin1.csv"
     latin.write_bytes(good.read_bytes().replace(b"vx", "v\u00e9x".encode("latin-1"), 1))
@@ -68,3 +68,28 @@ def test_unreadable_thresholds_file_exits_2_naming_the_file(files, tmp_path, cap
 def test_json_output_path_that_is_a_directory_exits_2(files, capsys):
     assert main(["compare", files["good"], "--vehicle", VEHICLE, "--json", files["folder"]]) == 2
     assert files["folder"] in capsys.readouterr().err
+
+
+def test_log_whose_vx_has_no_samples_fails_with_exit_1_and_says_no_data(files, tmp_path, capsys):
+    import pandas as pd
+
+    tab = pd.read_csv(files["good"])
+    tab["vx"] = float("nan")
+    p = tmp_path / "no_vx.csv"
+    tab.to_csv(p, index=False)
+    report = tmp_path / "report"
+    assert main(["compare", str(p), "--vehicle", VEHICLE, "--report", str(report)]) == 1
+    out = capsys.readouterr().out
+    vx_line = next(line for line in out.splitlines() if line.startswith("vx "))
+    assert "no data" in vx_line and "FAIL (required signal)" in vx_line and "PASS" not in vx_line
+    assert "required signal(s) without data: vx" in next(ln for ln in out.splitlines() if ln.startswith("overall:"))
+    html = (report / "index.html").read_text()
+    assert "no data" in html and "yes: FAIL" in html
+
+
+def test_a_passing_report_lists_no_failing_windows(files, tmp_path, capsys):
+    report = tmp_path / "report"
+    assert main(["compare", files["good"], "--vehicle", VEHICLE, "--report", str(report)]) == 0
+    html = (report / "index.html").read_text()
+    assert "None: no signal fails." in html
+    assert "<h2>Failing time windows (of the failing signals)</h2>\n<table" not in html

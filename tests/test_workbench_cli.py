@@ -22,13 +22,21 @@ TOP_KEYS = {
     "checks",
     "fail_windows",
     "skipped_signals",
+    "required_signals",
+    "missing_required",
     "t_start",
     "t_end",
     "dt",
     "thresholds_source",
     "label",
 }
-SIGNAL_KEYS = {"r", "nrmse", "fit_percent", "bias", "max_abs_error", "t_max_error", "iso18571", "pass"}
+SIGNAL_KEYS = {"r", "nrmse", "fit_percent", "bias", "max_abs_error", "t_max_error", "iso18571", "pass"} | {
+    "rmse",
+    "noise_floor",
+    "error_to_noise",
+    "excited",
+    "status",
+}
 
 
 @pytest.fixture(scope="module")

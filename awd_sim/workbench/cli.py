@@ -45,6 +45,8 @@ __all__ = ["add_commands", "load_any_measurement", "compare_log", "format_result
 
 #: inputs a log must carry; the open loop takes a missing ``awd_pressure_cmd`` as 0 Pa (awd_sim.workbench.openloop)
 REQUIRED_INPUTS: tuple[str, ...] = tuple(c for c in INPUT_SIGNALS if c != "awd_pressure_cmd")
+#: what the log loader insists on; a log without throttle or brake is replayed following its vx (openloop)
+LOADER_REQUIRED_INPUTS: tuple[str, ...] = ("steer",)
 
 _BAD_INPUT = (MeasurementError, ParamsError, BagError, ThresholdsError, TableError)
 
@@ -69,20 +71,20 @@ def load_any_measurement(path: str | Path) -> Measurement:
     if p.is_dir():
         from awd_sim.bag.importer import bag_to_table
 
-        return measurement_from_table(bag_to_table(p), str(p), required_inputs=REQUIRED_INPUTS)
+        return measurement_from_table(bag_to_table(p), str(p), required_inputs=LOADER_REQUIRED_INPUTS)
     if not p.exists():
         raise MeasurementError(f"{p}: no such file or bag directory; expected a canonical CSV log or a rosbag2 bag")
     read_csv_text(p)  # binary / non-UTF-8 file -> TableError naming the file and what was expected
-    return load_measurement(p, required_inputs=REQUIRED_INPUTS)
+    return load_measurement(p, required_inputs=LOADER_REQUIRED_INPUTS)
 
 
-def _open_loop(meas: Measurement, vehicle: Vehicle) -> pd.DataFrame:
+def _open_loop(meas: Measurement, vehicle: Vehicle, longitudinal: str = "auto") -> pd.DataFrame:
     try:
         from awd_sim.workbench.openloop import simulate_open_loop
     except ImportError as e:  # pragma: no cover - only while the module is missing
         raise InputError(f"open-loop simulation not available (awd_sim.workbench.openloop: {e})") from e
     try:
-        return simulate_open_loop(meas, vehicle)
+        return simulate_open_loop(meas, vehicle, longitudinal=longitudinal)
     except KeyError as e:  # a missing input signal; the message names it
         raise MeasurementError(f"{meas.source}: {e.args[0]}") from e
 
@@ -116,6 +118,7 @@ def compare_log(
     thresholds: str | Path | None = None,
     *,
     time_offset: float | str | None = "auto",
+    longitudinal: str = "auto",
 ) -> LogComparison:
     """Load ``meas_path``, run ``vehicle`` open loop with its inputs, compare (the ``compare`` command's work)."""
     timings: dict[str, float] = {}
@@ -127,7 +130,8 @@ def compare_log(
     veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     t1 = time.perf_counter()
     timings["load"] = t1 - t0
-    sim = _open_loop(meas, veh)
+    sim = _open_loop(meas, veh, longitudinal)
+    msgs += sim.attrs.get("replay_notes", [])
     t2 = time.perf_counter()
     timings["simulate"] = t2 - t1
     try:
@@ -144,22 +148,49 @@ def _num(v: float, fmt: str) -> str:
     return "n/a" if v is None or not np.isfinite(v) else format(v, fmt)
 
 
+def _verdict_text(s) -> str:
+    """PASS/FAIL with why: the noise regime (error in multiples of the noise floor) or the failed checks."""
+    if s.status in ("flat", "checks"):
+        failed = [k for k, c in s.checks.items() if not c["pass"]]
+        flat = " (flat)" if s.status == "flat" else ""
+        return f"PASS{flat}" if s.passed else f"FAIL{flat} (" + ", ".join(failed) + ")"
+    ratio = f"{s.error_to_noise:.1f}x noise"
+    return f"{'PASS' if s.passed else 'FAIL'} ({s.status}: {ratio})"
+
+
 def format_result(result: CompareResult) -> str:
-    """Per-signal text table (r, NRMSE, fit %, ISO 18571 total, pass), the time offset and the verdict."""
-    lines = [f"{'signal':18s} {'r':>8s} {'nrmse':>8s} {'fit%':>8s} {'iso':>6s}  pass"]
+    """Per-signal text table (r, NRMSE, fit %, ISO 18571 total, noise floor, verdict), the time offset, the verdict.
+
+    A flat (constant) measured signal shows ``flat`` instead of the undefined normalised metrics; a signal without
+    data shows ``no data`` and its reason; r, fit and ISO of a signal that is not excited beyond its noise show
+    ``-`` (not judged)."""
+    lines = [f"{'signal':18s} {'r':>8s} {'nrmse':>8s} {'fit%':>8s} {'iso':>6s} {'noise':>9s}  verdict"]
     for name, s in result.signals.items():
         m = s.metrics
-        failed = [k for k, c in s.checks.items() if not c["pass"]]
-        lines.append(
-            f"{name:18s} {_num(m.r, '8.4f')} {_num(m.nrmse, '8.4f')} {_num(m.fit_percent, '8.1f')} "
-            f"{_num(m.iso18571.total, '6.3f')}  {'PASS' if s.passed else 'FAIL (' + ', '.join(failed) + ')'}"
-        )
-    if result.skipped:
-        lines.append("not compared: " + ", ".join(f"{k} ({v})" for k, v in result.skipped.items()))
+        noise = f"{s.noise.sigma:9.3g}" if s.noise.measurable else f"{'-':>9s}"
+        if s.status == "flat":
+            cols = f"{'flat':>8s} {'flat':>8s} {'flat':>8s} {'flat':>6s}"
+        elif s.excited is False:
+            cols = f"{'-':>8s} {'-':>8s} {'-':>8s} {'-':>6s}"
+        else:
+            cols = (
+                f"{_num(m.r, '8.4f')} {_num(m.nrmse, '8.4f')} {_num(m.fit_percent, '8.1f')} "
+                f"{_num(m.iso18571.total, '6.3f')}"
+            )
+        lines.append(f"{name:18s} {cols} {noise}  {_verdict_text(s)}")
+    for name, why in result.skipped.items():
+        req = "  FAIL (required signal)" if name in result.missing_required else ""
+        lines.append(f"{name:18s} no data ({why}){req}")
     off = "not estimated" if result.time_offset is None else f"{result.time_offset:+.3f} s"
     lines.append(f"time offset: {off}  (measured(t) = simulated(t - offset))")
     n_fail = sum(not s.passed for s in result.signals.values())
-    verdict = "PASS" if result.passed else f"FAIL ({n_fail} of {len(result.signals)} signals)"
+    if result.passed:
+        verdict = "PASS"
+    else:
+        parts = [f"{n_fail} of {len(result.signals)} compared signals fail"] if n_fail else []
+        if result.missing_required:
+            parts.append(f"required signal(s) without data: {', '.join(result.missing_required)}")
+        verdict = f"FAIL ({'; '.join(parts)})"
     lines.append(f"overall: {verdict}")
     return "\n".join(lines)
 
@@ -231,10 +262,17 @@ def _timing_line(lc: LogComparison) -> str:
 
 @_guarded
 def cmd_compare(args: argparse.Namespace) -> int:
-    lc = compare_log(args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset))
+    lc = compare_log(
+        args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
+        longitudinal="follow_speed" if args.follow_speed else "auto",
+    )  # fmt: skip
+    notes = lc.simulated.attrs.get("replay_notes", [])
     for w in lc.warnings:
-        _warn(w)
+        if w not in notes:
+            _warn(w)
     print(f"{lc.vehicle.name} vs {lc.measurement.source}")
+    for n in notes:
+        print(f"note: {n}")
     print(format_result(lc.result))
     _write_outputs(lc, args.json, args.report)
     print(_timing_line(lc), file=sys.stderr)
@@ -503,6 +541,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     _common(p)
     p.add_argument("--json", metavar="OUT", help="write the comparison result as JSON to OUT")
     p.add_argument("--report", metavar="DIR", help="write the HTML report (plots, failing windows) into DIR")
+    p.add_argument(
+        "--follow-speed", action="store_true",
+        help="drive the model along the measured vx (speed-following driver) instead of replaying throttle/brake; "
+        "default: automatic when the log's longitudinal inputs are missing or do not explain its speed",
+    )  # fmt: skip
     p.set_defaults(func=cmd_compare)
     p = sub.add_parser("diagnose", help="rank the effects that would explain the model-log differences")
     _common(p)

@@ -6,6 +6,14 @@ onto one uniform grid over their common time span (spacing ``dt``, default the m
 gap-limited interpolation, NaN-masked, :func:`awd_sim.workbench.measurement.resample_table`); (3) every output
 signal present in both with finite samples gets :func:`awd_sim.workbench.metrics.signal_metrics`, the
 checks of :mod:`awd_sim.workbench.thresholds` and its failing windows.
+
+Judgement of a signal (thresholds file header): with a measurable noise floor sigma_n of the measured signal
+(:func:`awd_sim.workbench.metrics.noise_floor`) it passes iff RMSE <= noise_k sigma_n (status ``within noise``
+or ``above noise``; ``not excited`` when std(measured) < excitation_k sigma_n, correlation-type metrics are then
+not judged); otherwise (noise-free or integer signal, ``noise_k: null``) iff every configured check holds
+(status ``checks``; ``flat`` for a constant measured signal). A ``required`` signal without data fails the whole
+comparison. Failing windows are kept for failing signals only; their corridor is noise_k sigma_n in the noise
+regime, ``corridor_frac`` x max|measured| otherwise.
 """
 
 from __future__ import annotations
@@ -22,7 +30,7 @@ import pandas as pd
 
 from awd_sim.conventions import OUTPUT_SIGNALS
 from awd_sim.workbench.measurement import DEFAULT_MAX_GAP_S, Measurement, resample_table, uniform_grid
-from awd_sim.workbench.metrics import SignalMetrics, signal_metrics
+from awd_sim.workbench.metrics import NoiseFloor, SignalMetrics, noise_floor, signal_metrics
 from awd_sim.workbench.thresholds import SignalThresholds, Thresholds, load_thresholds, thresholds_from_mapping
 from awd_sim.workbench.time_offset import apply_time_offset, estimate_time_offset
 from awd_sim.workbench.where import FailWindow, failing_windows
@@ -40,6 +48,14 @@ class SignalResult:
     passed: bool
     tolerance: float
     windows: list[FailWindow] = field(default_factory=list)
+    noise: NoiseFloor = NoiseFloor(0.0, False, 0)
+    excited: bool | None = None
+    status: str = "checks"
+
+    @property
+    def error_to_noise(self) -> float:
+        """RMSE / noise floor (NaN without a measurable noise floor)."""
+        return self.metrics.rmse / self.noise.sigma if self.noise.measurable and self.noise.sigma > 0 else math.nan
 
     def to_dict(self) -> dict[str, Any]:
         m = self.metrics
@@ -51,6 +67,11 @@ class SignalResult:
             "max_abs_error": m.max_abs_error,
             "t_max_error": m.t_max_error,
             "iso18571": m.iso18571.to_dict(),
+            "rmse": m.rmse,
+            "noise_floor": self.noise.sigma if self.noise.measurable else None,
+            "error_to_noise": self.error_to_noise,
+            "excited": self.excited,
+            "status": self.status,
             "pass": bool(self.passed),
         }
 
@@ -67,10 +88,12 @@ class CompareResult:
     thresholds: Thresholds
     skipped: dict[str, str] = field(default_factory=dict)
     label: str = ""
+    missing_required: list[str] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
-        return bool(self.signals) and all(s.passed for s in self.signals.values())
+        """Every compared signal passes and no ``required`` signal lacks data."""
+        return bool(self.signals) and not self.missing_required and all(s.passed for s in self.signals.values())
 
     @property
     def t(self) -> np.ndarray:
@@ -85,6 +108,8 @@ class CompareResult:
             "checks": {n: s.checks for n, s in self.signals.items()},
             "fail_windows": {n: [w.to_dict() for w in s.windows] for n, s in self.signals.items()},
             "skipped_signals": dict(self.skipped),
+            "required_signals": list(self.thresholds.required),
+            "missing_required": list(self.missing_required),
             "t_start": float(self.t[0]) if len(self.t) else None,
             "t_end": float(self.t[-1]) if len(self.t) else None,
             "dt": self.dt,
@@ -148,6 +173,28 @@ def evaluate_checks(m: SignalMetrics, th: SignalThresholds) -> tuple[dict[str, d
     return checks, bool(m.n_samples >= 2 and all(c["pass"] for c in checks.values()))
 
 
+#: checks that measure shape (correlation-type); not judged on a signal that is not excited beyond its noise
+SHAPE_CHECKS = ("r_min", "fit_percent_min", "iso_min", "nrmse_max")
+
+
+def judge(
+    m: SignalMetrics, th: SignalThresholds, noise: NoiseFloor, measured_std: float
+) -> tuple[dict[str, dict[str, Any]], bool, str, bool | None]:
+    """Checks, verdict, status and excitation of one signal (module doc). In the noise regime the configured
+    checks are kept with ``decisive: False`` (and left out for shape checks of a signal that is not excited)."""
+    checks, ok = evaluate_checks(m, th)
+    flat = m.n_samples >= 2 and m.measured_range == 0.0
+    if flat or th.noise_k is None or not noise.measurable or not noise.sigma > 0:
+        return checks, ok, "flat" if flat else "checks", None
+    excited = bool(measured_std >= th.excitation_k * noise.sigma)
+    limit = th.noise_k * noise.sigma
+    ok = bool(np.isfinite(m.rmse) and m.rmse <= limit)
+    out = {k: {**c, "decisive": False} for k, c in checks.items() if excited or k not in SHAPE_CHECKS}
+    out["noise_k"] = {"threshold": limit, "value": m.rmse, "pass": ok, "noise_floor": noise.sigma}
+    status = "within noise" if ok else "above noise"
+    return out, ok, status if excited else f"not excited, {status}", excited
+
+
 def _as_thresholds(th: Thresholds | Mapping | str | Path | None) -> Thresholds:
     if th is None:
         return load_thresholds()
@@ -206,23 +253,46 @@ def compare(
     both = [c for c in OUTPUT_SIGNALS if c in meas.columns and c in sim.columns]
     skipped = {c: "not measured" for c in OUTPUT_SIGNALS if c not in meas.columns and c in sim.columns}
     skipped.update({c: "not simulated" for c in OUTPUT_SIGNALS if c in meas.columns and c not in sim.columns})
+    skipped.update({c: "not measured" for c in th.required if c not in meas.columns and c not in sim.columns})
     mg = resample_table(meas[["t", *both]], grid, max_gap_s)
     sg = resample_table(sim[["t", *both]], grid, max_gap_s)
     results: dict[str, SignalResult] = {}
     for c in both:
         y, s = mg[c].to_numpy(), sg[c].to_numpy()
         if np.count_nonzero(np.isfinite(y) & np.isfinite(s)) < 2:
-            skipped[c] = "fewer than 2 jointly valid samples"
+            skipped[c] = (
+                "no samples in the log"
+                if np.count_nonzero(np.isfinite(y)) < 2
+                else "no samples in the simulation"
+                if np.count_nonzero(np.isfinite(s)) < 2
+                else "fewer than 2 jointly valid samples"
+            )
             continue
         m = signal_metrics(grid, y, s, th.iso)
         sth = th.for_signal(c)
-        checks, ok = evaluate_checks(m, sth)
+        nf = noise_floor(meas[c].to_numpy(dtype=float))  # on the log's own samples, not the shifted grid
+        checks, ok, status, excited = judge(m, sth, nf, float(np.nanstd(y)))
         peak = float(np.nanmax(np.abs(y)))
-        tol = sth.corridor_frac * peak if peak > 0 else sth.flat_abs_tol
-        wins = failing_windows(
-            grid, s - y, tol, signal=c, merge_gap_s=th.windows.merge_gap_s, min_duration_s=th.windows.min_duration_s
+        if status in ("flat", "checks"):
+            tol = sth.corridor_frac * peak if peak > 0 else sth.flat_abs_tol
+        else:
+            tol = float(checks["noise_k"]["threshold"])
+        wins = []
+        if not ok:
+            wins = failing_windows(
+                grid, s - y, tol, signal=c, merge_gap_s=th.windows.merge_gap_s, min_duration_s=th.windows.min_duration_s
+            )
+        results[c] = SignalResult(
+            name=c,
+            metrics=m,
+            checks=checks,
+            passed=ok,
+            tolerance=tol,
+            windows=wins,
+            noise=nf,
+            excited=excited,
+            status=status,
         )
-        results[c] = SignalResult(name=c, metrics=m, checks=checks, passed=ok, tolerance=tol, windows=wins)
     if not results:
         raise ValueError(
             f"compare: no output signal with data in both tables (measured: {list(meas.columns)}, "
@@ -237,4 +307,5 @@ def compare(
         thresholds=th,
         skipped=dict(sorted(skipped.items())),
         label=label,
+        missing_required=[c for c in th.required if c not in results],
     )

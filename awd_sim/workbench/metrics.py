@@ -12,6 +12,14 @@ With y = measured, yhat = simulated, e = yhat - y over the N samples where both 
   first to the last jointly finite one; interior NaN samples are bridged linearly for the ISO rating only.
 
 Normalised metrics are NaN when undefined (constant measured signal).
+
+Noise floor of a measured signal (:func:`noise_floor`), from the log itself: sigma_n = 1.4826 MAD(d) / sqrt(6),
+where d_k = y_k - 2 y_{k+1} + y_{k+2} is the second difference of the signal's own samples (for white noise of
+standard deviation sigma, var(d) = 6 sigma^2; the MAD ignores shifts, steps and dropout edges; a smooth signal
+contributes ~ y'' dt^2, negligible at 100 Hz). Grid points that a resampler filled by linear interpolation or
+hold (|d| ~ 0 to rounding) are removed first, so a signal logged at 50 Hz on a 100 Hz grid is judged on its
+50 Hz samples. The noise is *measurable* when d looks like white noise: the lag-1 correlation of d (clipped to
+5 MAD) is below -0.3 (white noise: -2/3; a smooth noise-free signal: about +1).
 """
 
 from __future__ import annotations
@@ -22,7 +30,7 @@ import numpy as np
 
 from awd_sim.workbench.iso18571 import IsoParams, IsoRating, iso18571
 
-__all__ = ["SignalMetrics", "signal_metrics", "pearson_r", "nrmse", "fit_percent"]
+__all__ = ["SignalMetrics", "NoiseFloor", "signal_metrics", "noise_floor", "pearson_r", "nrmse", "fit_percent"]
 
 _NAN_ISO = IsoRating(*(float("nan"),) * 5)
 
@@ -40,6 +48,7 @@ class SignalMetrics:
     iso18571: IsoRating
     n_samples: int
     measured_range: float
+    rmse: float = float("nan")
 
 
 def pearson_r(y: np.ndarray, yhat: np.ndarray) -> float:
@@ -95,4 +104,42 @@ def signal_metrics(
         iso18571=iso,
         n_samples=n,
         measured_range=float(np.max(y) - np.min(y)),
+        rmse=float(np.sqrt(np.mean(e * e))),
     )
+
+
+#: lag-1 correlation of the second difference below which it is taken as noise (white noise: -2/3)
+WHITE_LAG1_MAX = -0.3
+
+
+@dataclass(frozen=True)
+class NoiseFloor:
+    """Noise standard deviation ``sigma`` (signal unit; 0 if none is found), whether it is ``measurable`` (white,
+    module doc) and the number of samples used."""
+
+    sigma: float
+    measurable: bool
+    n_used: int
+
+
+def noise_floor(y: np.ndarray) -> NoiseFloor:
+    """Noise floor of a measured signal from its own samples (module doc); NaN samples are skipped."""
+    y = np.asarray(y, dtype=float)
+    y = y[np.isfinite(y)]
+    if y.size < 20 or np.all(y == np.round(y)):  # too short, or integer-valued (gear): no noise to estimate
+        return NoiseFloor(0.0, False, int(y.size))
+    tol = 1e-9 * max(float(np.max(np.abs(y))), 1e-300)
+    d = y[:-2] - 2.0 * y[1:-1] + y[2:]
+    filled = np.zeros(y.size, dtype=bool)
+    filled[1:-1] = np.abs(d) <= tol  # interpolated or held by a resampler, not a sample of the sensor
+    z = y[~filled]
+    if z.size < 20:
+        return NoiseFloor(0.0, False, int(z.size))
+    d = z[:-2] - 2.0 * z[1:-1] + z[2:]
+    med = float(np.median(d))
+    mad = 1.4826 * float(np.median(np.abs(d - med)))
+    if not mad > 0:
+        return NoiseFloor(0.0, False, int(z.size))
+    c = np.clip(d - med, -5.0 * mad, 5.0 * mad)
+    lag1 = pearson_r(c[:-1], c[1:])
+    return NoiseFloor(float(mad / np.sqrt(6.0)), bool(np.isfinite(lag1) and lag1 < WHITE_LAG1_MAX), int(z.size))

@@ -171,6 +171,9 @@ def _summary_table(result: CompareResult) -> pd.DataFrame:
                 "signal": n,
                 "unit": _unit(n),
                 "pass": "PASS" if s.passed else "FAIL",
+                "status": s.status,
+                "noise floor": s.noise.sigma if s.noise.measurable else float("nan"),
+                "rmse / noise": s.error_to_noise,
                 "r": m.r,
                 "nrmse": m.nrmse,
                 "fit %": m.fit_percent,
@@ -222,11 +225,27 @@ def write_report(
         _table_html(_summary_table(result)),
     ]
     if result.skipped:
-        skipped = pd.DataFrame({"signal": list(result.skipped), "reason": list(result.skipped.values())})
-        parts += ["<h3>Signals not compared</h3>", _table_html(skipped)]
-    wins = [w.to_dict() for s in result.signals.values() for w in s.windows]
-    parts.append("<h2>Failing time windows</h2>")
-    parts.append(_table_html(pd.DataFrame(wins)) if wins else "<p>None: every residual stays in its corridor.</p>")
+        skipped = pd.DataFrame(
+            {
+                "signal": list(result.skipped),
+                "data": "no data",
+                "reason": list(result.skipped.values()),
+                "required": ["yes: FAIL" if n in result.missing_required else "no" for n in result.skipped],
+            }
+        )
+        parts += ["<h3>Signals without data (not compared)</h3>", _table_html(skipped)]
+    failing = [n for n, s in result.signals.items() if not s.passed]
+    wins = [w.to_dict() for n in failing for w in result.signals[n].windows]
+    parts.append("<h2>Failing time windows (of the failing signals)</h2>")
+    if wins:
+        parts.append(_table_html(pd.DataFrame(wins)))
+    elif failing:
+        parts.append(
+            f"<p>The failing signals ({html.escape(', '.join(failing))}) stay in their corridors sample by "
+            "sample; they fail on their overall metrics.</p>"
+        )
+    else:
+        parts.append("<p>None: no signal fails.</p>")
     parts.append("<h2>Signals</h2>")
     for n in result.signals:
         png = plot_signal(result, n, out / f"signal_{n}.png")

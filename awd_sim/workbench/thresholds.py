@@ -1,7 +1,8 @@
 """Pass/fail thresholds of the comparison, loaded from ``params/compare_thresholds.yaml``.
 
-File layout: ``default`` (checks for every output signal), ``signals`` (per-signal overrides, keys must be
-canonical output signal names), ``windows`` (failing-window detection) and ``iso18571`` (ISO parameters).
+File layout: ``required`` (output signals a comparison cannot pass without), ``default`` (checks for every
+output signal), ``signals`` (per-signal overrides, keys must be canonical output signal names), ``windows``
+(failing-window detection) and ``iso18571`` (ISO parameters).
 Every key is validated; a bad key or value raises :class:`ThresholdsError` naming the file and the key.
 """
 
@@ -28,8 +29,15 @@ class ThresholdsError(ValueError):
 
 @dataclass(frozen=True)
 class SignalThresholds:
-    """Checks for one signal; ``None`` disables a check (units: see the YAML file header)."""
+    """Checks for one signal; ``None`` disables a check (units: see the YAML file header).
 
+    ``noise_k``: with a measurable noise floor sigma_n (awd_sim.workbench.metrics.noise_floor) the signal passes
+    iff RMSE(sim - meas) <= noise_k * sigma_n and the other checks are reported but not decisive; ``None``: the
+    other checks always decide. ``excitation_k``: a signal whose measured standard deviation is below
+    excitation_k * sigma_n is "not excited" (its correlation-type metrics are not judged)."""
+
+    noise_k: float | None = 3.0
+    excitation_k: float = 3.0
     r_min: float | None = None
     nrmse_max: float | None = 0.10
     fit_percent_min: float | None = None
@@ -52,6 +60,7 @@ class WindowParams:
 class Thresholds:
     default: SignalThresholds = SignalThresholds()
     signals: dict[str, SignalThresholds] = field(default_factory=dict)
+    required: tuple[str, ...] = ("vx",)
     windows: WindowParams = WindowParams()
     iso: IsoParams = IsoParams()
     source: str = "<defaults>"
@@ -89,7 +98,7 @@ def thresholds_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -
     """Validate a parsed thresholds mapping (same layout as the YAML file)."""
     if not isinstance(raw, Mapping):
         raise ThresholdsError(f"{source}: expected a mapping at the top level")
-    top = {"version", "default", "signals", "windows", "iso18571"}
+    top = {"version", "required", "default", "signals", "windows", "iso18571"}
     for k in raw:
         if k not in top:
             raise ThresholdsError(f"{source}: unknown top-level key {k!r}; expected one of {sorted(top)}")
@@ -107,7 +116,13 @@ def thresholds_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -
         per[name] = _build(SignalThresholds, checks, default, f"{source}: signals.{name}")
     windows = _build(WindowParams, raw.get("windows"), WindowParams(), f"{source}: windows")
     iso = _build(IsoParams, raw.get("iso18571"), IsoParams(), f"{source}: iso18571")
-    return Thresholds(default=default, signals=per, windows=windows, iso=iso, source=source)
+    required = raw.get("required", list(Thresholds.required))
+    if not isinstance(required, list) or any(r not in OUTPUT_SIGNALS for r in required):
+        raise ThresholdsError(
+            f"{source}: required: expected a list of output signal names of msg_conventions/signals.yaml "
+            f"({list(OUTPUT_SIGNALS)}), got {required!r}"
+        )
+    return Thresholds(default=default, signals=per, required=tuple(required), windows=windows, iso=iso, source=source)
 
 
 def load_thresholds(path: str | Path | None = None) -> Thresholds:
