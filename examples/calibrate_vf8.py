@@ -123,8 +123,9 @@ class Fit:
     fitted: tuple[str, ...]
     params: dict[str, float]
     cost: float  # sum of squared relative errors over the fitted splits' 3 numbers
-    nfev: int
+    nfev: int  # residual evaluations, without the finite-difference Jacobian's
     wall_s: float
+    cpu_s: float
 
 
 def calibrate(splits, names=FOLD_NAMES, start: dict | None = None, base: Vehicle | None = None) -> Fit:
@@ -148,10 +149,11 @@ def calibrate(splits, names=FOLD_NAMES, start: dict | None = None, base: Vehicle
         return np.array([f[s][i] / TABLE2[s][i] - 1.0 for s in splits for i in range(3)])
 
     u0 = np.clip((np.array([start[n] for n in names]) - lo) / span, 0.0, 1.0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = least_squares(residuals, u0, bounds=(0.0, 1.0), diff_step=0.01, x_scale=1.0, xtol=1e-4, ftol=1e-6,
                         max_nfev=60)  # fmt: skip
-    return Fit(splits, names, params_of(res.x), float(2 * res.cost), int(res.nfev), time.perf_counter() - t0)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return Fit(splits, names, params_of(res.x), float(2 * res.cost), int(res.nfev), wall, cpu)
 
 
 def sensitivity(base: Vehicle, p: dict[str, float]) -> None:
@@ -165,11 +167,25 @@ def sensitivity(base: Vehicle, p: dict[str, float]) -> None:
         print(f"{n:22s}", row)
 
 
-def _git_commit() -> str:
+def _git(*args: str) -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     except OSError:
         return "unknown"
+
+
+def _record(fit: Fit, fig: dict) -> dict:
+    return {
+        "fitted_on": list(fit.splits),
+        "fitted": list(fit.fitted),
+        "params": fit.params,
+        "cost": fit.cost,
+        "nfev": fit.nfev,
+        "wall_s": round(fit.wall_s, 1),
+        "cpu_s": round(fit.cpu_s, 1),
+        "figures": {s: list(v) for s, v in fig.items()},
+        "error_percent": errors_percent(fig),
+    }
 
 
 def crossval(base: Vehicle) -> dict:
@@ -177,23 +193,27 @@ def crossval(base: Vehicle) -> dict:
     folds = []
     for held in SPLITS:
         fit = calibrate([s for s in SPLITS if s != held], base=base)
-        fig = figures(base, fit.params)
-        err = errors_percent(fig)
-        folds.append({"held_out": held, "fitted_on": list(fit.splits), "fitted": list(fit.fitted),
-                      "params": fit.params, "cost": fit.cost, "nfev": fit.nfev, "wall_s": round(fit.wall_s, 1),
-                      "figures": {s: list(v) for s, v in fig.items()}, "error_percent": err})  # fmt: skip
-        print(f"fold held out {held}: {fit.nfev} evaluations, {fit.wall_s:.0f} s", file=sys.stderr)
+        folds.append({"held_out": held, **_record(fit, figures(base, fit.params))})
+        print(f"fold held out {held}: {fit.wall_s:.0f} s wall, {fit.cpu_s:.0f} s CPU", file=sys.stderr)
     fit = calibrate(SPLITS, base=base)
-    fig = figures(base, fit.params)
-    all3 = {"fitted_on": list(SPLITS), "fitted": list(fit.fitted), "params": fit.params, "cost": fit.cost,
-            "nfev": fit.nfev, "wall_s": round(fit.wall_s, 1), "figures": {s: list(v) for s, v in fig.items()},
-            "error_percent": errors_percent(fig)}  # fmt: skip
+    all3 = _record(fit, figures(base, fit.params))
     vf8 = vehicle_params(base, load_scenario(ROOT / "params/scenarios/vf8_0_100_50_50.yaml").step_time)
     fig = figures(base, vf8)
-    return {"command": COMMAND, "commit": _git_commit(), "seed_table2": {s: list(v) for s, v in TABLE2.items()},
-            "quantities": list(QUANTITIES), "prior": PRIOR, "folds": folds, "reduced_fit_all_splits": all3,
-            "vf8_yaml_fit": {"params": vf8, "figures": {s: list(v) for s, v in fig.items()},
-                             "error_percent": errors_percent(fig)}}  # fmt: skip
+    return {
+        "command": COMMAND,
+        "commit": _git("rev-parse", "HEAD"),
+        "uncommitted_code": _git("status", "--porcelain", "--untracked-files=no", "awd_sim").splitlines(),
+        "seed_table2": {s: list(v) for s, v in TABLE2.items()},
+        "quantities": list(QUANTITIES),
+        "prior": PRIOR,
+        "folds": folds,
+        "reduced_fit_all_splits": all3,
+        "vf8_yaml_fit": {
+            "params": vf8,
+            "figures": {s: list(v) for s, v in fig.items()},
+            "error_percent": errors_percent(fig),
+        },
+    }
 
 
 def crossval_table(res: dict) -> list[str]:
