@@ -277,6 +277,11 @@ class Scenario:
     speed_gain: float = spec("1/(m/s)", "slalom: proportional gain of the speed controller", 0.0, 10.0, default=0.5)
     speed_integral_gain: float = spec("1/m", "slalom: integral gain of the speed controller", 0.0, 10.0, default=0.2)
     replay_file: str = spec("", "replay: CSV (canonical table) with the inputs", default="")
+    replay_longitudinal: str = spec(
+        "",
+        "replay: inputs (throttle, brake replayed) | follow_speed (driver tracks the log's vx) | auto",
+        default="auto",
+    )
     torque_split_front: float = spec("1", "EV: overrides the vehicle's front torque share (-1 = keep)", -1.0, 1.0, -1.0)
     awd_auto_gain: float = spec("Pa/(rad/s)", "auto mode: pressure per rad/s front-rear speed difference", 0, 1e7, 4e5)
     awd_auto_deadband: float = spec("rad/s", "auto mode: front-rear speed difference ignored", 0.0, 20.0, default=0.5)
@@ -520,6 +525,12 @@ def load_scenario(path: str | Path) -> Scenario:
         raise _fail(file, "scenario.kind", f"expected acceleration, slalom or replay, got {sc.kind!r}")
     if sc.awd_mode not in ("2wd", "4wd", "auto", "pressure"):
         raise _fail(file, "scenario.awd_mode", f"expected 2wd, 4wd, auto or pressure, got {sc.awd_mode!r}")
+    if sc.replay_longitudinal not in ("auto", "inputs", "follow_speed"):
+        raise _fail(
+            file,
+            "scenario.replay_longitudinal",
+            f"expected auto, inputs or follow_speed, got {sc.replay_longitudinal!r}",
+        )
     if sc.kind == "replay" and not sc.replay_file:
         raise _fail(file, "scenario.replay_file", "required for kind: replay")
     if sc.kind == "slalom" and sc.cone_spacing > 0.0:

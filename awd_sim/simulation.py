@@ -28,7 +28,7 @@ from awd_sim.conventions import TABLE_COLUMNS
 from awd_sim.models.awd_controller import AwdController
 from awd_sim.models.chassis import WHEELS, ChassisInputs, ChassisModel, Energy, NonFiniteStateError
 from awd_sim.models.coupling import AwdModule
-from awd_sim.models.driver import Driver, replay_inputs
+from awd_sim.models.driver import Driver, follows_speed, replay_inputs
 from awd_sim.models.powertrain_ev import EvPowertrainModel
 from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.params import Scenario, Vehicle
@@ -83,7 +83,7 @@ def build_components(vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame 
     v0 = scenario.initial_speed
     if scenario.kind == "replay":
         table = replay if replay is not None else _load_replay(scenario.replay_file)
-        rep = replay_inputs(table, scenario.replay_file or "<replay table>")
+        rep = replay_inputs(table, scenario.replay_file or "<replay table>", follows_speed(scenario, table))
         if "vx" in table.columns and np.isfinite(table["vx"].iloc[0]):
             v0 = float(table["vx"].iloc[0])
     chassis = ChassisModel(vehicle, dt, h, initial_speed=v0)

@@ -7,6 +7,14 @@ in the first ``v0_window_s`` seconds, taken as 0 (standstill) below ``STANDSTILL
 start the wheels slipping). The simulated table is shifted back onto the measured time base, so
 ``t`` [s] of the result equals ``t`` of the log.
 
+Longitudinal mode (``longitudinal=``): ``inputs`` replays throttle and brake; ``follow_speed`` replays steer
+(and the AWD command) while the speed-following driver of :mod:`awd_sim.models.driver` makes throttle and brake
+so that the model tracks the measured ``vx``; ``auto`` (default) picks ``follow_speed`` when the log's
+longitudinal inputs are missing or incomplete (:func:`longitudinal_mode`: no throttle or no brake channel, or the
+car accelerates with both pedals released, e.g. adaptive cruise control). Which mode ran, and why, is in the
+simulated table's ``attrs["replay_notes"]``; with ``follow_speed`` vx is an input, so its agreement only shows
+that the driver tracked it, and throttle/brake are not compared.
+
 Length limit: :func:`awd_sim.simulation.simulate` keeps every step's row in memory (about 1.7 kB per step,
 measured), so a replay longer than :data:`MAX_REPLAY_STEPS` co-simulation steps (6000 s at the default 10 ms,
 about 1 GB) is refused before it starts with a :class:`MeasurementError` that says how to split the log.
@@ -26,6 +34,9 @@ from awd_sim.workbench.measurement import Measurement, MeasurementError
 
 STANDSTILL_SPEED = 0.2  # [m/s]
 MAX_REPLAY_STEPS = 600_000  # co-simulation steps of one replay (~1.7 kB each in simulate's table: ~1 GB)
+#: auto mode: a smoothed (1 s) acceleration above FREE_ACCEL [m/s^2] for at least FREE_ACCEL_TIME [s] with both
+#: pedals below PEDAL_OFF means the logged pedals do not drive the car (a 3 % downhill grade gives ~0.3 m/s^2)
+FREE_ACCEL, FREE_ACCEL_TIME, PEDAL_OFF = 0.5, 2.0, 0.02
 STEP_BYTES = 1700  # [B] memory per simulated step, measured on the ICE SUV (29 columns as Python floats)
 
 __all__ = [
@@ -33,6 +44,7 @@ __all__ = [
     "MAX_REPLAY_STEPS",
     "check_replay_length",
     "replay_table",
+    "longitudinal_mode",
     "replay_scenario",
     "initial_speed",
     "simulate_open_loop",
@@ -55,18 +67,89 @@ def _filled(t: np.ndarray, y: np.ndarray, name: str) -> np.ndarray:
     return np.interp(t, t[ok], y[ok])
 
 
-def replay_table(measured: pd.DataFrame | Measurement) -> pd.DataFrame:
-    """The measured inputs as a replay table (``t`` from 0 s, no NaN); KeyError names missing inputs."""
+def _has(tab: pd.DataFrame, c: str) -> bool:
+    return c in tab.columns and bool(np.isfinite(tab[c].to_numpy(dtype=float)).any())
+
+
+def longitudinal_mode(measured: pd.DataFrame | Measurement, requested: str = "auto") -> tuple[str, str]:
+    """(``"inputs"`` or ``"follow_speed"``, the reason) for a replay of ``measured`` (module doc).
+
+    ``requested``: ``auto``, ``inputs`` or ``follow_speed``; an explicit mode is returned as is (ValueError if
+    follow_speed is asked for a log without vx)."""
+    if requested not in ("auto", "inputs", "follow_speed"):
+        raise ValueError(f"longitudinal mode: expected auto, inputs or follow_speed, got {requested!r}")
+    tab = _table(measured)
+    if requested == "follow_speed":
+        if not _has(tab, "vx"):
+            raise ValueError("open loop: following the measured speed needs a 'vx' signal; the log has none")
+        return "follow_speed", "requested"
+    if requested == "inputs":
+        return "inputs", "requested"
+    if not _has(tab, "vx"):
+        return "inputs", "no measured vx to follow"
+    absent = [c for c in ("throttle", "brake") if not _has(tab, c)]
+    if absent:
+        return "follow_speed", f"the log has no {' and no '.join(absent)} channel"
+    t = tab["t"].to_numpy(dtype=float)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    vx = _filled(t, tab["vx"].to_numpy(dtype=float), "vx")
+    n = max(1, int(round(1.0 / dt)))
+    a = np.convolve(np.gradient(vx, t), np.ones(n) / n, mode="same") if t.size > n else np.gradient(vx, t)
+    thr = np.nan_to_num(tab["throttle"].to_numpy(dtype=float), nan=0.0)
+    brk = np.nan_to_num(tab["brake"].to_numpy(dtype=float), nan=0.0)
+    free = (a > FREE_ACCEL) & (thr <= PEDAL_OFF) & (brk <= PEDAL_OFF)
+    t_free = float(free.sum()) * dt
+    if t_free >= FREE_ACCEL_TIME:
+        return "follow_speed", (
+            f"the car accelerates (up to {float(a[free].max()):.2f} m/s^2, {t_free:.1f} s in all) with throttle and "
+            "brake released: the logged pedals do not drive it (cruise control or an unlogged input)"
+        )
+    return "inputs", "throttle and brake logged"
+
+
+def replay_table(measured: pd.DataFrame | Measurement, follow_speed: bool = False) -> pd.DataFrame:
+    """The measured inputs as a replay table (``t`` from 0 s, no NaN); KeyError names missing inputs.
+
+    An absent ``awd_pressure_cmd`` is 0 Pa; an absent ``brake`` is 0 (no braking; say so to the user). With
+    ``follow_speed`` the table carries ``vx`` (the target) and only the inputs the log has besides steer."""
     tab = _table(measured)
     t = tab["t"].to_numpy(dtype=float)
-    required = [c for c in INPUT_SIGNALS if c != "awd_pressure_cmd"]
-    missing = [c for c in required if c not in tab.columns]
+    required = ["steer", "vx"] if follow_speed else ["throttle", "steer"]
+    missing = [c for c in required if not _has(tab, c)]
     if missing:
-        raise KeyError(f"open loop: measured log lacks the input signals {missing} (canonical names, SI units)")
+        what = "a speed-following replay needs" if follow_speed else "the open loop needs"
+        raise KeyError(f"open loop: {what} the signals {missing}, which the log lacks (canonical names, SI units)")
     cols = {"t": t - t[0]}
     for c in INPUT_SIGNALS:
-        cols[c] = _filled(t, tab[c].to_numpy(dtype=float), c) if c in tab.columns else np.zeros_like(t)
+        if follow_speed and c in ("throttle", "brake"):
+            continue
+        cols[c] = _filled(t, tab[c].to_numpy(dtype=float), c) if _has(tab, c) else np.zeros_like(t)
+    if follow_speed:
+        cols["vx"] = _filled(t, tab["vx"].to_numpy(dtype=float), "vx")
     return pd.DataFrame(cols)
+
+
+def replay_notes(measured: pd.DataFrame | Measurement, scenario: Scenario) -> list[str]:
+    """What the replay did about the longitudinal inputs and missing channels (for the compare output)."""
+    tab = _table(measured)
+    follow = scenario.replay_longitudinal == "follow_speed"
+    _, why = longitudinal_mode(tab, "auto")
+    notes = []
+    if follow:
+        reason = why if why.startswith(("the car", "the log")) else "requested"
+        notes.append(
+            f"longitudinal: following measured vx ({reason}); throttle/brake not compared, vx agreement shows "
+            "only the speed tracking"
+        )
+    else:
+        notes.append("longitudinal: measured throttle and brake replayed (open loop)")
+        if not _has(tab, "brake"):
+            notes.append("brake: not in the log, replayed as 0 (no braking)")
+    if not _has(tab, "awd_pressure_cmd"):
+        notes.append("awd_pressure_cmd: not in the log, replayed as 0 Pa")
+    if not _has(tab, "gear"):
+        notes.append("gear: not in the log, not compared")
+    return notes
 
 
 def initial_speed(measured: pd.DataFrame | Measurement, v0_window_s: float = 0.1) -> float:
@@ -85,13 +168,19 @@ def initial_speed(measured: pd.DataFrame | Measurement, v0_window_s: float = 0.1
 
 
 def replay_scenario(
-    measured: pd.DataFrame | Measurement, *, cosim_step: float | None = None, internal_step: float | None = None
+    measured: pd.DataFrame | Measurement,
+    *,
+    cosim_step: float | None = None,
+    internal_step: float | None = None,
+    longitudinal: str = "auto",
 ) -> Scenario:
-    """Replay scenario over the log's duration, awd_mode 'pressure', initial speed from the log.
+    """Replay scenario over the log's duration, awd_mode 'pressure', initial speed from the log, longitudinal
+    mode resolved by :func:`longitudinal_mode` (``replay_longitudinal`` is inputs or follow_speed).
 
     ``cosim_step``/``internal_step`` [s]: None = the :class:`awd_sim.params.Scenario` defaults.
     """
     tab = _table(measured)
+    mode, _ = longitudinal_mode(tab, longitudinal)
     t = tab["t"].to_numpy(dtype=float)
     steps = {k: v for k, v in (("cosim_step", cosim_step), ("internal_step", internal_step)) if v is not None}
     return Scenario(
@@ -101,6 +190,7 @@ def replay_scenario(
         awd_mode="pressure",
         **steps,
         initial_speed=initial_speed(tab),
+        replay_longitudinal=mode,
         source="<measured log>",
     )
 
@@ -125,14 +215,26 @@ def _shift(sim: pd.DataFrame, t0: float) -> pd.DataFrame:
     return out
 
 
+def _follow(sc: Scenario) -> bool:
+    return sc.replay_longitudinal == "follow_speed"
+
+
 def simulate_open_loop(
-    measured: pd.DataFrame | Measurement, vehicle: Vehicle, scenario: Scenario | None = None
+    measured: pd.DataFrame | Measurement,
+    vehicle: Vehicle,
+    scenario: Scenario | None = None,
+    *,
+    longitudinal: str = "auto",
 ) -> pd.DataFrame:
-    """Simulated table of ``vehicle`` driven by the measured inputs, on the measured time base [s]."""
+    """Simulated table of ``vehicle`` driven by the measured inputs, on the measured time base [s].
+
+    ``longitudinal``: module doc (ignored when ``scenario`` is given); ``attrs["replay_notes"]`` says what ran."""
     tab = _table(measured)
-    sc = scenario or replay_scenario(tab)
+    sc = scenario or replay_scenario(tab, longitudinal=longitudinal)
     check_replay_length(sc, measured.source if isinstance(measured, Measurement) else "<measured log>")
-    return _shift(simulate(vehicle, sc, replay=replay_table(tab)).table, float(tab["t"].iloc[0]))
+    out = _shift(simulate(vehicle, sc, replay=replay_table(tab, _follow(sc))).table, float(tab["t"].iloc[0]))
+    out.attrs["replay_notes"] = replay_notes(tab, sc)
+    return out
 
 
 def open_loop_batch(
@@ -146,7 +248,7 @@ def open_loop_batch(
     equal to serial runs); None for a variant whose run failed (non-finite state, overflow)."""
     tab = _table(measured)
     sc = scenario or replay_scenario(tab)
-    rep = replay_table(tab)
+    rep = replay_table(tab, _follow(sc))
     t0 = float(tab["t"].iloc[0])
     if not vehicles:
         return []
