@@ -8,10 +8,7 @@
 checked and resampled (awd_sim.workbench.measurement), the model is driven open loop with the measured inputs
 (awd_sim.workbench.openloop) and compared with the measured outputs (awd_sim.workbench.compare).
 
-Exit codes: compare 0 every compared signal passes, 1 some signal fails; diagnose 0 an effect explains the
-residual, 1 unexplained (``--apply`` then writes nothing unless ``--rank`` is given); fit 0. All: 1 if the model
-run diverged, 2 bad input (unreadable or incomplete log, bad params or thresholds file, bad bag, unknown effect or
-parameter); the message names the file and the signal or key.
+Exit codes (also in each command's ``--help``): see :data:`EXIT_CODES`.
 
 ``diagnose`` and ``fit`` run their simulations serially by default (``--processes 1``): a variant that diverges in
 a worker process raises SimulationError, which does not unpickle, and would hang the process pool.
@@ -49,6 +46,49 @@ REQUIRED_INPUTS: tuple[str, ...] = tuple(c for c in INPUT_SIGNALS if c != "awd_p
 LOADER_REQUIRED_INPUTS: tuple[str, ...] = ("steer",)
 
 _BAD_INPUT = (MeasurementError, ParamsError, BagError, ThresholdsError, TableError)
+
+
+EXIT_CODES = {
+    "compare": "0 every compared signal passes and every required signal has data; 1 a signal fails or a required "
+    "signal (thresholds 'required:') has no data",
+    "diagnose": "0 an effect explains the residual (applied with --apply); 1 unexplained: nothing written unless "
+    "--rank N forces candidate N",
+    "loop": "0 at least one effect applied; 1 nothing explained in the first round, nothing applied",
+    "fit": "0 fitted (--apply writes the vehicle)",
+}
+_EXIT_COMMON = (
+    "1 also: the model run diverged. 2 bad input: unreadable (binary, not UTF-8, a directory), incomplete or "
+    "inconsistent log, params or thresholds file, bad bag, unknown effect or parameter, unwritable output path; "
+    "the message names the file and the signal or key."
+)
+
+
+def _epilog(cmd: str) -> str:
+    return f"exit codes: {EXIT_CODES[cmd]}. {_EXIT_COMMON}"
+
+
+class Progress:
+    """One self-overwriting progress line on stderr (stage, simulations, elapsed s); silent when stderr is not a
+    terminal or with --quiet."""
+
+    def __init__(self, what: str, quiet: bool = False) -> None:
+        self.what = what
+        self.on = not quiet and sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, stage: str, n_sims: int | None = None) -> None:
+        if not self.on:
+            return
+        sims = f", {n_sims} simulations" if n_sims is not None else ""
+        text = f"{self.what}: {stage}{sims}, {time.perf_counter() - self.t0:.0f} s"
+        print(f"\r\033[K{text}", end="", file=sys.stderr, flush=True)
+        self.shown = True
+
+    def done(self) -> None:
+        if self.on and self.shown:
+            print("\r\033[K", end="", file=sys.stderr, flush=True)
+        self.shown = False
 
 
 class InputError(ValueError):
@@ -119,8 +159,12 @@ def compare_log(
     *,
     time_offset: float | str | None = "auto",
     longitudinal: str = "auto",
+    progress: Callable[[str], None] | None = None,
 ) -> LogComparison:
-    """Load ``meas_path``, run ``vehicle`` open loop with its inputs, compare (the ``compare`` command's work)."""
+    """Load ``meas_path``, run ``vehicle`` open loop with its inputs, compare (the ``compare`` command's work);
+    ``progress(stage)`` is told each stage."""
+    step = progress or (lambda stage: None)
+    step("loading the log")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
@@ -130,10 +174,12 @@ def compare_log(
     veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     t1 = time.perf_counter()
     timings["load"] = t1 - t0
+    step("simulating the model open loop")
     sim = _open_loop(meas, veh, longitudinal)
     msgs += sim.attrs.get("replay_notes", [])
     t2 = time.perf_counter()
     timings["simulate"] = t2 - t1
+    step("comparing")
     try:
         res = compare(meas, sim, thresholds, time_offset=time_offset, label=Path(meas_path).name)
     except ThresholdsError:
@@ -262,10 +308,14 @@ def _timing_line(lc: LogComparison) -> str:
 
 @_guarded
 def cmd_compare(args: argparse.Namespace) -> int:
-    lc = compare_log(
-        args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
-        longitudinal="follow_speed" if args.follow_speed else "auto",
-    )  # fmt: skip
+    bar = Progress("compare", args.quiet)
+    try:
+        lc = compare_log(
+            args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
+            longitudinal="follow_speed" if args.follow_speed else "auto", progress=bar,
+        )  # fmt: skip
+    finally:
+        bar.done()
     notes = lc.simulated.attrs.get("replay_notes", [])
     for w in lc.warnings:
         if w not in notes:
@@ -274,7 +324,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for n in notes:
         print(f"note: {n}")
     print(format_result(lc.result))
+    if args.report:
+        bar("writing the report")
     _write_outputs(lc, args.json, args.report)
+    bar.done()
     print(_timing_line(lc), file=sys.stderr)
     return 0 if lc.result.passed else 1
 
@@ -288,16 +341,24 @@ def _param_text(values: dict[str, float], sigma: dict[str, float], units: dict[s
     return ", ".join(parts) or "(no parameter)"
 
 
+def _candidate_params(c, units: dict[str, str]) -> str:
+    """Fitted values +- 1 sigma; an effect whose parameters were not fitted shows its values as 'not fitted'."""
+    if c.fitted:
+        return _param_text({k: c.values[k] for k in c.fitted}, c.uncertainty, units)
+    if not c.params:
+        return "(no parameter)"
+    return "not fitted (no influence on the residual): " + _param_text({k: c.values[k] for k in c.params}, {}, units)
+
+
 def format_diagnosis(diag, top: int = 5) -> str:
     """Ranking of the candidate effects (explained fraction, BIC, fitted values +- 1 sigma) and the verdict."""
     lines = [f"{'rank':>4s} {'effect':26s} {'explained':>9s} {'BIC':>11s}  fitted parameters (+- 1 sigma)"]
     for i, c in enumerate(diag.effects[:top]):
         units = {p.name: p.unit for p in c.effect.params}
-        fitted = {k: c.values[k] for k in c.fitted}
         state = "" if c.was_enabled else "switch on; "
         lines.append(
             f"{i:4d} {c.name:26s} {100 * c.explained_fraction:8.1f}% {c.bic:11.1f}  "
-            f"{state}{_param_text(fitted, c.uncertainty, units)}"
+            f"{state}{_candidate_params(c, units)}"
         )
     lines.append(f"time offset: {diag.time_offset:+.3f} s; {diag.n_simulations} simulations")
     best = diag.best
@@ -311,8 +372,17 @@ def format_diagnosis(diag, top: int = 5) -> str:
         sig = diag.residual_signature
         for s in sig.get("strongest", [])[:3]:
             lines.append(f"  residual of {s['signal']} correlates with {s['regressor']}: r = {s['r']:+.2f}")
-        for name, lag in sig.get("delayed_signals", {}).items():
-            lines.append(f"  {name} lags the model by {lag:+.3f} s")
+        delayed = sig.get("delayed_signals", {})
+        for name, lag in delayed.items():
+            gain = sig.get("lag_residual_gain", {}).get(name, float("nan"))
+            lines.append(
+                f"  {name} lags the model by {lag:+.3f} s (the shift removes {100 * gain:.0f} % of its residual)"
+            )
+        if not delayed:
+            lines.append(
+                "  per-signal time offset: no significant offset (every lag is below two samples or removes less "
+                "than 10 % of the residual)"
+            )
     else:
         conf = diag.confirmed.get("explained_fraction")
         extra = f" (re-simulated: {100 * conf:.1f} %)" if conf is not None else ""
@@ -330,7 +400,7 @@ def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None
             "explained %": 100 * c.explained_fraction,
             "BIC": c.bic,
             "was enabled": c.was_enabled,
-            "fitted": _param_text({k: c.values[k] for k in c.fitted}, c.uncertainty, {}),
+            "fitted": _candidate_params(c, {}),
             "equation": c.effect.equation,
         }
         for i, c in enumerate(diag.effects)
@@ -357,10 +427,18 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
 
     meas, veh = _load_inputs(args)
     effects = [e.strip() for e in args.effects.split(",") if e.strip()] if args.effects else None
+    if args.rank is not None and not args.apply:
+        raise InputError("--rank: only with --apply NEW_PARAMS (it chooses the candidate to apply)")
     t0 = time.perf_counter()
+    bar = Progress("diagnose", args.quiet)
     try:
         diag = diagnose(
-            meas, veh, effects=effects, processes=args.processes, time_offset=_parse_offset(args.time_offset)
+            meas,
+            veh,
+            effects=effects,
+            processes=args.processes,
+            time_offset=_parse_offset(args.time_offset),
+            progress=bar,
         )
     except KeyError as e:  # unknown effect name
         raise InputError(f"--effects: {e.args[0]}") from e
@@ -368,6 +446,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         raise MeasurementError(f"{meas.source}: {e}") from e
     except RuntimeError as e:  # the starting vehicle diverges on the measured inputs
         raise SimulationError(str(e), pd.DataFrame()) from e
+    finally:
+        bar.done()
     wall = time.perf_counter() - t0
     print(f"diagnosis of {veh.name} against {meas.source}")
     print(format_diagnosis(diag, args.top))
@@ -376,13 +456,15 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     status = 1 if diag.unexplained else 0
     new = None
     if args.apply:
+        rank = 0 if args.rank is None else args.rank
         try:
-            new = apply(diag, veh, rank=args.rank or 0, path=args.apply)
+            new = apply(diag, veh, rank=rank, path=args.apply, force=args.rank is not None)
         except ValueError as e:
             _err(f"{e}; nothing written to {args.apply} (use --rank N to apply candidate N anyway)")
             status = 1
         else:
-            print(f"applied {diag.effects[args.rank or 0].name}: {args.apply}")
+            forced = " (forced by --rank although unexplained)" if diag.unexplained else ""
+            print(f"applied {diag.effects[rank].name}{forced}: {args.apply}")
     if args.report:
         from awd_sim.workbench.openloop import simulate_open_loop
         from awd_sim.workbench.report import write_report
@@ -417,8 +499,18 @@ def cmd_loop(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     offset = _parse_offset(args.time_offset)
     results, labels, history = [], ["model"], []
+    bar = Progress("loop", args.quiet)
     for k in range(1, args.rounds + 1):
-        diag = diagnose(meas, veh, processes=args.processes, time_offset=offset)
+        try:
+            diag = diagnose(
+                meas,
+                veh,
+                processes=args.processes,
+                time_offset=offset,
+                progress=lambda stage, n, k=k: bar(f"round {k}/{args.rounds} {stage}", n),
+            )
+        finally:
+            bar.done()
         write_diagnosis(diag, out / f"diagnosis_{k}.json")
         if not results:
             results.append(compare(meas, simulate_open_loop(meas, veh), args.thresholds, time_offset=diag.time_offset))
@@ -456,6 +548,9 @@ def cmd_loop(args: argparse.Namespace) -> int:
     section = ReportSection("Error versus iteration", html="", tables=[("Rounds", table)], figures=[fig])
     index = write_report(results[-1], out / "report", [section], title="awd_sim validation loop")
     print(f"loop: {len(history)} effect(s) applied; history {out / 'loop.json'}; report {index}")
+    if not history:
+        print("loop: nothing explained in round 1; no vehicle written (exit 1)")
+        return 1
     return 0
 
 
@@ -500,12 +595,16 @@ def cmd_fit(args: argparse.Namespace) -> int:
     if not names:
         raise InputError("--params: expected comma-separated parameter paths, e.g. tire.cornering_stiffness_front")
     t0 = time.perf_counter()
+    bar = Progress("fit", args.quiet)
+    bar(f"least squares of {', '.join(names)} (up to {args.max_nfev} iterations)")
     try:
         res = fit(meas, veh, names, max_nfev=args.max_nfev, processes=args.processes)
     except ValueError as e:  # unknown path, disabled effect, no excited signal: names what is wrong
         raise InputError(f"{args.vehicle}: {e}") from e
     except RuntimeError as e:  # the starting vehicle diverges on the measured inputs
         raise SimulationError(str(e), pd.DataFrame()) from e
+    finally:
+        bar.done()
     wall = time.perf_counter() - t0
     print(f"fit of {veh.name} to {meas.source} ({len(res.signals)} signals, time offset {res.time_offset:+.3f} s)")
     print(f"{'parameter':44s} {'initial':>12s} {'fitted':>12s} {'1-sigma':>12s}  bounds")
@@ -533,11 +632,14 @@ def _common(p: argparse.ArgumentParser) -> None:
         default="auto",
         help="'auto' (estimate by cross-correlation, default), 'none', or seconds: measured(t) = sim(t - offset)",
     )
+    p.add_argument("--quiet", action="store_true", help="no progress line on stderr (it is off anyway when not a TTY)")
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Add ``compare``, ``diagnose``, ``loop`` and ``fit`` to the ``awd-sim`` subcommands."""
-    p = sub.add_parser("compare", help="compare the model, driven by a log's inputs, with the log's outputs")
+    p = sub.add_parser(
+        "compare", help="compare the model, driven by a log's inputs, with the log's outputs", epilog=_epilog("compare")
+    )
     _common(p)
     p.add_argument("--json", metavar="OUT", help="write the comparison result as JSON to OUT")
     p.add_argument("--report", metavar="DIR", help="write the HTML report (plots, failing windows) into DIR")
@@ -547,24 +649,32 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "default: automatic when the log's longitudinal inputs are missing or do not explain its speed",
     )  # fmt: skip
     p.set_defaults(func=cmd_compare)
-    p = sub.add_parser("diagnose", help="rank the effects that would explain the model-log differences")
+    p = sub.add_parser(
+        "diagnose", help="rank the effects that would explain the model-log differences", epilog=_epilog("diagnose")
+    )
     _common(p)
     p.add_argument("--json", metavar="OUT", help="write the diagnosis as JSON to OUT")
     p.add_argument("--report", metavar="DIR", help="write the HTML report into DIR")
     p.add_argument("--apply", metavar="NEW_PARAMS", help="write the vehicle with the best candidate applied")
-    p.add_argument("--rank", type=int, help="with --apply: apply candidate RANK (0 = best) even if unexplained")
+    p.add_argument(
+        "--rank",
+        type=int,
+        help="with --apply: apply candidate RANK (0 = best) even if the diagnosis is unexplained",
+    )
     p.add_argument("--effects", help="comma-separated catalogue effects to consider (default: all applicable)")
     p.add_argument("--top", type=int, default=5, help="print the TOP best candidates")
     p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
     p.set_defaults(func=cmd_diagnose)
-    p = sub.add_parser("loop", help="diagnose, apply, repeat: find missing effects one after another")
+    p = sub.add_parser(
+        "loop", help="diagnose, apply, repeat: find missing effects one after another", epilog=_epilog("loop")
+    )
     _common(p)
     p.add_argument("--out", required=True, metavar="DIR", help="vehicle per round, JSON history, report")
     p.add_argument("--rounds", type=int, default=3, help="at most this many diagnose/apply rounds")
     p.add_argument("--top", type=int, default=3, help="print the TOP best candidates per round")
     p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
     p.set_defaults(func=cmd_loop)
-    p = sub.add_parser("fit", help="fit named vehicle/effect parameters to a log")
+    p = sub.add_parser("fit", help="fit named vehicle/effect parameters to a log", epilog=_epilog("fit"))
     _common(p)
     p.add_argument(
         "--params",

@@ -29,7 +29,8 @@
 6. ``unexplained`` is true when the best candidate explains less than ``threshold`` (default
    :data:`EXPLAINED_THRESHOLD` = 0.5, i.e. half of the residual); the diagnosis then shows the residual's
    signature (correlation of each signal's residual with vx, vx^2, ax, ay, |slip|, awd_pressure; a
-   cross-correlation lag test per signal) instead of forcing an effect.
+   cross-correlation lag test per signal, reported only if the lag is at least two samples and shifting by it
+   removes at least :data:`LAG_MIN_GAIN` of that signal's residual) instead of forcing an effect.
 """
 
 from __future__ import annotations
@@ -61,6 +62,9 @@ WEAK_COLUMN = 0.2
 SCREEN_ITERS = 3
 OFFSET_ROUNDS = 3
 DEBUG = False
+#: a per-signal lag is reported only if it is >= 2 samples AND shifting by it removes >= this share of the
+#: signal's residual sum of squares (a control run, model vs its own noisy output, gives no significant lag)
+LAG_MIN_GAIN = 0.1
 #: residual-signature regressors: measured signals (mean |.| over all *slip* signals for "slip")
 _REGRESSORS = ("vx", "vx^2", "ax", "ay", "slip", "awd_pressure")
 
@@ -218,6 +222,18 @@ def _windows(obj: Objective, r0: np.ndarray, r1: np.ndarray, width_s: float = 1.
     ]
 
 
+def _lag_gain(t: np.ndarray, measured: np.ndarray, simulated: np.ndarray, lag: float) -> float:
+    """Fraction of the residual's sum of squares removed by shifting the simulation by ``lag`` [s]
+    (measured(t) ~ simulated(t - lag)); 0 when it does not help."""
+    shifted = np.interp(t - lag, t, simulated, left=np.nan, right=np.nan)
+    ok = np.isfinite(measured) & np.isfinite(simulated) & np.isfinite(shifted)
+    if ok.sum() < 10:
+        return 0.0
+    s0 = float(np.sum((measured[ok] - simulated[ok]) ** 2))
+    s1 = float(np.sum((measured[ok] - shifted[ok]) ** 2))
+    return max(0.0, 1.0 - s1 / s0) if s0 > 0 else 0.0
+
+
 def residual_signature(obj: Objective, sim: pd.DataFrame, measured: pd.DataFrame) -> dict[str, Any]:
     """Correlation of each used signal's residual (measured - simulated) with the regressors, and a lag test."""
     al = obj.aligned(sim)
@@ -234,6 +250,7 @@ def residual_signature(obj: Objective, sim: pd.DataFrame, measured: pd.DataFrame
         reg["slip"] = np.nanmean(np.abs(tab[slips].to_numpy(dtype=float)), axis=1)
     corr: dict[str, dict[str, float]] = {}
     lags: dict[str, float] = {}
+    gains: dict[str, float] = {}
     strongest: list[tuple[float, str, str]] = []
     for c in obj.signals:
         e = tab[c].to_numpy(dtype=float) - al[c]
@@ -249,13 +266,15 @@ def residual_signature(obj: Objective, sim: pd.DataFrame, measured: pd.DataFrame
             est = estimate_time_offset(tab[["t", c]], sim_c, [c], max_offset_s=0.3)
             lags[c] = est.offset
         except ValueError:
-            pass
+            continue
+        gains[c] = _lag_gain(obj.t, tab[c].to_numpy(dtype=float), al[c], est.offset)
     strongest.sort(reverse=True)
-    delayed = {c: lag for c, lag in lags.items() if abs(lag) >= 2.0 * obj.dt}
+    delayed = {c: lag for c, lag in lags.items() if abs(lag) >= 2.0 * obj.dt and gains.get(c, 0.0) >= LAG_MIN_GAIN}
     return {
         "correlation": corr,
         "lag_s": lags,
         "delayed_signals": delayed,
+        "lag_residual_gain": gains,
         "strongest": [{"signal": c, "regressor": n, "r": corr[c][n]} for _, c, n in strongest[:5]],
     }
 
@@ -291,8 +310,18 @@ def diagnose(
     lowpass_hz: float = 5.0,
     time_offset: float | str | None = "auto",
     screen_iters: int = SCREEN_ITERS,
+    progress: Callable[[str, int], None] | None = None,
 ) -> Diagnosis:
-    """Rank the catalogue effects by how much of the measured-vs-model residual they explain (module doc)."""
+    """Rank the catalogue effects by how much of the measured-vs-model residual they explain (module doc).
+
+    ``progress(stage, n_simulations)`` is called after every batch of simulations (stage: screening, refining,
+    time offset, confirming)."""
+    stage = ["screening"]
+
+    def tick() -> None:
+        if progress is not None:
+            progress(stage[0], obj.n_sims)
+
     import time
 
     t_start = time.perf_counter()
@@ -314,6 +343,7 @@ def diagnose(
         res = obj.residuals([cands[i].vehicle(vehicle, _x(cands[i], u)) for i, u in items])
         for (i, u), r in zip(items, res, strict=True):
             caches[i][_key(u)] = r
+        tick()
 
     def res(i: int, u: np.ndarray) -> np.ndarray:
         return caches[i][_key(u)]
@@ -396,9 +426,11 @@ def diagnose(
 
     order = sorted(range(len(cands)), key=lambda i: bic(i, u_best[i]))
     top = [i for i in order[:refine_top] if lives[i] and ssr(i, u_best[i]) < ssr0]
+    stage[0] = "refining"
     for i in top:
         refine(i, secondary=True)
     # -- time offset re-estimated on the best refined model (motion signals only), all candidates re-scored ----
+    stage[0] = "time offset"
     for _ in range(OFFSET_ROUNDS if time_offset == "auto" and top else 0):
         b = min(top, key=lambda i: bic(i, u_best[i]))
         sim_b = obj.simulate([cands[b].vehicle(vehicle, _x(cands[b], u_best[b]))])[0]
@@ -433,6 +465,8 @@ def diagnose(
     cands.sort(key=lambda c: (c.bic, -c.explained_fraction))
     best = cands[0] if cands else None
     unexplained = best is None or best.explained_fraction < threshold
+    stage[0] = "confirming"
+    tick()
     base_cmp = compare(meas, obj.base_table, time_offset=obj.time_offset)
     confirmed: dict[str, Any] = {}
     if best is not None and not unexplained:
@@ -493,17 +527,22 @@ def _refine(
     return u0, np.column_stack([(res(i, v) - r0) / h for _, h, v in pts])
 
 
-def apply(diagnosis: Diagnosis, vehicle: Vehicle, rank: int = 0, path: str | Path | None = None) -> Vehicle:
+def apply(
+    diagnosis: Diagnosis, vehicle: Vehicle, rank: int = 0, path: str | Path | None = None, *, force: bool = False
+) -> Vehicle:
     """``vehicle`` with candidate ``rank`` (0 = best) switched on at its fitted values; saved to ``path`` if given.
 
-    Raises ValueError when the diagnosis is ``unexplained`` and ``rank`` is 0 (nothing confident to apply).
+    Raises ValueError when the diagnosis is ``unexplained`` and ``force`` is false (nothing confident to apply),
+    or when ``rank`` is not a candidate's rank.
     """
     if not diagnosis.effects:
         raise ValueError("apply: the diagnosis has no candidate effect")
-    if diagnosis.unexplained and rank == 0:
+    if not 0 <= rank < len(diagnosis.effects):
+        raise ValueError(f"apply: rank {rank} out of range; the diagnosis has ranks 0..{len(diagnosis.effects) - 1}")
+    if diagnosis.unexplained and not force:
         raise ValueError(
             f"apply: the diagnosis is unexplained (best candidate {diagnosis.effects[0].name!r} explains "
-            f"{diagnosis.effects[0].explained_fraction:.0%} < {diagnosis.threshold:.0%}); pass rank= explicitly"
+            f"{diagnosis.effects[0].explained_fraction:.0%} < {diagnosis.threshold:.0%}); pass force=True"
         )
     new = diagnosis.effects[rank].vehicle(vehicle)
     if path is not None:
