@@ -20,7 +20,7 @@ from pathlib import Path
 
 from awd_sim.conventions import conventions, data_dir
 from awd_sim.params import ParamsError, load_scenario, load_vehicle
-from awd_sim.reference import REFERENCE_RUNS, SEED_001_SPLIT_SCENARIO, SEED_001_TABLE2
+from awd_sim.reference import REFERENCE_RUNS, SEED_001_SPLIT_SCENARIO, seed_001_crossval, seed_001_table2_report
 from awd_sim.simulation import SimulationError, simulate, summary
 from awd_sim.table import save_csv
 
@@ -128,19 +128,10 @@ def _write_reference_report(rows: list[dict], path: Path, figures: list[str] = (
     for r in rows:
         figs = {k: v for k, v in r.items() if k not in ("vehicle", "scenario", "output")}
         lines.append(f"| {r['vehicle']} | {r['scenario']} | {_fmt(figs)} | {r['output']} |")
-    by_name = {r["scenario"]: r for r in rows}
-    lines += ["", "## Seed 001 Table 2 (VF8, time from t = 0)", "",
-              "| split | time [s] model / seed | peak a_x [m/s^2] model / seed | distance [m] model / seed |",
-              "|---|---|---|---|"]  # fmt: skip
-    for split, (t_s, a_s, d_s) in SEED_001_TABLE2.items():
-        r = by_name.get(SEED_001_SPLIT_SCENARIO[split])
-        if r is None or r.get("time_0_100_from_start_s") is None:
-            continue
-        t, a, d = r["time_0_100_from_start_s"], r["peak_ax_mps2"], r["distance_0_100_m"]
-        lines.append(
-            f"| {split.replace('_', ':')} | {t:.2f} / {t_s} ({100 * (t / t_s - 1):+.1f} %) | {a:.2f} / {a_s} "
-            f"({100 * (a / a_s - 1):+.1f} %) | {d:.1f} / {d_s} ({100 * (d / d_s - 1):+.1f} %) |"
-        )
+    lines += ["", *seed_001_table2_report(rows)]
+    cv = seed_001_crossval()
+    if cv is not None:  # the committed Table 2 cross-validation, beside report.json
+        path.with_name("table2_crossval.json").write_text(json.dumps(cv, indent=1) + "\n")
     lines += ["", *(f"![{f}]({f})" for f in figures)]
     path.write_text("\n".join(lines) + "\n")
 
