@@ -422,13 +422,17 @@ class ChassisModel:
                 alpha_w[i] = (0.5 * (t_in[a] - jp[a] * alpha_c[a]) - load[i]) / jw[i]
         return Driveline(alpha_w, alpha_c, tc, tb, slip, speeds, t_in, j_eff)
 
-    def _implicit_tire(self, st: ChassisState, fx, vxw, slope, damp):
+    def _implicit_tire(self, st: ChassisState, steer: float, fx, vxw, slope, damp):
         """Linearly implicit wheel-tire coupling over one substep (stable for any relaxation length).
 
         F_x,new = F_x + C dk_0 + (C g + d) r h alpha_w, with C = dF_x/dkappa, d the low-speed damping and
-        dk_0 = kappa (e - 1) + (omega r - v) g the relaxed slip's own change (g = (1 - e)/|v|, e = exp(-|v| h/
-        sigma_x)). Returns (F_x + C dk_0 [N], dF_x/dalpha_w [N*s^2], wheel inertia J + r dF_x/dalpha_w)."""
+        dk_0 = kappa (e - 1) + (omega r - v - h a_xw) g the relaxed slip's change without the wheel's own
+        acceleration (g = (1 - e)/|v|, e = exp(-|v| h/sigma_x); a_xw the contact point's acceleration of the
+        last substep, so a steadily accelerating car has no bias). Returns (F_x + C dk_0 [N],
+        dF_x/dalpha_w [N*s^2], wheel inertia J + r dF_x/dalpha_w [kg*m^2])."""
         h, r = self.h, self.r
+        cd, sd = self._trig(steer)
+        a_front = st.ax * cd + st.ay * sd
         f0, dfda, jw = [0.0] * 4, [0.0] * 4, [0.0] * 4
         for i in range(4):
             speed = abs(vxw[i])
@@ -437,7 +441,8 @@ class ChassisModel:
                 e, g = 1.0, h / self.sigma_x
             else:
                 e, g = math.exp(-a), -math.expm1(-a) / speed
-            dk0 = st.kappa[i] * (e - 1.0) + (st.wheel_speed[i] * r - vxw[i]) * g
+            a_xw = a_front if i < 2 else st.ax
+            dk0 = st.kappa[i] * (e - 1.0) + (st.wheel_speed[i] * r - vxw[i] - h * a_xw) * g
             f0[i] = fx[i] + slope[i] * dk0
             dfda[i] = (slope[i] * g + damp[i]) * r * h
             jw[i] = self.jw + r * dfda[i]
@@ -456,7 +461,7 @@ class ChassisModel:
         """One internal step of length h; returns (coupling torque, front and rear carrier torque) [N*m]."""
         st, h, r = self.state, self.h, self.r
         fx, fy, fz, vxw, vyw, slope, damp = self._tire_state(st, u.steer)
-        f0, dfda, jw = self._implicit_tire(st, fx, vxw, slope, damp)
+        f0, dfda, jw = self._implicit_tire(st, u.steer, fx, vxw, slope, damp)
         d = self._driveline(st, u, f0, jw)
         for i in range(4):
             fx[i] = self._clip_fx(f0[i] + dfda[i] * d.alpha_w[i], fy[i], fz[i])

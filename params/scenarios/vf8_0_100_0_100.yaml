@@ -9,4 +9,4 @@
       step_time: 1.0
       torque_split_front: 0.0
       throttle_ramp_time: 0.2
-      cosim_step: 0.005
+      cosim_step: 0.0025  # <= 1 % NRMSE vs a 10x finer step on every excited signal (bench/bench_convergence.py)
