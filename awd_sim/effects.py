@@ -163,10 +163,12 @@ _CATALOGUE = (
     ),
     Effect(
         name="torque_converter",
-        summary="Hydrodynamic torque converter between engine and gearbox (seed 000 eq 1-2, T_c). Off: engine "
-        "rigidly coupled (an ideal launch clutch below idle speed).",
-        equation="T_pump = (omega_e / K(SR))^2, T_turbine = TR(SR) T_pump, SR = omega_turbine / omega_e; lock-up "
-        "above lockup_speed in gear >= lockup_gear",
+        summary="Hydrodynamic torque converter between engine and gearbox (seed 000 eq 1-2, T_c) with a lock-up "
+        "clutch (friction element, capacity ramp, locks when its slip reaches zero). Off: engine rigidly coupled "
+        "(an ideal launch clutch below idle speed).",
+        equation="T_pump = (omega_e / K(SR))^2 min(1, (1 - SR)/coupling_zone), T_turbine = TR(SR) T_pump, "
+        "SR = omega_turbine / omega_e (overrun SR > 1 mirrored, so T goes through 0 at SR = 1); lock-up above "
+        "lockup_speed in gear >= lockup_gear: T_lu = clip(hold torque, +-capacity), loss T_lu * slip",
         signature="Torque multiplication at launch (ax higher in the first second), engine_speed flares above the "
         "turbine speed; off, engine_speed is tied to the wheel speeds.",
         params=(EffectParam("capacity_scale", "1", 0.5, 2.0, 1.0, "multiplier on the K-factor table"),),
@@ -187,12 +189,16 @@ _CATALOGUE = (
     ),
     Effect(
         name="shift_dynamics",
-        summary="Gear shifts take time and interrupt the drive torque. Off: instantaneous ratio change.",
-        equation="T_out = T_in N_gear eta (1 - dip sin(pi t_shift / shift_time)), ratio switches at mid-shift",
-        signature="Dips of ax at every upshift, lasting the shift time; vx shows flats at shift points.",
+        summary="Gear shifts take time: an inertia phase of shift_time in which the slipping shift clutches bring "
+        "the turbine to the new gear's speed (friction work booked), with a torque reduction on the engine. Off: "
+        "the same energy-consistent shift with a short inertia phase (0.15 s) and no torque reduction.",
+        equation="T_e' = T_e (1 - dip sin(pi t / shift_time)); I_t d omega_t/dt = T_turbine - T_lo - T_hi, clutch "
+        "torques set so omega_t reaches N_new N_f omega_carrier at t = shift_time; T_out = N_f sum N_i eta_i T_i",
+        signature="Dips of ax at every upshift, lasting the shift time; vx shows flats at shift points; "
+        "engine_speed moves continuously to the new gear's speed over the shift.",
         params=(
-            EffectParam("shift_time", "s", 0.05, 1.5, 0.4, "duration of a shift"),
-            EffectParam("torque_dip", "1", 0.0, 1.0, 0.6, "fraction of drive torque lost at mid-shift"),
+            EffectParam("shift_time", "s", 0.05, 1.5, 0.4, "duration of the inertia phase of a shift"),
+            EffectParam("torque_dip", "1", 0.0, 1.0, 0.6, "torque reduction of the engine torque at mid-shift"),
         ),
         applies_to=("ice",),
         signals=("ax", "vx", "engine_speed"),

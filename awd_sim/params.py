@@ -142,6 +142,13 @@ class Engine:
     map_torque: list[float] = spec(
         "N*m", "torque map, row-major: len(map_throttle) rows of len(map_speed) values", -500.0, 2000.0
     )
+    idle_gain: float = spec(
+        "N*m*s/rad",
+        "idle governor gain: T >= idle_gain (idle_speed - omega_e) below idle, up to full load",
+        0,
+        100,
+        2.0,
+    )
 
 
 @dataclass(frozen=True)
@@ -153,6 +160,16 @@ class TorqueConverter:
     torque_ratio: list[float] = spec("1", "torque ratio TR(SR) = T_turbine / T_pump", 0.5, 4.0)
     lockup_speed: float = spec("rad/s", "turbine speed above which the lock-up clutch closes", 0.0, 1000.0)
     lockup_gear: int = spec("1", "lowest gear with lock-up allowed (0 = never)", 0, 10)
+    lockup_ramp_time: float = spec(
+        "s", "lock-up clutch capacity ramp 0 -> 2 max engine torque when it engages (friction element)", 0.01, 5.0, 0.2
+    )
+    coupling_zone: float = spec(
+        "1",
+        "width of the coupling zone below SR = 1 where the pump torque falls linearly to 0 at SR = 1",
+        0.005,
+        0.2,
+        0.02,
+    )
 
 
 @dataclass(frozen=True)
@@ -169,6 +186,17 @@ class Transmission:
         "m/s", "vehicle speed to shift up from gear i at throttle 1", 0.0, 100.0
     )
     downshift_hysteresis: float = spec("m/s", "downshift speed = upshift speed of the lower gear minus this", 0.5, 20.0)
+    downshift_speed_low_throttle: list[float] | None = spec(
+        "m/s", "vehicle speed to shift down into gear i from i+1 at throttle 0 (default: upshift - hysteresis)",
+        -20.0, 100.0, default=None,
+    )  # fmt: skip
+    downshift_speed_full_throttle: list[float] | None = spec(
+        "m/s", "vehicle speed to shift down into gear i from i+1 at throttle 1 (default: upshift - hysteresis)",
+        -20.0, 100.0, default=None,
+    )  # fmt: skip
+    min_time_between_shifts: float = spec(
+        "s", "minimum time from the end of a shift to the next (anti-hunting)", 0, 10, 1.0
+    )
 
 
 @dataclass(frozen=True)
@@ -506,6 +534,22 @@ def _cross_checks(veh: Vehicle, file: str) -> None:
         for k in ("upshift_speed_low_throttle", "upshift_speed_full_throttle"):
             if len(getattr(tr, k)) != n - 1:
                 raise _fail(file, f"vehicle.ice.transmission.{k}", f"expected {n - 1} values, one per upshift")
+        _check_downshifts(tr, file)
+
+
+def _check_downshifts(tr: Transmission, file: str) -> None:
+    """Downshift lists: one value per upshift, each below the upshift speed at the same throttle (no hunting)."""
+    n = len(tr.gear_ratios)
+    for k, up in (("low_throttle", tr.upshift_speed_low_throttle), ("full_throttle", tr.upshift_speed_full_throttle)):
+        down = getattr(tr, f"downshift_speed_{k}")
+        if down is None:
+            continue
+        key = f"vehicle.ice.transmission.downshift_speed_{k}"
+        if len(down) != n - 1:
+            raise _fail(file, key, f"expected {n - 1} values, one per downshift (into gear 1 .. {n - 1})")
+        for i, (d, u) in enumerate(zip(down, up, strict=True)):
+            if d >= u:
+                raise _fail(file, f"{key}[{i}]", f"{d} m/s must be below upshift_speed_{k}[{i}] = {u} m/s")
 
 
 def load_vehicle(path: str | Path) -> Vehicle:

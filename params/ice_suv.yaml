@@ -40,6 +40,7 @@
           max_speed: 680.0        # rad/s (6500 rpm)
           map_speed: [0.0, 80.0, 150.0, 250.0, 350.0, 450.0, 550.0, 650.0, 700.0]
           map_throttle: [0.0, 0.25, 0.5, 0.75, 1.0]
+          idle_gain: 2.0          # N m per rad/s, idle governor below idle_speed (up to full load)
           map_torque: [-10.0, -12.0, -15.0, -20.0, -25.0, -30.0, -36.0, -42.0, -45.0,
                        22.5, 31.0, 38.8, 42.5, 41.2, 37.0, 29.2, 18.5, 11.2,
                        55.0, 74.0, 92.5, 105.0, 107.5, 104.0, 94.5, 79.0, 67.5,
@@ -51,13 +52,18 @@
           torque_ratio: [2.1, 1.85, 1.6, 1.35, 1.1, 1.0, 1.0, 1.0]
           lockup_speed: 150.0     # rad/s turbine
           lockup_gear: 3
+          lockup_ramp_time: 0.2   # s, lock-up capacity ramp 0 -> 2 x max engine torque (friction element)
+          coupling_zone: 0.02     # SR width below 1 where the pump torque falls to 0 at SR = 1 (coupling point)
         transmission:
           gear_ratios: [4.65, 2.83, 1.84, 1.39, 1.0, 0.77]
           gear_inertias: [0.08, 0.07, 0.06, 0.05, 0.05, 0.05]
           gear_efficiencies: [0.93, 0.94, 0.95, 0.96, 0.97, 0.96]
           upshift_speed_low_throttle: [4.0, 7.5, 11.0, 15.0, 19.0]
           upshift_speed_full_throttle: [14.0, 24.0, 37.0, 49.0, 60.0]
-          downshift_hysteresis: 5.0
+          downshift_hysteresis: 5.0   # m/s, downshift = upshift of the lower gear minus this, unless listed:
+          # downshift_speed_low_throttle: [...]   # m/s, into gear i from i+1 at throttle 0 (optional)
+          # downshift_speed_full_throttle: [...]  # m/s, into gear i from i+1 at throttle 1 (optional)
+          min_time_between_shifts: 1.0  # s, from the end of a shift to the next (anti-hunting)
       coupling:
         outer_diameter: 0.14      # m
         inner_diameter: 0.10      # m
