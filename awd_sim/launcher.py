@@ -9,53 +9,149 @@ stopped (SIGINT, then SIGTERM, then SIGKILL), the bag written so far is closed, 
 :class:`GraphRunError` names the node.
 
 Isolation: the children get ``ROS_DOMAIN_ID`` (argument ``domain_id``; else the environment's
-``ROS_DOMAIN_ID``; else a pid-based id in 1..100) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``
-(unless the environment sets a range). Node logs go to ``<bag_dir>.logs/<node>.log``.
+``ROS_DOMAIN_ID``; else :func:`free_domain_id`, the first domain from a pid-based start in 1..232 with no
+DDS participant on this host) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (unless the environment sets
+a range). Domain ids are 0..232: with Fast DDS's default port mapping (port = 7400 + 250 x domain + offset,
+RTPS spec 9.6.1.1) a larger id needs UDP ports above 65535 on Linux. The nodes of one run are started in a
+namespace of their own (``/awd_sim_run_<run id>``; topics stay absolute), so every node can tell this run's
+publishers from a foreign one's (:class:`awd_sim.nodes.lockstep.PublisherGuard`): two runs on one domain
+fail with :class:`DomainCollisionError` instead of mixing their messages. Node logs go to
+``<bag_dir>.logs/<node>.log``.
+
+Errors: :class:`GraphRunError` (a node failed or the run timed out; ``exit_code`` 1) and its subclasses for
+bad input, :class:`RunInputError` (unknown node, existing bag, bad domain id, bad ``wait_for``) and
+:class:`DomainCollisionError` (``exit_code`` 2).
 """
 
 from __future__ import annotations
 
 import os
 import re
+import secrets
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from awd_sim.nodes.graph import NODES, SIM_NODES
+from awd_sim.nodes.lockstep import RUN_NS_PREFIX, GraphError, parse_wait_for
 from awd_sim.params import load_scenario, load_vehicle
 
-__all__ = ["GraphRunError", "RunInfo", "node_command", "graph_env", "pick_domain_id", "run", "run_graph", "replay_bag"]
+__all__ = [
+    "DomainCollisionError",
+    "GraphRunError",
+    "MAX_DOMAIN_ID",
+    "RunInfo",
+    "RunInputError",
+    "check_domain_id",
+    "domain_in_use",
+    "free_domain_id",
+    "graph_env",
+    "node_command",
+    "pick_domain_id",
+    "bag_path",
+    "replay_bag",
+    "run",
+    "run_graph",
+]
+
+#: largest ROS_DOMAIN_ID usable on Linux with Fast DDS's default ports (7400 + 250 x 232 + offsets < 65536)
+MAX_DOMAIN_ID = 232
 
 
 class GraphRunError(RuntimeError):
-    """A graph run failed; ``node`` is the node that failed (or is still running at a timeout)."""
+    """A graph run failed; ``node`` is the node to blame: the one that crashed, or the one whose message the
+    others waited for in vain (hung or missing), or the one still running at a timeout. ``reporter``: the node
+    whose error revealed it. ``exit_code``: the CLI's exit code for it (1: the run failed)."""
 
-    def __init__(self, message: str, node: str, bag_dir: Path | None = None):
+    exit_code = 1
+
+    def __init__(self, message: str, node: str, bag_dir: Path | None = None, reporter: str | None = None):
         super().__init__(message)
         self.node, self.bag_dir = node, bag_dir
+        self.reporter = node if reporter is None else reporter
+
+
+class RunInputError(GraphRunError, ValueError):
+    """Bad input to a run (unknown node, recorder excluded, existing bag, bad domain id or wait_for); exit 2."""
+
+    exit_code = 2
+
+
+class DomainCollisionError(GraphRunError):
+    """A foreign participant (another run or ROS graph) uses this run's topics on its ROS domain; exit 2."""
+
+    exit_code = 2
 
 
 @dataclass
 class RunInfo:
-    """Result of :func:`run`: bag directory, log directory, domain id, wall time [s] and node exit codes."""
+    """Result of :func:`run`: bag directory, log directory, domain id, wall time [s], node exit codes and the
+    ROS namespace of the run's nodes."""
 
     bag_dir: Path
     log_dir: Path
     domain_id: int
     wall_time: float
     returncodes: dict[str, int]
+    namespace: str = "/"
+
+
+def check_domain_id(domain_id: object, where: str = "domain id") -> int:
+    """``domain_id`` as an int in 0..:data:`MAX_DOMAIN_ID`, else :class:`RunInputError` saying why."""
+    try:
+        d = int(str(domain_id).strip())
+    except ValueError:
+        raise RunInputError(f"{where} {domain_id!r} is not an integer; expected 0..{MAX_DOMAIN_ID}", "") from None
+    if not 0 <= d <= MAX_DOMAIN_ID:
+        raise RunInputError(
+            f"{where} {d} is out of range; ROS 2 allows 0..{MAX_DOMAIN_ID} on Linux (Fast DDS's default ports "
+            "7400 + 250 x domain + offsets must stay below 65536)",
+            "",
+        )
+    return d
+
+
+def domain_in_use(domain_id: int, participants: int = 10) -> bool:
+    """True if a DDS participant of ``domain_id`` runs on this host: one of the RTPS default unicast ports of
+    participants 0..``participants``-1 (7400 + 250 d + 10|11 + 2 i) is bound. Takes microseconds."""
+    for i in range(participants):
+        for offset in (10, 11):
+            port = 7400 + 250 * domain_id + offset + 2 * i
+            if port > 65535:
+                return True
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+                try:
+                    sock.bind(("", port))
+                except OSError:
+                    return True
+    return False
+
+
+def free_domain_id(start: int | None = None, exclude: Iterable[int] = ()) -> int:
+    """The first domain id from ``start`` (default: pid-based) cycling through 1..232 that
+    :func:`domain_in_use` finds free and is not in ``exclude``; RunInputError if none is."""
+    skip = set(exclude)
+    first = (os.getpid() % MAX_DOMAIN_ID) + 1 if start is None else int(start)
+    for i in range(MAX_DOMAIN_ID):
+        d = (first - 1 + i) % MAX_DOMAIN_ID + 1
+        if d not in skip and not domain_in_use(d):
+            return d
+    raise RunInputError(f"no free ROS domain in 1..{MAX_DOMAIN_ID} on this host", "")
 
 
 def _domain_id(domain_id: int | None) -> int:
     if domain_id is not None:
-        return int(domain_id)
+        return check_domain_id(domain_id, "--domain-id")
     env = os.environ.get("ROS_DOMAIN_ID", "").strip()
-    return int(env) if env.isdigit() else os.getpid() % 100 + 1
+    if env:
+        return check_domain_id(env, "ROS_DOMAIN_ID")
+    return free_domain_id()
 
 
 def pick_domain_id(salt: int = 0) -> int:
@@ -74,9 +170,14 @@ def graph_env(domain_id: int | None = None) -> dict[str, str]:
     return env
 
 
-def node_command(node: str, vehicle_path: str | Path, scenario_path: str | Path, **params: object) -> list[str]:
-    """argv that starts ``node`` like ``ros2 run awd_sim <node> --ros-args --params-file V --params-file S``."""
+def node_command(
+    node: str, vehicle_path: str | Path, scenario_path: str | Path, namespace: str | None = None, **params: object
+) -> list[str]:
+    """argv that starts ``node`` like ``ros2 run awd_sim <node> --ros-args [-r __ns:=NS] --params-file V
+    --params-file S [-p key:=value ...]``."""
     cmd = [sys.executable, "-m", f"awd_sim.nodes.{node}", "--ros-args"]
+    if namespace:
+        cmd += ["-r", f"__ns:={namespace}"]
     cmd += ["--params-file", str(vehicle_path), "--params-file", str(scenario_path)]
     for key, value in params.items():
         v = str(value).lower() if isinstance(value, bool) else str(value)
@@ -106,30 +207,95 @@ def _tail(path: Path, lines: int = 12) -> str:
         return ""
 
 
-_TIMEOUT_AT = re.compile(r"error: no message on \S+ for t = \S+ s \(step (\d+)\)")
+_TIMEOUT_AT = re.compile(
+    r"error: no message on (\S+) for t = \S+ s \(step (\d+)\) within \S+ s; expected from node '(\w+)'"
+)
+_DISCOVERY_MISS = re.compile(r"error: discovery timed out .*?(\S+) has no publisher \(expected node '(\w+)'\)")
+_READERS_MISS = re.compile(r"(\S+) has \d+ of \d+ expected readers (\[[^\]]*\]) \(seen: (\[[^\]]*\])\)")
+_COLLISION = "foreign participant"
 
 
-def _root_cause(procs: dict[str, subprocess.Popen], log_dir: Path, names: Sequence[str], settle_s: float = 0.3) -> str:
-    """The node to blame once some failed: after a short settle time, a node that failed for another
-    reason than a step timeout (a crash) comes first, then the step timeout at the earliest step
-    (its peers time out waiting for it one or two steps later)."""
+def _missing_external(tail: str, procs: dict[str, subprocess.Popen]) -> str | None:
+    """A node this run did not start that a discovery timeout in ``tail`` found missing (publisher or reader)."""
+    if "discovery timed out" not in tail:
+        return None
+    m = _DISCOVERY_MISS.search(tail)
+    if m and m.group(2) not in procs:
+        return m.group(2)
+    for m in _READERS_MISS.finditer(tail):
+        want, seen = (set(re.findall(r"'(\w+)'", g)) for g in (m.group(2), m.group(3)))
+        absent = sorted(n for n in want - seen if n not in procs)
+        if absent:
+            return absent[0]
+    named = [n for n in NODES if n not in procs and f"'{n}'" in tail]  # an excluded node the message names
+    return named[0] if named else None
+
+
+def _root_cause(
+    procs: dict[str, subprocess.Popen], log_dir: Path, names: Sequence[str], settle_s: float = 0.3
+) -> tuple[str, str, str]:
+    """``(blamed, reporter, what)`` once some node failed, after a short settle time. A foreign participant
+    (exit 2) comes first, then a crash (another reason than a timeout), then the step timeout at the earliest
+    step: the blamed node is the publisher its reporter waited for, followed along the chain of waits (a
+    powertrain waiting for the driver while the chassis waits for the powertrain blames the driver), or the
+    publisher a node found missing at discovery."""
     time.sleep(settle_s)
     ranked = []
+    waits: dict[str, tuple[str, int, str]] = {}
     for order, name in enumerate(["recorder", *names]):
         if procs[name].poll() in (None, 0):
             continue
-        m = _TIMEOUT_AT.search(_tail(log_dir / f"{name}.log", 3))
-        ranked.append((1 if m else 0, int(m.group(1)) if m else 0, order, name))
-    return min(ranked)[3]
+        tail = _tail(log_dir / f"{name}.log", 3)
+        m = _TIMEOUT_AT.search(tail)
+        if m:
+            waits[name] = (m.group(1), int(m.group(2)), m.group(3))
+        kind = 0 if _COLLISION in tail else 2 if m else 1
+        ranked.append((kind, int(m.group(2)) if m else 0, order, name))
+    kind, _, _, reporter = min(ranked)
+    if kind == 2:  # follow the waits: who did not publish
+        blamed, step, seen = reporter, waits[reporter][1], {reporter}
+        while blamed in waits and waits[blamed][1] <= step:
+            topic, step, publisher = waits[blamed]
+            blamed = publisher
+            if blamed in seen:
+                break
+            seen.add(blamed)
+        return blamed, reporter, "timeout"
+    absent = _missing_external(_tail(log_dir / f"{reporter}.log", 3), procs)
+    if absent:  # an excluded node that never came
+        return absent, reporter, "missing"
+    return reporter, reporter, "collision" if kind == 0 else "crash"
 
 
-def _prepare_bag_dir(bag_dir: Path) -> None:
+def _prepare_bag_dir(bag_dir: Path, overwrite: bool = False) -> None:
+    """Make room for a new bag: an existing non-empty ``bag_dir`` is replaced only with ``overwrite`` (and only
+    if it holds nothing but a bag: metadata.yaml and MCAP files)."""
+    if bag_dir.exists() and not bag_dir.is_dir():
+        raise RunInputError(f"{bag_dir}: exists and is not a directory; expected a new bag directory", "")
     if bag_dir.exists():
         entries = list(bag_dir.iterdir())
         ours = all(e.name == "metadata.yaml" or e.suffix == ".mcap" for e in entries)
         if entries and not ours:
-            raise GraphRunError(f"{bag_dir}: exists and is not an awd_sim bag; expected a new bag directory", "")
-        shutil.rmtree(bag_dir)  # a previous bag of the same run: replaced
+            raise RunInputError(f"{bag_dir}: exists and is not an awd_sim bag; expected a new bag directory", "")
+        if entries and not overwrite:
+            raise RunInputError(
+                f"{bag_dir}: a bag is already recorded there; not overwritten (give --overwrite to replace it, "
+                "or another --out)",
+                "",
+            )
+        shutil.rmtree(bag_dir)
+
+
+def _recorder_progress(log: Path) -> float | None:
+    """The latest ``progress t = <s>`` the recorder logged [s], or None."""
+    try:
+        with log.open("rb") as f:
+            f.seek(max(0, f.seek(0, os.SEEK_END) - 400))
+            tail = f.read().decode(errors="replace")
+    except OSError:
+        return None
+    found = re.findall(r"progress t = (\S+)", tail)
+    return float(found[-1]) if found else None
 
 
 def run(
@@ -141,38 +307,62 @@ def run(
     domain_id: int | None = None,
     step_timeout: float = 10.0,
     discovery_timeout: float = 30.0,
+    overwrite: bool = False,
+    wait_for: Sequence[str] = (),
+    progress: Callable[[float], None] | None = None,
 ) -> RunInfo:
     """Run the graph (all of :data:`awd_sim.nodes.graph.NODES` except ``exclude``) and record ``bag_dir``.
 
     ``timeout`` [s wall] for the whole run (default: 120 s + 20 x the scenario duration). Nodes left out
     with ``exclude`` must be provided by the caller (same topics, same lockstep) in the same domain.
-    Raises GraphRunError naming the failing node; the bag written until then stays readable.
+    An existing bag at ``bag_dir`` is replaced only with ``overwrite`` (else RunInputError naming it).
+    ``wait_for``: start barrier, ``NODE`` or ``TOPIC[:count]`` items (see awd_sim.nodes.lockstep): step 0 waits,
+    within ``discovery_timeout`` [s], for that node or that many subscriptions outside the run on the topic.
+    ``progress(fraction)`` is called about twice a second with the recorded share of the scenario.
+    Raises GraphRunError naming the node to blame; the bag written until then stays readable.
     """
     vehicle_path, scenario_path, bag_dir = Path(vehicle_path), Path(scenario_path), Path(bag_dir)
     load_vehicle(vehicle_path)  # fail early, with the params loader's message, before any process starts
     scenario = load_scenario(scenario_path)
     unknown = sorted(set(exclude) - set(NODES))
     if unknown:
-        raise GraphRunError(f"exclude names unknown node {unknown[0]!r}; nodes are {list(NODES)}", unknown[0])
+        raise RunInputError(f"exclude names unknown node {unknown[0]!r}; nodes are {list(NODES)}", unknown[0])
     if "recorder" in exclude:
-        raise GraphRunError("the recorder cannot be excluded: run() leaves a bag", "recorder")
+        raise RunInputError("the recorder cannot be excluded: run() leaves a bag", "recorder")
+    try:
+        parse_wait_for(wait_for, where="--wait-for")
+    except GraphError as e:
+        raise RunInputError(str(e), "") from None
+    if not step_timeout > 0 or not discovery_timeout > 0:
+        raise RunInputError(f"step_timeout {step_timeout!r} and discovery_timeout {discovery_timeout!r}: need > 0", "")
     timeout = 120.0 + 20.0 * scenario.duration if timeout is None else timeout
-    _prepare_bag_dir(bag_dir)
+    _prepare_bag_dir(bag_dir, overwrite)
+    env = graph_env(domain_id)
     bag_dir.parent.mkdir(parents=True, exist_ok=True)
     log_dir = bag_dir.with_name(bag_dir.name + ".logs")
     log_dir.mkdir(parents=True, exist_ok=True)
-    env = graph_env(domain_id)
     sim = [n for n in SIM_NODES if n not in exclude]
-    common = {"step_timeout": float(step_timeout), "discovery_timeout": float(discovery_timeout)}
+    namespace = f"{RUN_NS_PREFIX}{os.getpid()}_{secrets.token_hex(3)}"
+    common: dict[str, object] = {"step_timeout": float(step_timeout), "discovery_timeout": float(discovery_timeout)}
+    external = ",".join(n for n in SIM_NODES if n in exclude)
+    if external:
+        common["external_nodes"] = external
+    if wait_for:
+        common["wait_for"] = ",".join(wait_for)
     procs: dict[str, subprocess.Popen] = {}
     logs = {}
     t0 = time.monotonic()
     try:
         for name in ["recorder", *sim]:
-            extra = {"bag_dir": str(bag_dir.resolve())} if name == "recorder" else common
+            if name == "recorder":
+                extra = {"bag_dir": str(bag_dir.resolve())}
+                if external:
+                    extra["external_nodes"] = external
+            else:
+                extra = common
             logs[name] = (log_dir / f"{name}.log").open("w")
             procs[name] = subprocess.Popen(
-                node_command(name, vehicle_path, scenario_path, **extra),
+                node_command(name, vehicle_path, scenario_path, namespace=namespace, **extra),
                 env=env,
                 stdout=logs[name],
                 stderr=subprocess.STDOUT,
@@ -181,11 +371,17 @@ def run(
         failed: str | None = None
         names = ["recorder", *sim]
         sim_done_at = None
+        shown_at = 0.0
         while True:
             failed = next((n for n in names if procs[n].poll() not in (None, 0)), None)
             if failed or all(procs[n].poll() is not None for n in names):
                 break
             now = time.monotonic()
+            if progress is not None and now - shown_at > 0.5:
+                shown_at = now
+                t_rec = _recorder_progress(log_dir / "recorder.log")
+                if t_rec is not None and scenario.duration > 0:
+                    progress(min(t_rec / scenario.duration, 1.0))
             if sim_done_at is None and all(procs[n].poll() is not None for n in sim):
                 sim_done_at = now
             if sim_done_at is not None and now - sim_done_at > 10.0:
@@ -201,15 +397,42 @@ def run(
                 )
             time.sleep(0.02)
         if failed:
-            failed = _root_cause(procs, log_dir, sim)
-            rc = procs[failed].returncode
-            _stop(procs, [n for n in sim if n != failed])
+            blamed, reporter, what = _root_cause(procs, log_dir, sim)
+            rc = procs[reporter].returncode
+            _stop(procs, [n for n in sim if n != reporter])
             _stop(procs, ["recorder"])
-            log = log_dir / f"{failed}.log"
+            log = log_dir / f"{reporter}.log"
+            tail = _tail(log)
+            if what == "collision":
+                raise DomainCollisionError(
+                    f"another participant uses this run's topics on ROS domain {env['ROS_DOMAIN_ID']}: node "
+                    f"{reporter!r} exited with code {rc}; the other nodes were stopped; bag so far (this run's "
+                    f"messages only) in {bag_dir}; log {log}:\n{tail}",
+                    reporter,
+                    bag_dir,
+                )
+            if what in ("timeout", "missing"):
+                state = (
+                    "external: not started by this run"
+                    if blamed not in procs
+                    else (
+                        "still running (hung?)"
+                        if procs[blamed].poll() is None
+                        else f"exited {procs[blamed].returncode}"
+                    )
+                )
+                verb = "did not publish in time" if what == "timeout" else "never appeared"
+                raise GraphRunError(
+                    f"node {blamed!r} ({state}) {verb}: node {reporter!r} exited with code {rc} waiting for it; "
+                    f"the other nodes were stopped; bag so far in {bag_dir}; log {log}:\n{tail}",
+                    blamed,
+                    bag_dir,
+                    reporter,
+                )
             raise GraphRunError(
-                f"node {failed!r} exited with code {rc}; the other nodes were stopped; bag so far in {bag_dir}; "
-                f"log {log}:\n{_tail(log)}",
-                failed,
+                f"node {reporter!r} exited with code {rc}; the other nodes were stopped; bag so far in {bag_dir}; "
+                f"log {log}:\n{tail}",
+                reporter,
                 bag_dir,
             )
     except BaseException:
@@ -218,13 +441,21 @@ def run(
     finally:
         for f in logs.values():
             f.close()
+    if progress is not None:
+        progress(1.0)
     return RunInfo(
         bag_dir,
         log_dir,
         int(env["ROS_DOMAIN_ID"]),
         time.monotonic() - t0,
         {n: p.returncode for n, p in procs.items()},
+        namespace,
     )
+
+
+def bag_path(vehicle_path: str | Path, scenario_path: str | Path, out_dir: str | Path) -> Path:
+    """Where ``awd-sim run`` records: ``out_dir/<vehicle name>__<scenario name>``."""
+    return Path(out_dir) / f"{load_vehicle(vehicle_path).name}__{load_scenario(scenario_path).name}"
 
 
 def run_graph(
@@ -233,19 +464,30 @@ def run_graph(
     out_dir: str | Path,
     exclude: Sequence[str] = (),
     domain_id: int | None = None,
+    **kwargs: object,
 ) -> Path:
-    """CLI entry (``awd-sim run``): run the graph, bag at ``out_dir/<vehicle>__<scenario>``; returns the bag dir."""
-    name = f"{load_vehicle(vehicle_path).name}__{load_scenario(scenario_path).name}"
-    return run(vehicle_path, scenario_path, Path(out_dir) / name, exclude=exclude, domain_id=domain_id).bag_dir
+    """CLI entry (``awd-sim run``): run the graph, bag at ``out_dir/<vehicle>__<scenario>``; returns the bag dir.
+    ``kwargs`` go to :func:`run` (``overwrite``, ``wait_for``, ``progress``, timeouts)."""
+    bag = bag_path(vehicle_path, scenario_path, out_dir)
+    return run(vehicle_path, scenario_path, bag, exclude=exclude, domain_id=domain_id, **kwargs).bag_dir
 
 
-def replay_bag(bag_dir: str | Path, rate: float = 1.0, domain_id: int | None = None, start_delay: float = 1.0) -> int:
+def replay_bag(
+    bag_dir: str | Path,
+    rate: float = 1.0,
+    domain_id: int | None = None,
+    start_delay: float = 1.0,
+    progress: Callable[[float], None] | None = None,
+) -> int:
     """CLI entry (``awd-sim replay``): publish every message of the bag (/clock included) at its recorded
     timing divided by ``rate``; returns the number of messages published.
 
     Topics keep their signals.yaml type and QoS. ``domain_id`` None: the environment's ROS_DOMAIN_ID.
-    ``start_delay`` [s wall] lets subscribers discover the publishers first.
+    ``start_delay`` [s wall] lets subscribers discover the publishers first. ``progress(fraction)``: share of
+    the bag's time span published so far.
     """
     from awd_sim.nodes.replayer import replay
 
-    return replay(Path(bag_dir), rate=rate, domain_id=domain_id, start_delay=start_delay)
+    if domain_id is not None:
+        domain_id = check_domain_id(domain_id, "--domain-id")
+    return replay(Path(bag_dir), rate=rate, domain_id=domain_id, start_delay=start_delay, progress=progress)

@@ -47,12 +47,15 @@ def test_missing_participant_is_named_instead_of_hanging(tmp_path):
         )
     assert time.monotonic() - t0 < 60
     # awd_module misses the writer of /awd/pressure_cmd, the chassis a reader of /vehicle/wheels:
-    # whichever times out first is named, with the topic and the missing node
+    # whichever times out first reports it, and the missing node is blamed, with the topic
     msg = str(err.value)
-    assert err.value.node in ("awd_module", "chassis")
-    topic = "/awd/pressure_cmd" if err.value.node == "awd_module" else "/vehicle/wheels"
-    assert f"node '{err.value.node}' exited with code 1" in msg
-    assert topic in msg and "awd_controller" in msg and "discovery timed out after 3 s" in msg
+    assert err.value.node == "awd_controller"
+    assert err.value.reporter in ("awd_module", "chassis")
+    topic = "/awd/pressure_cmd" if err.value.reporter == "awd_module" else "/vehicle/wheels"
+    assert (
+        f"node 'awd_controller' (external: not started by this run) never appeared: node '{err.value.reporter}'" in msg
+    )
+    assert topic in msg and "discovery timed out after 3 s" in msg
 
 
 def test_participant_that_stops_answering_fails_the_run_with_a_valid_bag(tmp_path):
@@ -71,7 +74,8 @@ def test_participant_that_stops_answering_fails_the_run_with_a_valid_bag(tmp_pat
         ext.wait(timeout=30)
     dt = load_scenario(sc).cosim_step
     sent = round(0.5 / dt) + 1  # steps 0 .. 0.5 s
-    assert err.value.node == "awd_module"
+    assert err.value.node == "awd_controller" and err.value.reporter == "awd_module"  # whose message is missing
+    assert "node 'awd_controller' (external: not started by this run) did not publish in time" in str(err.value)
     assert "/awd/pressure_cmd" in str(err.value) and f"t = {sent * dt:.6f} s" in str(err.value)
     counts = rosbags_counts(tmp_path / "bag")
     assert counts["/awd/pressure_cmd"] == sent

@@ -16,6 +16,21 @@ Parameters (ROS parameters of every node)
   exits with an error naming itself, the topic, the step time and the node expected to publish it.
 * ``discovery_timeout`` [s wall, default 30]: longest wait for DDS discovery before step 0.
 * ``with_recorder`` [bool, default true]: count the recorder among the readers to wait for.
+* ``external_nodes`` [string, comma-separated, default empty]: graph nodes this run left out (``awd-sim run
+  --exclude``) whose topics a node outside the run's namespace publishes (a user's controller).
+* ``wait_for`` [string, comma-separated, default empty]: start barrier. Step 0 waits (within
+  ``discovery_timeout``) until each ``NODE`` (a node name, or ``namespace/name``, without leading slash) is in
+  the graph and each ``TOPIC[:count]`` has ``count`` (default 1) subscriptions from nodes outside the run.
+
+Foreign participants. ``awd-sim run`` starts the nodes of one run in a namespace of their own
+(:data:`RUN_NS_PREFIX` + run id; topics stay absolute, so names are unchanged). Every message taken is
+checked against its publisher (``publisher_gid`` of the message info versus
+``get_publishers_info_by_topic``): a node in a run namespace accepts only publishers of its namespace, or,
+for the topics of ``external_nodes``, one publisher outside any run namespace; a node outside a run
+namespace (``ros2 run``, a user's node) accepts one publisher per topic. Anything else is refused (never
+taken into a step, never recorded) and the node fails with :class:`CollisionError` naming the foreign
+node (exit code 2): another run, or another ROS graph, uses the same ROS domain. The same check runs
+over publishers and subscriptions of the node's topics during discovery.
 
 QoS of every topic comes from signals.yaml (``lockstep``: reliable, volatile, keep_all).
 """
@@ -39,7 +54,10 @@ from awd_sim.nodes import graph
 from awd_sim.params import ParamsError, Scenario, Vehicle, load_scenario, load_vehicle
 
 __all__ = [
+    "CollisionError",
     "GraphError",
+    "PublisherGuard",
+    "RUN_NS_PREFIX",
     "Lockstep",
     "params_files",
     "load_params_files",
@@ -50,10 +68,115 @@ __all__ = [
 ]
 
 EXIT_ERROR = 1
+EXIT_COLLISION = 2
+#: namespace prefix of the nodes of one ``awd-sim run`` (``/awd_sim_run_<run id>``)
+RUN_NS_PREFIX = "/awd_sim_run_"
 
 
 class GraphError(RuntimeError):
     """A lockstep failure (timeout, missing peer, bad arguments); the message names node and topic."""
+
+
+class CollisionError(GraphError):
+    """A foreign participant (another run or graph on the same ROS domain) publishes or reads this run's topics."""
+
+
+_UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint whose participant info has not arrived
+
+
+def _fqn(namespace: str, name: str) -> str:
+    return f"{namespace.rstrip('/')}/{name}"
+
+
+def _domain_note(node: Any) -> str:
+    try:
+        return f"ROS domain {node.context.get_domain_id()}"
+    except Exception:  # pragma: no cover - older rclpy
+        return "this ROS domain"
+
+
+class PublisherGuard:
+    """Which publishers of its topics a node accepts (see the module doc, "Foreign participants").
+
+    ``accepted[topic]`` / ``refused[topic]`` map publisher gids (bytes) to node names; :meth:`allow` decides
+    for one message, :meth:`scan` checks the graph (publishers and readers) of the node's topics.
+    """
+
+    def __init__(self, node: Any, external: Iterable[str] = ()) -> None:
+        self.node = node
+        self.ns = node.get_namespace()
+        self.in_run = self.ns.startswith(RUN_NS_PREFIX)
+        self.external = {e for e in external if e}
+        self.accepted: dict[str, dict[bytes, str]] = {}
+        self.refused: dict[str, dict[bytes, str]] = {}
+
+    def _ours(self, topic: str, namespace: str) -> bool:
+        if not self.in_run:
+            return True  # decided by "one publisher per topic"
+        if namespace == self.ns:
+            return True
+        if namespace.startswith(RUN_NS_PREFIX):
+            return False
+        std = conventions().topics[topic].publisher if topic in conventions().topics else None
+        return std in self.external
+
+    def _refresh(self, topic: str) -> None:
+        acc = self.accepted.setdefault(topic, {})
+        ref = self.refused.setdefault(topic, {})
+        for info in self.node.get_publishers_info_by_topic(topic):
+            gid = bytes(info.endpoint_gid)
+            if gid in acc or gid in ref or info.node_name == _UNKNOWN_NAME:
+                continue  # decided, or DDS knows the endpoint but not its node yet (graph information lags)
+            who = _fqn(info.node_namespace, info.node_name)
+            ok = self._ours(topic, info.node_namespace)
+            if ok and acc and (not self.in_run or info.node_namespace != self.ns):
+                ok = False  # a second publisher of one topic: two graphs on one domain
+            (acc if ok else ref)[gid] = who
+
+    def allow(self, topic: str, gid: bytes, settle_s: float = 2.0) -> bool:
+        """True if the publisher ``gid`` of a message on ``topic`` is one of this run's; unknown gids wait up to
+        ``settle_s`` [s] for the graph information (it can lag the first message)."""
+        acc = self.accepted.get(topic)
+        if acc is not None and gid in acc:
+            return True
+        deadline = time.monotonic() + settle_s
+        while True:
+            self._refresh(topic)
+            if gid in self.accepted[topic]:
+                return True
+            if gid in self.refused[topic] or time.monotonic() > deadline:
+                self.refused[topic].setdefault(gid, "<unidentified publisher>")
+                return False
+            time.sleep(0.01)
+
+    def foreign(self, topics: Iterable[str]) -> list[str]:
+        """``"<node> publishes <topic>"`` for every refused publisher seen on ``topics``."""
+        return [f"{who} publishes {t}" for t in topics for who in sorted(set(self.refused.get(t, {}).values()))]
+
+    def scan(self, inputs: Iterable[str], outputs: Iterable[str] = ()) -> list[str]:
+        """Foreign endpoints in the graph now: refused publishers of ``inputs``; for a node in a run namespace
+        also readers or writers of ``outputs`` in another run's namespace."""
+        inputs = list(inputs)
+        for t in inputs:
+            self._refresh(t)
+        out = self.foreign(inputs)
+        if self.in_run:
+            for t in outputs:
+                infos = [*self.node.get_subscriptions_info_by_topic(t), *self.node.get_publishers_info_by_topic(t)]
+                for info in infos:
+                    ns = info.node_namespace
+                    if ns.startswith(RUN_NS_PREFIX) and ns != self.ns:
+                        out.append(f"{_fqn(ns, info.node_name)} uses {t}")
+        return sorted(set(out))
+
+    def error(self, who: str, found: Sequence[str]) -> CollisionError:
+        mine = f"this run's nodes are in namespace {self.ns}" if self.in_run else f"{who} is in namespace {self.ns}"
+        shown = "; ".join(found[:3]) + (f"; and {len(found) - 3} more" if len(found) > 3 else "")
+        return CollisionError(
+            f"{who}: foreign participant on {_domain_note(self.node)}: {shown} ({mine}); another awd_sim "
+            "run or ROS graph uses the same domain: give another --domain-id (awd-sim run picks a free one when "
+            "--domain-id is left out); messages of foreign publishers were not used or recorded"
+        )
 
 
 def step_ns(k: int, dt: float) -> int:
@@ -147,10 +270,19 @@ class Taker:
     waits once and takes every available message of every ready subscription. ``raw=True``: CDR bytes.
     """
 
-    def __init__(self, node: Any, topics: Sequence[str], raw: bool = False, keep_all: bool = False) -> None:
+    def __init__(
+        self,
+        node: Any,
+        topics: Sequence[str],
+        raw: bool = False,
+        keep_all: bool = False,
+        guard: PublisherGuard | None = None,
+    ) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         self.raw = raw
+        self.guard = guard
+        self.refused = 0  # messages of foreign publishers dropped (see PublisherGuard)
         self.subs = {
             t: node.create_subscription(message_class(t), t, _noop, qos_profile(t, keep_all), raw=raw) for t in topics
         }
@@ -164,6 +296,7 @@ class Taker:
         ``wake_on``: wait for data on that topic only (arrivals on the others do not wake this thread),
         then take what every subscription holds. A lockstep node waiting for the causally last input of
         a step saves one wake-up (rmw wait + two context switches) per earlier input.
+        With a ``guard``, messages of publishers it refuses are dropped and counted in ``refused``.
         """
         ws = self._wait_set
         ws.clear_entities()
@@ -176,17 +309,55 @@ class Taker:
         out = []
         raw = self.raw
         ready = ws.get_ready_entities("subscription") if wake_on is None else self._by_ptr
+        guard = self.guard
         for ptr in ready:
             topic, handle, msg_type = self._by_ptr[ptr]
+            ok = guard.accepted.get(topic, {}) if guard is not None else None
             while (got := handle.take_message(msg_type, raw)) is not None:
+                if ok is not None:
+                    gid = got[1]["publisher_gid"]["data"]
+                    if gid not in ok and not guard.allow(topic, gid):
+                        self.refused += 1
+                        continue
+                    ok = guard.accepted[topic]
                 out.append((topic, got[0]))
         return out
+
+
+def string_list(node: Any, name: str) -> list[str]:
+    """A comma-separated string parameter (default empty) as a list of its non-empty items."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    value = node.declare_parameter(name, "", ParameterDescriptor(dynamic_typing=True)).value
+    if isinstance(value, list | tuple):
+        return [str(v).strip() for v in value if str(v).strip()]
+    return [v.strip() for v in str(value or "").split(",") if v.strip()]
+
+
+def parse_wait_for(items: Iterable[str], where: str = "wait_for") -> list[tuple[str, int | None]]:
+    """``NODE`` -> (NODE, None); ``TOPIC`` or ``TOPIC:count`` (a topic starts with ``/``) -> (TOPIC, count >= 1)."""
+    out: list[tuple[str, int | None]] = []
+    for item in items:
+        if not item.startswith("/"):
+            if not item or ":" in item or not all(c.isalnum() or c in "_/" for c in item):
+                raise GraphError(f"{where}: {item!r} is neither a node name nor /topic[:count]")
+            out.append((item, None))
+            continue
+        topic, sep, count = item.partition(":")
+        if not sep:
+            count = "1"
+        if not count.isdigit() or int(count) < 1 or len(topic) < 2:
+            raise GraphError(f"{where}: {item!r}: expected /topic or /topic:count with count >= 1")
+        out.append((topic, int(count)))
+    return out
 
 
 def _usage(node: str, doc: str) -> str:
     return (
         f"usage: ros2 run awd_sim {node} --ros-args --params-file VEHICLE.yaml --params-file SCENARIO.yaml "
-        "[-p step_timeout:=10.0] [-p discovery_timeout:=30.0]\n\n" + doc.strip() + "\n"
+        "[-p step_timeout:=10.0] [-p discovery_timeout:=30.0] [-p wait_for:=NODE|TOPIC[:count],...]\n\n"
+        + doc.strip()
+        + "\n"
     )
 
 
@@ -220,9 +391,11 @@ class Lockstep:
         self.step_timeout = _seconds(self.node, "step_timeout", 10.0)
         self.discovery_timeout = _seconds(self.node, "discovery_timeout", 30.0)
         self.with_recorder = bool(self.node.declare_parameter("with_recorder", True).value)
+        self.guard = PublisherGuard(self.node, string_list(self.node, "external_nodes"))
+        self.wait_for = parse_wait_for(string_list(self.node, "wait_for"), where=f"{name}: parameter wait_for")
         self._floor = -(1 << 62)  # messages stamped before the current step are dropped
         self.inbox: dict[str, dict[int, Any]] = {t: {} for t in inputs}
-        self.taker = Taker(self.node, inputs)
+        self.taker = Taker(self.node, inputs, guard=self.guard)
         self.subs = self.taker.subs
         self.pubs = {t: self.node.create_publisher(message_class(t), t, qos_profile(t)) for t in outputs}
         self._msgs = {t: message_class(t)() for t in outputs}
@@ -245,6 +418,8 @@ class Lockstep:
             if ns >= self._floor:
                 self.inbox[topic][ns] = msg
             n += 1
+        if self.taker.refused:
+            raise self.guard.error(self.name, self.guard.foreign(self.inbox))
         return n
 
     def wait_discovery(self) -> float:
@@ -255,7 +430,10 @@ class Lockstep:
         t0 = time.monotonic()
         deadline = t0 + self.discovery_timeout
         while True:
-            missing = self._unmatched()
+            foreign = self.guard.scan(self.inbox, self.pubs)
+            if foreign:
+                raise self.guard.error(self.name, foreign)
+            missing = self._unmatched() + self._barrier()
             if not missing:
                 gc.freeze()  # set-up objects (models, imports) leave the collector's scans: no long pauses in the loop
                 self.discovery_s = time.monotonic() - t0
@@ -282,6 +460,27 @@ class Lockstep:
         for topic, sub in self.subs.items():
             if sub.get_publisher_count() < 1:
                 out.append(f"{topic} has no publisher (expected node {graph.publisher_of(topic)!r})")
+        return out
+
+    def _barrier(self) -> list[str]:
+        """What the ``wait_for`` start barrier still waits for (empty: step 0 may start)."""
+        out = []
+        if not self.wait_for:
+            return out
+        names = {_fqn(ns, n).lstrip("/") for n, ns in self.node.get_node_names_and_namespaces()}
+        names |= {n for n, _ in self.node.get_node_names_and_namespaces()}
+        for what, count in self.wait_for:
+            if count is None:
+                if what not in names:
+                    out.append(f"wait_for: node {what!r} is not in the graph")
+                continue
+            subs = self.node.get_subscriptions_info_by_topic(what)
+            have = sum(1 for i in subs if not (self.guard.in_run and i.node_namespace == self.guard.ns))
+            if what in self.pubs:  # matched readers: a reader counted here gets step 0
+                matched = self.pubs[what].get_subscription_count()
+                have = min(have, matched - len(graph.expected_subscribers(what, self.with_recorder)))
+            if have < count:
+                out.append(f"wait_for: {what} has {max(have, 0)} of {count} subscriptions from outside the run")
         return out
 
     # -- per step ------------------------------------------------------------------------------
@@ -396,7 +595,8 @@ class Lockstep:
 
 
 def run_main(name: str, doc: str, body: Callable[[Sequence[str]], None], argv: Sequence[str] | None = None) -> int:
-    """Console entry point wrapper: ``--help``, clean error messages, exit codes (0 ok, 1 error, 130 SIGINT)."""
+    """Console entry point wrapper: ``--help``, clean error messages, exit codes (0 ok, 1 error, 2 foreign
+    participant on the domain (:class:`CollisionError`), 130 SIGINT)."""
     from rclpy.executors import ExternalShutdownException
 
     argv = list(sys.argv if argv is None else argv)
@@ -406,6 +606,9 @@ def run_main(name: str, doc: str, body: Callable[[Sequence[str]], None], argv: S
         return 0
     try:
         body(argv)
+    except CollisionError as e:
+        sys.stderr.write(f"awd_sim {name}: error: {str(e).removeprefix(name + ': ')}\n")
+        return EXIT_COLLISION
     except (GraphError, ParamsError) as e:
         sys.stderr.write(f"awd_sim {name}: error: {str(e).removeprefix(name + ': ')}\n")
         return EXIT_ERROR

@@ -11,6 +11,13 @@ nothing arrived for ``drain_s`` [s wall, default 0.3], then closes the bag (MCAP
 metadata.yaml) and exits 0. Its readers use history keep_all on every topic (so /clock's keep_last 1
 does not drop samples at the reader); the bag records the offered QoS of signals.yaml.
 
+Only messages of this run's publishers are recorded (:class:`awd_sim.nodes.lockstep.PublisherGuard`, parameter
+``external_nodes`` as for the lockstep nodes): a message of a foreign publisher (another run on the same ROS
+domain) is dropped, the bag is closed and the recorder exits 2 naming the foreign node.
+
+Progress: about every 0.5 s [wall] it logs ``awd_sim recorder: progress t = <s>`` (the latest stamp written),
+which ``awd-sim run`` reads to show progress.
+
 The recorder is off the lockstep's critical path (no node waits for it within a step), so it runs at a
 lower CPU priority (niceness +:data:`NICE`, set before its DDS threads start): on a loaded machine a
 message arriving at the recorder does not preempt a lockstep node; the recorder catches up while the
@@ -28,7 +35,16 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from awd_sim.conventions import conventions
-from awd_sim.nodes.lockstep import GraphError, Taker, load_params_files, params_files, run_main, step_ns
+from awd_sim.nodes.lockstep import (
+    GraphError,
+    PublisherGuard,
+    Taker,
+    load_params_files,
+    params_files,
+    run_main,
+    step_ns,
+    string_list,
+)
 
 NAME = "recorder"
 NICE = 5
@@ -68,7 +84,8 @@ def run(argv: Sequence[str]) -> None:
     signal.signal(signal.SIGTERM, on_signal)
     writer = BagWriter(Path(bag_dir))
     conv = conventions()
-    taker = Taker(node, tuple(conv.topics), raw=True, keep_all=True)
+    guard = PublisherGuard(node, string_list(node, "external_nodes"))
+    taker = Taker(node, tuple(conv.topics), raw=True, keep_all=True, guard=guard)
     final_ns, waiting = None, set()
     if params_files(argv):
         _, scenario = load_params_files(NAME, params_files(argv), need_vehicle=False)
@@ -76,14 +93,21 @@ def run(argv: Sequence[str]) -> None:
         waiting = {t for t, tp in conv.topics.items() if conv.qos[tp.qos]["history"] == "keep_all"}
     count = 0
     cpu0 = time.process_time()
+    latest, shown_at = None, time.monotonic()
     try:
         while not stop["flag"] and (final_ns is None or waiting):
             for topic, data in taker.take(0.1):
                 ns = cdr_stamp_ns(data)
                 writer.write_cdr(topic, ns, data)
                 count += 1
+                latest = ns if latest is None or ns > latest else latest
                 if ns == final_ns:
                     waiting.discard(topic)
+            if taker.refused:
+                raise guard.error(NAME, guard.foreign(conv.topics))
+            if latest is not None and time.monotonic() - shown_at > 0.5:
+                sys.stderr.write(f"awd_sim {NAME}: progress t = {latest / 1e9:.6f}\n")
+                shown_at = time.monotonic()
         quiet_since = time.monotonic()
         while time.monotonic() - quiet_since < drain_s:
             got = taker.take(0.02)
@@ -92,6 +116,8 @@ def run(argv: Sequence[str]) -> None:
             if got:
                 count += len(got)
                 quiet_since = time.monotonic()
+            if taker.refused:
+                raise guard.error(NAME, guard.foreign(conv.topics))
     finally:
         writer.close()
         node.destroy_node()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from awd_sim.bag import read_bag, read_metadata
@@ -19,8 +20,15 @@ from awd_sim.nodes.lockstep import message_class, qos_profile
 __all__ = ["replay"]
 
 
-def replay(bag_dir: Path, rate: float = 1.0, domain_id: int | None = None, start_delay: float = 1.0) -> int:
-    """Publish every message of ``bag_dir``; returns the number published. ``rate`` > 0 (2 = twice as fast)."""
+def replay(
+    bag_dir: Path,
+    rate: float = 1.0,
+    domain_id: int | None = None,
+    start_delay: float = 1.0,
+    progress: Callable[[float], None] | None = None,
+) -> int:
+    """Publish every message of ``bag_dir``; returns the number published. ``rate`` > 0 (2 = twice as fast).
+    ``progress(fraction)`` about every 0.25 s [wall]: share of the bag's time span (metadata) published."""
     import rclpy
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
@@ -28,6 +36,8 @@ def replay(bag_dir: Path, rate: float = 1.0, domain_id: int | None = None, start
     if not rate > 0:
         raise ValueError(f"replay rate must be > 0, got {rate!r}")
     info = read_metadata(bag_dir)
+    span_ns = _span_ns(info.path)
+    shown = 0.0
     conv = conventions()
     topics = [t for t in info.topics if t in conv.topics]
     skipped = sorted(set(info.topics) - set(topics))
@@ -53,6 +63,9 @@ def replay(bag_dir: Path, rate: float = 1.0, domain_id: int | None = None, start
                 time.sleep(delay)
             pubs[topic].publish(bytes(data))
             count += 1
+            if progress is not None and time.monotonic() - shown > 0.25 and span_ns:
+                shown = time.monotonic()
+                progress(min((log_ns - t_log0) / span_ns, 1.0))
         from rclpy.duration import Duration
 
         for pub in pubs.values():
@@ -61,3 +74,14 @@ def replay(bag_dir: Path, rate: float = 1.0, domain_id: int | None = None, start
     finally:
         ctx.shutdown()
     return count
+
+
+def _span_ns(bag_dir: Path) -> int:
+    """Duration [ns] metadata.yaml gives the bag (0 if it gives none)."""
+    import yaml
+
+    try:
+        meta = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return int(meta["duration"]["nanoseconds"])
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return 0
