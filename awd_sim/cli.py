@@ -2,13 +2,17 @@
 
     awd-sim simulate --vehicle PARAMS --scenario PARAMS --out DIR     in-process run: table CSV + summary
     awd-sim reference [--out DIR] [--in-process]                       the reference scenarios (main job)
-    awd-sim run --vehicle PARAMS --scenario PARAMS --out BAG_DIR       through the ROS 2 node graph
-    awd-sim replay BAG [--rate R]                                      publish a bag with /clock
+    awd-sim run --vehicle PARAMS --scenario PARAMS --out DIR           through the ROS 2 node graph; bag in
+        [--exclude NODE] [--domain-id N] [--overwrite] [--wait-for NODE|TOPIC[:count]]  DIR/<vehicle>__<scenario>
+    awd-sim replay BAG [--rate R] [--domain-id N]                      publish a bag with /clock
+    awd-sim bag info BAG                                               topics, counts, rates, QoS, time span
+    awd-sim topic echo|hz TOPIC [--domain-id N]                        watch a running graph
     awd-sim compare MEAS --vehicle PARAMS [--json OUT] [--report DIR]
     awd-sim diagnose MEAS --vehicle PARAMS [--json OUT] [--report DIR] [--apply NEW_PARAMS]
     awd-sim fit MEAS --vehicle PARAMS --params NAME,...
 
-Exit codes: 0 ok, 1 the run failed (partial results are still written), 2 bad input.
+Exit codes: 0 ok, 1 the run failed (partial results are still written), 2 bad input (including another
+run on the same ROS domain), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -25,10 +29,6 @@ from awd_sim.simulation import SimulationError, simulate, summary
 from awd_sim.table import save_csv
 
 
-def _progress(frac: float) -> None:
-    print(f"\r  {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
-
-
 def _fmt(summary_: dict) -> str:
     return ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in summary_.items())
 
@@ -38,14 +38,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     csv = out / f"{sc.name}.csv"
+    bar = Progress(sc.name, args.quiet)
     try:
-        res = simulate(veh, sc, progress=None if args.quiet else _progress)
+        res = simulate(veh, sc, progress=bar if bar.enabled else None)
     except SimulationError as e:
+        bar.close()
         save_csv(e.partial, csv)
-        print(f"\nerror: {e}; the {len(e.partial)} rows computed until then are in {csv}", file=sys.stderr)
+        print(f"error: {e}; the {len(e.partial)} rows computed until then are in {csv}", file=sys.stderr)
         return 1
-    if not args.quiet:
-        print("", file=sys.stderr)
+    finally:
+        bar.close()
     save_csv(res.table, csv)
     sm = summary(res.table, sc)
     (out / f"{sc.name}.summary.json").write_text(json.dumps(sm, indent=2))
@@ -63,20 +65,31 @@ def cmd_reference(args: argparse.Namespace) -> int:
     status = 0
     for vfile, sfile in REFERENCE_RUNS:
         veh, sc = load_vehicle(pdir / vfile), load_scenario(pdir / sfile)
+        bar = Progress(sc.name, args.quiet)
         if args.in_process:
-            res = simulate(veh, sc)
+            try:
+                res = simulate(veh, sc, progress=bar if bar.enabled else None)
+            finally:
+                bar.close()
             table = res.table
             where = save_csv(table, out / f"{sc.name}.csv")
         else:
             from awd_sim.bag.importer import bag_to_table
-            from awd_sim.launcher import run_graph
+            from awd_sim.launcher import DomainCollisionError, GraphRunError, run_graph
 
-            try:
-                bag = run_graph(pdir / vfile, pdir / sfile, out / sc.name)
-            except Exception as e:  # a node died: the launcher names it; keep going with the others
+            try:  # the reference bags are regenerated (overwritten) like the report
+                bag = run_graph(
+                    pdir / vfile, pdir / sfile, out / sc.name, domain_id=args.domain_id, overwrite=True, progress=bar
+                )
+            except DomainCollisionError:
+                raise  # the others would collide too
+            except GraphRunError as e:  # a node died: the launcher names it; keep going with the others
+                bar.close()
                 print(f"{sc.name}: FAILED: {e}", file=sys.stderr)
                 status = 1
                 continue
+            finally:
+                bar.close()
             table = bag_to_table(bag)
             save_csv(table, out / f"{sc.name}.csv")
             where = bag
@@ -136,58 +149,305 @@ def _write_reference_report(rows: list[dict], path: Path, figures: list[str] = (
     path.write_text("\n".join(lines) + "\n")
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from awd_sim.launcher import run_graph
+class Progress:
+    """``\r  <label> 45.0 %`` on stderr; silent with ``quiet`` or when stderr is not a terminal."""
 
-    bag = run_graph(
-        Path(args.vehicle),
-        Path(args.scenario),
-        Path(args.out),
-        exclude=tuple(args.exclude or ()),
-        domain_id=args.domain_id,
-    )
-    print(f"bag: {bag}")
+    def __init__(self, label: str, quiet: bool = False) -> None:
+        self.label = label
+        self.enabled = not quiet and sys.stderr.isatty()
+        self.shown = False
+
+    def __call__(self, frac: float) -> None:
+        if self.enabled:
+            print(f"\r  {self.label} {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
+            self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            print("", file=sys.stderr)
+            self.shown = False
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from awd_sim.launcher import bag_path, graph_env, run
+
+    bag = bag_path(args.vehicle, args.scenario, args.out)
+    domain = int(graph_env(args.domain_id)["ROS_DOMAIN_ID"])  # checked, or a free one
+    if not args.quiet:
+        print(f"awd-sim run: ROS domain {domain}, bag {bag}", file=sys.stderr)
+    bar = Progress("run", args.quiet)
+    try:
+        info = run(
+            Path(args.vehicle),
+            Path(args.scenario),
+            bag,
+            exclude=tuple(args.exclude or ()),
+            domain_id=domain,
+            overwrite=args.overwrite,
+            wait_for=tuple(args.wait_for or ()),
+            step_timeout=args.step_timeout,
+            discovery_timeout=args.discovery_timeout,
+            progress=bar,
+        )
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"awd-sim run: interrupted; the bag recorded so far is closed and readable: {bag}", file=sys.stderr)
+        return 130
+    finally:
+        bar.close()
+    print(f"bag: {info.bag_dir}  (ROS domain {info.domain_id}, {info.wall_time:.1f} s wall)")
     return 0
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    import time
+    import warnings
+
+    from awd_sim.bag import TruncatedBagWarning, read_metadata
     from awd_sim.launcher import replay_bag
 
-    replay_bag(Path(args.bag), rate=args.rate)
+    info = read_metadata(args.bag)  # a missing or broken bag fails here, before any ROS start-up
+    bar = Progress("replay", args.quiet)
+    t0 = time.monotonic()
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            n = replay_bag(Path(args.bag), rate=args.rate, domain_id=args.domain_id, progress=bar)
+    except KeyboardInterrupt:
+        bar.close()
+        print("awd-sim replay: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        bar.close()
+    partial = [w for w in caught if issubclass(w.category, TruncatedBagWarning)]
+    total = sum(info.message_counts.values())
+    wall = time.monotonic() - t0
+    print(f"replayed {n} of {total} messages on {len(info.topics)} topics of {info.path} in {wall:.1f} s wall "
+          f"(rate {args.rate:g})")  # fmt: skip
+    for w in partial:
+        print(f"error: bag read only in part: {w.message}", file=sys.stderr)
+    return 2 if partial else 0
+
+
+def cmd_bag_info(args: argparse.Namespace) -> int:
+    from awd_sim.bag.info import bag_info, format_bag_info
+
+    print(format_bag_info(bag_info(args.bag)))
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="awd-sim", description="AWD vehicle simulation and validation workbench")
+def cmd_topic(args: argparse.Namespace) -> int:
+    from awd_sim.nodes import tools
+
+    domain = None if args.domain_id is None else _check_domain(args.domain_id)
+    try:
+        if args.topic_cmd == "echo":
+            n = tools.echo(args.topic, count=args.count, domain_id=domain, timeout=args.timeout)
+        else:
+            n = tools.hz(args.topic, window=args.window, duration=args.duration, domain_id=domain)
+    except KeyboardInterrupt:
+        return 130
+    return 0 if n > 0 or (args.topic_cmd == "echo" and args.count is None) else 1
+
+
+def _check_domain(value: object) -> int:
+    from awd_sim.launcher import check_domain_id
+
+    return check_domain_id(value, "--domain-id")
+
+
+def _domain_arg(text: str) -> int:
+    from awd_sim.launcher import RunInputError
+
+    try:
+        return _check_domain(text)
+    except RunInputError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not v > 0 or v != v or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a finite number > 0")
+    return v
+
+
+def _count(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
+    return int(text)
+
+
+EXIT_CODES = """exit codes:
+  0    ok
+  1    the run failed (a node crashed, hung or timed out; partial results, e.g. the bag so far, are written)
+  2    bad input: unreadable or invalid params file, missing or damaged bag, existing bag without --overwrite,
+       unknown --exclude node, bad --rate / --domain-id, another run on the same ROS domain
+  130  interrupted (Ctrl-C); a bag being recorded is closed and stays readable"""
+
+DOMAIN_HELP = (
+    "ROS_DOMAIN_ID 0..232 (232 is the largest Fast DDS can map to UDP ports on Linux); default: $ROS_DOMAIN_ID, "
+    "else the first domain with no DDS participant on this host (probed)"
+)
+
+
+def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
+    fmt = argparse.RawDescriptionHelpFormatter
+    ap = argparse.ArgumentParser(
+        prog="awd-sim",
+        description="AWD vehicle simulation and validation workbench",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+    )
     sub = ap.add_subparsers(dest="cmd", required=True)
-    p = sub.add_parser("simulate", help="in-process run of one scenario")
-    p.add_argument("--vehicle", required=True)
-    p.add_argument("--scenario", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--quiet", action="store_true")
+    p = sub.add_parser(
+        "simulate",
+        help="in-process run of one scenario",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+        description="Run one scenario in-process (no ROS): DIR/<scenario>.csv and .summary.json.",
+    )
+    p.add_argument("--vehicle", required=True, metavar="PARAMS", help="vehicle params file (ROS 2 params YAML)")
+    p.add_argument("--scenario", required=True, metavar="PARAMS", help="scenario params file (ROS 2 params YAML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_simulate)
-    p = sub.add_parser("reference", help="run the reference scenarios and write a report")
-    p.add_argument("--out", default="out/reference")
-    p.add_argument("--in-process", action="store_true", help="skip the ROS 2 node graph")
+    p = sub.add_parser(
+        "reference",
+        help="run the reference scenarios and write a report",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+        description="Run every reference scenario through the node graph (bags at "
+        "OUT/<scenario>/<vehicle>__<scenario>/, regenerated on every call) and write OUT/report.md.",
+    )
+    p.add_argument("--out", default="out/reference", metavar="DIR", help="output directory (default out/reference)")
+    p.add_argument("--in-process", action="store_true", help="skip the ROS 2 node graph (CSV only, no bags)")
+    p.add_argument("--domain-id", type=_domain_arg, default=None, metavar="N", help=DOMAIN_HELP)
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_reference)
-    p = sub.add_parser("run", help="run one scenario through the ROS 2 node graph, recording a bag")
-    p.add_argument("--vehicle", required=True)
-    p.add_argument("--scenario", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--exclude", action="append", help="leave this node out (your own node replaces it)")
-    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else own)")
+    p = sub.add_parser(
+        "run",
+        help="run one scenario through the ROS 2 node graph, recording a bag",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+        description="Start the node graph as processes and record OUT/<vehicle>__<scenario>/ (rosbag2 MCAP); "
+        "node logs in OUT/<vehicle>__<scenario>.logs/.",
+    )
+    p.add_argument("--vehicle", required=True, metavar="PARAMS", help="vehicle params file (ROS 2 params YAML)")
+    p.add_argument("--scenario", required=True, metavar="PARAMS", help="scenario params file (ROS 2 params YAML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for the bag (created if needed)")
+    p.add_argument(
+        "--exclude",
+        action="append",
+        metavar="NODE",
+        help="leave this node out, your own node replaces it (repeatable; recorder not allowed)",
+    )
+    p.add_argument("--domain-id", type=_domain_arg, default=None, metavar="N", help=DOMAIN_HELP)
+    p.add_argument("--overwrite", action="store_true", help="replace an existing bag of the same vehicle and scenario")
+    p.add_argument(
+        "--wait-for",
+        action="append",
+        metavar="NODE|TOPIC[:count]",
+        help="start barrier (repeatable): step 0 waits until NODE is in the graph, or TOPIC has count "
+        "(default 1) subscriptions from outside the run; within --discovery-timeout",
+    )
+    p.add_argument(
+        "--step-timeout",
+        type=_positive,
+        default=10.0,
+        metavar="S",
+        help="longest wait for one input of one step [s wall] (default 10)",
+    )
+    p.add_argument(
+        "--discovery-timeout",
+        type=_positive,
+        default=30.0,
+        metavar="S",
+        help="longest wait for DDS discovery and the --wait-for barrier before step 0 [s wall] (default 30)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress display and no start-up line")
     p.set_defaults(func=cmd_run)
-    p = sub.add_parser("replay", help="publish a bag's topics with /clock at the recorded timing")
-    p.add_argument("bag")
-    p.add_argument("--rate", type=float, default=1.0)
+    p = sub.add_parser(
+        "replay",
+        help="publish a bag's topics with /clock at the recorded timing",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+        description="Publish every convention topic of BAG (and /clock) at its "
+        "recorded timing; prints a summary at the end.",
+    )
+    p.add_argument("bag", metavar="BAG", help="bag directory (metadata.yaml + MCAP)")
+    p.add_argument("--rate", type=_positive, default=1.0, help="speed factor > 0 (2 = twice as fast; default 1)")
+    p.add_argument(
+        "--domain-id",
+        type=_domain_arg,
+        default=None,
+        help="ROS_DOMAIN_ID 0..232 to publish on (default: $ROS_DOMAIN_ID, else 0)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_replay)
+    p = sub.add_parser("bag", help="inspect a bag (like ros2 bag info)", epilog=EXIT_CODES, formatter_class=fmt)
+    bsub = p.add_subparsers(dest="bag_cmd", required=True)
+    q = bsub.add_parser("info", help="topics, types, counts, rates, QoS, time span and storage of a bag")
+    q.add_argument("bag", metavar="BAG", help="bag directory (metadata.yaml + MCAP)")
+    q.set_defaults(func=cmd_bag_info)
+    p = sub.add_parser(
+        "topic",
+        help="echo or measure a topic of a running graph (like ros2 topic)",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+    )
+    tsub = p.add_subparsers(dest="topic_cmd", required=True)
+    for name, helptext in (("echo", "print the signals of each message"), ("hz", "print the receive rate")):
+        q = tsub.add_parser(name, help=helptext)
+        q.add_argument(
+            "topic", metavar="TOPIC", help="a convention topic (msg_conventions/signals.yaml), e.g. /vehicle/twist"
+        )
+        q.add_argument(
+            "--domain-id",
+            type=_domain_arg,
+            default=None,
+            help="ROS_DOMAIN_ID 0..232 of the graph (default: $ROS_DOMAIN_ID, else 0)",
+        )
+        if name == "echo":
+            q.add_argument("--count", type=_count, default=None, metavar="N", help="exit after N messages")
+            q.add_argument("--timeout", type=_positive, default=None, metavar="S", help="give up after S [s wall]")
+        else:
+            q.add_argument("--window", type=_count, default=1000, metavar="N", help="messages in the rate window")
+            q.add_argument("--duration", type=_positive, default=None, metavar="S", help="exit after S [s wall]")
+        q.set_defaults(func=cmd_topic)
+    return ap, sub
+
+
+def _domain_error(e: BaseException) -> bool:
+    """An error of awd_sim's own (params, table, bag, graph input) or of the files given: exit 2."""
+    return isinstance(e, OSError | UnicodeDecodeError) or type(e).__module__.split(".")[0] == "awd_sim"
+
+
+def main(argv: list[str] | None = None) -> int:
+    from awd_sim.launcher import GraphRunError
+
+    ap, sub = _parser()
     from awd_sim.workbench import cli as wb_cli
 
     wb_cli.add_commands(sub)
     args = ap.parse_args(argv)
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        print("\nawd-sim: interrupted", file=sys.stderr)
+        return 130
+    except GraphRunError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return e.exit_code
     except ParamsError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except Exception as e:
+        if not _domain_error(e):
+            raise
         print(f"error: {e}", file=sys.stderr)
         return 2
 
