@@ -73,6 +73,22 @@ def _load_replay(path: str) -> pd.DataFrame:
     return load_csv(path)
 
 
+def _logged_start(table: pd.DataFrame, default_throttle: float) -> dict:
+    """Rolling-start state from a log's first row: its gear (if finite), else its engine_speed, else its throttle."""
+    row = table.iloc[0]
+
+    def logged(name: str) -> float | None:
+        return float(row[name]) if name in table.columns and np.isfinite(row[name]) else None
+
+    thr = logged("throttle")
+    out: dict = {"throttle": default_throttle if thr is None else min(max(thr, 0.0), 1.0)}
+    if (gear := logged("gear")) is not None and gear >= 1:
+        out["gear"] = int(round(gear))
+    if (we := logged("engine_speed")) is not None and we > 0:
+        out["engine_speed"] = we
+    return out
+
+
 def build_components(vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame | None = None) -> Components:
     """Instantiate the component models (what each node does at start-up)."""
     dt, h = scenario.cosim_step, scenario.internal_step
@@ -81,16 +97,18 @@ def build_components(vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame 
         vehicle = dataclasses.replace(vehicle, ev=ev)
     rep = None
     v0 = scenario.initial_speed
+    start: dict = {"throttle": scenario.initial_throttle}
     if scenario.kind == "replay":
         table = replay if replay is not None else _load_replay(scenario.replay_file)
         rep = replay_inputs(table, scenario.replay_file or "<replay table>", follows_speed(scenario, table))
         if "vx" in table.columns and np.isfinite(table["vx"].iloc[0]):
             v0 = float(table["vx"].iloc[0])
+        start = _logged_start(table, scenario.initial_throttle)
     chassis = ChassisModel(vehicle, dt, h, initial_speed=v0)
     if vehicle.powertrain_type == "ice":
         pt = IcePowertrainModel(vehicle, dt, h)
         if v0 > 0:
-            pt.start_rolling(v0, scenario.initial_throttle)
+            pt.start_rolling(v0, **start)
     else:
         pt = EvPowertrainModel(vehicle, dt, h)
     awd = AwdModule(vehicle, dt) if vehicle.coupling is not None else None
