@@ -49,6 +49,21 @@ def in_install(install: Path, command: str, **env: str) -> subprocess.CompletedP
     )
 
 
+def test_install_has_bash_setup_scripts_that_source(install):
+    """colcon-bash (requirements-dev.txt) writes the bash setup next to the sh one; sourcing it finds the package."""
+    assert (install / "local_setup.bash").is_file() and (install / "setup.bash").is_file()
+    environ = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH")}
+    proc = subprocess.run(
+        ["bash", "-c", f"source {install}/local_setup.bash && echo $AMENT_PREFIX_PATH"],
+        env=environ,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert str(install / "awd_sim") in proc.stdout.splitlines()[0]
+
+
 def test_install_has_ament_index_marker_share_data_and_launch_file(install):
     share = install / "awd_sim" / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "awd_sim").is_file()
