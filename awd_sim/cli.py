@@ -191,7 +191,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     except KeyboardInterrupt:
         bar.close()
-        print(f"awd-sim run: interrupted; the bag recorded so far is closed and readable: {bag}", file=sys.stderr)
+        what = (
+            f"the bag recorded so far is closed and readable: {bag}"
+            if (bag / "metadata.yaml").is_file()
+            else ("interrupted before the recorder opened a bag")
+        )
+        print(f"awd-sim run: interrupted; {what}", file=sys.stderr)
         return 130
     finally:
         bar.close()

@@ -182,3 +182,32 @@ def test_topic_echo_and_hz_see_a_replayed_bag(tmp_path):
     assert hz.returncode == 0, hz_err
     rates = [float(x.split(":")[1]) for x in hz_out.splitlines() if x.startswith("average rate:")]
     assert rates and 60 < rates[-1] < 140  # 100 Hz at rate 1
+
+
+def test_ctrl_c_during_a_run_prints_one_line_exits_130_and_leaves_a_readable_bag(tmp_path):
+    import os
+    import signal
+
+    from awd_sim.bag.info import bag_info
+
+    cmd = [sys.executable, "-m", "awd_sim.cli", "run", "--vehicle", str(VEHICLE), "--scenario", str(SCENARIO)]
+    proc = subprocess.Popen(
+        [*cmd, "--out", str(tmp_path), "--quiet"],
+        env=graph_env(DOMAIN),
+        start_new_session=True,  # a process group, as a terminal's Ctrl-C signals it
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    bag = tmp_path / "ice_suv__ice_slalom_4wd"
+    log = tmp_path / "ice_suv__ice_slalom_4wd.logs" / "recorder.log"
+    deadline = time.monotonic() + 90
+    while not (log.is_file() and "progress" in log.read_text()):
+        assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip() == f"awd-sim run: interrupted; the bag recorded so far is closed and readable: {bag}"
+    info = bag_info(bag)
+    assert info["messages"] > 0 and not info["damaged"] and info["end_ns"] < 12_000_000_000
