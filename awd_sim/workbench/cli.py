@@ -686,3 +686,6 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-nfev", type=int, default=15, help="at most this many least-squares iterations")
     p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
     p.set_defaults(func=cmd_fit)
+    from awd_sim.workbench.lateral import add_calibrate_command
+
+    add_calibrate_command(sub, _common, _guarded)
