@@ -110,9 +110,10 @@ def bench_big(rows: int, vehicle: str) -> None:
         chunk = 500_000
         with open(p, "w") as f:
             for i, start in enumerate(range(0, rows, chunk)):
-                df = synthetic_log(min(chunk, rows - start) / 1000.0, rate_hz=1000.0)
-                df["t"] += start / 1000.0
-                df.to_csv(f, index=False, header=(i == 0), float_format="%.6g")
+                n = min(chunk, rows - start)
+                df = synthetic_log(n / 1000.0, rate_hz=1000.0).iloc[:n].copy()
+                df["t"] = (start + np.arange(len(df))) / 1000.0  # exact grid: no duplicate at chunk edges
+                df.to_csv(f, index=False, header=(i == 0), float_format="%.10g")
         size = p.stat().st_size / 1e6
         print(
             f"\nbig log: {rows} rows, {rows / 1000.0:.0f} s at 1 kHz, {size:.0f} MB (written in "
