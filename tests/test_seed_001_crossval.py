@@ -24,7 +24,8 @@ from tests.conftest import PARAMS, scenario
 CV = json.loads((PARAMS / "vf8_crossval" / "table2_folds.json").read_text())
 FOLDS = {f["held_out"]: f for f in CV["folds"]}
 QUANTITY = ("time", "peak", "dist")
-# |held-out error| allowed per quantity [%]; committed held-out errors: see README "Reference vehicles".
+# |held-out error| allowed per quantity [%]: the largest committed held-out error (time 3.6 %, peak a_x 4.5 %,
+# distance 7.9 %; README "Reference vehicles") plus the 1 % model drift STALE allows, rounded up.
 TOLERANCE = {"time": 5.0, "peak": 6.0, "dist": 9.0}
 # The committed predictions must be what the current model gives with the committed values (else rerun the
 # script): 1 % covers solver-level model changes, not a re-tuned physics.
