@@ -197,6 +197,13 @@ class Transmission:
     min_time_between_shifts: float = spec(
         "s", "minimum time from the end of a shift to the next (anti-hunting)", 0, 10, 1.0
     )
+    control_period: float = spec(
+        "s",
+        "period of the transmission controller: the shift schedule is evaluated at multiples of it",
+        1e-3,
+        0.1,
+        0.01,
+    )
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,7 @@
           gear_inertias: [0.08, 0.07, 0.06, 0.05, 0.05, 0.05]
           gear_efficiencies: [0.93, 0.94, 0.95, 0.96, 0.97, 0.96]
           upshift_speed_low_throttle: [4.0, 7.5, 11.0, 15.0, 19.0]
-          upshift_speed_full_throttle: [14.0, 24.0, 37.0, 49.0, 60.0]
+          upshift_speed_full_throttle: [13.0, 22.0, 34.0, 45.0, 60.0]  # m/s; leaves the converter slip room below the rev limit (a 14 m/s 1->2 upshift grazed the engine's full-load limit in a wheelspin launch)
           downshift_hysteresis: 5.0   # m/s, downshift = upshift of the lower gear minus this, unless listed:
           # downshift_speed_low_throttle: [...]   # m/s, into gear i from i+1 at throttle 0 (optional)
           # downshift_speed_full_throttle: [...]  # m/s, into gear i from i+1 at throttle 1 (optional)

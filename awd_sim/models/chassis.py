@@ -54,6 +54,7 @@ from awd_sim.params import Vehicle
 __all__ = [
     "WHEELS",
     "carrier_speeds",
+    "carrier_predictor",
     "ChassisState",
     "ChassisInputs",
     "Energy",
@@ -75,6 +76,20 @@ def carrier_speeds(wheel_speeds) -> tuple:
     (``wheel_speeds`` ordered as WHEELS; floats or numpy arrays)."""
     w = wheel_speeds
     return 0.5 * (w[0] + w[1]), 0.5 * (w[2] + w[3])
+
+
+def carrier_predictor(history: tuple[float, ...], current: float, dt: float) -> float:
+    """Carrier acceleration [rad/s^2] both sides of the powertrain exchange extrapolate over the next step.
+
+    The central difference (current - history[-2]) / (2 dt) over the last three exchanges (the backward
+    difference with two, 0 with one): it ignores a step-to-step alternation, so the predictor cannot feed a
+    Nyquist-frequency mode. The powertrain evaluates its torque along omega_0 + a tau and the chassis applies
+    the published slope D about that same path, T = T0 + D (omega - omega_0 - a tau): no extra signal."""
+    if len(history) >= 2:
+        return (current - history[-2]) / (2.0 * dt)
+    if history:
+        return (current - history[-1]) / dt
+    return 0.0
 
 
 class NonFiniteStateError(FloatingPointError):
@@ -234,6 +249,9 @@ class ChassisModel:
         self.coupling_torque = 0.0  # [N*m] front -> rear, mean over the last co-simulation step
         self.axle_torque = [0.0, 0.0]  # [N*m] delivered to the front / rear carrier, mean over the last step
         self._carrier_speed_at_exchange = (initial_speed / self.r, initial_speed / self.r)  # [rad/s]
+        self._carrier_speed_history: tuple = ()  # [rad/s] (front, rear) at the last two exchanges
+        self._carrier_accel_predicted = (0.0, 0.0)  # [rad/s^2] see carrier_predictor
+        self._t_exchange = 0.0  # [s] time of the last exchange
         self.wheel_speed_limit = RUNAWAY_LIMITS["wheel_surface_speed"] / self.r  # [rad/s]
 
     # ------------------------------------------------------------------------------------------
@@ -355,10 +373,11 @@ class ChassisModel:
 
     def _carrier_torques(self, u: ChassisInputs, speeds: tuple[float, float]) -> tuple[float, float]:
         """Powertrain torque at each carrier at the start of the substep [N*m]: T0 + D (omega - omega_0)."""
-        w0 = self._carrier_speed_at_exchange
+        w0, a = self._carrier_speed_at_exchange, self._carrier_accel_predicted
+        tau = self.state.t - self._t_exchange + 0.5 * self.h  # mid-substep, as the powertrain evaluates it
         return (
-            u.powertrain_torque_front + u.driveline_damping_front * (speeds[0] - w0[0]),
-            u.powertrain_torque_rear + u.driveline_damping_rear * (speeds[1] - w0[1]),
+            u.powertrain_torque_front + u.driveline_damping_front * (speeds[0] - w0[0] - a[0] * tau),
+            u.powertrain_torque_rear + u.driveline_damping_rear * (speeds[1] - w0[1] - a[1] * tau),
         )
 
     def _driveline(self, st: ChassisState, u: ChassisInputs, fx: list[float], jw: list[float]) -> Driveline:
@@ -518,6 +537,14 @@ class ChassisModel:
         tc_sum = tf_sum = tr_sum = 0.0
         self.steer = u.steer
         st = self.state
+        # the powertrain sees the mean wheel speeds (also with compliance); predict as it does
+        now = carrier_speeds(st.wheel_speed)
+        hist = self._carrier_speed_history
+        self._carrier_accel_predicted = tuple(
+            carrier_predictor(tuple(w[a] for w in hist), now[a], self.dt) for a in range(2)
+        )
+        self._carrier_speed_history = (hist + (now,))[-2:]
+        self._t_exchange = st.t
         self._carrier_speed_at_exchange = (
             (st.carrier_speed[0], st.carrier_speed[1]) if self.compliance else carrier_speeds(st.wheel_speed)
         )

@@ -28,7 +28,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import NamedTuple
 
-from awd_sim.models.chassis import G, carrier_speeds
+from awd_sim.models.chassis import G, carrier_predictor, carrier_speeds
 from awd_sim.models.friction import friction_torque, stuck
 from awd_sim.models.lookup import Table1D, Table2D
 from awd_sim.models.tire import shape_b
@@ -66,6 +66,8 @@ class IceState:
     lockup_capacity: float = 0.0  # [N*m] lock-up clutch capacity (ramps while engaging; 0 = open)
     engine_free: bool = False  # the engine was integrated as a free state in the last step
     turbine_free: bool = False  # the turbine was integrated as a free state in the last step
+    steps: int = 0  # co-simulation steps taken (the transmission controller runs every control_period)
+    carrier_speed_history: tuple[float, ...] = ()  # [rad/s] front carrier speed at the last two exchanges
 
 
 @dataclass
@@ -162,6 +164,7 @@ class IcePowertrainModel:
         self.dip = vehicle.value("shift_dynamics", "torque_dip")
         self.nf = vehicle.driveline.final_drive_ratio
         self.lockup_max = 2.0 * max(self.e.map_torque)  # [N*m] fully engaged lock-up capacity
+        self.control_steps = max(1, round(self.tr.control_period / cosim_step))  # steps per controller period
         self.state = IceState(engine_speed=self.e.idle_speed)
         self.energy = PowertrainEnergy()
         self._pending: _Pending | None = None
@@ -309,15 +312,19 @@ class IcePowertrainModel:
         we, wt = self._start_speeds(st, wc, led)
         engine_free, sync = self.has_tc and not st.locked, wc * self.nf * self._ratio(st.target_gear)
         torque, lock = 0.0, False
+        rigid_turbine = not st.shifting
+        accel = carrier_predictor(st.carrier_speed_history, wc, self.dt)  # [rad/s^2], as the chassis predicts
+        dwt = self.nf * self._ratio(st.gear) * accel if rigid_turbine else 0.0
         for j in range(self.n_sub):
             elapsed = st.shift_elapsed + j * h
-            fl = self._flow(st, throttle, wc, we, wt, elapsed)
-            we1, wt1 = we + h * fl.alpha_e, wt + h * fl.alpha_t
+            # a turbine rigid with the carrier follows the carrier's predicted (extrapolated) speed
+            fl = self._flow(st, throttle, wc, we, wt + 0.5 * h * dwt, elapsed)
+            we1, wt1 = we + h * fl.alpha_e, wt + h * (fl.alpha_t if not rigid_turbine else dwt)
             if st.shifting and st.shift_duration - elapsed <= 1.001 * h:
                 wt1 = sync  # the last internal step of the inertia phase lands on the synchronous speed
             lock = fl.held
             if lock:
-                we1 = wt  # the lock-up holds: its slip ends at zero (friction element)
+                we1 = wt1  # the lock-up holds: its slip ends at zero (friction element)
             if not self.has_tc:
                 we1 = max(wt1, self.e.idle_speed)
             self._book(led, st, fl, wc, we, wt, we1, wt1)
@@ -325,6 +332,8 @@ class IcePowertrainModel:
             we, wt = we1, wt1
         st.engine_speed, st.turbine_speed = we, wt
         st.engine_free, st.turbine_free = engine_free, st.shifting
+        st.carrier_speed_history = (st.carrier_speed_history + (wc,))[-2:]
+        st.steps += 1
         st.locked = st.locked or lock
         gear = st.gear
         self._update_lockup(st, wt)
@@ -432,7 +441,7 @@ class IcePowertrainModel:
                 st.gear, st.shifting, st.shift_elapsed, st.since_shift = st.target_gear, False, 0.0, 0.0
             return
         st.since_shift += self.dt
-        if st.since_shift < tr.min_time_between_shifts:
+        if st.since_shift < tr.min_time_between_shifts or st.steps % self.control_steps:
             return
         thr = min(max(throttle, 0.0), 1.0)
         new = st.gear
