@@ -5,7 +5,8 @@
    (for testing that a diagnosis does not force an answer):
 
    * ``steer_nonlinearity`` c [1/rad^2]: the road wheels turn delta_true = delta (1 + c delta^2) while the log
-     records delta (a progressive steering ratio);
+     records delta (a progressive steering ratio); ``steer_ratio_error`` e: delta_true = (1 + e) delta (a wrong
+     steering ratio in the logger's conversion of the steering-wheel angle);
    * ``sensor_lag`` {signal: tau [s]}: first-order lag tau dy_m/dt = y - y_m of a sensor.
 
    ``pressure_profile(t) -> Pa`` replaces the AWD pressure command (a test-bench command sequence).
@@ -16,7 +17,15 @@
    integer-valued signals (gear) are exact. Outputs lag the inputs by ``time_offset`` [s]:
    measured(t) = truth(t - time_offset). Outputs get dropouts (Poisson, ``dropouts_per_s``, each
    ``dropout_s`` long, uniformly drawn). The raw table has one row per distinct sample time, NaN where a
-   signal has no sample.
+   signal has no sample. Optional sensor errors beyond noise (off by default; drawn from a second stream,
+   ``default_rng([seed, 1])``, so the default measurement is unchanged): a per-output scale error
+   y_m = (1 + k_s) y with k_s ~ N(0, ``scale_sd``^2) (calibration of a sensor gain), and a per-output bias
+   ~ N(0, ``bias_by_unit[unit]``^2) added to the noise-ratio bias (mounting offsets, e.g. an accelerometer tilt).
+
+Truth resolution: ``truth_table(..., refine=R)`` runs the truth at the scenario's steps divided by R (R = 10:
+1 ms / 0.25 ms for the ICE files), so that a diagnosis at the default steps does not meet its own discretisation
+(the "inverse crime"). ``inputs=`` replays a driver-input table (a step steer, a tip-in, a coast-down) as the
+truth's manoeuvre.
 
 Deterministic: all randomness comes from ``numpy.random.default_rng(seed)``, consumed in table-column order.
 """
@@ -63,6 +72,8 @@ class SensorModel:
     time_offset: float = 0.02
     dropouts_per_s: float = 0.1
     dropout_s: tuple[float, float] = (0.05, 0.4)
+    scale_sd: float = 0.0
+    bias_by_unit: Mapping[str, float] | None = None
 
 
 @dataclass
@@ -73,6 +84,7 @@ class Generated:
     measured: pd.DataFrame
     sensors: SensorModel
     biases: dict[str, float]
+    scales: dict[str, float] = field(default_factory=dict)
 
 
 def _first_order_lag(t: np.ndarray, y: np.ndarray, tau: float) -> np.ndarray:
@@ -91,18 +103,27 @@ def truth_table(
     steer_nonlinearity: float = 0.0,
     sensor_lag: Mapping[str, float] | None = None,
     pressure_profile: Callable[[np.ndarray], np.ndarray] | None = None,
+    refine: int = 1,
+    steer_ratio_error: float = 0.0,
+    inputs: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
-    """The exact truth table (canonical columns); the input columns are what the log would record."""
-    base = simulate(vehicle, scenario).table
+    """The exact truth table (canonical columns); the input columns are what the log would record.
+
+    ``refine``: steps divided by this integer (module doc); ``inputs``: replay table of a replay scenario."""
+    if refine > 1:
+        scenario = replace(
+            scenario, cosim_step=scenario.cosim_step / refine, internal_step=scenario.internal_step / refine
+        )
+    base = simulate(vehicle, scenario, replay=inputs).table
     table = base
-    if steer_nonlinearity or pressure_profile is not None:
+    if steer_nonlinearity or steer_ratio_error or pressure_profile is not None:
         t = base["t"].to_numpy()
         rep = base[["t", *[c for c in INPUT_SIGNALS if c in base.columns]]].copy()
         if pressure_profile is not None:
             rep["awd_pressure_cmd"] = np.asarray(pressure_profile(t), dtype=float)
         logged = rep.copy()
         d = rep["steer"].to_numpy()
-        rep["steer"] = d * (1.0 + steer_nonlinearity * d * d)
+        rep["steer"] = d * (1.0 + steer_ratio_error) * (1.0 + steer_nonlinearity * d * d)
         sc = replace(scenario, kind="replay", awd_mode="pressure", replay_file="")
         table = simulate(vehicle, sc, replay=rep).table
         for c in logged.columns:
@@ -132,6 +153,8 @@ def make_measurement(truth: pd.DataFrame, sensors: SensorModel | None = None) ->
     t0, t1 = float(t[0]), float(t[-1])
     samples: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     biases: dict[str, float] = {}
+    scales: dict[str, float] = {}
+    rng2 = np.random.default_rng([s.seed, 1])
     for c in TABLE_COLUMNS:
         if c == "t" or c not in truth.columns:
             continue
@@ -146,10 +169,16 @@ def make_measurement(truth: pd.DataFrame, sensors: SensorModel | None = None) ->
             if not integer
             else y_true[np.clip(np.searchsorted(t, ts - lag, "right") - 1, 0, t.size - 1)]
         )
+        y0 = y
         sigma = 0.0 if integer else s.noise_scale * s.noise_by_unit.get(sig[c].unit, 0.0)
         y = y + rng.normal(0.0, 1.0, ts.size) * sigma if sigma > 0 else y
         if not is_input and sigma > 0:
             biases[c] = float(rng.normal(0.0, s.bias_ratio * sigma))
+            if s.scale_sd > 0:
+                scales[c] = float(rng2.normal(0.0, s.scale_sd))
+                y = y + scales[c] * y0
+            if s.bias_by_unit:
+                biases[c] += float(rng2.normal(0.0, s.bias_by_unit.get(sig[c].unit, 0.0)))
             y = y + biases[c]
         if c in INPUT_SIGNALS and sig[c].range is not None:
             y = np.clip(y, *sig[c].range)
@@ -165,7 +194,9 @@ def make_measurement(truth: pd.DataFrame, sensors: SensorModel | None = None) ->
         col = np.full(all_t.size, np.nan)
         col[np.searchsorted(all_t, ts)] = y
         cols[c] = col
-    return pd.DataFrame(cols), biases
+    out = pd.DataFrame(cols)
+    out.attrs["scales"] = scales
+    return out, biases
 
 
 def generate(
@@ -176,6 +207,9 @@ def generate(
     steer_nonlinearity: float = 0.0,
     sensor_lag: Mapping[str, float] | None = None,
     pressure_profile: Callable[[np.ndarray], np.ndarray] | None = None,
+    refine: int = 1,
+    steer_ratio_error: float = 0.0,
+    inputs: pd.DataFrame | None = None,
 ) -> Generated:
     """Truth run + measurement (see module doc)."""
     s = sensors or SensorModel()
@@ -185,9 +219,12 @@ def generate(
         steer_nonlinearity=steer_nonlinearity,
         sensor_lag=sensor_lag,
         pressure_profile=pressure_profile,
+        refine=refine,
+        inputs=inputs,
+        steer_ratio_error=steer_ratio_error,
     )
     measured, biases = make_measurement(truth, s)
-    return Generated(truth=truth, measured=measured, sensors=s, biases=biases)
+    return Generated(truth=truth, measured=measured, sensors=s, biases=biases, scales=measured.attrs.get("scales", {}))
 
 
 def write_measurement(

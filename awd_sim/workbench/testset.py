@@ -1,0 +1,443 @@
+"""A diagnosis test set without the inverse crime: the truth differs from the model in ways no hypothesis covers.
+
+Every case has a *model* (what the user has: a reference vehicle with something missing or wrong) and a *truth*
+(what the proving ground measured). The truth is built from the model's reference vehicle by
+
+1. the hidden change the case is about (an effect the model lacks, a base parameter the model has wrong, two
+   of those, or a change outside every hypothesis);
+2. a **truth-model variant** that no hypothesis can express (drawn per case from ``numpy.random.default_rng``
+   of the case seed): another lateral tyre curve (``Tire.shape_factor_lateral`` U(1.25, 1.45),
+   ``curvature_factor_lateral`` U(-0.3, 0.5)), degressive cornering stiffness
+   (``cornering_stiffness_load_sensitivity`` U(0.15, 0.25)), pitch and roll lags of the load transfer
+   (``Body.pitch_time_constant``, ``roll_time_constant`` U(0.05, 0.1) s), and the mass off by U(-3, +3) %;
+   these tyre/body parameters are excluded from the hypotheses (:mod:`awd_sim.workbench.hypotheses`);
+3. a finer solver: the truth runs at the scenario's steps / :data:`REFINE` (1 ms / 0.25 ms for the ICE
+   scenarios), the diagnosed model at the defaults (10 ms / 2.5 ms);
+4. imperfect sensors (:class:`awd_sim.workbench.generator.SensorModel`): noise, mixed rates, a per-signal scale
+   error N(0, 1.5 %), biases (noise-ratio and absolute per unit), a log time offset U(10, 40) ms, dropouts.
+
+Manoeuvres: acceleration (4WD, 2WD), roll-away (throttle step after 3 s released), slalom (normal, limit,
+low-speed), AWD pressure steps (2WD run, bench command sequence), and replays of generated input tables:
+tip-in at a rolling start, step steer at 20 m/s, coast-down from 30 m/s.
+
+:func:`cases` lists the cases (``short=True``: shorter logs for CI); :func:`make_case` generates one
+(truth table, measurement, generator record). Expected answers are in :class:`Expected` (hypothesis name as
+in :mod:`awd_sim.workbench.hypotheses`, the fitted parameter's path, the true value in SI).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pandas as pd
+
+from awd_sim.conventions import data_dir
+from awd_sim.params import Scenario, Vehicle, load_scenario, load_vehicle, with_effect
+from awd_sim.workbench.generator import DEFAULT_NOISE_BY_UNIT, Generated, SensorModel, generate
+from awd_sim.workbench.measurement import Measurement, measurement_from_table
+
+__all__ = ["REFINE", "Expected", "Case", "cases", "make_case", "truth_variant", "step_steer", "tip_in", "coast_down"]
+
+REFINE = 10
+#: absolute sensor bias standard deviation per unit (on top of the generator's noise-ratio bias)
+BIAS_BY_UNIT = {"m/s": 0.03, "m/s^2": 0.05, "rad/s": 0.002, "rad": 0.002, "m": 0.1, "Pa": 2.0e4, "1": 0.002}
+SCALE_SD = 0.015
+
+
+@dataclass(frozen=True)
+class Expected:
+    """The answer a diagnosis should give: hypothesis ``name``, fitted ``parameter`` path, its ``value`` (SI)."""
+
+    name: str
+    parameter: str
+    value: float
+
+
+@dataclass(frozen=True)
+class Case:
+    """One test case (module doc). ``category``: missing | parameter | two | foreign | control."""
+
+    name: str
+    category: str
+    truth_text: str
+    model: Vehicle
+    truth: Vehicle
+    scenario: Scenario
+    seed: int
+    expected: tuple[Expected, ...] = ()
+    inputs: pd.DataFrame | None = field(default=None, compare=False)
+    gen_kwargs: dict = field(default_factory=dict, compare=False)
+
+
+def _tire_body(veh: Vehicle, **changes: float) -> Vehicle:
+    tire = {k: v for k, v in changes.items() if hasattr(veh.tire, k)}
+    body = {k: v for k, v in changes.items() if hasattr(veh.body, k)}
+    return replace(veh, tire=replace(veh.tire, **tire), body=replace(veh.body, **body))
+
+
+def truth_variant(veh: Vehicle, seed: int) -> tuple[Vehicle, dict[str, float]]:
+    """``veh`` with the truth-model variant of the module doc (step 2) and the values drawn."""
+    rng = np.random.default_rng([seed, 7])
+    d = {
+        "shape_factor_lateral": float(rng.uniform(1.25, 1.45)),
+        "curvature_factor_lateral": float(rng.uniform(-0.3, 0.5)),
+        "cornering_stiffness_load_sensitivity": float(rng.uniform(0.15, 0.25)),
+        "pitch_time_constant": float(rng.uniform(0.05, 0.1)),
+        "roll_time_constant": float(rng.uniform(0.05, 0.1)),
+    }
+    mass_factor = float(1.0 + rng.uniform(-0.03, 0.03))
+    out = _tire_body(veh, **d)
+    out = replace(out, body=replace(out.body, mass=veh.body.mass * mass_factor))
+    return out, {**d, "mass_factor": mass_factor}
+
+
+def sensors_for(seed: int) -> SensorModel:
+    """Sensor model of a case (module doc, step 4)."""
+    rng = np.random.default_rng([seed, 11])
+    return SensorModel(
+        seed=seed,
+        time_offset=round(float(rng.uniform(0.01, 0.04)), 4),
+        scale_sd=SCALE_SD,
+        bias_by_unit=dict(BIAS_BY_UNIT),
+        dropouts_per_s=0.15,
+        noise_by_unit=dict(DEFAULT_NOISE_BY_UNIT),
+    )
+
+
+# -- manoeuvres ------------------------------------------------------------------------------------------------
+
+
+def _replay(name: str, duration: float, v0: float, awd: str = "4wd", throttle0: float = 0.1) -> Scenario:
+    return Scenario(
+        name=name, kind="replay", duration=duration, awd_mode=awd, initial_speed=v0, initial_throttle=throttle0,
+        replay_longitudinal="inputs", replay_file="<generated>",
+    )  # fmt: skip
+
+
+def _table(t: np.ndarray, throttle: np.ndarray, steer: np.ndarray, brake: np.ndarray | None = None) -> pd.DataFrame:
+    z = np.zeros_like(t)
+    return pd.DataFrame(
+        {"t": t, "throttle": throttle, "brake": z if brake is None else brake, "steer": steer, "awd_pressure_cmd": z}
+    )
+
+
+def step_steer(duration: float = 8.0, v0: float = 20.0, delta: float = 0.03, t_step: float = 2.0):
+    """Step steer (0.15 s ramp to ``delta`` rad at ``t_step``) at a rolling start, throttle held at 0.25."""
+    t = np.arange(0.0, duration + 1e-9, 0.01)
+    steer = delta * np.clip((t - t_step) / 0.15, 0.0, 1.0)
+    return _replay("step_steer", duration, v0, throttle0=0.25), _table(t, np.full_like(t, 0.25), steer)
+
+
+def tip_in(duration: float = 8.0, v0: float = 8.0, t_step: float = 1.5):
+    """Throttle 0.1 -> 0.8 in 0.1 s at ``t_step`` from a rolling start at ``v0`` (driveline shuffle)."""
+    t = np.arange(0.0, duration + 1e-9, 0.01)
+    thr = 0.1 + 0.7 * np.clip((t - t_step) / 0.1, 0.0, 1.0)
+    return _replay("tip_in", duration, v0, throttle0=0.1), _table(t, thr, np.zeros_like(t))
+
+
+def coast_down(duration: float = 20.0, v0: float = 30.0):
+    """Throttle released at ``v0``: the car coasts (drag, rolling resistance, engine braking)."""
+    t = np.arange(0.0, duration + 1e-9, 0.01)
+    return _replay("coast_down", duration, v0, throttle0=0.0), _table(t, np.zeros_like(t), np.zeros_like(t))
+
+
+def pressure_steps(t: np.ndarray) -> np.ndarray:
+    """A test-bench AWD pressure command sequence [Pa] (2WD run: the coupling slips at every step)."""
+    return np.select([t < 1.5, t < 3.0, t < 4.5, t < 6.0], [0.0, 2e6, 0.6e6, 3e6], 1e6)
+
+
+def _off(veh: Vehicle, *names: str) -> Vehicle:
+    for n in names:
+        veh = with_effect(veh, n, False)
+    return veh
+
+
+def _set(veh: Vehicle, path: str, value: float) -> Vehicle:
+    group, name = path.split(".")
+    return replace(veh, **{group: replace(getattr(veh, group), **{name: value})})
+
+
+def cases(short: bool = False) -> list[Case]:
+    """The test set (module doc); ``short``: CI lengths (about 60 % of the bench durations)."""
+    P = data_dir("params")
+    ice = load_vehicle(P / "ice_suv.yaml")
+    f = 0.6 if short else 1.0
+    acc4 = replace(load_scenario(P / "scenarios" / "ice_acceleration_4wd.yaml"), duration=round(20.0 * f, 1))
+    acc2 = replace(load_scenario(P / "scenarios" / "ice_acceleration_2wd.yaml"), duration=round(12.0 * f, 1))
+    roll = replace(acc4, step_time=3.0, duration=round(12.0 * f, 1))
+    slalom = replace(load_scenario(P / "scenarios" / "ice_slalom_4wd.yaml"), duration=round(12.0 * f, 1))
+    limit = replace(slalom, steer_amplitude=0.08)
+    low = replace(slalom, initial_speed=6.0, target_speed=6.0, steer_amplitude=0.15, steer_period=1.2)
+    psteps = replace(acc2, duration=8.0)
+    ss_sc, ss_in = step_steer(duration=round(10.0 * f, 1))
+    ti_sc, ti_in = tip_in(duration=round(10.0 * f, 1))
+    cd_sc, cd_in = coast_down(duration=round(20.0 * f, 1))
+    ps = {"pressure_profile": pressure_steps}
+
+    def E(name: str, parameter: str, value: float) -> Expected:
+        return Expected(name, parameter, value)
+
+    def eff(e: str, p: str, v: float) -> Expected:
+        return E(e, f"effects.{e}.{p}", v)
+
+    out: list[Case] = []
+
+    def add(name, cat, text, model, truth, sc, exp=(), inputs=None, kw=None):
+        seed = 100 + len(out)
+        out.append(Case(name, cat, text, model, truth, sc, seed, tuple(exp), inputs, dict(kw or {})))
+
+    cd = ice.value("aero_drag", "drag_coefficient")
+    # missing effects: off in the model, on (at the reference file's or a stated value) in the truth
+    add(
+        "aero_drag/accel",
+        "missing",
+        "aero drag Cd 0.36, model has none",
+        _off(ice, "aero_drag"),
+        ice,
+        acc4,
+        [eff("aero_drag", "drag_coefficient", cd)],
+    )
+    add(
+        "aero_drag/coast",
+        "missing",
+        "aero drag Cd 0.36, model has none",
+        _off(ice, "aero_drag"),
+        ice,
+        cd_sc,
+        [eff("aero_drag", "drag_coefficient", cd)],
+        cd_in,
+    )
+    add(
+        "rolling_resistance/coast",
+        "missing",
+        "rolling resistance f 0.012, model has none",
+        _off(ice, "rolling_resistance"),
+        ice,
+        cd_sc,
+        [eff("rolling_resistance", "coefficient", 0.012)],
+        cd_in,
+    )
+    add(
+        "road_grade/roll-away",
+        "missing",
+        "downhill grade -0.03 rad",
+        ice,
+        with_effect(ice, "road_grade", True, grade_angle=-0.03),
+        roll,
+        [eff("road_grade", "grade_angle", -0.03)],
+    )
+    add(
+        "hydraulic_lag/pressure-steps",
+        "missing",
+        "coupling lag tau 0.12 s, dead time 0.03 s",
+        _off(ice, "hydraulic_lag"),
+        with_effect(ice, "hydraulic_lag", True, time_constant=0.12, dead_time=0.03),
+        psteps,
+        [eff("hydraulic_lag", "time_constant", 0.12)],
+        kw=ps,
+    )
+    add(
+        "clutch_return_spring/pressure-steps",
+        "missing",
+        "return spring 3000 N",
+        _off(ice, "clutch_return_spring"),
+        with_effect(ice, "clutch_return_spring", True, preload_force=3000.0),
+        psteps,
+        [eff("clutch_return_spring", "preload_force", 3000.0)],
+        kw=ps,
+    )
+    add(
+        "tire_relaxation/low-speed-slalom",
+        "missing",
+        "lateral relaxation length 0.8 m",
+        _off(ice, "tire_relaxation"),
+        with_effect(ice, "tire_relaxation", True, relaxation_length_long=0.25, relaxation_length_lat=0.8),
+        low,
+        [eff("tire_relaxation", "relaxation_length_lat", 0.8)],
+    )
+    add(
+        "tire_lateral_saturation/limit-slalom",
+        "missing",
+        "lateral friction limit (scale 1.0), model linear",
+        _off(ice, "tire_lateral_saturation"),
+        ice,
+        limit,
+        [eff("tire_lateral_saturation", "lateral_friction_scale", 1.0)],
+    )
+    add(
+        "driveline_compliance/tip-in",
+        "missing",
+        "half-shaft stiffness 8000 N m/rad, damping 60",
+        ice,
+        with_effect(ice, "driveline_compliance", True, stiffness=8000.0, damping=60.0),
+        ti_sc,
+        [eff("driveline_compliance", "stiffness", 8000.0)],
+        ti_in,
+    )
+    add(
+        "shift_dynamics/accel",
+        "missing",
+        "shifts of 0.5 s with 60 % torque dip",
+        _off(ice, "shift_dynamics"),
+        with_effect(ice, "shift_dynamics", True, shift_time=0.5, torque_dip=0.6),
+        acc4,
+        [eff("shift_dynamics", "shift_time", 0.5)],
+    )
+    add(
+        "torque_converter/accel",
+        "missing",
+        "torque converter (capacity 1.0), model rigidly coupled",
+        _off(ice, "torque_converter"),
+        ice,
+        acc4,
+        [eff("torque_converter", "capacity_scale", 1.0)],
+    )
+    add(
+        "load_transfer/accel-2wd",
+        "missing",
+        "dynamic axle loads, model static",
+        _off(ice, "load_transfer"),
+        ice,
+        acc2,
+        [E("load_transfer", "", float("nan"))],
+    )
+    add(
+        "tire_slip/accel-2wd",
+        "missing",
+        "nonlinear slip curve with the friction limit, model linear",
+        _off(ice, "tire_slip"),
+        ice,
+        acc2,
+        [E("tire_slip", "", float("nan"))],
+    )
+    # base parameters wrong in the model (the truth has the reference file's value)
+    cr, cf, h, m = (
+        ice.tire.cornering_stiffness_rear,
+        ice.tire.cornering_stiffness_front,
+        ice.body.cg_height,
+        ice.body.mass,
+    )
+    add(
+        "cornering_stiffness_rear+25%/step-steer",
+        "parameter",
+        "model C_r 25 % too high",
+        _set(ice, "tire.cornering_stiffness_rear", 1.25 * cr),
+        ice,
+        ss_sc,
+        [E("tire.cornering_stiffness_rear", "tire.cornering_stiffness_rear", cr)],
+        ss_in,
+    )
+    add(
+        "cornering_stiffness_front-25%/slalom",
+        "parameter",
+        "model C_f 25 % too low",
+        _set(ice, "tire.cornering_stiffness_front", 0.75 * cf),
+        ice,
+        slalom,
+        [E("tire.cornering_stiffness_front", "tire.cornering_stiffness_front", cf)],
+    )
+    add(
+        "cg_height+20%/accel-2wd",
+        "parameter",
+        "model CG height 20 % too high",
+        _set(ice, "body.cg_height", 1.2 * h),
+        ice,
+        acc2,
+        [E("body.cg_height", "body.cg_height", h)],
+    )
+    add(
+        "mass+8%/accel",
+        "parameter",
+        "model mass 8 % too high",
+        _set(ice, "body.mass", 1.08 * m),
+        ice,
+        acc4,
+        [E("body.mass", "body.mass", m)],
+    )  # the value is replaced by the truth variant's mass in make_case
+    # two effects at once
+    add(
+        "aero_drag+shift_dynamics/accel",
+        "two",
+        "no aero drag and instantaneous shifts in the model",
+        _off(ice, "aero_drag", "shift_dynamics"),
+        with_effect(ice, "shift_dynamics", True, shift_time=0.5, torque_dip=0.6),
+        acc4,
+        [eff("aero_drag", "drag_coefficient", cd), eff("shift_dynamics", "shift_time", 0.5)],
+    )
+    add(
+        "hydraulic_lag+return_spring/pressure-steps",
+        "two",
+        "no coupling lag and no return spring in the model",
+        _off(ice, "hydraulic_lag", "clutch_return_spring"),
+        with_effect(
+            with_effect(ice, "hydraulic_lag", True, time_constant=0.12, dead_time=0.03),
+            "clutch_return_spring",
+            True,
+            preload_force=3000.0,
+        ),
+        psteps,
+        [eff("hydraulic_lag", "time_constant", 0.12), eff("clutch_return_spring", "preload_force", 3000.0)],
+        kw=ps,
+    )
+    # outside every hypothesis: a progressive steering ratio (road wheels turn delta (1 + 120 delta^2))
+    add(
+        "steering-nonlinearity/limit-slalom",
+        "foreign",
+        "road wheels turn delta (1 + 120 delta^2), log records delta",
+        ice,
+        ice,
+        limit,
+        kw={"steer_nonlinearity": 120.0},
+    )
+    # nothing wrong
+    add("control/accel", "control", "nothing wrong (truth variant, finer steps, sensors only)", ice, ice, acc4)
+    add("control/slalom", "control", "nothing wrong (truth variant, finer steps, sensors only)", ice, ice, slalom)
+    return out  # fmt: skip
+
+
+@dataclass
+class MadeCase:
+    """A generated case: the truth vehicle as run (variant applied), its table, the measurement."""
+
+    case: Case
+    truth_vehicle: Vehicle
+    variant: dict[str, float]
+    generated: Generated
+    measurement: Measurement
+    expected: tuple[Expected, ...]
+
+
+def make_case(case: Case, refine: int = REFINE) -> MadeCase:
+    """Generate ``case`` (module doc): truth vehicle with its variant at refined steps, seen by its sensors."""
+    truth, variant = truth_variant(case.truth, case.seed)
+    expected = tuple(
+        dataclasses.replace(e, value=truth.body.mass) if e.parameter == "body.mass" else e for e in case.expected
+    )
+    g = generate(truth, case.scenario, sensors_for(case.seed), refine=refine, inputs=case.inputs, **case.gen_kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        meas = measurement_from_table(g.measured, case.name)
+    return MadeCase(case, truth, variant, g, meas, expected)
+
+
+def by_name(name: str, short: bool = False) -> Case:
+    for c in cases(short):
+        if c.name == name:
+            return c
+    raise KeyError(f"no test case {name!r}; the set has {[c.name for c in cases(short)]}")
+
+
+Maker = Callable[[Case], MadeCase]
+
+
+def true_model(made: MadeCase) -> Vehicle:
+    """The model with the hidden change at its true values (what 'the true parameters achieve'): the case's truth
+    vehicle before the truth-model variant, with the variant's mass only where the mass is the hidden change."""
+    v = made.case.truth
+    if any(e.parameter == "body.mass" for e in made.expected):
+        v = replace(v, body=replace(v.body, mass=made.truth_vehicle.body.mass))
+    return v
