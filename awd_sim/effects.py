@@ -4,15 +4,33 @@ Each :class:`Effect` names its equation, its parameters (unit, plausible range, 
 *signature*: which measured signals it changes and how. The signature is what the validation
 workbench shows a user when it suspects an effect is missing, so it is written for them.
 
-A vehicle params file lists every effect under ``effects:`` with ``enabled: true|false`` and,
+A vehicle params file lists every built-in effect under ``effects:`` with ``enabled: true|false`` and,
 when enabled, a value for each of the effect's parameters (see :mod:`awd_sim.params`).
+
+Plug-ins: an effect that acts as a force/moment on the body (``wrench``) needs no code in the chassis. A
+user writes it in a file of their own that defines ``EFFECT = Effect(..., wrench=fn)`` and names that file in
+the vehicle params (``effects: {my_effect: {plugin: path/to/file.py, enabled: ..., <params>}}``), or ships it in
+a package under the entry-point group ``awd_sim.effects``; :func:`load_plugin` registers it in the catalogue,
+so the chassis adds its wrench, books its work, and the diagnosis considers it. Built-in ``aero_drag``,
+``rolling_resistance`` and ``road_grade`` use the same interface (awd_sim.models.body_effects).
 """
 
 from __future__ import annotations
 
+import importlib.util
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from importlib.metadata import entry_points
+from pathlib import Path
 
-__all__ = ["EffectParam", "Effect", "CATALOGUE", "effect"]
+from awd_sim.models import body_effects
+from awd_sim.models.body_effects import BodyState
+
+__all__ = ["EffectParam", "Effect", "BodyState", "CATALOGUE", "effect", "register", "load_plugin", "PluginError"]
+
+
+class PluginError(ValueError):
+    """An effect plug-in could not be loaded; the message names the file and what was expected."""
 
 
 @dataclass(frozen=True)
@@ -41,6 +59,15 @@ class Effect:
     #: the parameter a diagnosis fits first (the others only if they pay for themselves); "" = the first one.
     #: Needed where parameters act only as a product (C_d * A * rho): splitting it would be arbitrary.
     primary: str = ""
+    #: body-wrench plug-in: (BodyState, {param: value}) -> (F_x [N], F_y [N], M_z [N*m]) on the body at the CG;
+    #: None for an effect that acts inside a submodel (tyre, converter, hydraulics, ...)
+    wrench: Callable[[BodyState, Mapping[str, float]], tuple[float, float, float]] | None = None
+    #: where a plug-in came from ("" = built in); a built-in effect must be listed in every vehicle file
+    source: str = ""
+
+    @property
+    def builtin(self) -> bool:
+        return not self.source
 
     @property
     def primary_param(self) -> str | None:
@@ -72,6 +99,7 @@ _CATALOGUE = (
         ),
         signals=("vx", "ax"),
         primary="drag_coefficient",
+        wrench=body_effects.aero_drag,
     ),
     Effect(
         name="rolling_resistance",
@@ -81,6 +109,7 @@ _CATALOGUE = (
         "offset, vx residual grows linearly in time.",
         params=(EffectParam("coefficient", "1", 0.005, 0.05, 0.012, "rolling resistance coefficient f"),),
         signals=("vx", "ax"),
+        wrench=body_effects.rolling_resistance,
     ),
     Effect(
         name="road_grade",
@@ -90,6 +119,7 @@ _CATALOGUE = (
         "uphill lowers ax by g*sin(theta) even when the car stands still with the brakes released.",
         params=(EffectParam("grade_angle", "rad", -0.3, 0.3, 0.0, "road slope angle theta, positive uphill"),),
         signals=("vx", "ax"),
+        wrench=body_effects.road_grade,
     ),
     Effect(
         name="load_transfer",
@@ -206,6 +236,47 @@ _CATALOGUE = (
 )
 
 CATALOGUE: dict[str, Effect] = {e.name: e for e in _CATALOGUE}
+
+
+def register(eff: Effect) -> Effect:
+    """Add a plug-in effect to the catalogue (idempotent for the same source); returns it."""
+    old = CATALOGUE.get(eff.name)
+    if old is not None and old.source != eff.source:
+        where = "built in" if old.builtin else f"from {old.source}"
+        raise PluginError(f"{eff.source}: effect {eff.name!r} already exists ({where}); choose another name")
+    if eff.wrench is None:
+        raise PluginError(f"{eff.source}: effect {eff.name!r} has no wrench(body, params) function")
+    CATALOGUE[eff.name] = eff
+    return eff
+
+
+def load_plugin(path: str | Path) -> Effect:
+    """Import a user's effect file (it must define ``EFFECT``, an :class:`Effect` with a ``wrench``) and register it."""
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise PluginError(f"{path}: effect plug-in file not found (expected a Python file defining EFFECT)")
+    spec = importlib.util.spec_from_file_location(f"awd_sim_plugin_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as e:  # a user's file: report what broke, where
+        raise PluginError(f"{path}: importing the effect plug-in failed: {type(e).__name__}: {e}") from None
+    eff = getattr(module, "EFFECT", None)
+    if not isinstance(eff, Effect):
+        raise PluginError(f"{path}: expected a module-level EFFECT = awd_sim.effects.Effect(...)")
+    from dataclasses import replace
+
+    return register(replace(eff, source=str(path)))
+
+
+def _load_entry_points() -> None:
+    """Effects shipped by installed packages under the entry-point group ``awd_sim.effects``."""
+    for ep in entry_points(group="awd_sim.effects"):
+        eff = ep.load()
+        register(eff if eff.source else Effect(**{**eff.__dict__, "source": f"entry point {ep.value}"}))
+
+
+_load_entry_points()
 
 
 def effect(name: str) -> Effect:

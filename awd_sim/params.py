@@ -24,7 +24,7 @@ from typing import Any
 
 import yaml
 
-from awd_sim.effects import CATALOGUE
+from awd_sim.effects import CATALOGUE, PluginError, load_plugin
 
 __all__ = [
     "ParamsError",
@@ -257,6 +257,7 @@ class EffectSetting:
     name: str
     enabled: bool
     values: dict[str, float]
+    plugin: str = ""  # the plug-in file the effect comes from ("" = built in)
 
 
 @dataclass(frozen=True)
@@ -276,8 +277,9 @@ class Vehicle:
     source: str = ""
 
     def on(self, name: str) -> bool:
-        """Whether effect ``name`` is enabled."""
-        return self.effects[name].enabled
+        """Whether effect ``name`` is enabled (a registered plug-in the vehicle does not list is off)."""
+        setting = self.effects.get(name)
+        return setting is not None and setting.enabled
 
     def value(self, effect_name: str, param: str) -> float:
         """Parameter of an effect (the file's value, or the catalogue default when the effect is off)."""
@@ -434,13 +436,34 @@ def _read(path: str | Path, section: str) -> tuple[dict, str]:
     return params, file
 
 
+def _load_plugins(data: dict, file: str) -> dict[str, str]:
+    """Register the plug-in effects a vehicle file names (``plugin:`` path, relative to the file); {name: abs path}."""
+    plugins = {}
+    for name, entry in data.items():
+        if not isinstance(entry, dict) or "plugin" not in entry:
+            continue
+        rel = entry["plugin"]
+        if not isinstance(rel, str) or not rel:
+            raise _fail(file, f"effects.{name}.plugin", "expected the path of a Python file defining EFFECT")
+        path = Path(rel) if Path(rel).is_absolute() else Path(file).resolve().parent / rel
+        try:
+            eff = load_plugin(path)
+        except PluginError as e:
+            raise _fail(file, f"effects.{name}.plugin", str(e)) from None
+        if eff.name != name:
+            raise _fail(file, f"effects.{name}.plugin", f"{path} defines effect {eff.name!r}, not {name!r}")
+        plugins[name] = str(path.resolve())
+    return plugins
+
+
 def _effects(data: Any, file: str, ptype: str) -> dict[str, EffectSetting]:
     if not isinstance(data, dict):
         raise _fail(file, "effects", "expected a mapping of effect name to {enabled: ..., parameters}")
+    plugins = _load_plugins(data, file)
     unknown = sorted(set(data) - set(CATALOGUE))
     if unknown:
         raise _fail(file, f"effects.{unknown[0]}", f"unknown effect; the catalogue has {sorted(CATALOGUE)}")
-    missing = [n for n, e in CATALOGUE.items() if ptype in e.applies_to and n not in data]
+    missing = [n for n, e in CATALOGUE.items() if e.builtin and ptype in e.applies_to and n not in data]
     if missing:
         raise _fail(
             file,
@@ -451,6 +474,8 @@ def _effects(data: Any, file: str, ptype: str) -> dict[str, EffectSetting]:
         )
     out = {}
     for name, eff in CATALOGUE.items():
+        if not eff.builtin and name not in data:
+            continue  # a plug-in another vehicle file registered
         key = f"effects.{name}"
         # only an effect for another powertrain may be left out: it can never be enabled on this vehicle
         entry = data.get(name, {"enabled": False})
@@ -460,7 +485,7 @@ def _effects(data: Any, file: str, ptype: str) -> dict[str, EffectSetting]:
         if enabled and ptype not in eff.applies_to:
             raise _fail(file, key, f"effect applies to {eff.applies_to} powertrains, not {ptype!r}")
         names = {p.name for p in eff.params}
-        extra = sorted(set(entry) - names - {"enabled"})
+        extra = sorted(set(entry) - names - {"enabled", "plugin"})
         if extra:
             raise _fail(file, f"{key}.{extra[0]}", f"unknown parameter; expected one of {sorted(names)}")
         values = {}
@@ -472,7 +497,7 @@ def _effects(data: Any, file: str, ptype: str) -> dict[str, EffectSetting]:
                 continue
             meta = {"unit": p.unit, "low": p.low, "high": p.high}
             values[p.name] = _check_number(entry[p.name], float, file, f"{key}.{p.name}", meta)
-        out[name] = EffectSetting(name=name, enabled=enabled, values=values)
+        out[name] = EffectSetting(name=name, enabled=enabled, values=values, plugin=plugins.get(name, ""))
     return out
 
 
@@ -601,7 +626,10 @@ def load_scenario(path: str | Path) -> Scenario:
 def vehicle_to_dict(veh: Vehicle) -> dict:
     """The ROS 2 params-file mapping of ``veh`` (inverse of :func:`load_vehicle`)."""
     d = asdict(veh)
-    effects = {n: {"enabled": s["enabled"], **s["values"]} for n, s in d.pop("effects").items()}
+    effects = {
+        n: {**({"plugin": s["plugin"]} if s["plugin"] else {}), "enabled": s["enabled"], **s["values"]}
+        for n, s in d.pop("effects").items()
+    }
     d.pop("source")
     d = {k: v for k, v in d.items() if v is not None}
     return {"/**": {"ros__parameters": {"vehicle": d, "effects": effects}}}
@@ -623,10 +651,12 @@ def with_effect(veh: Vehicle, name: str, enabled: bool = True, **values: float) 
     from awd_sim.effects import effect
 
     eff = effect(name)
-    new = dict(veh.effects[name].values)
+    # a registered plug-in the vehicle file does not list starts from its catalogue defaults
+    old = veh.effects.get(name) or EffectSetting(name, False, {p.name: p.default for p in eff.params}, eff.source)
+    new = dict(old.values)
     for k, v in values.items():
         p = eff.param(k)
         new[k] = _check_number(v, float, "<in memory>", f"effects.{name}.{k}", {"unit": p.unit})
     effects = dict(veh.effects)
-    effects[name] = EffectSetting(name=name, enabled=enabled, values=new)
+    effects[name] = EffectSetting(name=name, enabled=enabled, values=new, plugin=old.plugin)
     return replace(veh, effects=effects)

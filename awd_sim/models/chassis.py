@@ -41,6 +41,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
+from awd_sim.effects import CATALOGUE
+from awd_sim.models.body_effects import BodyState
 from awd_sim.models.friction import friction_torque, stuck
 from awd_sim.models.tire import (
     cornering_stiffness,
@@ -152,9 +154,9 @@ class Energy:
     """Energy bookkeeping over a run [J] (for the power-balance check)."""
 
     drive: float = 0.0  # work of the powertrain torques on the carriers
-    aero: float = 0.0
-    rolling: float = 0.0
-    grade: float = 0.0  # work against gravity (potential energy gained)
+    #: per body-wrench effect, the work it takes out of the motion (aero_drag, rolling_resistance, road_grade =
+    #: potential energy gained, plug-ins; negative for an effect that drives the car, e.g. a tail wind)
+    effects: dict[str, float] = field(default_factory=dict)
     tire_long: float = 0.0  # F_x * slip velocity (incl. low-speed damping)
     tire_lat: float = 0.0  # -F_y * lateral contact velocity
     clutch: float = 0.0  # T_c * slip speed
@@ -163,8 +165,8 @@ class Energy:
 
     def dissipated(self) -> float:
         return (
-            self.aero + self.rolling + self.grade + self.tire_long + self.tire_lat + self.clutch + self.brake
-        ) + self.shaft_damping
+            sum(self.effects.values()) + self.tire_long + self.tire_lat + self.clutch + self.brake + self.shaft_damping
+        )
 
 
 class Driveline(NamedTuple):
@@ -211,17 +213,14 @@ class ChassisModel:
         relax = on("tire_relaxation")
         self.sigma_x = vehicle.value("tire_relaxation", "relaxation_length_long") if relax else RELAXATION_FLOOR
         self.sigma_y = vehicle.value("tire_relaxation", "relaxation_length_lat") if relax else RELAXATION_FLOOR
-        self.cda_half = (
-            0.5
-            * vehicle.value("aero_drag", "air_density")
-            * vehicle.value("aero_drag", "drag_coefficient")
-            * vehicle.value("aero_drag", "frontal_area")
-            if on("aero_drag")
-            else 0.0
-        )
-        self.f_roll = vehicle.value("rolling_resistance", "coefficient") if on("rolling_resistance") else 0.0
         theta = vehicle.value("road_grade", "grade_angle") if on("road_grade") else 0.0
-        self.g_sin, self.g_cos = G * math.sin(theta), G * math.cos(theta)
+        self.g_cos = G * math.cos(theta)  # the grade's force is a body wrench; its cos(theta) acts on the loads
+        # body-wrench effects (built-in and plug-ins), each with its own parameters: (name, wrench, values)
+        self.wrenches = [
+            (name, eff.wrench, dict(vehicle.effects[name].values))
+            for name, eff in CATALOGUE.items()
+            if eff.wrench is not None and name in vehicle.effects and on(name)
+        ]
         self.load_transfer = on("load_transfer")
         self.compliance = on("driveline_compliance")
         self.k_shaft = vehicle.value("driveline_compliance", "stiffness")
@@ -344,8 +343,16 @@ class ChassisModel:
         k = friction_ellipse_scale(fx, fy, self.mu * fz, self.mu_y * fz if self.lat_sat else math.inf)
         return fx * k, fy * k, d_x * k, k
 
-    def body_accelerations(self, st: ChassisState, u: ChassisInputs, fx, fy, fz) -> tuple[float, float, float]:
-        """(a_x, a_y, dr/dt): body-frame accelerations [m/s^2] and yaw acceleration [rad/s^2]."""
+    def effect_wrenches(self, st: ChassisState, fz) -> list[tuple[str, float, float, float]]:
+        """(name, F_x [N], F_y [N], M_z [N*m]) of every enabled body-wrench effect, body frame at the CG."""
+        if not self.wrenches:
+            return []
+        b = BodyState(st.t, st.x, st.y, st.yaw, st.vx, st.vy, st.yaw_rate, self.m, sum(fz))
+        return [(name, *fn(b, values)) for name, fn, values in self.wrenches]
+
+    def body_accelerations(self, st: ChassisState, u: ChassisInputs, fx, fy, wrenches) -> tuple[float, float, float]:
+        """(a_x, a_y, dr/dt): body-frame accelerations [m/s^2] and yaw acceleration [rad/s^2] from the tyre
+        forces and the effects' wrenches."""
         cd, sd = self._trig(u.steer)
         fxb = fyb = mz = 0.0
         for i in range(4):
@@ -356,9 +363,9 @@ class ChassisModel:
             fxb += bx
             fyb += by
             mz += self.pos_x[i] * by - self.pos_y[i] * bx
-        resist = self.cda_half * st.vx * abs(st.vx) + self.f_roll * sum(fz) * math.tanh(st.vx / 0.1)
-        ax = (fxb - resist) / self.m - self.g_sin
-        return ax, fyb / self.m, mz / self.iz
+        for _, ex, ey, em in wrenches:
+            fxb, fyb, mz = fxb + ex, fyb + ey, mz + em
+        return fxb / self.m, fyb / self.m, mz / self.iz
 
     # ------------------------------------------------------------------------------------------
     def _brake_torques(self, st: ChassisState, u: ChassisInputs, fx: list[float], jw: list[float]) -> list[float]:
@@ -484,11 +491,11 @@ class ChassisModel:
         d = self._driveline(st, u, f0, jw)
         for i in range(4):
             fx[i] = self._clip_fx(f0[i] + dfda[i] * d.alpha_w[i], fy[i], fz[i])
-        ax, ay, dr = self.body_accelerations(st, u, fx, fy, fz)
+        wrenches = self.effect_wrenches(st, fz)
+        ax, ay, dr = self.body_accelerations(st, u, fx, fy, wrenches)
         en = self.energy
-        en.aero += h * self.cda_half * abs(st.vx) ** 3
-        en.rolling += h * self.f_roll * sum(fz) * math.tanh(st.vx / 0.1) * st.vx
-        en.grade += h * self.m * self.g_sin * st.vx
+        for name, ex, ey, em in wrenches:  # work the effect takes out of the body's motion
+            en.effects[name] = en.effects.get(name, 0.0) - h * (ex * st.vx + ey * st.vy + em * st.yaw_rate)
         w_old = list(st.wheel_speed)
         for i in range(4):
             en.tire_long += h * fx[i] * (st.wheel_speed[i] * r - vxw[i])
