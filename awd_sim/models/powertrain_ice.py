@@ -257,7 +257,7 @@ class IcePowertrainModel:
             tp, tt = self._converter(we, wt)
             dw = 1e-3 * max(we, 1.0)
             slope = (self._converter(we + dw, wt)[0] - f * self.engine_torque(we + dw, throttle) - tp + t_comb) / dw
-            j_e = e.inertia + h * max(slope, 0.0)
+            j_e = e.inertia + 0.5 * h * max(slope, 0.0)  # linearised trapezoidal rule: second order, A-stable
             cap = 0.0 if st.shifting else st.lockup_capacity
             t_lu = friction_torque(t_comb - tp, we - wt, j_e, h, cap)
             held = stuck(t_comb - tp, we - wt, j_e, h, cap)

@@ -8,3 +8,4 @@
       throttle: 1.0
       step_time: 0.5
       cosim_step: 0.01
+      internal_step: 0.001  # the 2WD full-throttle launch spins the front wheels: 1 ms keeps every signal <= 1 % NRMSE vs 10x finer (bench/bench_convergence.py)
