@@ -71,3 +71,20 @@ def test_graph_run_equals_inprocess_simulation_bitwise(tmp_path, vehicle, scenar
     clock = [ns for _, ns, _ in read_bag(info.bag_dir, ["/clock"], raw=True)]
     assert 1 <= len(clock) <= len(ref) and np.all(np.diff(clock) > 0)
     assert clock[-1] == seconds_to_ns(ref["t"].iloc[-1])
+
+
+def test_graph_with_a_user_effect_plugin_equals_inprocess_bitwise(tmp_path):
+    """The chassis node loads a plug-in named in the vehicle file and computes exactly what simulate() does."""
+    data = yaml.safe_load((PARAMS / "ice_suv.yaml").read_text())
+    plugin = ROOT / "examples" / "effects" / "side_wind.py"
+    data["/**"]["ros__parameters"]["effects"]["side_wind"] = {
+        "plugin": str(plugin), "enabled": True, "force": 600.0, "lever_arm": 0.8,
+    }  # fmt: skip
+    veh_path = tmp_path / "ice_suv_side_wind.yaml"
+    veh_path.write_text(yaml.safe_dump(data))
+    sc_path = short_scenario(tmp_path, "ice_acceleration_4wd", duration=1.5)
+    info = run(veh_path, sc_path, tmp_path / "bag", domain_id=pick_domain_id(7), timeout=120)
+    assert all(rc == 0 for rc in info.returncodes.values()), info.returncodes
+    ref = simulate(load_vehicle(veh_path), load_scenario(sc_path)).table
+    assert np.ptp(ref["ay"].to_numpy()) > 0.05  # the side wind moves the car sideways on a straight launch
+    assert_graph_equals_inprocess(bag_to_table(info.bag_dir), ref)
