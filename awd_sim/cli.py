@@ -24,6 +24,7 @@ from pathlib import Path
 
 from awd_sim.conventions import conventions, data_dir
 from awd_sim.params import ParamsError, load_scenario, load_vehicle
+from awd_sim.progress import Progress
 from awd_sim.reference import REFERENCE_RUNS, SEED_001_SPLIT_SCENARIO, seed_001_crossval, seed_001_table2_report
 from awd_sim.simulation import SimulationError, simulate, summary
 from awd_sim.table import save_csv
@@ -147,25 +148,6 @@ def _write_reference_report(rows: list[dict], path: Path, figures: list[str] = (
         path.with_name("table2_crossval.json").write_text(json.dumps(cv, indent=1) + "\n")
     lines += ["", *(f"![{f}]({f})" for f in figures)]
     path.write_text("\n".join(lines) + "\n")
-
-
-class Progress:
-    """``\r  <label> 45.0 %`` on stderr; silent with ``quiet`` or when stderr is not a terminal."""
-
-    def __init__(self, label: str, quiet: bool = False) -> None:
-        self.label = label
-        self.enabled = not quiet and sys.stderr.isatty()
-        self.shown = False
-
-    def __call__(self, frac: float) -> None:
-        if self.enabled:
-            print(f"\r  {self.label} {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
-            self.shown = True
-
-    def close(self) -> None:
-        if self.shown:
-            print("", file=sys.stderr)
-            self.shown = False
 
 
 def cmd_run(args: argparse.Namespace) -> int:
