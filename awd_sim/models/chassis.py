@@ -47,7 +47,6 @@ from awd_sim.models.friction import friction_torque, stuck
 from awd_sim.models.tire import (
     cornering_stiffness,
     friction_ellipse_scale,
-    longitudinal_slope,
     shape_b,
     tire_forces,
 )
@@ -309,8 +308,7 @@ class ChassisModel:
                 st.kappa[i], st.slip_y[i], fz[i], self.mu, self.mu_y, self.k_peak, c_alpha,
                 self.b_shape, self.c_shape, self.e_shape, self.slip_limited, self.lat_sat, self.lateral_shape,
             )  # fmt: skip
-            fxi, fyi = tire_forces(*args)
-            slope[i] = longitudinal_slope(*args)
+            fxi, fyi, slope[i] = tire_forces(*args)
             speed = abs(vxw[i])
             if speed < LOW_SPEED and (self.zeta > 0.0 or self.zeta_y > 0.0):
                 fxi, fyi, damp[i], scale = self._low_speed_damping(

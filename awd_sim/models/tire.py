@@ -61,82 +61,55 @@ def curve_slope_at_zero(b: float, c: float) -> float:
     return b * c
 
 
-def tire_forces(
-    kappa: float,
-    slip_y: float,
-    fz: float,
-    mu: float,
-    mu_y: float,
-    kappa_peak: float,
-    c_alpha: float,
-    b: float,
-    c: float,
-    e: float,
-    slip_limited: bool,
-    lateral_saturation: bool,
-    lateral_shape: tuple[float, float, float] | None = None,
-) -> tuple[float, float]:
-    """(F_x, F_y) [N] of one tire from relaxed slips ``kappa`` [-], ``slip_y`` [-], load ``fz`` [N].
-
-    ``c_alpha`` is this tire's cornering stiffness at load ``fz`` [N/rad]; (b, c, e) shape the longitudinal
-    curve, ``lateral_shape`` = (B_y, C_y, E_y) the lateral one (default: the same).
-    """
-    if fz <= 0.0:
-        return 0.0, 0.0
-    by, cy, ey = lateral_shape if lateral_shape is not None else (b, c, e)
-    kn = kappa / kappa_peak
-    if not slip_limited:
-        fx = mu * fz * b * c * kn
-        fy = -c_alpha * slip_y
-        if lateral_saturation:
-            s_m = mu_y * fz * by * cy / c_alpha
-            an = slip_y / s_m
-            fy = -mu_y * fz * normalized_curve(abs(an), by, cy, ey) * math.copysign(1.0, an) if an else 0.0
-        return fx, fy
-    if not lateral_saturation:
-        fx = mu * fz * math.copysign(normalized_curve(abs(kn), b, c, e), kn) if kn else 0.0
-        return fx, -c_alpha * slip_y
-    s_m = mu_y * fz * by * cy / c_alpha
-    an = slip_y / s_m
-    rho = math.hypot(kn, an)
-    if rho < 1e-12:
-        return 0.0, 0.0
-    return mu * fz * normalized_curve(rho, b, c, e) / rho * kn, -mu_y * fz * normalized_curve(
-        rho, by, cy, ey
-    ) / rho * an
+def _curve_and_slope(rho: float, b: float, c: float, e: float) -> tuple[float, float]:
+    """(f(rho), df/drho) of the normalised curve at rho >= 0, sharing the arctangents."""
+    br = b * rho
+    x = br - e * (br - math.atan(br))
+    phi = c * math.atan(x)
+    return math.sin(phi), math.cos(phi) * c / (1.0 + x * x) * b * (1.0 - e + e / (1.0 + br * br))
 
 
 def curve_slope(rho: float, b: float, c: float, e: float) -> float:
     """df/drho of the normalised curve at rho >= 0."""
-    br = b * rho
-    x = br - e * (br - math.atan(br))
-    return math.cos(c * math.atan(x)) * c / (1.0 + x * x) * b * (1.0 - e + e / (1.0 + br * br))
+    return _curve_and_slope(rho, b, c, e)[1]
 
 
-def longitudinal_slope(
+def tire_forces(
     kappa: float, slip_y: float, fz: float, mu: float, mu_y: float, kappa_peak: float, c_alpha: float,
     b: float, c: float, e: float, slip_limited: bool, lateral_saturation: bool,
     lateral_shape: tuple[float, float, float] | None = None,
-) -> float:  # fmt: skip
-    """dF_x/dkappa [N per unit slip] of :func:`tire_forces` at the same arguments, floored at 0 (past the peak).
+) -> tuple[float, float, float]:  # fmt: skip
+    """(F_x [N], F_y [N], dF_x/dkappa [N per unit slip]) of one tire from relaxed slips ``kappa``, ``slip_y`` [-]
+    and load ``fz`` [N].
 
-    Combined: dF_x/dk_n = mu F_z [f'(rho) (k_n/rho)^2 + f(rho)/rho (1 - (k_n/rho)^2)], dk_n/dkappa = 1/k_M.
+    ``c_alpha`` is this tire's cornering stiffness at load ``fz`` [N/rad]; (b, c, e) shape the longitudinal
+    curve, ``lateral_shape`` = (B_y, C_y, E_y) the lateral one (default: the same). The slope is what the chassis'
+    implicit wheel-tyre coupling needs; combined: dF_x/dk_n = mu F_z [f'(rho) (k_n/rho)^2 + f(rho)/rho
+    (1 - (k_n/rho)^2)], dk_n/dkappa = 1/k_M, floored at 0 past the peak.
     """
     if fz <= 0.0:
-        return 0.0
+        return 0.0, 0.0, 0.0
+    by, cy, ey = lateral_shape if lateral_shape is not None else (b, c, e)
     kn = kappa / kappa_peak
+    k_lin = mu * fz * b * c / kappa_peak  # slip stiffness at zero slip
     if not slip_limited:
-        return mu * fz * b * c / kappa_peak
+        fy = -c_alpha * slip_y
+        if lateral_saturation:
+            an = slip_y / (mu_y * fz * by * cy / c_alpha)
+            fy = -mu_y * fz * normalized_curve(abs(an), by, cy, ey) * math.copysign(1.0, an) if an else 0.0
+        return k_lin * kappa, fy, k_lin
     if not lateral_saturation:
-        return max(mu * fz * curve_slope(abs(kn), b, c, e) / kappa_peak, 0.0)
-    by, cy, _ = lateral_shape if lateral_shape is not None else (b, c, e)
+        f, df = _curve_and_slope(abs(kn), b, c, e)
+        return mu * fz * math.copysign(f, kn) if kn else 0.0, -c_alpha * slip_y, max(mu * fz * df / kappa_peak, 0.0)
     an = slip_y / (mu_y * fz * by * cy / c_alpha)
     rho = math.hypot(kn, an)
-    if rho < 1e-9:
-        return mu * fz * b * c / kappa_peak
+    if rho < 1e-12:
+        return 0.0, 0.0, k_lin
+    f, df = _curve_and_slope(rho, b, c, e)
+    f_y = f if (by, cy, ey) == (b, c, e) else normalized_curve(rho, by, cy, ey)
     w = (kn / rho) ** 2
-    slope = curve_slope(rho, b, c, e) * w + normalized_curve(rho, b, c, e) / rho * (1.0 - w)
-    return max(mu * fz * slope / kappa_peak, 0.0)
+    slope = max(mu * fz * (df * w + f / rho * (1.0 - w)) / kappa_peak, 0.0)
+    return mu * fz * f / rho * kn, -mu_y * fz * f_y / rho * an, slope
 
 
 def friction_ellipse_scale(fx: float, fy: float, fx_max: float, fy_max: float) -> float:
