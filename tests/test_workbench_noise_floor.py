@@ -14,7 +14,7 @@ from awd_sim.simulation import simulate
 from awd_sim.workbench.compare import compare
 from awd_sim.workbench.generator import DEFAULT_NOISE_BY_UNIT
 from awd_sim.workbench.metrics import noise_floor
-from awd_sim.workbench.openloop import simulate_open_loop
+from awd_sim.workbench.openloop import replay_scenario, simulate_open_loop
 from tests.conftest import PARAMS, scenario
 
 ICE = load_vehicle(PARAMS / "ice_suv.yaml")
@@ -46,6 +46,11 @@ def _noisy(truth: pd.DataFrame, seed: int, bias_sigmas: float = 0.5) -> pd.DataF
     return out
 
 
+def _replay(log: pd.DataFrame, vehicle) -> pd.DataFrame:
+    """Open-loop replay at the truth's own steps (10 ms / 1 ms), so the exact model reproduces the truth."""
+    return simulate_open_loop(log, vehicle, replay_scenario(log, internal_step=0.001))
+
+
 @pytest.fixture(scope="module")
 def straight():
     """10 s 4WD full-throttle run (open-loop internal step, 1 ms) and its noisy log."""
@@ -67,7 +72,7 @@ def test_noise_floor_of_white_noise_on_a_smooth_signal_is_its_sigma_and_none_wit
 
 
 def test_exact_model_with_white_noise_and_bias_passes_every_signal(straight):
-    sim = simulate_open_loop(straight, ICE)
+    sim = _replay(straight, ICE)
     res = compare(straight, sim, time_offset="auto")
     failing = {n: s.status for n, s in res.signals.items() if not s.passed}
     assert failing == {}
@@ -80,10 +85,10 @@ def test_exact_model_with_white_noise_and_bias_passes_every_signal(straight):
 
 
 def test_forty_percent_more_drag_fails_vx_on_the_same_log(straight):
-    exact = compare(straight, simulate_open_loop(straight, ICE), time_offset="auto")
+    exact = compare(straight, _replay(straight, ICE), time_offset="auto")
     cd = ICE.value("aero_drag", "drag_coefficient")
     wrong = with_effect(ICE, "aero_drag", True, drag_coefficient=1.4 * cd)
-    res = compare(straight, simulate_open_loop(straight, wrong), time_offset="auto")
+    res = compare(straight, _replay(straight, wrong), time_offset="auto")
     vx = res.signals["vx"]
     assert not vx.passed and vx.status == "above noise" and vx.error_to_noise > 3.0
     assert vx.windows, "a failing signal lists the time windows outside its corridor"
@@ -94,13 +99,13 @@ def test_forty_percent_more_drag_fails_vx_on_the_same_log(straight):
 
 def test_noise_criterion_off_falls_back_to_the_configured_checks(straight):
     th = {"default": {"noise_k": None}, "signals": {"ay": {"r_min": 0.99, "noise_k": None}}}
-    res = compare(straight, simulate_open_loop(straight, ICE), th, time_offset="auto")
+    res = compare(straight, _replay(straight, ICE), th, time_offset="auto")
     ay = res.signals["ay"]
     assert ay.status == "checks" and not ay.passed  # noise-only ay cannot correlate with the model's zero
 
 
 def test_required_signal_without_data_fails_the_comparison(straight):
-    sim = simulate_open_loop(straight, ICE)
+    sim = _replay(straight, ICE)
     log = straight.copy()
     log["vx"] = np.nan
     res = compare(log, sim, time_offset="auto")
@@ -113,5 +118,5 @@ def test_required_signal_without_data_fails_the_comparison(straight):
 
 
 def test_inputs_are_not_compared(straight):
-    res = compare(straight, simulate_open_loop(straight, ICE), time_offset=0.0)
+    res = compare(straight, _replay(straight, ICE), time_offset=0.0)
     assert not set(res.signals) & set(INPUT_SIGNALS)
