@@ -40,7 +40,7 @@ from pathlib import Path
 
 from awd_sim.nodes.graph import NODES, SIM_NODES
 from awd_sim.nodes.lockstep import RUN_NS_PREFIX, GraphError, parse_wait_for
-from awd_sim.params import load_scenario, load_vehicle
+from awd_sim.params import Scenario, load_scenario, load_vehicle
 
 __all__ = [
     "DomainCollisionError",
@@ -322,19 +322,7 @@ def run(
     Raises GraphRunError naming the node to blame; the bag written until then stays readable.
     """
     vehicle_path, scenario_path, bag_dir = Path(vehicle_path), Path(scenario_path), Path(bag_dir)
-    load_vehicle(vehicle_path)  # fail early, with the params loader's message, before any process starts
-    scenario = load_scenario(scenario_path)
-    unknown = sorted(set(exclude) - set(NODES))
-    if unknown:
-        raise RunInputError(f"exclude names unknown node {unknown[0]!r}; nodes are {list(NODES)}", unknown[0])
-    if "recorder" in exclude:
-        raise RunInputError("the recorder cannot be excluded: run() leaves a bag", "recorder")
-    try:
-        parse_wait_for(wait_for, where="--wait-for")
-    except GraphError as e:
-        raise RunInputError(str(e), "") from None
-    if not step_timeout > 0 or not discovery_timeout > 0:
-        raise RunInputError(f"step_timeout {step_timeout!r} and discovery_timeout {discovery_timeout!r}: need > 0", "")
+    scenario = _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeout, discovery_timeout)
     timeout = 120.0 + 20.0 * scenario.duration if timeout is None else timeout
     _prepare_bag_dir(bag_dir, overwrite)
     env = graph_env(domain_id)
@@ -343,98 +331,23 @@ def run(
     log_dir.mkdir(parents=True, exist_ok=True)
     sim = [n for n in SIM_NODES if n not in exclude]
     namespace = f"{RUN_NS_PREFIX}{os.getpid()}_{secrets.token_hex(3)}"
-    common: dict[str, object] = {"step_timeout": float(step_timeout), "discovery_timeout": float(discovery_timeout)}
-    external = ",".join(n for n in SIM_NODES if n in exclude)
-    if external:
-        common["external_nodes"] = external
-    if wait_for:
-        common["wait_for"] = ",".join(wait_for)
     procs: dict[str, subprocess.Popen] = {}
-    logs = {}
+    logs: dict = {}
     t0 = time.monotonic()
     try:
+        extra = _node_params(bag_dir, exclude, wait_for, step_timeout, discovery_timeout)
         for name in ["recorder", *sim]:
-            if name == "recorder":
-                extra = {"bag_dir": str(bag_dir.resolve())}
-                if external:
-                    extra["external_nodes"] = external
-            else:
-                extra = common
             logs[name] = (log_dir / f"{name}.log").open("w")
             procs[name] = subprocess.Popen(
-                node_command(name, vehicle_path, scenario_path, namespace=namespace, **extra),
+                node_command(name, vehicle_path, scenario_path, namespace=namespace, **extra[name == "recorder"]),
                 env=env,
                 stdout=logs[name],
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
             )
-        failed: str | None = None
-        names = ["recorder", *sim]
-        sim_done_at = None
-        shown_at = 0.0
-        while True:
-            failed = next((n for n in names if procs[n].poll() not in (None, 0)), None)
-            if failed or all(procs[n].poll() is not None for n in names):
-                break
-            now = time.monotonic()
-            if progress is not None and now - shown_at > 0.5:
-                shown_at = now
-                t_rec = _recorder_progress(log_dir / "recorder.log")
-                if t_rec is not None and scenario.duration > 0:
-                    progress(min(t_rec / scenario.duration, 1.0))
-            if sim_done_at is None and all(procs[n].poll() is not None for n in sim):
-                sim_done_at = now
-            if sim_done_at is not None and now - sim_done_at > 10.0:
-                _stop(procs, ["recorder"], grace_s=10.0)  # should have ended by itself; close the bag
-                continue
-            if now - t0 > timeout:
-                running = [n for n in names if procs[n].poll() is None]
-                _stop(procs, [*sim, "recorder"])
-                raise GraphRunError(
-                    f"graph run timed out after {timeout:g} s; still running: {running}; logs in {log_dir}",
-                    running[0],
-                    bag_dir,
-                )
-            time.sleep(0.02)
+        failed = _supervise(procs, sim, log_dir, bag_dir, scenario.duration, timeout, t0, progress)
         if failed:
-            blamed, reporter, what = _root_cause(procs, log_dir, sim)
-            rc = procs[reporter].returncode
-            _stop(procs, [n for n in sim if n != reporter])
-            _stop(procs, ["recorder"])
-            log = log_dir / f"{reporter}.log"
-            tail = _tail(log)
-            if what == "collision":
-                raise DomainCollisionError(
-                    f"another participant uses this run's topics on ROS domain {env['ROS_DOMAIN_ID']}: node "
-                    f"{reporter!r} exited with code {rc}; the other nodes were stopped; bag so far (this run's "
-                    f"messages only) in {bag_dir}; log {log}:\n{tail}",
-                    reporter,
-                    bag_dir,
-                )
-            if what in ("timeout", "missing"):
-                state = (
-                    "external: not started by this run"
-                    if blamed not in procs
-                    else (
-                        "still running (hung?)"
-                        if procs[blamed].poll() is None
-                        else f"exited {procs[blamed].returncode}"
-                    )
-                )
-                verb = "did not publish in time" if what == "timeout" else "never appeared"
-                raise GraphRunError(
-                    f"node {blamed!r} ({state}) {verb}: node {reporter!r} exited with code {rc} waiting for it; "
-                    f"the other nodes were stopped; bag so far in {bag_dir}; log {log}:\n{tail}",
-                    blamed,
-                    bag_dir,
-                    reporter,
-                )
-            raise GraphRunError(
-                f"node {reporter!r} exited with code {rc}; the other nodes were stopped; bag so far in {bag_dir}; "
-                f"log {log}:\n{tail}",
-                reporter,
-                bag_dir,
-            )
+            raise _failure(procs, sim, log_dir, bag_dir, env["ROS_DOMAIN_ID"])
     except BaseException:
         _stop(procs, [n for n in procs])
         raise
@@ -450,6 +363,106 @@ def run(
         time.monotonic() - t0,
         {n: p.returncode for n, p in procs.items()},
         namespace,
+    )
+
+
+def _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeout, discovery_timeout) -> Scenario:
+    """Every input of :func:`run` checked before any process starts (RunInputError / the params loader's)."""
+    load_vehicle(vehicle_path)  # fail early, with the params loader's message
+    scenario = load_scenario(scenario_path)
+    unknown = sorted(set(exclude) - set(NODES))
+    if unknown:
+        raise RunInputError(f"exclude names unknown node {unknown[0]!r}; nodes are {list(NODES)}", unknown[0])
+    if "recorder" in exclude:
+        raise RunInputError("the recorder cannot be excluded: run() leaves a bag", "recorder")
+    try:
+        parse_wait_for(wait_for, where="--wait-for")
+    except GraphError as e:
+        raise RunInputError(str(e), "") from None
+    if not step_timeout > 0 or not discovery_timeout > 0:
+        raise RunInputError(f"step_timeout {step_timeout!r} and discovery_timeout {discovery_timeout!r}: need > 0", "")
+    return scenario
+
+
+def _node_params(bag_dir, exclude, wait_for, step_timeout, discovery_timeout) -> dict[bool, dict[str, object]]:
+    """ROS parameters of the nodes: {False: simulation nodes, True: the recorder}."""
+    common: dict[str, object] = {"step_timeout": float(step_timeout), "discovery_timeout": float(discovery_timeout)}
+    recorder: dict[str, object] = {"bag_dir": str(bag_dir.resolve())}
+    external = ",".join(n for n in SIM_NODES if n in exclude)
+    if external:
+        common["external_nodes"] = recorder["external_nodes"] = external
+    if wait_for:
+        common["wait_for"] = ",".join(wait_for)
+    return {False: common, True: recorder}
+
+
+def _supervise(procs, sim, log_dir, bag_dir, duration, timeout, t0, progress) -> str | None:
+    """Wait for the run's processes; the first that failed (or None when all ended with 0). Shows progress,
+    closes the bag when the simulation nodes are done, raises GraphRunError on the wall-clock ``timeout``."""
+    names = ["recorder", *sim]
+    sim_done_at, shown_at = None, 0.0
+    while True:
+        failed = next((n for n in names if procs[n].poll() not in (None, 0)), None)
+        if failed or all(procs[n].poll() is not None for n in names):
+            return failed
+        now = time.monotonic()
+        if progress is not None and now - shown_at > 0.5:
+            shown_at = now
+            t_rec = _recorder_progress(log_dir / "recorder.log")
+            if t_rec is not None and duration > 0:
+                progress(min(t_rec / duration, 1.0))
+        if sim_done_at is None and all(procs[n].poll() is not None for n in sim):
+            sim_done_at = now
+        if sim_done_at is not None and now - sim_done_at > 10.0:
+            _stop(procs, ["recorder"], grace_s=10.0)  # should have ended by itself; close the bag
+            continue
+        if now - t0 > timeout:
+            running = [n for n in names if procs[n].poll() is None]
+            _stop(procs, [*sim, "recorder"])
+            raise GraphRunError(
+                f"graph run timed out after {timeout:g} s; still running: {running}; logs in {log_dir}",
+                running[0],
+                bag_dir,
+            )
+        time.sleep(0.02)
+
+
+def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
+    """The error for a failed run, blaming the node whose message was missing; stops the other nodes."""
+    blamed, reporter, what = _root_cause(procs, log_dir, sim)
+    rc = procs[reporter].returncode
+    _stop(procs, [n for n in sim if n != reporter])
+    _stop(procs, ["recorder"])
+    log = log_dir / f"{reporter}.log"
+    tail = _tail(log)
+    if what == "collision":
+        return DomainCollisionError(
+            f"another participant uses this run's topics on ROS domain {domain}: node "
+            f"{reporter!r} exited with code {rc}; the other nodes were stopped; bag so far (this run's "
+            f"messages only) in {bag_dir}; log {log}:\n{tail}",
+            reporter,
+            bag_dir,
+        )
+    if what in ("timeout", "missing"):
+        if blamed not in procs:
+            state = "external: not started by this run"
+        elif procs[blamed].poll() is None:
+            state = "still running (hung?)"
+        else:
+            state = f"exited {procs[blamed].returncode}"
+        verb = "did not publish in time" if what == "timeout" else "never appeared"
+        return GraphRunError(
+            f"node {blamed!r} ({state}) {verb}: node {reporter!r} exited with code {rc} waiting for it; "
+            f"the other nodes were stopped; bag so far in {bag_dir}; log {log}:\n{tail}",
+            blamed,
+            bag_dir,
+            reporter,
+        )
+    return GraphRunError(
+        f"node {reporter!r} exited with code {rc}; the other nodes were stopped; bag so far in {bag_dir}; "
+        f"log {log}:\n{tail}",
+        reporter,
+        bag_dir,
     )
 
 

@@ -60,7 +60,8 @@ def test_missing_participant_is_named_instead_of_hanging(tmp_path):
 
 def test_participant_that_stops_answering_fails_the_run_with_a_valid_bag(tmp_path):
     """An external awd_controller that ends after 0.5 s: awd_module times out on /awd/pressure_cmd
-    at the first step after 0.5 s, the launcher names it, stops the rest, and the bag so far reads with rosbags."""
+    at the first step after 0.5 s, the launcher names it, stops the rest, and the bag so far reads with rosbags.
+    (step_timeout 5 s: with 2 s a load spike on a busy 2-core machine made a healthy node miss it.)"""
     sc = scenario_file(tmp_path, 1.5)
     early = scenario_file(tmp_path, 0.5, "early")
     domain = pick_domain_id(5)
@@ -69,7 +70,7 @@ def test_participant_that_stops_answering_fails_the_run_with_a_valid_bag(tmp_pat
     )
     try:
         with pytest.raises(GraphRunError) as err:
-            run(VEHICLE, sc, tmp_path / "bag", exclude=("awd_controller",), domain_id=domain, step_timeout=2.0)
+            run(VEHICLE, sc, tmp_path / "bag", exclude=("awd_controller",), domain_id=domain, step_timeout=5.0)
     finally:
         ext.wait(timeout=30)
     dt = load_scenario(sc).cosim_step
