@@ -23,15 +23,23 @@ awd_sim.models.powertrain_ice) is added to the carrier: the carrier (mean wheel)
 With ``driveline_compliance`` the carrier is its own body linked to the wheels by a torsional spring.
 
 Clutch pack (seed 000 §3): the front carrier drives the rear carrier through a multi-plate clutch of
-capacity T_cap (from the awd_module). Slipping: T_c = T_cap sign(w_cf - w_cr). Locked: the torque that
-keeps both carriers at one speed, T_req = (J_r (T_f - R_f) - J_f (T_r - R_r)) / (J_f + J_r); the pack
-stays locked while |T_req| <= T_cap and locks when the slip speed crosses zero (momentum-conserving).
+capacity T_cap (from the awd_module). It is the friction element of awd_sim.models.friction: with
+T_free = (J_r (T_f - R_f) - J_f (T_r - R_r)) / (J_f + J_r), the torque that keeps both carriers at one speed,
+T_c = clip(T_free + J_eff s / h, -T_cap, T_cap), J_eff = J_f J_r / (J_f + J_r), s = w_cf - w_cr: never more than
+the capacity, sticking whenever it can, break-away signed by T_free; its work is booked exactly.
 
-Brakes: friction elements, T_b = clip(torque that stops the wheel within h, +-brake * T_b,max), so a
-braked wheel at standstill is held without chatter.
+Brakes: the same friction element between each wheel and the ground (slip = wheel speed), so a braked wheel at
+standstill is held without chatter.
 
-Integration: fixed internal step h, semi-implicit Euler (speeds first, then positions); relaxed tire
-slips are integrated exactly over h for frozen contact velocities (awd_sim.models.tire).
+Body wrenches: aero drag, rolling resistance, grade and any plug-in effect add (F_x, F_y, M_z) at the CG
+(awd_sim.effects, awd_sim.models.body_effects); their work is booked per effect.
+
+Integration: fixed internal step h, semi-implicit Euler (speeds first, then positions); relaxed tire slips are
+integrated exactly over h for frozen contact velocities (awd_sim.models.tire). The stiff couplings are
+linearly implicit: the wheel-tyre slip (F_x at the end-of-step slip through dF_x/dkappa, the same force on
+wheel and body), the friction elements, the half-shaft spring-damper (backward Euler on the twist) and the
+powertrain's published slope D = dT/dw (carrier inertia J - h D). The powertrain torque is applied about the
+carrier speed both sides extrapolate (carrier_predictor), which makes the exchange second order.
 """
 
 from __future__ import annotations
