@@ -1,4 +1,5 @@
-"""The diagnosis also works on the EV: a hidden drag increase on the VF8 0-100 run is found and fitted."""
+"""The diagnosis also works on the EV: a hidden drag increase on the VF8 0-100 run is found and fitted
+(self-consistency: the log is the model at its own steps, so the floor is the noise)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ def test_hidden_drag_of_the_vf8_is_ranked_first_and_fitted_within_15_percent(vf8
     meas = generate(truth, scenario("vf8_0_100_50_50"), SensorModel(seed=1)).measured
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a clean EV log raises no plausibility warning
-        d = diagnose(meas, vf8)
+        d = diagnose(meas, vf8, floor="noise")  # self-consistency: the log is this model at its own steps
     assert not d.unexplained
-    assert d.effects[0].name == "aero_drag", [(c.name, round(c.explained_fraction, 3)) for c in d.effects[:3]]
+    assert d.effects[0].name == "aero_drag.drag_coefficient", [(c.name, round(c.bic, 1)) for c in d.effects[:3]]
     assert abs(d.effects[0].values["drag_coefficient"] - 0.35) <= 0.15 * 0.35

@@ -183,7 +183,8 @@ def test_diagnose_finds_the_hidden_grade_and_apply_makes_the_error_fall(uphill_c
         ["diagnose", uphill_csv, "--vehicle", VEHICLE, "--effects", effects, "--json", str(out), "--apply", str(new)]
     )
     assert rc == 0
-    assert "verdict: road_grade" in capsys.readouterr().out
+    out_text = capsys.readouterr().out
+    assert "verdict: CONFIDENT - road_grade missing" in out_text
     d = json.loads(out.read_text())
     assert d["unexplained"] is False
     assert d["effects"][0]["name"] == "road_grade"

@@ -1,4 +1,4 @@
-"""diagnose/loop on a control run (the model's own output seen through noise): nothing is explained, loop exits 1,
+"""diagnose/loop on a control run (the model's own output seen through noise): nothing is claimed, loop exits 1,
 no per-signal lag is reported; --rank 0 forces the best candidate; candidates with parameters never show
 '(no parameter)'."""
 
@@ -29,7 +29,7 @@ def test_control_run_is_unexplained_with_no_significant_offset_and_rank_0_forces
     args = ["diagnose", control_csv, "--vehicle", VEHICLE, "--effects", "road_grade,aero_drag", "--quiet"]
     assert main([*args, "--apply", str(new), "--rank", "0"]) == 1  # unexplained, but written as forced
     out = capsys.readouterr().out
-    assert "UNEXPLAINED" in out
+    assert "CONSISTENT" in out  # the model's own output: within the model-form floor, nothing claimed
     assert "no significant offset" in out and "lags the model" not in out
     assert "forced by --rank" in out and new.exists()
     assert main([*args, "--apply", str(tmp_path / "not.yaml")]) == 1  # without --rank nothing is written

@@ -362,13 +362,17 @@ def format_diagnosis(diag, top: int = 5) -> str:
         )
     lines.append(f"time offset: {diag.time_offset:+.3f} s; {diag.n_simulations} simulations")
     best = diag.best
+    if getattr(diag, "verdict", ""):  # hypotheses + verdict (awd_sim.workbench.verdict)
+        lines.extend(diag.verdict_lines())
     if best is None:
         lines.append("verdict: no candidate effect applies to this vehicle")
-    elif diag.unexplained:
-        lines.append(
-            f"verdict: UNEXPLAINED - the best candidate ({best.name}) explains {100 * best.explained_fraction:.0f} %"
-            f" < {100 * diag.threshold:.0f} % of the residual; no effect is forced"
-        )
+    elif diag.unexplained and getattr(diag, "verdict", "unexplained") in ("unexplained", "consistent"):
+        if not getattr(diag, "verdict", ""):
+            lines.append(
+                f"verdict: UNEXPLAINED - the best candidate ({best.name}) explains "
+                f"{100 * best.explained_fraction:.0f} % < {100 * diag.threshold:.0f} % of the residual; "
+                "no effect is forced"
+            )
         sig = diag.residual_signature
         for s in sig.get("strongest", [])[:3]:
             lines.append(f"  residual of {s['signal']} correlates with {s['regressor']}: r = {s['r']:+.2f}")
@@ -383,7 +387,7 @@ def format_diagnosis(diag, top: int = 5) -> str:
                 "  per-signal time offset: no significant offset (every lag is below two samples or removes less "
                 "than 10 % of the residual)"
             )
-    else:
+    elif not diag.unexplained and not getattr(diag, "verdict", ""):
         conf = diag.confirmed.get("explained_fraction")
         extra = f" (re-simulated: {100 * conf:.1f} %)" if conf is not None else ""
         lines.append(f"verdict: {best.name} explains {100 * best.explained_fraction:.1f} % of the residual{extra}")
@@ -439,6 +443,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             processes=args.processes,
             time_offset=_parse_offset(args.time_offset),
             progress=bar,
+            floor=args.floor,
         )
     except KeyError as e:  # unknown effect name
         raise InputError(f"--effects: {e.args[0]}") from e
@@ -508,6 +513,7 @@ def cmd_loop(args: argparse.Namespace) -> int:
                 processes=args.processes,
                 time_offset=offset,
                 progress=lambda stage, n, k=k: bar(f"round {k}/{args.rounds} {stage}", n),
+                floor=args.floor,
             )
         finally:
             bar.done()
@@ -517,7 +523,10 @@ def cmd_loop(args: argparse.Namespace) -> int:
         print(f"round {k}:")
         print(format_diagnosis(diag, args.top))
         if diag.unexplained:
-            print(f"round {k}: no catalogued effect explains the remaining residual; stopping")
+            why = {"consistent": "the model is within its model-form floor", "ambiguous": "ambiguous: "
+                   + ", ".join(getattr(diag, "ambiguous", []))}.get(getattr(diag, "verdict", ""), "no hypothesis "
+                   "explains the remaining residual")  # fmt: skip
+            print(f"round {k}: {why}; stopping")
             break
         veh = apply(diag, veh, path=out / f"vehicle_round_{k}.yaml")
         best = diag.best
@@ -635,6 +644,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr (it is off anyway when not a TTY)")
 
 
+_FLOOR_HELP = (
+    "residual floor: model-form (default: noise + the model's own discretisation and form error, "
+    "awd_sim.workbench.nuisance) or noise (self-consistency checks only: a log made by this model at its own steps)"
+)
+
+
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Add ``compare``, ``diagnose``, ``loop`` and ``fit`` to the ``awd-sim`` subcommands."""
     p = sub.add_parser(
@@ -664,6 +679,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--effects", help="comma-separated catalogue effects to consider (default: all applicable)")
     p.add_argument("--top", type=int, default=5, help="print the TOP best candidates")
     p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
+    p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
     p.set_defaults(func=cmd_diagnose)
     p = sub.add_parser(
         "loop", help="diagnose, apply, repeat: find missing effects one after another", epilog=_epilog("loop")
@@ -673,6 +689,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rounds", type=int, default=3, help="at most this many diagnose/apply rounds")
     p.add_argument("--top", type=int, default=3, help="print the TOP best candidates per round")
     p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
+    p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
     p.set_defaults(func=cmd_loop)
     p = sub.add_parser("fit", help="fit named vehicle/effect parameters to a log", epilog=_epilog("fit"))
     _common(p)

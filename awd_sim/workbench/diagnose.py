@@ -1,36 +1,31 @@
-"""Which catalogue effect explains the difference between a measured log and the model?
+"""What is missing or wrong in the model? Hypotheses tested against a measured log, with a verdict.
 
-:func:`diagnose` (objective and optimiser: :mod:`awd_sim.workbench.fit`):
+:func:`diagnose`:
 
-1. Open-loop replay of ``vehicle`` with the measured inputs; residuals as in ``Objective`` (normalised,
-   low-passed, excited output signals). The log's time offset (``time_offset="auto"``) is estimated ONCE by
-   cross-correlating the motion signals (vx, ax, ay, yaw_rate; never awd_pressure, so a hydraulic dead time is
-   not absorbed) of the starting model and kept FIXED while the candidates are fitted (a per-variant offset
-   would absorb lag-type effects).
-2. Candidates: every catalogue effect applicable to the powertrain that is OFF (switched on, its parameters
-   fitted) and every ON effect with parameters (its parameters refitted). Start: the vehicle's values (for an
-   OFF effect the catalogue defaults, unless the file sets others).
-3. Screening, all candidates batched together: only the effect's PRIMARY parameter (``Effect.primary_param``;
-   parameters that act as one product, C_d A rho, cannot be split by any log) is fitted by up to
-   ``screen_iters`` bounded Gauss-Newton steps (forward-difference Jacobian of step ``fd_step`` in normalised
-   units u = (x - low) / (high - low), bounds = the catalogue range, ``scipy.optimize.lsq_linear`` with a trust
-   radius that shrinks after a step that did not lower the SSR).
-4. The ``refine_top`` best (by BIC) are refined by ``scipy.optimize.least_squares`` (trf, bounds); then the
-   effect's other parameters that influence the residual and are neither collinear with the fitted ones
-   (|cos| > ``COLLINEAR_COS``) nor weak (column norm < ``WEAK_COLUMN`` of the strongest) are added and kept
-   only if the BIC pays for them. The offset is then re-estimated (same motion signals) on the best refined
-   model; if it moved by more than half a sample, every candidate is re-scored at the new fixed offset and the
-   top ones refitted (at most ``OFFSET_ROUNDS`` times): the first estimate is biased by the very model error
-   being diagnosed (more drag: later shifts). Every figure reported is from a simulation at the reported values
-   (never a linear prediction).
-5. Score: ``explained_fraction`` = 1 - SSR_fit / SSR_baseline; ranking by BIC = n ln(SSR/N) + k ln n
-   (k = fitted parameters + 1 if the effect had to be switched on; n = N 2 f_c / f_s, the independent samples
-   in the low-pass band), best first. Uncertainty: :func:`awd_sim.workbench.fit.covariance`.
-6. ``unexplained`` is true when the best candidate explains less than ``threshold`` (default
-   :data:`EXPLAINED_THRESHOLD` = 0.5, i.e. half of the residual); the diagnosis then shows the residual's
-   signature (correlation of each signal's residual with vx, vx^2, ax, ay, |slip|, awd_pressure; a
-   cross-correlation lag test per signal, reported only if the lag is at least two samples and shifting by it
-   removes at least :data:`LAG_MIN_GAIN` of that signal's residual) instead of forcing an effect.
+1. Open-loop replay of ``vehicle`` with the measured inputs; residual, nuisance terms and model-form floor as in
+   :class:`awd_sim.workbench.nuisance.Evaluator` (every output signal that is not discrete or a torque, including
+   x, y, yaw and signals with a small range; per-signal sensor bias and scale and a small mass change profiled out
+   with their priors; normalised by noise and the floor). The log's time offset (``time_offset="auto"``) is
+   estimated by cross-correlation of the motion signals on the starting model, kept FIXED while the hypotheses are
+   fitted (a per-variant offset would absorb lag-type effects) and re-estimated on the best model (at most
+   ``OFFSET_ROUNDS`` times; every kept hypothesis is then re-fitted).
+2. Hypotheses: :func:`awd_sim.workbench.hypotheses.hypotheses` -- every missing (OFF) effect switched on, every
+   parameter of an ON effect, and the base vehicle parameters nobody knows exactly (mass, yaw inertia, CG position
+   and height, cornering stiffnesses, rolling radius, road friction, engine and rear driveline inertia, shift
+   schedule). Start at the vehicle's values.
+3. Screening, all hypotheses batched: one bounded Gauss-Newton step on the primary parameter (forward-difference
+   Jacobian of step ``fd_step`` in normalised units u = (x - low) / (high - low), ``scipy.optimize.lsq_linear``
+   with a trust radius); the ``keep_top`` best by the information criterion get ``screen_iters - 1`` more steps;
+   the ``refine_top`` best missing effects with more parameters also fit those, kept only if the criterion pays.
+4. Statistics and verdict: :mod:`awd_sim.workbench.verdict` (effective sample size from the residual's
+   autocorrelation; consistent / confident / ambiguous / unexplained; 95 % intervals inflated by N / N_eff and
+   never narrower than the floor). ``explained_fraction`` = 1 - SSR_h / SSR_0 is reported, not decided on.
+5. ``unexplained`` (kept for the CLI's exit code) is true unless the verdict is ``confident``; the residual's
+   signature (correlation of each signal's residual with vx, vx^2, ax, ay, |slip|, awd_pressure; a per-signal lag
+   test, reported only if the lag is at least two samples and removes at least :data:`LAG_MIN_GAIN` of that
+   signal's residual) is always computed.
+
+Every SSR reported comes from a simulation at the reported values (never a linear prediction).
 """
 
 from __future__ import annotations
@@ -38,7 +33,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,20 +42,34 @@ import pandas as pd
 from scipy.optimize import lsq_linear
 
 from awd_sim.conventions import OUTPUT_SIGNALS
-from awd_sim.effects import CATALOGUE, Effect
+from awd_sim.effects import CATALOGUE, Effect, EffectParam
 from awd_sim.params import Vehicle, save_vehicle, with_effect
 from awd_sim.workbench.compare import _clean, compare
-from awd_sim.workbench.fit import Objective, covariance, least_squares_fd
+from awd_sim.workbench.fit import Objective
+from awd_sim.workbench.hypotheses import BASE_PARAMETERS, Hypothesis, hypotheses
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
 from awd_sim.workbench.time_offset import estimate_time_offset
 
-__all__ = ["EXPLAINED_THRESHOLD", "Candidate", "Diagnosis", "candidates", "diagnose", "apply", "write_diagnosis"]
+__all__ = [
+    "EXPLAINED_THRESHOLD",
+    "Candidate",
+    "HypothesisResult",
+    "Diagnosis",
+    "candidates",
+    "diagnose",
+    "apply",
+    "write_diagnosis",
+]
 
 EXPLAINED_THRESHOLD = 0.5
 COLLINEAR_COS = 0.95
 WEAK_COLUMN = 0.2
 SCREEN_ITERS = 3
-OFFSET_ROUNDS = 3
+OFFSET_ROUNDS = 2
+OFFSET_MOVE_S = 0.0015  # [s] a re-estimated offset that moved less than this is kept
+STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lateral-only hypothesis
+LATERAL_SIGNALS = frozenset({"ay", "yaw_rate", "vy", "yaw", "y"})
+PAIR_TOP = 4  # pairs of the PAIR_TOP best significant hypotheses are fitted together when no single one suffices
 DEBUG = False
 #: a per-signal lag is reported only if it is >= 2 samples AND shifting by it removes >= this share of the
 #: signal's residual sum of squares (a control run, model vs its own noisy output, gives no significant lag)
@@ -130,6 +139,14 @@ class Diagnosis:
     confirmed: dict[str, Any]
     n_simulations: int
     wall_time_s: float = 0.0
+    verdict: str = ""  # consistent | confident | ambiguous | unexplained (awd_sim.workbench.verdict)
+    ambiguous: list[str] = field(default_factory=list)
+    separating: str = ""
+    complete: bool = False
+    floor: dict[str, Any] = field(default_factory=dict)
+    baseline_nuisance: dict[str, Any] = field(default_factory=dict)
+    pair: dict[str, Any] = field(default_factory=dict)
+    untestable: list[str] = field(default_factory=list)  # hypotheses whose observables this log does not excite
 
     @property
     def best(self) -> Candidate | None:
@@ -149,11 +166,59 @@ class Diagnosis:
                 "confirmed": self.confirmed,
                 "n_simulations": self.n_simulations,
                 "wall_time_s": self.wall_time_s,
+                "verdict": self.verdict,
+                "ambiguous": self.ambiguous,
+                "separating_manoeuvre": self.separating,
+                "complete": self.complete,
+                "floor": self.floor,
+                "baseline_nuisance": self.baseline_nuisance,
+                "pair": self.pair,
+                "untestable": self.untestable,
             }
         )
 
     def to_json(self, indent: int | None = 2) -> str:
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def verdict_lines(self) -> list[str]:
+        """The verdict for a user: what is claimed, how sure, what to do next."""
+        best = self.best
+        fl = self.floor
+        floor = (
+            f"worst signal {fl.get('worst_signal', '?')} at {fl.get('worst_signal_ratio', float('nan')):.2f}x its "
+            f"floor limit; all signals {fl.get('baseline_ratio', float('nan')):.2f}x the floor, N_eff "
+            f"{fl.get('n_eff_baseline', 0):.0f}"
+        )
+        if best is None:
+            return ["verdict: no hypothesis applies to this vehicle"]
+        if self.verdict == "consistent":
+            return [f"verdict: CONSISTENT - the model is within its model-form floor ({floor}); nothing is claimed"]
+        if self.verdict == "confident":
+            iv = "; ".join(f"{k} 95 % [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in best.interval.items())
+            rest = (
+                "every signal is then within its floor"
+                if self.complete
+                else "something remains above the floor"
+                + (f" (with {' + '.join(self.pair['names'])} it reaches the floor)" if self.pair else "")
+                + ": run loop"
+            )
+            conf = self.confirmed.get("explained_fraction")
+            extra = f" (re-simulated: {100 * conf:.1f} %)" if conf is not None else ""
+            return [
+                f"verdict: CONFIDENT - {best.statement()}; {iv}",
+                f"  explains {100 * best.explained_fraction:.1f} % of the residual{extra}; {rest}",
+            ]
+        if self.verdict == "ambiguous":
+            return [
+                f"verdict: AMBIGUOUS - the log cannot separate {', '.join(self.ambiguous)} (within "
+                f"{6:.0f} of the best criterion)",
+                f"  to separate them: {self.separating}",
+            ]
+        lines = [
+            f"verdict: UNEXPLAINED - no hypothesis explains the residual ({floor}; the best, {best.name}, removes "
+            f"{100 * best.excess_removed:.0f} % of the excess over the floor); no effect is forced"
+        ]
+        return lines
 
 
 def candidates(vehicle: Vehicle, effects: Sequence[str] | None = None) -> list[Candidate]:
@@ -279,22 +344,111 @@ def residual_signature(obj: Objective, sim: pd.DataFrame, measured: pd.DataFrame
     }
 
 
-def _columns(
-    r0: np.ndarray, pts: list[tuple[int, float, np.ndarray]], rs: list[np.ndarray], kept: list[np.ndarray]
-) -> list[tuple[int, np.ndarray]]:
-    """FD columns (index, column) that influence the residual and are not collinear with ``kept`` or each other."""
-    out: list[tuple[int, np.ndarray]] = []
-    ref = max(float(np.linalg.norm(r0)), 1e-12)
-    for (j, h, _), r in zip(pts, rs, strict=True):
-        col = (r - r0) / h
-        nrm = float(np.linalg.norm(col))
-        if nrm <= 1e-9 * ref:
-            continue
-        others = kept + [k for _, k in out]
-        if any(abs(float(col @ k)) / (nrm * float(np.linalg.norm(k))) > COLLINEAR_COS for k in others):
-            continue
-        out.append((j, col))
-    return out
+@dataclass
+class HypothesisResult:
+    """A fitted hypothesis (:mod:`awd_sim.workbench.hypotheses`): values in SI keyed by the parameter's short
+    name (``paths`` maps them to dotted paths), 1-sigma ``uncertainty``, 95 % ``interval``, SSR of the profiled
+    residual, information criterion ``bic`` (verdict module), the nuisance estimates and the per-signal RMS."""
+
+    hypothesis: Hypothesis
+    values: dict[str, float] = field(default_factory=dict)
+    uncertainty: dict[str, float] = field(default_factory=dict)
+    interval: dict[str, tuple[float, float]] = field(default_factory=dict)
+    fitted: tuple[str, ...] = ()
+    ssr: float = math.inf
+    bic: float = math.inf
+    explained_fraction: float = 0.0
+    excess_removed: float = 0.0
+    nuisance: dict[str, Any] = field(default_factory=dict)
+    rms: dict[str, float] = field(default_factory=dict)
+    refined: bool = False
+    windows: list[dict[str, float]] = field(default_factory=list)
+    n_params: int = 0
+
+    @property
+    def name(self) -> str:
+        return self.hypothesis.name
+
+    @property
+    def kind(self) -> str:
+        return self.hypothesis.kind
+
+    @property
+    def was_enabled(self) -> bool:
+        return self.hypothesis.switch_on is None
+
+    @property
+    def params(self) -> tuple[str, ...]:
+        return tuple(p.short for p in self.hypothesis.params)
+
+    @property
+    def paths(self) -> dict[str, str]:
+        return {p.short: p.path for p in self.hypothesis.params}
+
+    @property
+    def effect(self) -> Effect:
+        """The catalogue effect, or for a vehicle parameter an Effect-shaped record of it (name, unit, bounds)."""
+        h = self.hypothesis
+        head = h.name.split(".")[0]
+        if head in CATALOGUE:
+            return CATALOGUE[head]
+        p = h.params[0]
+        return Effect(
+            name=h.name, summary=f"vehicle parameter: {h.text}", equation=f"{p.path} [{p.unit}]",
+            signature="", params=(EffectParam(p.short, p.unit, p.low, p.high, p.nominal, h.text),),
+            signals=h.observables,
+        )  # fmt: skip
+
+    def k(self) -> int:
+        return len(self.fitted) + self.hypothesis.k_structure
+
+    def vehicle(self, base: Vehicle, values: dict[str, float] | None = None) -> Vehicle:
+        """``base`` with this hypothesis applied at its fitted values (nuisance terms are not applied)."""
+        vals = self.values if values is None else values
+        return self.hypothesis.vehicle(base, [vals[p.short] for p in self.hypothesis.params])
+
+    def statement(self) -> str:
+        h = self.hypothesis
+        nominal = {p.path: p.nominal for p in h.params}
+        return h.describe({p.path: self.values[p.short] for p in h.params}, nominal)
+
+    def to_dict(self) -> dict[str, Any]:
+        e = self.effect
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "statement": self.statement(),
+            "explained_fraction": self.explained_fraction,
+            "excess_removed": self.excess_removed,
+            "parameters": dict(self.values),
+            "paths": self.paths,
+            "uncertainty": dict(self.uncertainty),
+            "interval95": {k: list(v) for k, v in self.interval.items()},
+            "fitted_parameters": list(self.fitted),
+            "units": {p.short: p.unit for p in self.hypothesis.params},
+            "start": {p.short: p.nominal for p in self.hypothesis.params},
+            "was_enabled": self.was_enabled,
+            "bic": self.bic,
+            "ssr": self.ssr,
+            "refined": self.refined,
+            "nuisance": self.nuisance,
+            "rms_per_signal": self.rms,
+            "summary": e.summary,
+            "equation": e.equation,
+            "signature": e.signature,
+            "signals": list(self.hypothesis.observables),
+            "windows": self.windows,
+        }
+
+
+def _fd(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, float, np.ndarray]]:
+    pts = []
+    for i in live:
+        h = step if u[i] + step <= 1.0 else -step
+        v = u.copy()
+        v[i] += h
+        pts.append((i, h, v))
+    return pts
 
 
 def diagnose(
@@ -302,37 +456,78 @@ def diagnose(
     vehicle: Vehicle,
     *,
     effects: Sequence[str] | None = None,
-    refine_top: int = 2,
-    max_nfev: int = 5,
-    fd_step: float = 0.05,
+    refine_top: int = 3,
+    fd_step: float = 0.04,
     threshold: float = EXPLAINED_THRESHOLD,
     processes: int | None = 2,
     lowpass_hz: float = 5.0,
     time_offset: float | str | None = "auto",
     screen_iters: int = SCREEN_ITERS,
+    keep_top: int = 8,
+    floor_fraction: float | None = None,
+    floor: str = "model-form",
     progress: Callable[[str, int], None] | None = None,
+    **_ignored: Any,
 ) -> Diagnosis:
-    """Rank the catalogue effects by how much of the measured-vs-model residual they explain (module doc).
+    """Test every hypothesis about ``vehicle`` against ``measured`` and give a verdict (module doc).
 
-    ``progress(stage, n_simulations)`` is called after every batch of simulations (stage: screening, refining,
-    time offset, confirming)."""
-    stage = ["screening"]
+    ``effects``: only the hypotheses with these names or effects (``hypotheses(..., only=)``).
+    ``floor``: ``"model-form"`` (default, :mod:`awd_sim.workbench.nuisance`) or ``"noise"`` (no model-form floor:
+    only for a self-consistency check, where the log was made by this very model at these steps).
+    ``progress(stage, n_simulations)`` is called after every batch of simulations."""
+    import time
+
+    from awd_sim.workbench import verdict as V
+    from awd_sim.workbench.nuisance import FLOOR_FRACTION, MASS_STEP, Evaluator
+
+    t_start = time.perf_counter()
+    stage = ["starting model"]
+    meas = measured if isinstance(measured, Measurement) else measurement_from_table(measured)
+    if effects is not None:
+        unknown = [n for n in effects if n.split(".")[0] not in CATALOGUE and n not in BASE_PARAMETERS]
+        if unknown:
+            raise KeyError(f"unknown effects {unknown}; the catalogue has {sorted(CATALOGUE)}")
+    ev = Evaluator(
+        meas, vehicle, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes,
+        floor_fraction=FLOOR_FRACTION if floor_fraction is None else floor_fraction, noise_only=floor == "noise",
+    )  # fmt: skip
 
     def tick() -> None:
         if progress is not None:
-            progress(stage[0], obj.n_sims)
+            progress(stage[0], ev.n_sims)
 
-    import time
+    # testable on this log: a hypothesis with an observable in the log; a lateral-only one needs steering
+    all_hyps = hypotheses(vehicle, effects)
+    steer = meas.table["steer"].to_numpy(dtype=float) if "steer" in meas.table.columns else np.zeros(1)
+    steered = bool(np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD) if np.isfinite(steer).any() else False
 
-    t_start = time.perf_counter()
-    meas = measured if isinstance(measured, Measurement) else measurement_from_table(measured)
-    obj = Objective(
-        meas, vehicle, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes, profile_offset=False
-    )
-    r_base = obj.base_residual
-    ssr0 = float(r_base @ r_base)
-    cands = candidates(vehicle, effects)
-    caches: list[dict[tuple, np.ndarray]] = [{} for _ in cands]
+    def testable(h: Hypothesis) -> bool:
+        obs = set(h.observables) & set(ev.signals)
+        if h.observables and not obs:
+            return False
+        return steered or not obs or not obs <= LATERAL_SIGNALS
+
+    hyps = [h for h in all_hyps if testable(h)]
+    untestable = [h.name for h in all_hyps if h not in hyps]
+    caches: list[dict[tuple, Any]] = [{} for _ in hyps]
+    u_best = [np.array([p.to_u(p.nominal) for p in h.params]) for h in hyps]
+    lives: list[list[int]] = [[0] if h.params else [] for h in hyps]
+    radius = [0.5] * len(hyps)
+    jacs: list[np.ndarray] = [np.zeros((0, 0)) for _ in hyps]
+
+    sims: list[dict[tuple, Any]] = [{} for _ in hyps]  # simulated tables, re-evaluated when the offset moves
+
+    def seed_cache() -> None:
+        for i, h in enumerate(hyps):
+            if h.switch_on is None:
+                caches[i][_key(u_best[i])] = ev.base
+                sims[i][_key(u_best[i])] = ev.obj.base_table
+
+    def new_offset(offset: float) -> None:
+        ev.set_time_offset(offset)
+        for i in range(len(hyps)):
+            for k, sim in sims[i].items():
+                caches[i][k] = ev.evaluate(sim)
 
     def run(jobs: list[tuple[int, np.ndarray]]) -> None:
         uniq: dict[tuple, tuple[int, np.ndarray]] = {}
@@ -340,209 +535,339 @@ def diagnose(
             if _key(u) not in caches[i]:
                 uniq.setdefault((i, _key(u)), (i, u))
         items = list(uniq.values())
-        res = obj.residuals([cands[i].vehicle(vehicle, _x(cands[i], u)) for i, u in items])
-        for (i, u), r in zip(items, res, strict=True):
-            caches[i][_key(u)] = r
+        if not items:
+            return
+        vehs = [hyps[i].vehicle(vehicle, [p.to_x(x) for p, x in zip(hyps[i].params, u, strict=True)]) for i, u in items]
+        for (i, u), sim in zip(items, ev.simulate(vehs), strict=True):
+            caches[i][_key(u)] = ev.evaluate(sim)
+            sims[i][_key(u)] = sim
         tick()
 
-    def res(i: int, u: np.ndarray) -> np.ndarray:
+    def ev_of(i: int, u: np.ndarray):
         return caches[i][_key(u)]
 
-    def ssr(i: int, u: np.ndarray) -> float:
-        r = res(i, u)
-        return float(r @ r)
+    nv = ev.n_valid
+    n_eff0 = ev.n_eff(ev.base.r)
 
-    # -- screening: primary parameter of every candidate, a few bounded Gauss-Newton steps, batched ---------------
-    u_best = [_u(c, c.start) for c in cands]
-    for i, c in enumerate(cands):
-        if c.was_enabled:
-            caches[i][_key(u_best[i])] = r_base
-    prim = [[c.params.index(c.effect.primary_param)] if c.params else [] for c in cands]
-    lives: list[list[int]] = [[] for _ in cands]
-    jacs: list[np.ndarray] = [np.zeros((r_base.size, 0)) for _ in cands]
-    radius = [0.5] * len(cands)
-    active = [i for i in range(len(cands)) if prim[i]]
-    for _ in range(max(screen_iters, 1)):
-        if not active:
-            break
-        fds = {i: _fd_points(u_best[i], prim[i], fd_step) for i in active}
-        run([(i, u_best[i]) for i in active] + [(i, v) for i in active for _, _, v in fds[i]])
-        steps: dict[int, np.ndarray] = {}
-        for i in active:
-            r0 = res(i, u_best[i])
-            cols = _columns(r0, fds[i], [res(i, v) for _, _, v in fds[i]], [])
-            if not cols:
+    def ic(i: int, u: np.ndarray, n_eff: float) -> float:
+        return V.information_criterion(ev_of(i, u).ssr, nv, n_eff, len(lives[i]) + hyps[i].k_structure)
+
+    def gn(idx: list[int], iters: int, central: bool = False) -> None:
+        """Bounded Gauss-Newton steps (forward-difference Jacobian, trust radius) on the live parameters.
+
+        ``central``: the first step of a one-parameter hypothesis uses both neighbours u +- h (central
+        difference; the better neighbour is a candidate too): a grade or a clutch threshold makes the residual
+        one-sided, where a forward difference points the wrong way."""
+        active = [i for i in idx if lives[i]]
+        for it in range(iters):
+            if not active:
+                return
+            fds = {i: _fd(u_best[i], lives[i], fd_step) for i in active}
+            back: dict[int, np.ndarray] = {}
+            if central and it == 0:
+                for i in active:
+                    if len(lives[i]) == 1:
+                        ((j, h, _),) = fds[i]
+                        if 0.0 <= u_best[i][j] - h <= 1.0:
+                            b = u_best[i].copy()
+                            b[j] -= h
+                            back[i] = b
+            run([(i, u_best[i]) for i in active] + [(i, v) for i in active for _, _, v in fds[i]] + list(back.items()))
+            steps = {}
+            for i in active:
+                r0 = ev_of(i, u_best[i]).r
+                if i in back:
+                    ((_, h, v),) = fds[i]
+                    jac = ((ev_of(i, v).r - ev_of(i, back[i]).r) / (2.0 * h))[:, None]
+                    for cand in (v, back[i]):  # a neighbour that is better is taken before the step
+                        if ev_of(i, cand).ssr < ev_of(i, u_best[i]).ssr:
+                            u_best[i] = cand.copy()
+                    r0 = ev_of(i, u_best[i]).r
+                else:
+                    jac = np.column_stack([(ev_of(i, v).r - r0) / h for _, h, v in fds[i]])
+                jacs[i] = jac
+                if not np.any(jac):
+                    continue
+                ui = u_best[i][lives[i]]
+                lo = np.maximum(-ui, -radius[i])
+                hi = np.minimum(1.0 - ui, radius[i])
+                step = lsq_linear(jac, -r0, bounds=(lo - 1e-12, hi + 1e-12)).x
+                if np.max(np.abs(step)) < 2e-4:
+                    continue
+                u1 = u_best[i].copy()
+                u1[lives[i]] = np.clip(ui + step, 0.0, 1.0)
+                steps[i] = u1
+            run(list(steps.items()))
+            nxt = []
+            for i, u1 in steps.items():
+                s0, s1 = ev_of(i, u_best[i]).ssr, ev_of(i, u1).ssr
+                if s1 < s0:
+                    u_best[i] = u1
+                    if s0 - s1 > 1e-3 * s0:
+                        nxt.append(i)
+                else:
+                    radius[i] = 0.25 * float(np.max(np.abs(u1 - u_best[i])))
+                    if radius[i] > 1e-3:
+                        nxt.append(i)
+            active = nxt
+
+    seed_cache()
+    if time_offset == "auto":  # the offset as a nuisance of the starting model: profiled SSR, not only correlation
+        o = ev.best_offset(ev.obj.base_table)
+        if abs(o - ev.time_offset) >= OFFSET_MOVE_S:
+            new_offset(o)
+    n_eff0 = ev.n_eff(ev.base.r)
+    stage[0] = "screening"
+    run([(i, u_best[i]) for i in range(len(hyps))])  # switched-on effects at their start values
+    gn(list(range(len(hyps))), 1, central=True)
+    order = sorted(range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0))
+    top = order[:keep_top]
+    gn(top, max(screen_iters - 1, 0))
+
+    def refine(idx: list[int]) -> None:
+        for i in idx:
+            h = hyps[i]
+            if len(h.params) < 2 or len(lives[i]) == len(h.params):
                 continue
-            lives[i] = [j for j, _ in cols]
-            jacs[i] = np.column_stack([k for _, k in cols])
-            ui = u_best[i][lives[i]]
-            lo = np.maximum(-ui, -radius[i])
-            hi = np.minimum(1.0 - ui, radius[i])
-            step = lsq_linear(jacs[i], -r0, bounds=(lo - 1e-12, hi + 1e-12)).x
-            if np.max(np.abs(step)) < 1e-4:
-                continue
-            u1 = u_best[i].copy()
-            u1[lives[i]] = np.clip(ui + step, 0.0, 1.0)
-            steps[i] = u1
-        run(list(steps.items()))
-        nxt = []
-        for i, u1 in steps.items():
-            s0, s1 = ssr(i, u_best[i]), ssr(i, u1)
-            if s1 < s0:
-                u_best[i] = u1
-                if s0 - s1 > 1e-3 * s0:
-                    nxt.append(i)
-            else:
-                radius[i] = 0.25 * float(np.max(np.abs(u1 - u_best[i])))
-                if radius[i] > 1e-3:
-                    nxt.append(i)
-        active = nxt
+            saved = (u_best[i].copy(), list(lives[i]), radius[i])
+            before = ic(i, u_best[i], n_eff0)
+            lives[i] = list(range(len(h.params)))
+            radius[i] = 0.3
+            gn([i], 3)
+            if ic(i, u_best[i], n_eff0) >= before:
+                u_best[i], lives[i], radius[i] = saved
+            hyps_refined.add(i)
 
-    def k_of(i: int) -> int:
-        return len(lives[i]) + (0 if cands[i].was_enabled else 1)
-
-    def bic(i: int, u: np.ndarray) -> float:
-        return obj.bic(res(i, u), k_of(i))
-
-    # -- refinement of the most promising: nonlinear bounded fit; secondary parameters only if the BIC pays ------
-    def refine(i: int, secondary: bool) -> None:
-        cands[i].refined = True
-        u_best[i], jacs[i] = _refine(i, lives[i], u_best[i], run, res, fd_step, max_nfev)
-        others = [j for j in range(len(cands[i].params)) if j not in lives[i]]
-        if not secondary or not others:
-            return
-        pts = _fd_points(u_best[i], others, fd_step)
-        run([(i, v) for _, _, v in pts])
-        r0 = res(i, u_best[i])
-        extra = _columns(r0, pts, [res(i, v) for _, _, v in pts], [jacs[i][:, a] for a in range(jacs[i].shape[1])])
-        strongest = float(np.max(np.linalg.norm(jacs[i], axis=0)))
-        extra = [(j, k) for j, k in extra if float(np.linalg.norm(k)) >= WEAK_COLUMN * strongest]
-        if not extra:
-            return
-        live2 = sorted(lives[i] + [j for j, _ in extra])
-        u2, jac2 = _refine(i, live2, u_best[i], run, res, fd_step, max_nfev)
-        if obj.bic(res(i, u2), len(live2) + (0 if cands[i].was_enabled else 1)) < bic(i, u_best[i]):
-            u_best[i], jacs[i], lives[i] = u2, jac2, live2
-
-    order = sorted(range(len(cands)), key=lambda i: bic(i, u_best[i]))
-    top = [i for i in order[:refine_top] if lives[i] and ssr(i, u_best[i]) < ssr0]
+    hyps_refined: set[int] = set()
     stage[0] = "refining"
-    for i in top:
-        refine(i, secondary=True)
-    # -- time offset re-estimated on the best refined model (motion signals only), all candidates re-scored ----
+    order = sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))
+    refine(order[:refine_top])
+    # -- time offset: re-estimated on the best model (motion signals), every kept hypothesis re-fitted ----------
     stage[0] = "time offset"
     for _ in range(OFFSET_ROUNDS if time_offset == "auto" and top else 0):
-        b = min(top, key=lambda i: bic(i, u_best[i]))
-        sim_b = obj.simulate([cands[b].vehicle(vehicle, _x(cands[b], u_best[b]))])[0]
+        b = min(top, key=lambda i: ic(i, u_best[i], n_eff0))
+        sim_b = sims[b].get(_key(u_best[b]))
         if sim_b is None:
             break
-        new_offset = obj.offset_for(sim_b)
-        if abs(new_offset - obj.time_offset) < 0.5 * obj.dt:
+        o = ev.best_offset(sim_b)
+        if abs(o - ev.time_offset) < OFFSET_MOVE_S:
             break
-        obj.set_time_offset(new_offset)
-        r_base = obj.base_residual
-        ssr0 = float(r_base @ r_base)
-        for cache in caches:
-            cache.clear()
-        run([(i, u_best[i]) for i in range(len(cands))])
-        for i in top:
-            refine(i, secondary=False)
+        new_offset(o)
+        n_eff0 = ev.n_eff(ev.base.r)
+        gn(top, 1)
+    # -- statistics and verdict ------------------------------------------------------------------------------
+    stage[0] = "verdict"
+    q0 = ev.base.ssr
+    ib = min(range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0)) if hyps else None
+    n_eff = ev.n_eff(ev_of(ib, u_best[ib]).r) if ib is not None else n_eff0
+    _, base_ratio, base_limit = V.floor_test(q0, nv, n_eff0)
+    base_ok, base_worst, base_worst_ratio = V.signals_within(ev.per_signal_floor(ev.base.r))
+    ic0 = V.information_criterion(q0, nv, n_eff, 0)
+    results: list[HypothesisResult] = []
+    for i, h in enumerate(hyps):
+        e = ev_of(i, u_best[i])
+        res = HypothesisResult(h, n_params=len(h.params))
+        res.values = {p.short: p.to_x(x) for p, x in zip(h.params, u_best[i], strict=True)}
+        res.fitted = tuple(h.params[j].short for j in lives[i])
+        res.ssr = e.ssr
+        res.bic = V.information_criterion(e.ssr, nv, n_eff, len(lives[i]) + h.k_structure)
+        res.explained_fraction = 1.0 - e.ssr / q0 if q0 > 0 else 0.0
+        res.excess_removed = (q0 - e.ssr) / (q0 - nv) if q0 > nv else 0.0
+        res.nuisance = {"time_offset": ev.time_offset, "mass_change": e.mass, "bias": e.bias, "scale": e.scale}
+        res.refined = i in hyps_refined
+        results.append(res)
+    rank = sorted(range(len(hyps)), key=lambda i: (results[i].bic, -results[i].explained_fraction))
+    # intervals of the leading hypotheses: Jacobian of the profiled residual at the fit
+    stage[0] = "intervals"
+    lead = rank[: max(refine_top, 3)]
+    pts = {i: _fd(u_best[i], lives[i], fd_step) for i in lead if lives[i]}
+    run([(i, v) for i, p in pts.items() for _, _, v in p])
+    # the mass nuisance is linearised at the fitted hypothesis, not at the starting model (a coast-down's mass
+    # sensitivity depends on the drag that is being fitted): one heavier run per leading hypothesis
+    heavy = {}
+    if ev.mass_column is not None and pts:
+        idx = list(pts)
+        vehs = [hyps[i].vehicle(vehicle, [p.to_x(x) for p, x in zip(hyps[i].params, u_best[i], strict=True)])
+                for i in idx]  # fmt: skip
+        vehs = [replace(v, body=replace(v.body, mass=v.body.mass * (1.0 + MASS_STEP))) for v in vehs]
+        for i, sim in zip(idx, ev.simulate(vehs), strict=True):
+            if sim is not None and sims[i].get(_key(u_best[i])) is not None:
+                heavy[i] = (ev.raw(sim) - ev.raw(sims[i][_key(u_best[i])])) / MASS_STEP
+        tick()
+    for i, p in pts.items():
+        # priors weighed against the data as the interval counts the data: by N / N_eff of this fit's residual
+        saved = (ev.mass_column, ev.prior_weight)
+        n_eff_i = ev.n_eff(ev_of(i, u_best[i]).r)
+        ev.prior_weight = float(np.clip(math.sqrt(nv / n_eff_i), 1.0, 30.0))
+        if i in heavy:
+            ev.mass_column = heavy[i]
+        sim0 = sims[i].get(_key(u_best[i]))
+        if sim0 is not None and all(sims[i].get(_key(v)) is not None for _, _, v in p):
+            r0 = ev.evaluate(sim0).r
+            jac = np.column_stack([(ev.evaluate(sims[i][_key(v)]).r - r0) / h for _, h, v in p])
+        else:
+            r0 = ev_of(i, u_best[i]).r
+            jac = np.column_stack([(ev_of(i, v).r - r0) / h for _, h, v in p])
+        ev.mass_column, ev.prior_weight = saved
+        cov = V.interval_covariance(r0, jac, nv, n_eff_i)
+        jk = V.block_jackknife_sd(r0, jac, ev.n, ev.n * len(ev.signals))
+        res = results[i]
+        for a, j in enumerate(lives[i]):
+            par = hyps[i].params[j]
+            su = max(float(math.sqrt(cov[a, a])), float(jk[a])) if np.isfinite(cov[a, a]) else math.inf
+            sd = su * (par.high - par.low)
+            x = res.values[par.short]
+            res.uncertainty[par.short] = sd
+            res.interval[par.short] = (max(par.low, x - 1.96 * sd), min(par.high, x + 1.96 * sd))
+        res.rms = ev.per_signal_rms(r0)
+        res.windows = _windows(ev.obj, ev.data_part(ev.base.r), ev.data_part(r0))
+    ordered = [results[i] for i in rank]
+    _, _, limit = V.floor_test(0.0, nv, n_eff)
 
-    for i, c in enumerate(cands):
-        u = u_best[i]
-        r = res(i, u)
-        c.values = _x(c, u)
-        c.fitted = tuple(c.params[j] for j in lives[i])
-        c.ssr, c.bic = float(r @ r), bic(i, u)
-        c.explained_fraction = 1.0 - c.ssr / ssr0 if ssr0 > 0 else 0.0
-        cov = covariance(r, jacs[i], len(lives[i])) if lives[i] else np.zeros((0, 0))
-        e = c.effect
-        c.uncertainty = {
-            c.params[j]: float(math.sqrt(cov[a, a]) * (e.param(c.params[j]).high - e.param(c.params[j]).low))
-            for a, j in enumerate(lives[i])
-        }
-        c.windows = _windows(obj, r_base, r) if c.explained_fraction > 0 else []
-    cands.sort(key=lambda c: (c.bic, -c.explained_fraction))
-    best = cands[0] if cands else None
-    unexplained = best is None or best.explained_fraction < threshold
+    def reaches(r_vec: np.ndarray) -> bool:
+        return V.signals_within(ev.per_signal_floor(r_vec), V.COMPLETE_FACTOR)[0]
+
+    resid = {results[i].name: ev_of(i, u_best[i]).r for i in range(len(hyps))}
+    significant = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT]
+    explaining = [r for r in significant if reaches(resid[r.name])]
+    best = ordered[0] if ordered else None
+    pair: dict[str, Any] = {}
+    if base_ok:
+        verdict, ambiguous = "consistent", []
+    elif explaining and explaining[0] is best:
+        ambiguous = [r for r in explaining if r.bic - best.bic < V.DELTA_AMBIGUOUS]
+        verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
+    else:
+        # no single hypothesis reaches the floor: do two together? (then the better one is confident, loop on)
+        stage[0] = "pairs"
+        pair = _pairs(ev, vehicle, significant[:PAIR_TOP], run_pairs=True, fd_step=fd_step, tick=tick)
+        if pair and reaches(pair.pop("r")):
+            names_pair = pair["names"]
+            lead_r = next(r for r in ordered if r.name in names_pair)
+            if lead_r is not best:
+                ordered.remove(lead_r)
+                ordered.insert(0, lead_r)
+            best = lead_r
+            verdict, ambiguous = "confident", []
+        else:
+            verdict, ambiguous = "unexplained", []
+    pair.pop("r", None)
+    complete = False
+    if best is not None:
+        complete = V.signals_within(ev.per_signal_floor(resid[best.name]))[0]
     stage[0] = "confirming"
     tick()
-    base_cmp = compare(meas, obj.base_table, time_offset=obj.time_offset)
+    base_cmp = compare(meas, ev.obj.base_table, time_offset=ev.time_offset)
     confirmed: dict[str, Any] = {}
-    if best is not None and not unexplained:
-        sim_best = obj.simulate([best.vehicle(vehicle)])[0]
+    if best is not None and verdict == "confident":
+        sim_best = ev.simulate([best.vehicle(vehicle)])[0]
         if sim_best is not None:
-            r_conf = obj.residual(sim_best)
-            cmp = compare(meas, sim_best, time_offset=obj.time_offset)
+            e = ev.evaluate(sim_best)
+            cmp = compare(meas, sim_best, time_offset=ev.time_offset)
             confirmed = {
                 "effect": best.name,
-                "time_offset": obj.time_offset,
-                "explained_fraction": 1.0 - float(r_conf @ r_conf) / ssr0 if ssr0 > 0 else 0.0,
+                "time_offset": ev.time_offset,
+                "explained_fraction": 1.0 - e.ssr / q0 if q0 > 0 else 0.0,
                 "signals": cmp.to_dict()["signals"],
             }
-    signature = residual_signature(obj, obj.base_table, meas.table)
+    signature = residual_signature(ev.obj, ev.obj.base_table, meas.table)
+    names = [r.name for r in ambiguous]
     return Diagnosis(
         signals=base_cmp.to_dict()["signals"],
-        time_offset=obj.time_offset,
-        effects=cands,
-        unexplained=unexplained,
+        time_offset=ev.time_offset,
+        effects=ordered,
+        unexplained=verdict != "confident",
         threshold=threshold,
-        baseline_ssr=ssr0,
-        used_signals=list(obj.signals),
+        baseline_ssr=q0,
+        used_signals=list(ev.signals),
         residual_signature=signature,
         confirmed=confirmed,
-        n_simulations=obj.n_sims,
+        n_simulations=ev.n_sims,
         wall_time_s=time.perf_counter() - t_start,
-    )
+        verdict=verdict,
+        ambiguous=names,
+        separating=V.separating(names) if len(names) > 1 else "",
+        complete=complete,
+        floor={
+            "baseline_ratio": base_ratio, "limit": base_limit, "worst_signal": base_worst,
+            "worst_signal_ratio": base_worst_ratio, "n_valid": nv, "n_eff_baseline": n_eff0,
+            "n_eff": n_eff, "best_ratio": (best.ssr / nv) if best is not None else None,
+            "sigma": dict(ev.sigma), "floor_fraction": FLOOR_FRACTION if floor_fraction is None else floor_fraction,
+        },
+        baseline_nuisance={"mass_change": ev.base.mass, "bias": ev.base.bias, "scale": ev.base.scale},
+        pair=pair,
+        untestable=untestable,
+    )  # fmt: skip
 
 
-def _refine(
-    i: int,
-    live: list[int],
-    u0: np.ndarray,
-    run: Callable[[list[tuple[int, np.ndarray]]], None],
-    res: Callable[[int, np.ndarray], np.ndarray],
-    fd_step: float,
-    max_nfev: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Bounded nonlinear least squares of candidate ``i`` over the parameter indices ``live`` from ``u0``;
-    returns the better of the start and the result, and the Jacobian there."""
+def _pairs(
+    ev: Any, vehicle: Vehicle, singles: list[HypothesisResult], *, run_pairs: bool, fd_step: float, tick: Callable
+) -> dict[str, Any]:
+    """Fit every pair of ``singles`` together (primary parameters, from their single optima, two bounded
+    Gauss-Newton steps); the best pair by SSR: {names, values, ssr}."""
+    import itertools
 
-    def full(sub: np.ndarray) -> np.ndarray:
-        u = u0.copy()
-        u[live] = sub
-        return u
+    best: dict[str, Any] = {}
+    for a, b in itertools.combinations(singles, 2):
+        if a.hypothesis.switch_on and a.hypothesis.switch_on == b.hypothesis.switch_on:
+            continue
+        if a.name.split(".")[0] == b.name.split(".")[0]:
+            continue
+        owned = [(0, p) for p in a.hypothesis.params[:1]] + [(1, p) for p in b.hypothesis.params[:1]]
+        pa = [p for _, p in owned]
+        if not pa:
+            continue
 
-    def evaluate(subs: list[np.ndarray]) -> list[np.ndarray]:
-        us = [full(s) for s in subs]
-        run([(i, u) for u in us])
-        return [res(i, u) for u in us]
+        def build(u: np.ndarray, a=a, b=b, owned=owned) -> Vehicle:
+            vals = [dict(a.values), dict(b.values)]
+            for (who, p), x in zip(owned, u, strict=True):
+                vals[who][p.short] = p.to_x(x)
+            return b.vehicle(a.vehicle(vehicle, vals[0]), vals[1])
 
-    out = least_squares_fd(evaluate, u0[live], fd_step=fd_step, max_nfev=max_nfev, cache={})
-    r0 = res(i, u0)
-    if float(out.r @ out.r) < float(r0 @ r0):
-        return full(out.u), out.jac
-    pts = _fd_points(u0, live, fd_step)
-    run([(i, v) for _, _, v in pts])
-    return u0, np.column_stack([(res(i, v) - r0) / h for _, h, v in pts])
+        u = np.array([p.to_u((a.values, b.values)[who][p.short]) for who, p in owned])
+        cur = ev.evaluate(ev.simulate([build(u)])[0])
+        radius = 0.3
+        for _ in range(2):
+            pts = _fd(u, list(range(u.size)), fd_step)
+            evs = [ev.evaluate(s) for s in ev.simulate([build(v) for _, _, v in pts])]
+            jac = np.column_stack([(e.r - cur.r) / h for (_, h, _), e in zip(pts, evs, strict=True)])
+            lo, hi = np.maximum(-u, -radius), np.minimum(1.0 - u, radius)
+            step = lsq_linear(jac, -cur.r, bounds=(lo - 1e-12, hi + 1e-12)).x
+            u1 = np.clip(u + step, 0.0, 1.0)
+            e1 = ev.evaluate(ev.simulate([build(u1)])[0])
+            tick()
+            if e1.ssr < cur.ssr:
+                u, cur = u1, e1
+            else:
+                radius *= 0.3
+        if not best or cur.ssr < best["ssr"]:
+            best = {
+                "names": [a.name, b.name],
+                "values": {p.path: p.to_x(x) for p, x in zip(pa, u, strict=True)},
+                "ssr": cur.ssr,
+                "ratio": cur.ssr / max(ev.n_valid, 1),
+                "r": cur.r,
+            }
+    return best
 
 
 def apply(
     diagnosis: Diagnosis, vehicle: Vehicle, rank: int = 0, path: str | Path | None = None, *, force: bool = False
 ) -> Vehicle:
-    """``vehicle`` with candidate ``rank`` (0 = best) switched on at its fitted values; saved to ``path`` if given.
+    """``vehicle`` with hypothesis ``rank`` (0 = best) applied at its fitted values; saved to ``path`` if given.
 
-    Raises ValueError when the diagnosis is ``unexplained`` and ``force`` is false (nothing confident to apply),
-    or when ``rank`` is not a candidate's rank.
+    Raises ValueError when the verdict is not ``confident`` and ``force`` is false (nothing confident to apply),
+    or when ``rank`` is not a hypothesis' rank.
     """
     if not diagnosis.effects:
-        raise ValueError("apply: the diagnosis has no candidate effect")
+        raise ValueError("apply: the diagnosis has no candidate hypothesis")
     if not 0 <= rank < len(diagnosis.effects):
         raise ValueError(f"apply: rank {rank} out of range; the diagnosis has ranks 0..{len(diagnosis.effects) - 1}")
     if diagnosis.unexplained and not force:
+        what = diagnosis.verdict or "unexplained"
         raise ValueError(
-            f"apply: the diagnosis is unexplained (best candidate {diagnosis.effects[0].name!r} explains "
-            f"{diagnosis.effects[0].explained_fraction:.0%} < {diagnosis.threshold:.0%}); pass force=True"
+            f"apply: the diagnosis is {what}, not confident (unexplained by a single hypothesis; best "
+            f"{diagnosis.effects[0].name!r}); pass force=True"
         )
     new = diagnosis.effects[rank].vehicle(vehicle)
     if path is not None:

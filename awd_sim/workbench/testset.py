@@ -151,9 +151,18 @@ def pressure_steps(t: np.ndarray) -> np.ndarray:
 
 
 def _off(veh: Vehicle, *names: str) -> Vehicle:
+    """``veh`` with the effects switched off and their values reset to the catalogue defaults (a model that lacks
+    an effect does not know its true parameters; a diagnosis starts from the defaults)."""
+    from awd_sim.effects import effect
+
     for n in names:
-        veh = with_effect(veh, n, False)
+        keep = KNOWN_EFFECT_PARAMS.get(n, ())
+        veh = with_effect(veh, n, False, **{p.name: p.default for p in effect(n).params if p.name not in keep})
     return veh
+
+
+#: parameters of a missing effect that a user knows anyway (geometry, air): kept from the file
+KNOWN_EFFECT_PARAMS = {"aero_drag": ("frontal_area", "air_density")}
 
 
 def _set(veh: Vehicle, path: str, value: float) -> Vehicle:
@@ -441,3 +450,110 @@ def true_model(made: MadeCase) -> Vehicle:
     if any(e.parameter == "body.mass" for e in made.expected):
         v = replace(v, body=replace(v.body, mass=made.truth_vehicle.body.mass))
     return v
+
+
+#: a signal counts as excited when the std of its true trace is at least this many sensor-noise sigmas
+EXCITED_SIGMAS = 10.0
+MOTION = ("vx", "ax", "ay", "yaw_rate")
+
+
+def excited(truth: pd.DataFrame, signal: str) -> bool:
+    from awd_sim.conventions import conventions
+
+    sigma = DEFAULT_NOISE_BY_UNIT.get(conventions().signals[signal].unit, 0.0)
+    return signal in truth.columns and float(np.std(truth[signal].to_numpy())) >= EXCITED_SIGMAS * max(sigma, 1e-12)
+
+
+@dataclass
+class Score:
+    """How a diagnosis (or a loop of them) did on one case (see :func:`score`)."""
+
+    name: str
+    category: str
+    verdicts: list[str]
+    named: list[str]
+    statements: list[str]
+    right: bool
+    values: dict[str, tuple[float, float, float, float]]  # parameter -> (fitted, low95, high95, true)
+    covered: dict[str, bool]
+    within15: dict[str, bool]
+    nrmse: dict[str, tuple[float, float, float]]  # signal -> (before, after, true model), against the truth
+    r_after: dict[str, float]
+    wall_s: float
+    n_sims: int
+
+    def row(self) -> str:
+        vals = "; ".join(
+            f"{k.split('.')[-1]} {v[0]:.4g} [{v[1]:.4g}, {v[2]:.4g}] true {v[3]:.4g}" for k, v in self.values.items()
+        )
+        nr = "; ".join(f"{s} {a:.4f}/{b:.4f}/{c:.4f}" for s, (a, b, c) in list(self.nrmse.items())[:3])
+        return (
+            f"| {self.name} | {'/'.join(self.verdicts)} | {', '.join(self.named) or '-'} | "
+            f"{'yes' if self.right else 'NO'} | {vals or '-'} | {nr or '-'} | {self.wall_s:.0f} |"
+        )
+
+
+def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
+    """Diagnose ``made`` (and apply/re-diagnose up to ``rounds`` times while the verdict is confident), judge it.
+
+    Right: missing/parameter -> confident on the expected hypothesis; two -> every expected hypothesis named
+    confidently within ``rounds``; foreign -> unexplained (or ambiguous, never confident); control -> consistent.
+    NRMSE of the applied hypotheses' observables (present, excited) against the noise-free truth table: model,
+    after the last applied round, and the true model (:func:`true_model`)."""
+    import time
+
+    from awd_sim.workbench.compare import compare
+    from awd_sim.workbench.diagnose import apply, diagnose
+    from awd_sim.workbench.openloop import simulate_open_loop
+
+    case, meas, truth = made.case, made.measurement, made.generated.truth
+    veh = case.model
+    verdicts, named, statements, values, obs = [], [], [], {}, []
+    n_sims, t0 = 0, time.perf_counter()
+    for _ in range(rounds):
+        d = diagnose(meas, veh, processes=processes)
+        n_sims += d.n_simulations
+        verdicts.append(d.verdict)
+        if d.verdict == "ambiguous":
+            named.append("{" + ",".join(d.ambiguous) + "}")
+        if d.verdict != "confident":
+            break
+        b = d.best
+        named.append(b.name)
+        statements.append(b.statement())
+        obs += [s for s in b.hypothesis.observables if s not in obs]
+        for p in b.hypothesis.params[:1]:
+            lo, hi = b.interval.get(p.short, (float("nan"), float("nan")))
+            values[p.path] = (b.values[p.short], lo, hi, float("nan"))
+        veh = apply(d, veh)
+    wall = time.perf_counter() - t0
+    exp = {e.name: e for e in made.expected}
+    for path, (x, lo, hi, _) in list(values.items()):
+        e = next((e for e in made.expected if e.parameter == path), None)
+        values[path] = (x, lo, hi, e.value if e else float("nan"))
+    covered = {k: bool(v[1] <= v[3] <= v[2]) for k, v in values.items() if np.isfinite(v[3])}
+    within = {k: bool(abs(v[0] - v[3]) <= 0.15 * abs(v[3])) for k, v in values.items() if np.isfinite(v[3])}
+    cat = case.category
+    if cat in ("missing", "parameter"):
+        right = bool(named) and verdicts[0] == "confident" and named[0] in exp
+    elif cat == "two":
+        right = set(exp) <= set(named)
+    elif cat == "foreign":
+        right = "confident" not in verdicts
+    else:
+        right = verdicts[0] == "consistent"
+    nrmse: dict[str, tuple[float, float, float]] = {}
+    r_after: dict[str, float] = {}
+    if named and veh is not case.model:
+        sigs = [s for s in obs if s in truth.columns and s in meas.table.columns and excited(truth, s)]
+        before = compare(truth, simulate_open_loop(meas, case.model))
+        after_sim = simulate_open_loop(meas, veh)
+        after = compare(truth, after_sim)
+        true = compare(truth, simulate_open_loop(meas, true_model(made)))
+        for s in sigs:
+            if s in before.signals and s in after.signals and s in true.signals:
+                nrmse[s] = tuple(x.signals[s].metrics.nrmse for x in (before, after, true))  # type: ignore[assignment]
+        am = compare(meas, after_sim, time_offset="auto")
+        r_after = {s: am.signals[s].metrics.r for s in MOTION if s in am.signals and excited(truth, s)}
+    return Score(case.name, cat, verdicts, named, statements, right, values, covered, within, nrmse, r_after, wall,
+                 n_sims)  # fmt: skip

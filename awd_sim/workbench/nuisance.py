@@ -1,0 +1,335 @@
+"""Residual of a model variant against a log with the nuisance terms profiled out, on a model-form floor.
+
+:class:`Evaluator` (used by :mod:`awd_sim.workbench.diagnose` for every hypothesis):
+
+* signals: every output with at least 20 finite samples except the discrete gear and the torques [N*m] (the
+  AWD pack switches between locked and slipping, :data:`awd_sim.workbench.fit.EXCLUDED_SIGNALS`); integrated
+  signals (x, y, yaw) and signals with a small range are **kept**: a steady offset or a drift counts when it is
+  above the noise;
+* residual per signal e_s(t) = (LP[sim_s] - LP[meas_s]) / sigma_s on the measured grid (LP: the zero-phase
+  low-pass of :class:`awd_sim.workbench.fit.Objective`, which also supplies the alignment by the log's time
+  offset and the masks: NaN samples and vx < 1 m/s contribute 0), with
+
+      sigma_s^2 = (noise_s sqrt(2 f_c / f_s))^2 + (FLOOR_FRACTION range_s)^2 + floor_abs[unit]^2
+
+  noise_s the log's own high-frequency noise of the signal, range_s its 1-99 % span (low-passed): the first
+  term is the noise left after the low-pass, the other two the **model-form floor** -- how closely the model
+  can follow a real vehicle at all (its discretisation, about 0.5-0.9 % of the range by bench_convergence.py,
+  and tyre/body details no hypothesis has). A residual of 1 is "at the floor";
+* nuisance terms, estimated with every hypothesis by linear least squares with a Gaussian prior (ridge), then
+  profiled out: per signal a sensor bias b_s (prior sd :data:`BIAS_PRIOR` by unit) and a scale error k_s (prior
+  sd :data:`SCALE_PRIOR`), meas_s = (1 + k_s) truth_s + b_s, and one small mass change dm/m (prior sd
+  :data:`MASS_PRIOR`, its effect linearised once on the starting vehicle). The prior terms beta_j / sd_j are
+  appended to the residual, so a nuisance only absorbs what it plausibly can: a constant ax offset may be an
+  accelerometer bias, but the vx drift that a grade also causes is not a bias of the vx sensor.
+  The log's time offset is a nuisance too, estimated by cross-correlation (fit.Objective) and reported.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy.ndimage import maximum_filter1d
+
+from awd_sim.conventions import OUTPUT_SIGNALS, conventions
+from awd_sim.params import Vehicle
+from awd_sim.workbench.fit import EXCLUDED_SIGNALS, FAILED_RESIDUAL, Objective, _fill, _lowpass, effective_samples
+from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.openloop import open_loop_batch
+
+__all__ = ["FLOOR_FRACTION", "BIAS_PRIOR", "SCALE_PRIOR", "MASS_PRIOR", "Evaluator", "Evaluation", "n_effective"]
+
+#: model-form floor as a share of each signal's 1-99 % range (module doc)
+FLOOR_FRACTION = 0.003
+#: absolute model-form floor per unit (a signal that hardly moves still has this much model error)
+FLOOR_ABS: dict[str, float] = {
+    "m/s": 0.01, "m/s^2": 0.03, "rad/s": 0.003, "m": 0.05, "rad": 0.001, "1": 0.003, "Pa": 2.0e4,
+}  # fmt: skip
+#: prior sd of a sensor bias per unit (typical automotive sensor specs, not the test set's values)
+BIAS_PRIOR: dict[str, float] = {
+    "m/s": 0.05, "m/s^2": 0.1, "rad/s": 0.005, "m": 0.3, "rad": 0.005, "1": 0.005, "Pa": 5.0e4,
+}  # fmt: skip
+#: model-form floor as a share of each signal's RMS level (a wheel speed of 55 rad/s is not known to 0.003 rad/s)
+LEVEL_FRACTION = 0.001
+SCALE_PRIOR = 0.02
+MASS_PRIOR = 0.03
+MASS_STEP = 0.02
+EDGE_S = (0.25, 0.1)  # [s] not used at the start and the end of the log (low-pass transients, unknown prior state)
+MASS_CLIP = 2.0  # the mass nuisance is held within +- MASS_CLIP prior sd (its effect is linearised)
+#: discretisation floor: |LP(model at steps / R) - LP(model)| (moving max over +- WINDOW), times K, added to sigma
+DISCRETISATION_REFINE, DISCRETISATION_WINDOW_S, DISCRETISATION_K = 4, 0.15, 1.5
+#: offset nuisance: profiled SSR (all signals but awd_pressure, which a hydraulic lag would move) minimised over
+#: offsets within +- OFFSET_SPAN_S of the cross-correlation estimate, in steps of OFFSET_GRID_S
+OFFSET_SPAN_S, OFFSET_GRID_S = 0.03, 0.0025
+#: samples count where the low-passed measured vx >= MOTION_MIN_SPEED (slips: >= SLIP_MIN_SPEED) [m/s]; a
+#: roll-away's first metres are what tells a grade from a mass error
+MOTION_MIN_SPEED, SLIP_MIN_SPEED = 0.3, 1.0  # relative mass step of the linearised mass column
+SIGNALS: tuple[str, ...] = tuple(s for s in OUTPUT_SIGNALS if s not in EXCLUDED_SIGNALS or s in ("x", "y", "yaw"))
+
+
+def n_effective(r: np.ndarray, n_signals: int, valid: np.ndarray | None = None) -> float:
+    """Effective number of independent observations in a residual over ``n_signals`` signals on one time grid:
+
+    N_eff = median_s N_t,s * S_eff,   N_t,s = N_s / (1 + 2 sum_k rho_k)  (fit.effective_samples, valid samples),
+    S_eff = (sum lambda)^2 / sum lambda^2  (participation ratio of the eigenvalues of the signals' residual
+    correlation matrix: vx, x, the four wheel speeds and engine speed carry one error, not seven).
+    """
+    n = r.size // max(n_signals, 1)
+    per, cols = [], []
+    for i in range(n_signals):
+        e = r[i * n : (i + 1) * n]
+        ok = valid[i * n : (i + 1) * n] if valid is not None else np.ones(n, dtype=bool)
+        if ok.sum() < 4 or not np.any(e[ok]):
+            continue
+        per.append(effective_samples(e[ok]))
+        cols.append(np.where(ok, e, 0.0))
+    if not per:
+        return 1.0
+    s_eff = 1.0
+    if len(cols) > 1:
+        c = np.corrcoef(np.vstack(cols))
+        lam = np.clip(np.linalg.eigvalsh(np.nan_to_num(c)), 0.0, None)
+        s_eff = float(lam.sum() ** 2 / max(float((lam * lam).sum()), 1e-300))
+    return max(float(np.median(per)) * s_eff, 1.0)
+
+
+@dataclass
+class Evaluation:
+    """Profiled residual ``r`` (data part then prior part), raw residual, nuisance estimates, SSR."""
+
+    r: np.ndarray
+    raw: np.ndarray
+    bias: dict[str, float]
+    scale: dict[str, float]
+    mass: float
+    ssr: float
+    failed: bool = False
+
+
+class Evaluator:
+    """Simulate variants, align them with the log, and profile out the nuisance terms (module doc)."""
+
+    def __init__(
+        self,
+        measured: Measurement,
+        vehicle: Vehicle,
+        *,
+        lowpass_hz: float = 5.0,
+        time_offset: float | str | None = "auto",
+        processes: int | None = 2,
+        floor_fraction: float = FLOOR_FRACTION,
+        mass_nuisance: bool = True,
+        discretisation_floor: bool = True,
+        noise_only: bool = False,
+    ):
+        """``noise_only``: no range-proportional and no discretisation floor (sigma = the noise after the low-pass,
+        the replay's own level and absolute terms): for a self-consistency check, where the truth is the model
+        itself at the same steps."""
+        sig = [c for c in SIGNALS if c in measured.table.columns]
+        self.obj = Objective(
+            measured, vehicle, signals=sig, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes,
+            profile_offset=False, min_speed=MOTION_MIN_SPEED,
+        )  # fmt: skip
+        obj = self.obj
+        # the log's edges: the zero-phase low-pass has start/end transients, and the state before the log began
+        # (a pressure command already rising, a clutch already closing) is not in the replay
+        edge = (obj.t >= obj.t[0] + EDGE_S[0]) & (obj.t <= obj.t[-1] - EDGE_S[1])
+        for c in obj.signals:
+            obj.valid[c] = obj.valid[c] & edge
+        if "vx" in obj.table.columns:  # slip ratios are ill-conditioned at low speed: only above SLIP_MIN_SPEED
+            vlp = _lowpass(_fill(obj.table["vx"].to_numpy(dtype=float)), obj.fs, lowpass_hz)
+            for c in obj.signals:
+                if c.startswith("wheel_slip"):
+                    obj.valid[c] = obj.valid[c] & (vlp >= SLIP_MIN_SPEED)
+        # drop signals that are NaN-only in the simulation (e.g. EV motor speeds on an ICE) or never valid
+        self.signals = [c for c in obj.signals if obj.valid[c].sum() >= 20 and np.isfinite(obj.base_table[c]).any()]
+        units = conventions().signals
+        band = math.sqrt(min(1.0, 2.0 * lowpass_hz / obj.fs))
+        self.sigma: dict[str, float] = {}
+        self.range: dict[str, float] = {}
+        for c in self.signals:
+            lp = obj.meas_lp[c][obj.valid[c]]
+            lo, hi = np.percentile(lp, [1.0, 99.0])
+            self.range[c] = float(hi - lo)
+            u = units[c].unit
+            level = float(np.sqrt(np.mean(lp * lp))) if lp.size else 0.0
+            s2 = (obj.noise[c] * band) ** 2 + (LEVEL_FRACTION * level) ** 2 + FLOOR_ABS.get(u, 0.0) ** 2
+            if not noise_only:
+                s2 += (floor_fraction * self.range[c]) ** 2
+            self.sigma[c] = max(math.sqrt(s2), 1e-12)
+        self.units = {c: units[c].unit for c in self.signals}
+        self.n = obj.t.size
+        # discretisation part of the floor, time-local: the starting model at DISCRETISATION_REFINE x finer steps
+        self.sig_t = {c: np.full(self.n, self.sigma[c]) for c in self.signals}
+        self.discretisation: dict[str, float] = {}
+        if discretisation_floor and not noise_only:
+            sc = obj.scenario
+            fine_sc = dataclasses.replace(
+                sc,
+                cosim_step=sc.cosim_step / DISCRETISATION_REFINE,
+                internal_step=sc.internal_step / DISCRETISATION_REFINE,
+            )
+            fine = open_loop_batch(obj.table, [vehicle], processes=1, scenario=fine_sc)[0]
+            if fine is not None:
+                lf, lb = self.lowpassed(fine), self.lowpassed(obj.base_table)
+                win = max(1, int(round(DISCRETISATION_WINDOW_S / obj.dt)))
+                for c in self.signals:
+                    d = np.nan_to_num(np.abs(lf[c] - lb[c]))
+                    d = maximum_filter1d(d, size=2 * win + 1)
+                    self.discretisation[c] = float(np.sqrt(np.mean(d[obj.valid[c]] ** 2)))
+                    self.sig_t[c] = np.sqrt(self.sigma[c] ** 2 + (DISCRETISATION_K * d) ** 2)
+        self.valid = np.concatenate([obj.valid[c] for c in self.signals])
+        self.n_valid = int(self.valid.sum())
+        self.mass_column: np.ndarray | None = None
+        self._heavier: pd.DataFrame | None = None
+        self.vehicle = vehicle
+        self.n_sims = obj.n_sims
+        base_raw = self.raw(obj.base_table)
+        # the data term over-counts correlated samples by N / N_eff; the priors are weighed up by the same factor
+        self.prior_weight = float(
+            np.clip(math.sqrt(self.n_valid / n_effective(base_raw, len(self.signals), self.valid)), 1.0, 30.0)
+        )
+        if mass_nuisance:
+            heavier = _with_mass(vehicle, vehicle.body.mass * (1.0 + MASS_STEP))
+            self._heavier = self.simulate([heavier])[0]
+            if self._heavier is not None:
+                self.mass_column = (self.raw(self._heavier) - base_raw) / MASS_STEP
+        self.base = self.evaluate(obj.base_table)
+
+    # -- simulation and residual ------------------------------------------------------------------------------
+    @property
+    def time_offset(self) -> float:
+        return self.obj.time_offset
+
+    @property
+    def dt(self) -> float:
+        return self.obj.dt
+
+    def simulate(self, vehicles: Sequence[Vehicle]) -> list[pd.DataFrame | None]:
+        out = self.obj.simulate(vehicles)
+        self.n_sims = self.obj.n_sims
+        return out
+
+    def set_time_offset(self, offset: float) -> None:
+        """Fix the time offset [s]; the mass column and the starting model's evaluation are recomputed."""
+        self.obj.set_time_offset(offset)
+        if self.mass_column is not None:
+            self.mass_column = (self.raw(self._heavier) - self.raw(self.obj.base_table)) / MASS_STEP
+        self.base = self.evaluate(self.obj.base_table)
+
+    def lowpassed(self, sim: pd.DataFrame, offset: float | None = None) -> dict[str, np.ndarray]:
+        """Simulated signals aligned with the log and low-passed (NaN where the simulation has no sample)."""
+        al = self.obj.aligned(sim, offset)
+        out = {}
+        for c in self.signals:
+            s = al[c]
+            out[c] = np.where(np.isfinite(s), _lowpass(_fill(s), self.obj.fs, self.obj.lowpass_hz), np.nan)
+        return out
+
+    def raw(self, sim: pd.DataFrame | None, offset: float | None = None) -> np.ndarray:
+        """Normalised residual without nuisance terms, concatenated over :attr:`signals`."""
+        if sim is None:
+            return np.full(self.n * len(self.signals), FAILED_RESIDUAL)
+        lp = self.lowpassed(sim, offset)
+        parts = []
+        for c in self.signals:
+            e = (lp[c] - self.obj.meas_lp[c]) / self.sig_t[c]
+            parts.append(np.where(self.obj.valid[c] & np.isfinite(e), e, 0.0))
+        return np.concatenate(parts)
+
+    def evaluate(self, sim: pd.DataFrame | None, nuisance: bool = True, offset: float | None = None) -> Evaluation:
+        """Profiled residual of ``sim`` (module doc); ``offset`` [s] instead of the current time offset."""
+        raw = self.raw(sim, offset)
+        nsig = len(self.signals)
+        p = 2 * nsig + (1 if self.mass_column is not None else 0)
+        if sim is None or not nuisance:
+            r = np.concatenate([raw, np.zeros(p)])
+            return Evaluation(r, raw, {}, {}, 0.0, float(r @ r), failed=sim is None)
+        lp = self.lowpassed(sim, offset)
+        n = self.n
+        # design: columns of d(raw)/d(beta) in normalised units, beta = (bias_s / prior, k_s / prior, dm / prior)
+        # measured = (1 + k) truth + b  ->  the model predicts meas as (1 + k) sim + b: raw + (k sim + b) / sigma
+        cols = np.zeros((raw.size, p))
+        for i, c in enumerate(self.signals):
+            sl = slice(i * n, (i + 1) * n)
+            ok = self.obj.valid[c] & np.isfinite(lp[c])
+            pb = BIAS_PRIOR.get(self.units[c], 0.0)
+            cols[sl, 2 * i] = np.where(ok, pb / self.sig_t[c], 0.0)
+            cols[sl, 2 * i + 1] = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp[c]) / self.sig_t[c], 0.0)
+        if self.mass_column is not None:
+            cols[:, -1] = MASS_PRIOR * self.mass_column
+        # ridge: min |raw + A beta|^2 + w^2 |beta|^2  (beta in prior-sd units, w = prior_weight)
+        w = self.prior_weight
+        ata = cols.T @ cols + w * w * np.eye(p)
+        beta = -np.linalg.solve(ata, cols.T @ raw)
+        if self.mass_column is not None and abs(beta[-1]) > MASS_CLIP:
+            beta[-1] = math.copysign(MASS_CLIP, beta[-1])
+            rest = raw + cols[:, -1] * beta[-1]
+            beta[:-1] = -np.linalg.solve(ata[:-1, :-1], cols[:, :-1].T @ rest)
+        r = np.concatenate([raw + cols @ beta, w * beta])
+        bias = {c: float(beta[2 * i] * BIAS_PRIOR.get(self.units[c], 0.0)) for i, c in enumerate(self.signals)}
+        scale = {c: float(beta[2 * i + 1] * SCALE_PRIOR) for i, c in enumerate(self.signals)}
+        mass = float(beta[-1] * MASS_PRIOR) if self.mass_column is not None else 0.0
+        # the model predicts meas = (1 + k) sim + b; report the sensor's errors in that sense
+        return Evaluation(r, raw, bias, scale, mass, float(r @ r))
+
+    def best_offset(self, sim: pd.DataFrame) -> float:
+        """Time offset [s] minimising the profiled SSR of ``sim`` (all signals but awd_pressure) on a grid of
+        OFFSET_GRID_S within +- OFFSET_SPAN_S of the current offset, refined by a parabola through the minimum."""
+        o0 = self.time_offset
+        grid = o0 + np.arange(-OFFSET_SPAN_S, OFFSET_SPAN_S + 1e-12, OFFSET_GRID_S)
+        keep = np.concatenate([np.full(self.n, c != "awd_pressure") for c in self.signals] + [np.ones(0, dtype=bool)])
+        ssr = []
+        for o in grid:
+            e = self.evaluate(sim, offset=float(o))
+            d = self.data_part(e.r)
+            ssr.append(float(np.sum(d[keep] ** 2)))
+        k = int(np.argmin(ssr))
+        if 0 < k < len(grid) - 1:
+            a, b, c = ssr[k - 1], ssr[k], ssr[k + 1]
+            den = a - 2 * b + c
+            if den > 0:
+                return float(grid[k] + 0.5 * (a - c) / den * OFFSET_GRID_S)
+        return float(grid[k])
+
+    def evaluate_vehicles(self, vehicles: Sequence[Vehicle]) -> list[Evaluation]:
+        return [self.evaluate(s) for s in self.simulate(vehicles)]
+
+    # -- statistics --------------------------------------------------------------------------------------------
+    def data_part(self, r: np.ndarray) -> np.ndarray:
+        return r[: self.n * len(self.signals)]
+
+    def n_eff(self, r: np.ndarray) -> float:
+        """Effective number of independent samples of the data part of ``r`` (:func:`n_effective`)."""
+        return n_effective(self.data_part(r), len(self.signals), self.valid)
+
+    def per_signal_floor(self, r: np.ndarray) -> dict[str, tuple[float, float]]:
+        """Per signal: (mean e^2 over its valid samples, its N_eff in time) -- 1 = at the floor."""
+        d = self.data_part(r)
+        out = {}
+        for i, c in enumerate(self.signals):
+            e = d[i * self.n : (i + 1) * self.n][self.obj.valid[c]]
+            if e.size:
+                out[c] = (float(np.mean(e * e)), effective_samples(e) if np.any(e) else float(e.size))
+        return out
+
+    def per_signal_rms(self, r: np.ndarray) -> dict[str, float]:
+        """RMS of each signal's normalised residual over its valid samples (1 = at the floor)."""
+        d = self.data_part(r)
+        out = {}
+        for i, c in enumerate(self.signals):
+            ok = self.obj.valid[c]
+            e = d[i * self.n : (i + 1) * self.n][ok]
+            out[c] = float(np.sqrt(np.mean(e * e))) if e.size else 0.0
+        return out
+
+
+def _with_mass(veh: Vehicle, mass: float) -> Vehicle:
+    from dataclasses import replace
+
+    return replace(veh, body=replace(veh.body, mass=float(mass)))

@@ -1,0 +1,176 @@
+"""The verdict of a diagnosis: statistics on correlated residuals against a model-form floor.
+
+Inputs (from :mod:`awd_sim.workbench.diagnose`): the profiled, floor-normalised residual of the starting model
+(SSR Q_0) and of every fitted hypothesis h (Q_h, k_h fitted parameters, +1 for an effect that is switched on),
+N valid samples, N_eff effective independent samples (sum over the signals of N / (1 + 2 sum rho_k), the
+autocorrelation of the best hypothesis' residual, :func:`awd_sim.workbench.nuisance.n_effective`).
+
+* information criterion IC_h = N_eff ln(Q_h / N) + k_h ln N_eff (a BIC on the effective sample size; the
+  residuals are correlated, so N itself would make every difference "significant");
+* **consistent** -- the starting model is within the floor on every signal: mean e_s^2 <= 1 + z sqrt(2 / N_eff,s)
+  (z = :data:`Z_FLOOR`; the mean of about N_eff,s independent chi^2_1 terms at the floor;
+  :func:`signals_within`). Nothing is claimed;
+* a hypothesis *explains* when it is significant, IC_0 - IC_h >= :data:`DELTA_SIGNIFICANT` (a likelihood ratio
+  N_eff ln(Q_0/Q_h) beyond the parameter penalty, "very strong" evidence), and brings every signal to the floor:
+  mean e_s^2 <= :data:`COMPLETE_FACTOR` (1 + z sqrt(2 / N_eff,s)). The share of the excess it removes,
+  (Q_0 - Q_h) / (Q_0 - N), and of the total, 1 - Q_h / Q_0, are reported, not decided on;
+* when no single hypothesis explains, the pairs of the best significant ones are fitted together
+  (``diagnose.PAIR_TOP``): if a pair reaches the floor, its better member is **confident** (something else
+  remains: ``complete`` false, ``loop`` finds the other); this is how two effects at once are told from one
+  effect outside every hypothesis, which no single hypothesis or pair brings to the floor;
+* **unexplained** -- neither: the residual's signature is reported instead;
+* **ambiguous** -- more than one explaining hypothesis within :data:`DELTA_AMBIGUOUS` of the best IC (the data
+  cannot separate them); the verdict names the set and a manoeuvre that separates them (:func:`separating`);
+* **confident** -- one hypothesis explains and no other is within DELTA_AMBIGUOUS; ``complete`` when its
+  residual is within the floor itself.
+
+Intervals: cov(u) = s^2 (J^T J)^-1 N / N_eff with s^2 = max(Q_h / (N - k), 1) (never narrower than the floor
+allows) and J the finite-difference Jacobian of the profiled residual at the fit (nuisance directions projected
+out), widened to the delete-one-block jackknife sd (:func:`block_jackknife_sd`, 8 time blocks) where that is larger:
+systematic residuals that pull the parameter differently in different parts of the log widen the interval;
+95 % interval = value +- 1.96 sigma, clipped to the bounds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = [
+    "Z_FLOOR",
+    "DELTA_SIGNIFICANT",
+    "DELTA_AMBIGUOUS",
+    "EXCESS_SHARE",
+    "information_criterion",
+    "floor_test",
+    "interval_covariance",
+    "separating",
+]
+
+Z_FLOOR = 3.0
+DELTA_SIGNIFICANT = 10.0
+DELTA_AMBIGUOUS = 6.0
+EXCESS_SHARE = 0.5  # reported only
+COMPLETE_FACTOR = 2.0
+
+
+def information_criterion(q: float, n: int, n_eff: float, k: int) -> float:
+    """IC = N_eff ln(Q / N) + k ln N_eff (module doc); lower is better."""
+    return float(n_eff * math.log(max(q / max(n, 1), 1e-300)) + k * math.log(max(n_eff, 2.0)))
+
+
+def floor_test(q: float, n: int, n_eff: float) -> tuple[bool, float, float]:
+    """(within the floor, Q/N, the limit 1 + Z_FLOOR sqrt(2 / N_eff))."""
+    ratio = q / max(n, 1)
+    limit = 1.0 + Z_FLOOR * math.sqrt(2.0 / max(n_eff, 1.0))
+    return ratio <= limit, ratio, limit
+
+
+def block_jackknife_sd(r: np.ndarray, jac: np.ndarray, n_time: int, n_data: int, blocks: int = 8) -> np.ndarray:
+    """Delete-one-block jackknife sd of the Gauss-Newton estimate (linearised at the fit, no simulation): the log
+    is cut into ``blocks`` time blocks (all signals together; the prior rows beyond ``n_data`` always kept), the
+    estimate recomputed without each, var = (B - 1) / B sum (d_b - mean)^2. Systematic residuals that pull the
+    parameter differently in different parts of the log (model-form error) widen it; white noise does not."""
+    k = jac.shape[1]
+    if k == 0 or n_time < blocks:
+        return np.zeros(k)
+    rows = np.arange(r.size)
+    block = np.where(rows < n_data, (rows % n_time) * blocks // n_time, -1)
+    est = []
+    for b in range(blocks):
+        keep = block != b
+        j, e = jac[keep], r[keep]
+        est.append(-np.linalg.pinv(j.T @ j) @ (j.T @ e))
+    est = np.array(est)
+    return np.sqrt((blocks - 1) / blocks * np.sum((est - est.mean(axis=0)) ** 2, axis=0))
+
+
+def signals_within(per_signal: dict[str, tuple[float, float]], factor: float = 1.0) -> tuple[bool, str, float]:
+    """Every signal within ``factor`` x its floor limit: mean e^2 <= factor (1 + Z_FLOOR sqrt(2 / N_eff,s)).
+    Returns (all within, the worst signal, its mean e^2 / limit). Judged per signal, so that one signal far off is
+    not averaged away by the many the effect does not touch."""
+    worst, worst_ratio = "", 0.0
+    for c, (ms, ne) in per_signal.items():
+        lim = factor * (1.0 + Z_FLOOR * math.sqrt(2.0 / max(ne, 1.0)))
+        if ms / lim > worst_ratio:
+            worst, worst_ratio = c, ms / lim
+    return worst_ratio <= 1.0, worst, worst_ratio
+
+
+def interval_covariance(r: np.ndarray, jac: np.ndarray, n: int, n_eff: float) -> np.ndarray:
+    """Covariance in normalised parameter units u (module doc); inf where the residual does not depend on u."""
+    k = jac.shape[1]
+    if k == 0:
+        return np.zeros((0, 0))
+    s2 = max(float(r @ r) / max(n - k, 1), 1.0) * n / max(n_eff, 1.0)
+    norms = np.linalg.norm(jac, axis=0)
+    live = norms > 1e-9 * max(float(norms.max()), 1e-300)
+    cov = np.full((k, k), np.inf)
+    if live.any():
+        jl = jac[:, live]
+        cov[np.ix_(live, live)] = s2 * np.linalg.pinv(jl.T @ jl)
+    return cov
+
+
+_LONGITUDINAL_CONSTANT = {"rolling_resistance", "road_grade"}
+_SEPARATE: list[tuple[set[str], str]] = [
+    (
+        {"rolling_resistance", "road_grade"},
+        "a roll-away on the same slope with the brakes released, or the run driven in both directions: a grade "
+        "acts at standstill and changes sign with the direction, rolling resistance does neither",
+    ),
+    (
+        {"aero_drag", "rolling_resistance"},
+        "coast-downs at two speeds (e.g. from 30 and from 15 m/s): drag grows with v^2, rolling resistance does not",
+    ),
+    ({"aero_drag", "road_grade"}, "coast-downs at two speeds, driven in both directions"),
+    ({"aero_drag", "body"}, "coast-downs at two speeds (drag ~ v^2) and a weighed vehicle"),
+    ({"rolling_resistance", "body"}, "coast-down and a weighed vehicle (a mass error also changes the inertia)"),
+    ({"road_grade", "body"}, "a roll-away on the slope and a weighed vehicle"),
+    (
+        {"tire", "body"},
+        "step steers at two speeds (e.g. 12 and 25 m/s): the understeer gradient grows with v^2 and separates the "
+        "axle cornering stiffnesses from the CG position; the yaw-rate rise time separates the yaw inertia",
+    ),
+    ({"tire"}, "step steers at two speeds (the front/rear stiffness ratio sets the understeer gradient)"),
+    (
+        {"hydraulic_lag", "clutch_return_spring"},
+        "AWD pressure steps of several sizes: the return spring shifts the torque-pressure line, the lag delays it",
+    ),
+    (
+        {"torque_converter", "ice"},
+        "a stall test and a full-throttle launch: converter capacity sets the stall speed, engine inertia the "
+        "flare rate",
+    ),
+    ({"shift_dynamics", "ice"}, "part- and full-throttle accelerations through the same shifts"),
+    (
+        {"tire_relaxation", "tire"},
+        "slaloms at two speeds: the relaxation lag sigma/v shrinks with speed, a stiffness error does not",
+    ),
+    (
+        {"tire_lateral_saturation", "tire"},
+        "steady cornering at increasing lateral acceleration: saturation only acts near the limit",
+    ),
+]
+
+
+def _family(name: str) -> str:
+    head = name.split(".")[0]
+    return head
+
+
+def separating(names: Sequence[str]) -> str:
+    """A manoeuvre that would separate the hypotheses ``names`` (first matching rule, or a generic advice)."""
+    fam = {_family(n) for n in names}
+    for keys, text in _SEPARATE:
+        if keys <= fam or (len(keys) == 1 and fam <= keys):
+            return text
+        if len(keys & fam) >= 2:
+            return text
+    return (
+        "a manoeuvre that excites the candidates differently (compare their observables in the table: "
+        + ", ".join(names)
+        + ")"
+    )

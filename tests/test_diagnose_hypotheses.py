@@ -1,0 +1,88 @@
+"""Hypotheses, nuisance profiling and verdict statistics of the diagnosis (fast: at most a few short simulations)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from awd_sim.params import with_effect
+from awd_sim.workbench.generator import SensorModel, generate
+from awd_sim.workbench.hypotheses import hypotheses, set_value
+from awd_sim.workbench.measurement import measurement_from_table
+from awd_sim.workbench.nuisance import Evaluator
+from awd_sim.workbench.verdict import floor_test, information_criterion, interval_covariance, separating
+from tests.conftest import scenario
+
+
+def test_every_off_effect_is_a_missing_hypothesis_and_every_on_parameter_a_parameter_hypothesis(ice):
+    hs = {h.name: h for h in hypotheses(ice)}
+    for name, setting in ice.effects.items():
+        if not setting.enabled:
+            assert hs[name].kind == "missing effect" and hs[name].switch_on == name
+            continue
+        for p in setting.values:
+            if name == "aero_drag" and p != "drag_coefficient":
+                assert f"{name}.{p}" not in hs  # C_d A rho act as one product: only C_d
+            else:
+                assert hs[f"{name}.{p}"].kind == "effect parameter"
+    base = {n for n, h in hs.items() if h.kind == "vehicle parameter"}
+    assert {"body.mass", "body.yaw_inertia", "body.cg_to_front_axle", "body.cg_height", "wheels.radius",
+            "tire.cornering_stiffness_front", "tire.cornering_stiffness_rear", "tire.peak_friction",
+            "ice.engine.inertia", "ice.transmission.shift_speed_scale"} <= base  # fmt: skip
+    # the test set's truth-model variant is not a hypothesis (model form no hypothesis covers)
+    for excluded in ("shape_factor_lateral", "curvature_factor_lateral", "cornering_stiffness_load_sensitivity",
+                     "pitch_time_constant", "roll_time_constant"):  # fmt: skip
+        assert not any(excluded in n for n in hs)
+    assert all(h.observables for h in hs.values() if h.params)
+
+
+def test_a_missing_effect_switches_on_and_a_parameter_hypothesis_is_stated_as_too_high_or_low(ice):
+    model = with_effect(ice, "aero_drag", False)
+    hs = {h.name: h for h in hypotheses(model)}
+    v = hs["aero_drag"].vehicle(model, [0.4])
+    assert v.on("aero_drag") and v.value("aero_drag", "drag_coefficient") == 0.4
+    cr = hs["tire.cornering_stiffness_rear"]
+    text = cr.describe({cr.params[0].path: 130000.0}, {cr.params[0].path: 162500.0})
+    assert "25 % too high" in text
+    scaled = set_value(ice, "ice.transmission.shift_speed_scale", 1.1)
+    up0, up1 = ice.ice.transmission.upshift_speed_full_throttle, scaled.ice.transmission.upshift_speed_full_throttle
+    assert up1 == pytest.approx([1.1 * x for x in up0])
+
+
+def test_verdict_statistics():
+    # IC: a k-parameter hypothesis must lower N_eff ln Q by more than k ln N_eff
+    assert information_criterion(100.0, 1000, 50.0, 1) > information_criterion(100.0, 1000, 50.0, 0)
+    ok, ratio, limit = floor_test(1000.0, 1000, 200.0)
+    assert ok and ratio == 1.0 and limit == pytest.approx(1 + 3 * math.sqrt(2 / 200))
+    assert not floor_test(2000.0, 1000, 200.0)[0]
+    # correlated residuals widen the interval by sqrt(N / N_eff)
+    rng = np.random.default_rng(0)
+    r, j = rng.normal(size=1000), rng.normal(size=(1000, 1))
+    c1, c10 = interval_covariance(r, j, 1000, 1000.0), interval_covariance(r, j, 1000, 100.0)
+    assert c10[0, 0] == pytest.approx(10 * c1[0, 0])
+    assert "roll-away" in separating(["rolling_resistance.coefficient", "road_grade"])
+    assert "step steer" in separating(["tire.cornering_stiffness_rear", "body.cg_to_front_axle"])
+
+
+@pytest.fixture(scope="module")
+def biased_log(ice):
+    g = generate(ice, scenario("ice_slalom_4wd", duration=4.0), SensorModel(seed=3, scale_sd=0.0))
+    raw = g.measured.copy()
+    raw["ax"] = raw["ax"] + 0.15  # an accelerometer offset beyond the generator's own biases
+    raw["yaw_rate"] = raw["yaw_rate"] * 1.02  # a 2 % gyro scale error
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return measurement_from_table(raw)
+
+
+def test_sensor_bias_and_scale_are_profiled_out_and_reported(ice, biased_log):
+    ev = Evaluator(biased_log, ice, processes=1, mass_nuisance=False, discretisation_floor=False)
+    assert ev.base.bias["ax"] == pytest.approx(0.15, abs=0.04)
+    assert ev.base.scale["yaw_rate"] == pytest.approx(0.02, abs=0.006)
+    raw = ev.evaluate(ev.obj.base_table, nuisance=False)
+    assert ev.base.ssr < 0.2 * raw.ssr  # without the nuisance terms the model would look wrong
+    # integrated and low-range signals are in the objective (a drift of y or yaw counts)
+    assert {"x", "y", "yaw", "vy"} <= set(ev.signals)
