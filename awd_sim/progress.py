@@ -1,7 +1,7 @@
 """One progress display for every command (tqdm on stderr; silent with ``quiet`` or when stderr is no terminal).
 
 Two ways to feed it: ``bar(fraction)`` for work whose share done is known (runs, replays), and
-``bar.stage(text, n_sims)`` for work in stages (compare, diagnose, fit, loop). ``bar.close()`` clears it.
+``bar(stage_text, n_sims)`` for work in stages (compare, diagnose, fit, loop). ``bar.close()`` clears it.
 """
 
 from __future__ import annotations
@@ -23,10 +23,12 @@ class Progress:
             bar_format="{desc}: {percentage:5.1f} % |{bar:20}| {elapsed} {postfix}",
         )  # fmt: skip
 
-    def __call__(self, fraction: float) -> None:
-        """Share of the work done, 0 to 1."""
-        if self.enabled:
-            self._bar.n = round(100.0 * min(max(fraction, 0.0), 1.0), 1)
+    def __call__(self, done: float | str, n_sims: int | None = None) -> None:
+        """The share of the work done (0 to 1) or, for staged work, the stage under way (see :meth:`stage`)."""
+        if isinstance(done, str):
+            self.stage(done, n_sims)
+        elif self.enabled:
+            self._bar.n = round(100.0 * min(max(done, 0.0), 1.0), 1)
             self._bar.refresh()
 
     def stage(self, text: str, n_sims: int | None = None) -> None:

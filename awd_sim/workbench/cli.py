@@ -32,6 +32,7 @@ import pandas as pd
 from awd_sim.bag.errors import BagError
 from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.params import ParamsError, Vehicle, load_vehicle
+from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.table import TableError, read_csv_text
 from awd_sim.workbench.compare import CompareResult, compare
@@ -65,30 +66,6 @@ _EXIT_COMMON = (
 
 def _epilog(cmd: str) -> str:
     return f"exit codes: {EXIT_CODES[cmd]}. {_EXIT_COMMON}"
-
-
-class Progress:
-    """One self-overwriting progress line on stderr (stage, simulations, elapsed s); silent when stderr is not a
-    terminal or with --quiet."""
-
-    def __init__(self, what: str, quiet: bool = False) -> None:
-        self.what = what
-        self.on = not quiet and sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self.shown = False
-
-    def __call__(self, stage: str, n_sims: int | None = None) -> None:
-        if not self.on:
-            return
-        sims = f", {n_sims} simulations" if n_sims is not None else ""
-        text = f"{self.what}: {stage}{sims}, {time.perf_counter() - self.t0:.0f} s"
-        print(f"\r\033[K{text}", end="", file=sys.stderr, flush=True)
-        self.shown = True
-
-    def done(self) -> None:
-        if self.on and self.shown:
-            print("\r\033[K", end="", file=sys.stderr, flush=True)
-        self.shown = False
 
 
 class InputError(ValueError):
@@ -315,7 +292,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             longitudinal="follow_speed" if args.follow_speed else "auto", progress=bar,
         )  # fmt: skip
     finally:
-        bar.done()
+        bar.close()
     notes = lc.simulated.attrs.get("replay_notes", [])
     for w in lc.warnings:
         if w not in notes:
@@ -327,7 +304,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.report:
         bar("writing the report")
     _write_outputs(lc, args.json, args.report)
-    bar.done()
+    bar.close()
     print(_timing_line(lc), file=sys.stderr)
     return 0 if lc.result.passed else 1
 
@@ -452,7 +429,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     except RuntimeError as e:  # the starting vehicle diverges on the measured inputs
         raise SimulationError(str(e), pd.DataFrame()) from e
     finally:
-        bar.done()
+        bar.close()
     wall = time.perf_counter() - t0
     print(f"diagnosis of {veh.name} against {meas.source}")
     print(format_diagnosis(diag, args.top))
@@ -516,7 +493,7 @@ def cmd_loop(args: argparse.Namespace) -> int:
                 floor=args.floor,
             )
         finally:
-            bar.done()
+            bar.close()
         write_diagnosis(diag, out / f"diagnosis_{k}.json")
         if not results:
             results.append(compare(meas, simulate_open_loop(meas, veh), args.thresholds, time_offset=diag.time_offset))
@@ -613,7 +590,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     except RuntimeError as e:  # the starting vehicle diverges on the measured inputs
         raise SimulationError(str(e), pd.DataFrame()) from e
     finally:
-        bar.done()
+        bar.close()
     wall = time.perf_counter() - t0
     print(f"fit of {veh.name} to {meas.source} ({len(res.signals)} signals, time offset {res.time_offset:+.3f} s)")
     print(f"{'parameter':44s} {'initial':>12s} {'fitted':>12s} {'1-sigma':>12s}  bounds")
