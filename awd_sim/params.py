@@ -282,8 +282,12 @@ class Vehicle:
         return setting is not None and setting.enabled
 
     def value(self, effect_name: str, param: str) -> float:
-        """Parameter of an effect (the file's value, or the catalogue default when the effect is off)."""
-        return self.effects[effect_name].values[param]
+        """Parameter of an effect (the file's value, or the catalogue default when the effect is off or is a
+        registered plug-in this vehicle does not list)."""
+        setting = self.effects.get(effect_name)
+        if setting is None:
+            return CATALOGUE[effect_name].param(param).default
+        return setting.values[param]
 
 
 @dataclass(frozen=True)
