@@ -1,0 +1,78 @@
+"""The diagnosis on the test set without the inverse crime (awd_sim.workbench.testset): one table row per case.
+
+    .venv/bin/python bench/bench_diagnose_testset.py [--short] [--cases NAME,...] [--json OUT]
+
+Columns: case | verdict(s) per round | hypothesis named | right | fitted value [95 % interval] vs truth |
+NRMSE before/after/true model of the applied hypothesis' observables against the noise-free truth | wall [s].
+Two-effect cases run up to 3 rounds of diagnose/apply (what ``awd-sim loop`` does). Summary lines: missing-effect
+cases right and confident, parameter cases within 15 %, interval coverage, NRMSE reduction, r of the motion signals.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+
+import numpy as np
+
+from awd_sim.workbench.testset import cases, make_case, score
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--short", action="store_true", help="the CI lengths (about 60 %)")
+    ap.add_argument("--cases", help="comma-separated case names (default: all)")
+    ap.add_argument("--json", help="write the scores as JSON")
+    args = ap.parse_args(argv)
+    want = set(args.cases.split(",")) if args.cases else None
+    warnings.simplefilter("ignore")
+    rows = []
+    print("| case | verdict | named | right | fitted [95 %] vs true | NRMSE before/after/true | wall s |")
+    print("|---|---|---|---|---|---|---|")
+    t0 = time.perf_counter()
+    for c in cases(short=args.short):
+        if want and c.name not in want:
+            continue
+        s = score(make_case(c), rounds=3 if c.category == "two" else 1)
+        rows.append(s)
+        print(s.row(), flush=True)
+    miss = [s for s in rows if s.category == "missing"]
+    par = [s for s in rows if s.category == "parameter"]
+    cov = [v for s in rows for v in s.covered.values()]
+    w15 = [v for s in par for v in s.within15.values()]
+    red = [b / a if a > 0 else np.inf for s in rows for (b, a, _) in [(x[0], x[1], x[2]) for x in s.nrmse.values()]]
+    vs_true = [a / t if t > 0 else np.inf for s in rows for (_, a, t) in s.nrmse.values()]
+    rs = [r for s in rows for r in s.r_after.values()]
+    print(f"missing effects right and confident: {sum(s.right for s in miss)} of {len(miss)}")
+    print(f"parameter errors named, within 15 %: {sum(s.right for s in par)} of {len(par)} named, {sum(w15)} within")
+    for cat in ("two", "foreign", "control"):
+        sel = [s for s in rows if s.category == cat]
+        print(f"{cat}: {sum(s.right for s in sel)} of {len(sel)} right")
+    if cov:
+        print(f"interval coverage: {sum(cov)} of {len(cov)} ({100 * np.mean(cov):.0f} %)")
+    if red:
+        print(
+            f"NRMSE reduction (before/after) per affected signal: min {min(red):.1f}x, median {np.median(red):.1f}x;"
+            f" after / true model: max {max(vs_true):.2f}, median {np.median(vs_true):.2f}"
+        )
+    if rs:
+        print(
+            f"r after (excited vx, ax, ay, yaw_rate): min {min(rs):.4f}; >= 0.99 in {sum(r >= 0.99 for r in rs)}"
+            f" of {len(rs)}"
+        )
+    print(
+        f"wall time per diagnosed case: median {np.median([s.wall_s for s in rows]):.0f} s; "
+        f"total {time.perf_counter() - t0:.0f} s",
+        file=sys.stderr,
+    )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump([s.__dict__ for s in rows], f, indent=1, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
