@@ -10,12 +10,16 @@
   low-pass of :class:`awd_sim.workbench.fit.Objective`, which also supplies the alignment by the log's time
   offset and the masks: NaN samples and vx < 1 m/s contribute 0), with
 
-      sigma_s^2 = (noise_s sqrt(2 f_c / f_s))^2 + (FLOOR_FRACTION range_s)^2 + floor_abs[unit]^2
+      sigma_s(t)^2 = (noise_s sqrt(2 f_c / f_s))^2 + (FLOOR_FRACTION range_s)^2 + (LEVEL_FRACTION level_s)^2
+                     + FLOOR_ABS[unit]^2 + (DISCRETISATION_K d_s(t))^2
 
-  noise_s the log's own high-frequency noise of the signal, range_s its 1-99 % span (low-passed): the first
-  term is the noise left after the low-pass, the other two the **model-form floor** -- how closely the model
-  can follow a real vehicle at all (its discretisation, about 0.5-0.9 % of the range by bench_convergence.py,
-  and tyre/body details no hypothesis has). A residual of 1 is "at the floor";
+  noise_s the log's own high-frequency noise of the signal, range_s its 1-99 % span and level_s its RMS
+  (low-passed), d_s(t) the model's own discretisation error on this log: |LP(model at steps / 4) - LP(model)|,
+  moving maximum over +- 0.15 s. The first term is the noise left after the low-pass, the others the
+  **model-form floor** -- how closely the model can follow a real vehicle at all (its discretisation, and
+  tyre/body details no hypothesis has). A residual of 1 is "at the floor". The fractions were set so that the
+  test set's controls (awd_sim.workbench.testset) sit well inside it; ``noise_only`` keeps only the noise, level
+  and absolute terms (self-consistency checks);
 * nuisance terms, estimated with every hypothesis by linear least squares with a Gaussian prior (ridge), then
   profiled out: per signal a sensor bias b_s (prior sd :data:`BIAS_PRIOR` by unit) and a scale error k_s (prior
   sd :data:`SCALE_PRIOR`), meas_s = (1 + k_s) truth_s + b_s, and one small mass change dm/m (prior sd
