@@ -4,7 +4,8 @@ Ours: the ICE AWD slalom (params/ice_suv.yaml, ice_slalom_4wd, 20 s) in-process 
 chassis, combined-slip tyres, converter + 6AT powertrain, AWD coupling, driver, co-simulated.
 Peer: CommonRoad's single-track drift model STD (9 states, no powertrain; ``commonroad-vehicle-models``, a
 bench-only dependency in requirements-dev.txt) integrated by scipy's odeint on the same steering input
-(steering rate from our driver's steer, linearly interpolated), zero longitudinal acceleration, output at the same 10 ms instants.
+(steering rate from our driver's steer, linearly interpolated), zero longitudinal acceleration, output at the
+same 10 ms instants.
 
     python bench/bench_peer.py [--repeat 3]
 """
