@@ -257,16 +257,6 @@ def _key(u: np.ndarray) -> tuple:
     return tuple(np.round(np.asarray(u, dtype=float), 10))
 
 
-def _fd_points(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, float, np.ndarray]]:
-    pts = []
-    for i in live:
-        h = step if u[i] + step <= 1.0 else -step
-        v = u.copy()
-        v[i] += h
-        pts.append((i, h, v))
-    return pts
-
-
 def _windows(obj: Objective, r0: np.ndarray, r1: np.ndarray, width_s: float = 1.0, top: int = 3) -> list[dict]:
     """Time windows where the candidate reduces the residual most (share of the total reduction)."""
     n = obj.t.size
@@ -442,6 +432,7 @@ class HypothesisResult:
 
 
 def _fd(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, float, np.ndarray]]:
+    """Finite-difference points (index, step, u + step e_i) in the normalised parameters, stepping inwards at 1."""
     pts = []
     for i in live:
         h = step if u[i] + step <= 1.0 else -step
