@@ -186,7 +186,6 @@ class Driveline(NamedTuple):
     slip: float  # [rad/s] pack slip at the start of the substep
     speeds: tuple[float, float]  # [rad/s] front, rear carrier speeds at the start of the substep
     t_in: tuple[float, float]  # [N*m] torque delivered to each carrier (powertrain -/+ pack)
-    j_eff: float  # [kg*m^2] effective inertia of the pack's relative motion
 
 
 class ChassisModel:
@@ -452,7 +451,7 @@ class ChassisModel:
             for i in range(4):
                 a = i // 2
                 alpha_w[i] = (0.5 * (t_in[a] - jp[a] * alpha_c[a]) - load[i]) / jw[i]
-        return Driveline(alpha_w, alpha_c, tc, tb, slip, speeds, t_in, j_eff)
+        return Driveline(alpha_w, alpha_c, tc, tb, slip, speeds, t_in)
 
     def _implicit_tire(self, st: ChassisState, steer: float, fx, vxw, slope, damp):
         """Linearly implicit wheel-tire coupling over one substep (stable for any relaxation length).
@@ -558,9 +557,7 @@ class ChassisModel:
         )
         self._carrier_speed_history = (hist + (now,))[-2:]
         self._t_exchange = st.t
-        self._carrier_speed_at_exchange = (
-            (st.carrier_speed[0], st.carrier_speed[1]) if self.compliance else carrier_speeds(st.wheel_speed)
-        )
+        self._carrier_speed_at_exchange = (st.carrier_speed[0], st.carrier_speed[1]) if self.compliance else now
         for _ in range(self.n_sub):
             tc, tf, tr = self.substep(u)
             tc_sum += tc
