@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import importlib.util
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -264,8 +264,6 @@ def load_plugin(path: str | Path) -> Effect:
     eff = getattr(module, "EFFECT", None)
     if not isinstance(eff, Effect):
         raise PluginError(f"{path}: expected a module-level EFFECT = awd_sim.effects.Effect(...)")
-    from dataclasses import replace
-
     return register(replace(eff, source=str(path)))
 
 
@@ -273,7 +271,7 @@ def _load_entry_points() -> None:
     """Effects shipped by installed packages under the entry-point group ``awd_sim.effects``."""
     for ep in entry_points(group="awd_sim.effects"):
         eff = ep.load()
-        register(eff if eff.source else Effect(**{**eff.__dict__, "source": f"entry point {ep.value}"}))
+        register(eff if eff.source else replace(eff, source=f"entry point {ep.value}"))
 
 
 _load_entry_points()
