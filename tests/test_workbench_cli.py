@@ -13,6 +13,7 @@ from awd_sim.params import load_vehicle, save_vehicle
 from awd_sim.simulation import simulate
 from awd_sim.table import save_csv
 from tests.conftest import PARAMS, scenario
+from tests.test_workbench_compare import SIGNAL_KEYS  # the documented per-signal JSON keys, defined once
 
 VEHICLE = str(PARAMS / "ice_suv.yaml")
 TOP_KEYS = {
@@ -29,13 +30,6 @@ TOP_KEYS = {
     "dt",
     "thresholds_source",
     "label",
-}
-SIGNAL_KEYS = {"r", "nrmse", "fit_percent", "bias", "max_abs_error", "t_max_error", "iso18571", "pass"} | {
-    "rmse",
-    "noise_floor",
-    "error_to_noise",
-    "excited",
-    "status",
 }
 
 
