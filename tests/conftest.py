@@ -27,3 +27,14 @@ def scenario(name: str, **changes):
 
     sc = load_scenario(PARAMS / "scenarios" / f"{name}.yaml")
     return dataclasses.replace(sc, **changes) if changes else sc
+
+
+@pytest.fixture
+def catalogue_restored():
+    """Effect plug-ins register in the process-wide catalogue; a test that loads one restores it afterwards."""
+    from awd_sim.effects import CATALOGUE
+
+    before = dict(CATALOGUE)
+    yield
+    CATALOGUE.clear()
+    CATALOGUE.update(before)

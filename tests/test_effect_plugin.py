@@ -14,6 +14,8 @@ from tests.conftest import PARAMS, scenario
 
 SIDE_WIND = Path(__file__).resolve().parents[1] / "examples" / "effects" / "side_wind.py"
 
+pytestmark = pytest.mark.usefixtures("catalogue_restored")  # keep this module's plug-ins out of other tests
+
 
 def _vehicle_with(tmp_path: Path, entry: dict, name: str = "side_wind") -> Path:
     data = yaml.safe_load((PARAMS / "ice_suv.yaml").read_text())

@@ -73,7 +73,7 @@ def test_graph_run_equals_inprocess_simulation_bitwise(tmp_path, vehicle, scenar
     assert clock[-1] == seconds_to_ns(ref["t"].iloc[-1])
 
 
-def test_graph_with_a_user_effect_plugin_equals_inprocess_bitwise(tmp_path):
+def test_graph_with_a_user_effect_plugin_equals_inprocess_bitwise(tmp_path, catalogue_restored):
     """The chassis node loads a plug-in named in the vehicle file and computes exactly what simulate() does."""
     data = yaml.safe_load((PARAMS / "ice_suv.yaml").read_text())
     plugin = ROOT / "examples" / "effects" / "side_wind.py"
