@@ -45,7 +45,7 @@ def awd_sim_run(scenario: Path, out: Path, *extra: str) -> subprocess.Popen:
     )
 
 
-def assert_only_own_rows(bag: Path, scenario: Path) -> int:
+def assert_only_own_rows(bag: Path, scenario: Path, partial: bool = False) -> int:
     """Every row of the bag equals the in-process run of its own scenario at that time (bitwise; yaw, which
     travels as a quaternion, to 8 ulp as in test_graph_lockstep); returns rows."""
     graph = bag_to_table(bag)
@@ -54,9 +54,13 @@ def assert_only_own_rows(bag: Path, scenario: Path) -> int:
     assert len(graph) > 0
     keys = [seconds_to_ns(t) for t in graph["t"]]
     own = ref.loc[keys, [c for c in graph.columns if c != "t"]].reset_index(drop=True)
-    pd.testing.assert_frame_equal(graph.drop(columns=["t", "yaw"]), own.drop(columns="yaw"), check_exact=True)
-    yaw_g, yaw_r = graph["yaw"].to_numpy(), own["yaw"].to_numpy()
-    assert np.all(np.abs(yaw_g - yaw_r) <= 8 * np.finfo(float).eps * np.maximum(1.0, np.abs(yaw_r)))
+    # a bag cut short by the collision (``partial``) may hold only some topics: every column it has is checked
+    assert partial or "yaw" in graph.columns
+    exact = [c for c in graph.columns if c not in ("t", "yaw")]
+    pd.testing.assert_frame_equal(graph[exact], own[exact], check_exact=True)
+    if "yaw" in graph.columns:
+        yaw_g, yaw_r = graph["yaw"].to_numpy(), own["yaw"].to_numpy()
+        assert np.all(np.abs(yaw_g - yaw_r) <= 8 * np.finfo(float).eps * np.maximum(1.0, np.abs(yaw_r)))
     return len(graph)
 
 
@@ -83,7 +87,7 @@ def test_two_concurrent_runs_on_one_domain_never_record_a_foreign_message(tmp_pa
             assert "Traceback" not in err
         bag = out / f"ice_suv__coll_{out.name}"
         if (bag / "metadata.yaml").is_file() and bag_to_table_rows(bag):
-            assert_only_own_rows(bag, sc)
+            assert_only_own_rows(bag, sc, partial=proc.returncode == 2)
         outcomes[out.name] = proc.returncode
     if outcomes == {"a": 0, "b": 0}:  # both succeeded: both bags complete and correct
         for sc, out in ((sa, tmp_path / "a"), (sb, tmp_path / "b")):
