@@ -51,6 +51,7 @@ from typing import NamedTuple
 
 from awd_sim.effects import CATALOGUE
 from awd_sim.models.body_effects import BodyState
+from awd_sim.models.exchange import predicted_acceleration
 from awd_sim.models.friction import friction_torque, stuck
 from awd_sim.models.tire import (
     cornering_stiffness,
@@ -88,17 +89,12 @@ def carrier_speeds(wheel_speeds) -> tuple:
 
 
 def carrier_predictor(history: tuple[float, ...], current: float, dt: float) -> float:
-    """Carrier acceleration [rad/s^2] both sides of the powertrain exchange extrapolate over the next step.
-
-    The central difference (current - history[-2]) / (2 dt) over the last three exchanges (the backward
-    difference with two, 0 with one): it ignores a step-to-step alternation, so the predictor cannot feed a
-    Nyquist-frequency mode. The powertrain evaluates its torque along omega_0 + a tau and the chassis applies
-    the published slope D about that same path, T = T0 + D (omega - omega_0 - a tau): no extra signal."""
-    if len(history) >= 2:
-        return (current - history[-2]) / (2.0 * dt)
-    if history:
-        return (current - history[-1]) / dt
-    return 0.0
+    """Carrier acceleration [rad/s^2] predicted from the last (up to two) exchanges' carrier speeds ``history``
+    and the ``current`` one (awd_sim.models.exchange.predicted_acceleration)."""
+    n = len(history)
+    older = history[-2] if n >= 2 else 0.0
+    old = history[-1] if n >= 1 else 0.0
+    return predicted_acceleration(min(n, 2), older, old, current, dt)
 
 
 class NonFiniteStateError(FloatingPointError):

@@ -21,9 +21,12 @@ of the relative motion is exactly T h (s + s_new) / 2 (booked by the caller), an
 
 from __future__ import annotations
 
+from awd_sim.models.compiled import kernel
+
 __all__ = ["friction_torque", "stuck"]
 
 
+@kernel
 def friction_torque(t_free: float, slip: float, j_eff: float, h: float, capacity: float) -> float:
     """T = clip(T_free + J_eff s / h, -T_cap, T_cap) [N*m]; 0 for T_cap <= 0 (element open)."""
     if capacity <= 0.0:
@@ -32,6 +35,7 @@ def friction_torque(t_free: float, slip: float, j_eff: float, h: float, capacity
     return max(-capacity, min(capacity, t_hold))
 
 
+@kernel
 def stuck(t_free: float, slip: float, j_eff: float, h: float, capacity: float) -> bool:
     """True when the element sticks over this step (|T_hold| <= T_cap > 0): the slip ends at zero."""
     return capacity > 0.0 and abs(t_free + j_eff * slip / h) <= capacity
