@@ -39,6 +39,14 @@ def main(argv: list[str] | None = None) -> int:
         s = score(make_case(c), rounds=3 if c.category == "two" else 1)
         rows.append(s)
         print(s.row(), flush=True)
+        for k, part in s.interval_parts.items():
+            print(
+                f"    {k}: statistical sd {part.get('statistical_sd', np.nan):.4g} (offset fixed "
+                f"{part.get('statistical_sd_offset_fixed', np.nan):.4g}), model-form bound "
+                f"{part.get('model_form_bound', np.nan):.4g}"
+                + "".join(f", {k2} {v2:.4g}" for k2, v2 in part.items() if k2.startswith("model_form_bound_")),
+                flush=True,
+            )
     miss = [s for s in rows if s.category == "missing"]
     par = [s for s in rows if s.category == "parameter"]
     cov = [v for s in rows for v in s.covered.values()]
@@ -53,6 +61,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{cat}: {sum(s.right for s in sel)} of {len(sel)} right")
     if cov:
         print(f"interval coverage: {sum(cov)} of {len(cov)} ({100 * np.mean(cov):.0f} %)")
+        for kind, text in (
+            ("total", "reported (statistical + model-form bound)"),
+            ("statistical", "statistical part only, offset profiled"),
+            ("offset-fixed", "statistical, offset fixed (the intervals before 2026-12)"),
+        ):
+            cw = [v for s in rows for v in s.coverage(kind).values()]
+            hw = [w for _, w in cw]
+            print(
+                f"  {text}: covers {sum(c for c, _ in cw)} of {len(cw)}; relative half-width median "
+                f"{100 * np.median(hw):.1f} %, max {100 * max(hw):.1f} %"
+            )
     if red:
         print(
             f"NRMSE reduction (before/after) per affected signal: min {min(red):.1f}x, median {np.median(red):.1f}x;"

@@ -13,7 +13,14 @@ from awd_sim.workbench.generator import SensorModel, generate
 from awd_sim.workbench.hypotheses import hypotheses, set_value
 from awd_sim.workbench.measurement import measurement_from_table
 from awd_sim.workbench.nuisance import Evaluator
-from awd_sim.workbench.verdict import floor_test, information_criterion, interval_covariance, separating
+from awd_sim.workbench.verdict import (
+    floor_test,
+    information_criterion,
+    interval_covariance,
+    model_form_bound,
+    project_out,
+    separating,
+)
 from tests.conftest import scenario
 
 
@@ -65,6 +72,49 @@ def test_verdict_statistics():
     assert c10[0, 0] == pytest.approx(10 * c1[0, 0])
     assert "roll-away" in separating(["rolling_resistance.coefficient", "road_grade"])
     assert "step steer" in separating(["tire.cornering_stiffness_rear", "body.cg_to_front_axle"])
+
+
+def test_the_model_form_bound_is_the_largest_shift_an_error_at_the_floor_can_cause():
+    # a linear two-parameter problem: the least-squares estimate's shift under a model-form error m, |m_t| <= 1
+    rng = np.random.default_rng(1)
+    t = np.linspace(0.0, 10.0, 1000)
+    jac = np.column_stack([np.sin(t), t / 10.0])
+    b = model_form_bound(jac, np.ones(t.size), t.size)
+    shift = lambda m: np.linalg.lstsq(jac, m, rcond=None)[0]  # noqa: E731
+    # the worst error looks like the parameter all along the log (m = sign of the estimator's row): reaches it
+    a = np.linalg.pinv(jac)
+    for i in range(2):
+        assert abs(shift(np.sign(a[i]))[i]) == pytest.approx(b[i], rel=1e-9)
+    # no error within the floor moves the estimate further (random, smooth, constant ones)
+    for _ in range(200):
+        m = np.clip(rng.normal(size=t.size).cumsum() / 10.0, -1.0, 1.0)
+        assert np.all(np.abs(shift(m)) <= b + 1e-12)
+    assert np.all(np.abs(shift(np.ones(t.size))) <= b)
+    # a model-form error is not averaged away by sampling faster (a statistical sd would shrink by sqrt(2))
+    b2 = model_form_bound(np.repeat(jac, 2, axis=0), np.ones(2 * t.size), 2 * t.size)
+    assert b2 == pytest.approx(b, rel=1e-9)
+    s1 = interval_covariance(np.ones(t.size), jac, t.size, float(t.size))
+    s2 = interval_covariance(np.ones(2 * t.size), np.repeat(jac, 2, axis=0), 2 * t.size, 2.0 * t.size)
+    assert np.diag(s2) == pytest.approx(np.diag(s1) / 2.0, rel=2e-3)  # s^2 = SSR / (N - k)
+    # twice the floor level, twice the bound; rows beyond n_data (priors) carry no model-form error
+    assert model_form_bound(jac, np.full(t.size, 2.0), t.size) == pytest.approx(2.0 * b)
+    assert model_form_bound(np.vstack([jac, np.eye(2)]), np.ones(t.size + 2), t.size) == pytest.approx(
+        model_form_bound(np.vstack([jac, np.eye(2)]), np.ones(t.size), t.size)
+    )
+
+
+def test_a_nuisance_direction_profiled_out_of_the_jacobian_widens_what_it_trades_against():
+    # a lag-like parameter (the derivative of the signal) against a time offset (the same derivative): the offset
+    # profiled out leaves the lag undetermined; an unrelated parameter keeps its resolution
+    t = np.linspace(0.0, 10.0, 1000)
+    dsig = np.cos(t)
+    jac = np.column_stack([0.9 * dsig + 0.1 * np.sin(3 * t), t / 10.0])
+    jp = project_out(jac, dsig[:, None])
+    c0 = interval_covariance(np.ones(t.size), jac, t.size, float(t.size))
+    c1 = interval_covariance(np.ones(t.size), jp, t.size, float(t.size))
+    assert c1[0, 0] > 20.0 * c0[0, 0]
+    assert c1[1, 1] == pytest.approx(c0[1, 1], rel=0.2)
+    assert np.allclose(project_out(jac, np.zeros((t.size, 0))), jac)
 
 
 @pytest.fixture(scope="module")

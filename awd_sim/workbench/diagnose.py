@@ -18,8 +18,9 @@
    with a trust radius); the ``keep_top`` best by the information criterion get ``screen_iters - 1`` more steps;
    the ``refine_top`` best missing effects with more parameters also fit those, kept only if the criterion pays.
 4. Statistics and verdict: :mod:`awd_sim.workbench.verdict` (effective sample size from the residual's
-   autocorrelation; consistent / confident / ambiguous / unexplained; 95 % intervals inflated by N / N_eff and
-   never narrower than the floor). ``explained_fraction`` = 1 - SSR_h / SSR_0 is reported, not decided on.
+   autocorrelation; consistent / confident / ambiguous / unexplained; 95 % intervals = a statistical part
+   inflated by N / N_eff, never narrower than the floor, with the time offset profiled, plus the largest shift a
+   model-form error at the floor can cause). ``explained_fraction`` = 1 - SSR_h / SSR_0 is reported, not decided on.
 5. ``unexplained`` (kept for the CLI's exit code) is true unless the verdict is ``confident``; the residual's
    signature (correlation of each signal's residual with vx, vx^2, ax, ay, |slip|, awd_pressure; a per-signal lag
    test, reported only if the lag is at least two samples and removes at least :data:`LAG_MIN_GAIN` of that
@@ -39,6 +40,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy.ndimage import maximum_filter1d
 from scipy.optimize import lsq_linear
 
 from awd_sim.conventions import OUTPUT_SIGNALS
@@ -71,6 +73,9 @@ STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lat
 LATERAL_SIGNALS = frozenset({"ay", "yaw_rate", "vy", "yaw", "y"})
 PAIR_TOP = 4  # pairs of the PAIR_TOP best significant hypotheses are fitted together when no single one suffices
 DEBUG = False
+INTERVAL_OFFSET_STEP_S = 0.005  # [s] central-difference step of the residual's derivative by the time offset
+#: [s] the model-form level of a sample is the largest |residual| within +- this (nuisance.DISCRETISATION_WINDOW_S)
+MODEL_FORM_WINDOW_S = 0.15
 #: a per-signal lag is reported only if it is >= 2 samples AND shifting by it removes >= this share of the
 #: signal's residual sum of squares (a control run, model vs its own noisy output, gives no significant lag)
 LAG_MIN_GAIN = 0.1
@@ -337,13 +342,17 @@ def residual_signature(obj: Objective, sim: pd.DataFrame, measured: pd.DataFrame
 @dataclass
 class HypothesisResult:
     """A fitted hypothesis (:mod:`awd_sim.workbench.hypotheses`): values in SI keyed by the parameter's short
-    name (``paths`` maps them to dotted paths), 1-sigma ``uncertainty``, 95 % ``interval``, SSR of the profiled
+    name (``paths`` maps them to dotted paths), ``uncertainty`` (the 95 % half-width / 1.96), 95 % ``interval``
+    and its ``interval_parts`` (verdict module), SSR of the profiled
     residual, information criterion ``bic`` (verdict module), the nuisance estimates and the per-signal RMS."""
 
     hypothesis: Hypothesis
     values: dict[str, float] = field(default_factory=dict)
     uncertainty: dict[str, float] = field(default_factory=dict)
     interval: dict[str, tuple[float, float]] = field(default_factory=dict)
+    #: per parameter: statistical_sd (1 sigma, offset profiled), model_form_bound (the largest shift a model-form
+    #: error at the floor can cause), statistical_sd_offset_fixed; interval = value +- (1.96 sd + bound)
+    interval_parts: dict[str, dict[str, float]] = field(default_factory=dict)
     fitted: tuple[str, ...] = ()
     ssr: float = math.inf
     bic: float = math.inf
@@ -414,6 +423,7 @@ class HypothesisResult:
             "paths": self.paths,
             "uncertainty": dict(self.uncertainty),
             "interval95": {k: list(v) for k, v in self.interval.items()},
+            "interval_parts": self.interval_parts,
             "fitted_parameters": list(self.fitted),
             "units": {p.short: p.unit for p in self.hypothesis.params},
             "start": {p.short: p.nominal for p in self.hypothesis.params},
@@ -508,6 +518,9 @@ def diagnose(
 
     sims: list[dict[tuple, Any]] = [{} for _ in hyps]  # simulated tables, re-evaluated when the offset moves
 
+    def evl(i: int, sim: pd.DataFrame | None, offset: float | None = None):
+        return ev.evaluate(sim, offset=offset)
+
     def seed_cache() -> None:
         for i, h in enumerate(hyps):
             if h.switch_on is None:
@@ -518,7 +531,7 @@ def diagnose(
         ev.set_time_offset(offset)
         for i in range(len(hyps)):
             for k, sim in sims[i].items():
-                caches[i][k] = ev.evaluate(sim)
+                caches[i][k] = evl(i, sim)
 
     def run(jobs: list[tuple[int, np.ndarray]]) -> None:
         uniq: dict[tuple, tuple[int, np.ndarray]] = {}
@@ -530,7 +543,7 @@ def diagnose(
             return
         vehs = [hyps[i].vehicle(vehicle, [p.to_x(x) for p, x in zip(hyps[i].params, u, strict=True)]) for i, u in items]
         for (i, u), sim in zip(items, ev.simulate(vehs), strict=True):
-            caches[i][_key(u)] = ev.evaluate(sim)
+            caches[i][_key(u)] = evl(i, sim)
             sims[i][_key(u)] = sim
         tick()
 
@@ -694,22 +707,43 @@ def diagnose(
             ev.mass_column = heavy[i]
         sim0 = sims[i].get(_key(u_best[i]))
         if sim0 is not None and all(sims[i].get(_key(v)) is not None for _, _, v in p):
-            r0 = ev.evaluate(sim0).r
-            jac = np.column_stack([(ev.evaluate(sims[i][_key(v)]).r - r0) / h for _, h, v in p])
+            r0 = evl(i, sim0).r
+            jac = np.column_stack([(evl(i, sims[i][_key(v)]).r - r0) / h for _, h, v in p])
         else:
             r0 = ev_of(i, u_best[i]).r
             jac = np.column_stack([(ev_of(i, v).r - r0) / h for _, h, v in p])
+        # the log's time offset was estimated from this log: its direction is profiled out of the Jacobian
+        jo = np.zeros((r0.size, 0))
+        if time_offset == "auto" and sim0 is not None:
+            o, ho = ev.time_offset, INTERVAL_OFFSET_STEP_S
+            jo = ((evl(i, sim0, offset=o + ho).r - evl(i, sim0, offset=o - ho).r) / (2.0 * ho))[:, None]
         ev.mass_column, ev.prior_weight = saved
-        cov = V.interval_covariance(r0, jac, nv, n_eff_i)
-        jk = V.block_jackknife_sd(r0, jac, ev.n, ev.n * len(ev.signals))
+        nd = ev.n * len(ev.signals)
+        jp = V.project_out(jac, jo)
+        cov_fixed = V.interval_covariance(r0, jac, nv, n_eff_i)  # the offset held fixed (before 2026-12)
+        cov = V.interval_covariance(r0, jp, nv, n_eff_i)
+        jk = V.block_jackknife_sd(r0, jp, ev.n, nd)
+        jk_fixed = V.block_jackknife_sd(r0, jac, ev.n, nd)
+        # the model-form error near each sample: the floor, or what this fit leaves there if more (its envelope)
+        win = max(1, int(round(MODEL_FORM_WINDOW_S / ev.dt)))
+        left = np.abs(ev.data_part(r0)).reshape(len(ev.signals), ev.n)
+        level = np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel()
+        mf = V.model_form_bound(jp, level, nd)
         res = results[i]
         for a, j in enumerate(lives[i]):
             par = hyps[i].params[j]
+            span = par.high - par.low
             su = max(float(math.sqrt(cov[a, a])), float(jk[a])) if np.isfinite(cov[a, a]) else math.inf
-            sd = su * (par.high - par.low)
+            sd = su * span
+            half = 1.96 * sd + float(mf[a]) * span
             x = res.values[par.short]
-            res.uncertainty[par.short] = sd
-            res.interval[par.short] = (max(par.low, x - 1.96 * sd), min(par.high, x + 1.96 * sd))
+            res.uncertainty[par.short] = half / 1.96
+            res.interval[par.short] = (max(par.low, x - half), min(par.high, x + half))
+            fixed = max(math.sqrt(cov_fixed[a, a]), float(jk_fixed[a])) if np.isfinite(cov_fixed[a, a]) else math.inf
+            sd_fixed = fixed * span
+            res.interval_parts[par.short] = {
+                "statistical_sd": sd, "model_form_bound": float(mf[a]) * span, "statistical_sd_offset_fixed": sd_fixed,
+            }  # fmt: skip
         res.rms = ev.per_signal_rms(r0)
         res.windows = _windows(ev.obj, ev.data_part(ev.base.r), ev.data_part(r0))
     ordered = [results[i] for i in rank]
@@ -816,16 +850,20 @@ def _pairs(
             return b.vehicle(a.vehicle(vehicle, vals[0]), vals[1])
 
         u = np.array([p.to_u((a.values, b.values)[who][p.short]) for who, p in owned])
-        cur = ev.evaluate(ev.simulate([build(u)])[0])
+
+        def evl(sim: pd.DataFrame | None):
+            return ev.evaluate(sim)
+
+        cur = evl(ev.simulate([build(u)])[0])
         radius = 0.3
         for _ in range(2):
             pts = _fd(u, list(range(u.size)), fd_step)
-            evs = [ev.evaluate(s) for s in ev.simulate([build(v) for _, _, v in pts])]
+            evs = [evl(s) for s in ev.simulate([build(v) for _, _, v in pts])]
             jac = np.column_stack([(e.r - cur.r) / h for (_, h, _), e in zip(pts, evs, strict=True)])
             lo, hi = np.maximum(-u, -radius), np.minimum(1.0 - u, radius)
             step = lsq_linear(jac, -cur.r, bounds=(lo - 1e-12, hi + 1e-12)).x
             u1 = np.clip(u + step, 0.0, 1.0)
-            e1 = ev.evaluate(ev.simulate([build(u1)])[0])
+            e1 = evl(ev.simulate([build(u1)])[0])
             tick()
             if e1.ssr < cur.ssr:
                 u, cur = u1, e1

@@ -481,6 +481,27 @@ class Score:
     r_after: dict[str, float]
     wall_s: float
     n_sims: int
+    #: parameter -> the interval's parts (diagnose.HypothesisResult.interval_parts)
+    interval_parts: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    def coverage(self, kind: str = "total") -> dict[str, tuple[bool, float]]:
+        """Per parameter with a known truth: (the truth inside the 95 % interval, relative half-width |half / true|).
+
+        ``kind``: "total" (the reported interval), "statistical" (1.96 statistical_sd, offset profiled, no
+        model-form part) or "offset-fixed" (1.96 statistical_sd_offset_fixed: the intervals before 2026-12)."""
+        out = {}
+        for k, (x, lo, hi, true) in self.values.items():
+            if not np.isfinite(true):
+                continue
+            if kind == "total":
+                half, ok = 0.5 * (hi - lo), lo <= true <= hi
+            else:
+                part = self.interval_parts.get(k, {})
+                sd = part.get("statistical_sd" if kind == "statistical" else "statistical_sd_offset_fixed", np.nan)
+                half = 1.96 * sd
+                ok = abs(x - true) <= half
+            out[k] = (bool(ok), float(half / abs(true)) if true != 0 else float("inf"))
+        return out
 
     def row(self) -> str:
         vals = "; ".join(
@@ -508,7 +529,7 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
 
     case, meas, truth = made.case, made.measurement, made.generated.truth
     veh = case.model
-    verdicts, named, statements, values, obs = [], [], [], {}, []
+    verdicts, named, statements, values, obs, parts = [], [], [], {}, [], {}
     n_sims, t0 = 0, time.perf_counter()
     for _ in range(rounds):
         d = diagnose(meas, veh, processes=processes)
@@ -525,6 +546,7 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
         for p in b.hypothesis.params[:1]:
             lo, hi = b.interval.get(p.short, (float("nan"), float("nan")))
             values[p.path] = (b.values[p.short], lo, hi, float("nan"))
+            parts[p.path] = dict(b.interval_parts.get(p.short, {}))
         veh = apply(d, veh)
     wall = time.perf_counter() - t0
     exp = {e.name: e for e in made.expected}
@@ -556,4 +578,4 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
         am = compare(meas, after_sim, time_offset="auto")
         r_after = {s: am.signals[s].metrics.r for s in MOTION if s in am.signals and excited(truth, s)}
     return Score(case.name, cat, verdicts, named, statements, right, values, covered, within, nrmse, r_after, wall,
-                 n_sims)  # fmt: skip
+                 n_sims, parts)  # fmt: skip

@@ -24,11 +24,23 @@ autocorrelation of the best hypothesis' residual, :func:`awd_sim.workbench.nuisa
 * **confident** -- one hypothesis explains and no other is within DELTA_AMBIGUOUS; ``complete`` when its
   residual is within the floor itself.
 
-Intervals: cov(u) = s^2 (J^T J)^-1 N / N_eff with s^2 = max(Q_h / (N - k), 1) (never narrower than the floor
-allows) and J the finite-difference Jacobian of the profiled residual at the fit (nuisance directions projected
-out), widened to the delete-one-block jackknife sd (:func:`block_jackknife_sd`, 8 time blocks) where that is larger:
-systematic residuals that pull the parameter differently in different parts of the log widen the interval;
-95 % interval = value +- 1.96 sigma, clipped to the bounds.
+Intervals (95 %, clipped to the bounds): value +- (1.96 sigma_stat + b_mf), two parts:
+
+* statistical, sigma_stat: cov(u) = s^2 (J^T J)^-1 N / N_eff with s^2 = max(Q_h / (N - k), 1) and J the
+  finite-difference Jacobian of the profiled residual at the fit (sensor bias/scale and mass projected out, and
+  the log's time offset too: :func:`project_out` of the residual's derivative by the offset, since the offset was
+  estimated from the same log and trades against lags), widened to the delete-one-block jackknife sd
+  (:func:`block_jackknife_sd`, 8 time blocks) where that is larger. This is the data's resolution: noise and
+  residual structure that differs between parts of the log;
+* model form, b_mf (:func:`model_form_bound`): the largest shift of the estimate that a model-form error as
+  large as the floor on every sample can cause, sum_t |A_t| level_s(t), A = (J^T J)^+ J^T, level_s(t) = max(1,
+  max |e_s| of the fitted residual within +- 0.15 s of t) -- the floor, or what this fit leaves near that sample if
+  that is more (model-form errors are local: a launch, a shift, a pressure step). A
+  model-form error that looks like the parameter all along the log (a tyre curve that mimics a relaxation length,
+  a load sensitivity that mimics a lag) is absorbed by the fitted value and invisible in the residual, so no
+  statistic of the residual can bound it; the floor is the stated accuracy of the model's form, and this is what
+  that accuracy means for the parameter. Assumptions: the linearisation holds over the interval, and the true
+  model-form error does not exceed the floor (or the fit's remaining residual nearby) on any sample.
 """
 
 from __future__ import annotations
@@ -46,6 +58,8 @@ __all__ = [
     "information_criterion",
     "floor_test",
     "interval_covariance",
+    "model_form_bound",
+    "project_out",
     "separating",
 ]
 
@@ -97,6 +111,29 @@ def signals_within(per_signal: dict[str, tuple[float, float]], factor: float = 1
         if ms / lim > worst_ratio:
             worst, worst_ratio = c, ms / lim
     return worst_ratio <= 1.0, worst, worst_ratio
+
+
+def project_out(jac: np.ndarray, nuisance: np.ndarray) -> np.ndarray:
+    """``jac`` with the directions of the free nuisance columns ``nuisance`` removed (J - N N^+ J): the Jacobian of
+    the residual with those nuisances re-estimated (profiled) at every parameter value."""
+    if nuisance.size == 0 or not np.any(nuisance):
+        return jac
+    return jac - nuisance @ (np.linalg.pinv(nuisance) @ jac)
+
+
+def model_form_bound(jac: np.ndarray, level: np.ndarray, n_data: int) -> np.ndarray:
+    """Largest shift of each linearised estimate that a model-form error m with |m_t| <= level_t can cause.
+
+    The Gauss-Newton estimate responds to a perturbation m of the data rows by delta = -A m, A = (J^T J)^+ J^T
+    (J the profiled Jacobian, so what the nuisance terms absorb is already out); over |m_t| <= level_t the largest
+    |delta_i| is sum_t |A_it| level_t (m aligned with the sign of A_i everywhere: the model-form error looks like
+    the parameter all along the log, the case no statistical interval sees). ``level`` per data row, in the
+    residual's normalised units (1 = the floor). Independent of the sampling rate (A_it ~ 1/N)."""
+    k = jac.shape[1]
+    if k == 0:
+        return np.zeros(0)
+    a = np.linalg.pinv(jac.T @ jac) @ jac.T
+    return np.abs(a[:, :n_data]) @ level[:n_data]
 
 
 def interval_covariance(r: np.ndarray, jac: np.ndarray, n: int, n_eff: float) -> np.ndarray:
