@@ -18,15 +18,28 @@ so the chassis adds its wrench, books its work, and the diagnosis considers it. 
 from __future__ import annotations
 
 import importlib.util
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from importlib.metadata import entry_points
 from pathlib import Path
 
-from awd_sim.models import body_effects
-from awd_sim.models.body_effects import BodyState
+import numpy as np
 
-__all__ = ["EffectParam", "Effect", "BodyState", "CATALOGUE", "effect", "register", "load_plugin", "PluginError"]
+from awd_sim.models import body_effects
+from awd_sim.models.compiled import kernel, make_dtype, record, source_hash
+
+__all__ = [
+    "EffectParam",
+    "Effect",
+    "CATALOGUE",
+    "effect",
+    "by_marker",
+    "register",
+    "load_plugin",
+    "PluginError",
+    "params_record",
+]
 
 
 class PluginError(ValueError):
@@ -59,11 +72,25 @@ class Effect:
     #: the parameter a diagnosis fits first (the others only if they pay for themselves); "" = the first one.
     #: Needed where parameters act only as a product (C_d * A * rho): splitting it would be arbitrary.
     primary: str = ""
-    #: body-wrench plug-in: (BodyState, {param: value}) -> (F_x [N], F_y [N], M_z [N*m]) on the body at the CG;
-    #: None for an effect that acts inside a submodel (tyre, converter, hydraulics, ...)
-    wrench: Callable[[BodyState, Mapping[str, float]], tuple[float, float, float]] | None = None
+    #: body-wrench plug-in: (body, params) -> (F_x [N], F_y [N], M_z [N*m]) on the body at the CG, compiled
+    #: (body a body_effects.BODY_STATE record, params this effect's params_record); None for an effect that acts
+    #: inside a submodel (tyre, converter, hydraulics, ...)
+    wrench: Callable[..., tuple[float, float, float]] | None = None
     #: where a plug-in came from ("" = built in); a built-in effect must be listed in every vehicle file
     source: str = ""
+
+    @property
+    def marker(self) -> str:
+        """Name of the first field of this effect's parameter record: identifies the effect to the compiled
+        chassis (awd_sim.models.body_effects.apply_wrenches); a plug-in's includes a hash of its source file."""
+        if self.builtin or not Path(self.source).is_file():
+            return f"effect_{self.name}"
+        return f"effect_{self.name}_{source_hash([self.source])}"
+
+    @property
+    def params_dtype(self) -> np.dtype:
+        """The named record its wrench receives: the marker, then one f8 field per parameter (SI, as declared)."""
+        return make_dtype([(self.marker, "f8"), *((p.name, "f8") for p in self.params)])
 
     @property
     def builtin(self) -> bool:
@@ -238,14 +265,40 @@ _CATALOGUE = (
 CATALOGUE: dict[str, Effect] = {e.name: e for e in _CATALOGUE}
 
 
+def params_record(eff: Effect, values: Mapping[str, float] | None = None) -> np.ndarray:
+    """One-element record of ``eff``'s parameters: ``values`` where given, else the defaults."""
+    values = values or {}
+    return record(eff.params_dtype, **{p.name: float(values.get(p.name, p.default)) for p in eff.params})
+
+
+def _compiled_wrench(eff: Effect) -> Callable[..., tuple[float, float, float]]:
+    """``eff.wrench`` compiled (cache=True) and tried once on a standing body with the default parameters, so a
+    wrench numba cannot compile fails here, naming the plug-in, not deep inside a run."""
+    fn = eff.wrench if hasattr(eff.wrench, "py_func") else kernel(eff.wrench)
+    body = record(body_effects.BODY_STATE, mass=1000.0, total_load=9806.65)
+    try:
+        out = fn(body[0], params_record(eff)[0])
+        ok = len(out) == 3 and all(np.isfinite(float(v)) for v in out)
+    except Exception as e:  # a user's function: say which and why
+        first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        raise PluginError(
+            f"{eff.source}: the wrench of effect {eff.name!r} cannot be compiled or evaluated: {type(e).__name__}: "
+            f"{first} (it must take (body, params) records and return three floats, using arithmetic and math only)"
+        ) from None
+    if not ok:
+        raise PluginError(f"{eff.source}: the wrench of effect {eff.name!r} must return three finite floats")
+    return fn
+
+
 def register(eff: Effect) -> Effect:
-    """Add a plug-in effect to the catalogue (idempotent for the same source); returns it."""
+    """Add a plug-in effect to the catalogue (idempotent for the same source), its wrench compiled; returns it."""
     old = CATALOGUE.get(eff.name)
     if old is not None and old.source != eff.source:
         where = "built in" if old.builtin else f"from {old.source}"
         raise PluginError(f"{eff.source}: effect {eff.name!r} already exists ({where}); choose another name")
     if eff.wrench is None:
         raise PluginError(f"{eff.source}: effect {eff.name!r} has no wrench(body, params) function")
+    eff = replace(eff, wrench=_compiled_wrench(eff))
     CATALOGUE[eff.name] = eff
     return eff
 
@@ -255,11 +308,15 @@ def load_plugin(path: str | Path) -> Effect:
     path = Path(path).resolve()
     if not path.is_file():
         raise PluginError(f"{path}: effect plug-in file not found (expected a Python file defining EFFECT)")
-    spec = importlib.util.spec_from_file_location(f"awd_sim_plugin_{path.stem}", path)
+    # a named, registered module: numba's cache finds a compiled wrench's globals through sys.modules
+    name = f"awd_sim_plugin_{path.stem}_{source_hash([path])}"
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
     try:
         spec.loader.exec_module(module)
     except Exception as e:  # a user's file: report what broke, where
+        del sys.modules[name]
         raise PluginError(f"{path}: importing the effect plug-in failed: {type(e).__name__}: {e}") from None
     eff = getattr(module, "EFFECT", None)
     if not isinstance(eff, Effect):
@@ -275,6 +332,14 @@ def _load_entry_points() -> None:
 
 
 _load_entry_points()
+
+
+def by_marker(marker: str) -> Effect:
+    """The catalogue entry whose parameter record's marker field is ``marker`` (Effect.marker)."""
+    for eff in CATALOGUE.values():
+        if eff.marker == marker:
+            return eff
+    raise KeyError(f"no effect in the catalogue has the parameter-record marker {marker!r}")
 
 
 def effect(name: str) -> Effect:

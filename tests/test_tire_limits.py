@@ -24,7 +24,7 @@ def test_launch_on_low_mu_with_steer_never_exceeds_the_friction_ellipse(ice, lat
     for _ in range(100):  # 1 s launch from standstill, more torque than the road takes, 0.1 rad steer
         u = ChassisInputs(steer=0.1, powertrain_torque_front=1200.0, powertrain_torque_rear=1200.0)
         ch.step(u)
-        fx, fy, fz, _, _ = ch.forces(ch.state, u.steer)
+        fx, fy, fz, _, _ = ch.forces(u.steer)
         for i in range(4):
             if fz[i] > 0:
                 worst = max(worst, math.hypot(fx[i] / (0.3 * fz[i]), fy[i] / (0.3 * fz[i])))

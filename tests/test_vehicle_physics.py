@@ -72,7 +72,7 @@ def test_longitudinal_tire_force_never_exceeds_mu_fz(vf8):
     worst = [0.0]
 
     def check(k, c):
-        fx, _, fz, _, _ = c.chassis.forces(c.chassis.state, c.chassis.steer)
+        fx, _, fz, _, _ = c.chassis.forces(c.chassis.state.steer)
         for i in range(4):
             if fz[i] > 0:
                 worst[0] = max(worst[0], abs(fx[i]) / (0.3 * fz[i]))
@@ -149,7 +149,7 @@ def test_traction_force_at_low_slip_agrees_with_seed_eq_5(ice):
         pt, ch = c.powertrain, c.chassis
         if not pt.state.locked or pt.state.shifting:
             return
-        fx, *_ = ch.forces(ch.state, 0.0)
+        fx, *_ = ch.forces(0.0)
         w = ch.state.wheel_speed
         pts.append((k, fx[0] + fx[1], 0.5 * (w[0] + w[1]), pt.state.gear, pt.state.engine_speed))
 

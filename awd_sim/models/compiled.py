@@ -1,9 +1,12 @@
 """How the physics core is compiled: one decorator, named-record states, and nothing else.
 
 Every model's per-step arithmetic is a numba ``@kernel`` (``numba.njit(cache=True)``): compiled on first use,
-cached on disk next to the source (or in numba's user-wide cache when that is read-only), so a later
-process starts from the cache. There is exactly one implementation: with ``NUMBA_DISABLE_JIT=1`` the same
-functions run as plain Python (for debugging and coverage).
+cached on disk, so a later process starts from the cache. There is exactly one implementation: with
+``NUMBA_DISABLE_JIT=1`` the same functions run as plain Python (for debugging and coverage).
+
+The cache lives in :data:`CACHE_DIR`, a directory named after a hash of the compiled sources (this package's
+``models/*.py``), unless ``NUMBA_CACHE_DIR`` is set: numba checks only the time stamp of the file that defines a
+function, not of the files it calls, so an edited tyre model would otherwise leave stale chassis code cached.
 
 States, parameters and inputs are *named records* (numpy structured scalars), never positional vectors:
 ``record(DTYPE)`` returns a one-element array (what kernels take) and ``fields_of(arr)`` a view of its element
@@ -13,12 +16,39 @@ tests read and set states by name while the kernels work on the same memory.
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 import warnings
+from pathlib import Path
 
 import numba
 import numpy as np
 
-__all__ = ["kernel", "record", "fields_of", "make_dtype"]
+__all__ = ["kernel", "record", "records", "fields_of", "make_dtype", "CACHE_DIR", "source_hash"]
+
+
+def source_hash(paths) -> str:
+    """Short SHA-256 of the contents of ``paths`` (sorted), for cache keys."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(p) for p in paths):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _cache_dir() -> Path:
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"])
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    if not os.access(root if root.exists() else root.parent, os.W_OK):
+        root = Path(tempfile.gettempdir())
+    return root / "awd_sim" / f"kernels-{source_hash(Path(__file__).parent.glob('*.py'))}"
+
+
+#: where compiled kernels (and generated effect shims, awd_sim.models.effect_shim) are cached
+CACHE_DIR = _cache_dir()
+numba.config.CACHE_DIR = str(CACHE_DIR)
 
 # tuples of compiled plug-in functions are numba's first-class functions; they work, the warning is noise
 warnings.filterwarnings("ignore", category=numba.NumbaExperimentalFeatureWarning)
@@ -32,9 +62,16 @@ def make_dtype(fields: list[tuple]) -> np.dtype:
     return np.dtype(fields, align=True)
 
 
+def records(n: int, dtype: np.dtype, fill: float = 0.0) -> np.ndarray:
+    """``n`` records of ``dtype`` filled with ``fill``: a plain structured array, which numba takes fastest, or
+    a ``np.recarray`` under NUMBA_DISABLE_JIT, where the kernels run as Python and need attribute access."""
+    arr = np.full(n, fill, dtype=dtype)
+    return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr
+
+
 def record(dtype: np.dtype, **values) -> np.ndarray:
-    """A zeroed one-element record array of ``dtype`` with the named fields set from ``values``."""
-    arr = np.zeros(1, dtype=dtype)
+    """A zeroed one-element record array (``records``) of ``dtype`` with the named fields set from ``values``."""
+    arr = records(1, dtype)
     for name, value in values.items():
         arr[0][name] = value
     return arr

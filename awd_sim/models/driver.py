@@ -23,7 +23,7 @@
   run begins at ``initial_throttle`` plus the feedforward.
 
 Replay cost: the inputs are resampled once, at construction, onto the co-simulation step grid t_k = k * dt
-(``np.interp`` over the whole grid, the same arithmetic as a per-step call), so a step costs a list look-up. A
+(``np.interp`` over the whole grid, the same arithmetic as a per-step call), so a step costs a row look-up. A
 per-step ``np.interp(t, t_table, y_table)`` costs O(table length) (numpy converts and checks the whole table on
 every call), which made a replay O(steps x rows): 60 s for a 1000 s, 100 Hz log. A time off the grid (a caller
 that does not step by ``dt``) falls back to that interpolation.
@@ -36,9 +36,10 @@ import math
 import numpy as np
 import pandas as pd
 
+from awd_sim.models.compiled import kernel, make_dtype, record, records
 from awd_sim.params import Scenario
 
-__all__ = ["Driver", "replay_inputs", "follows_speed", "FOLLOW_GAINS"]
+__all__ = ["Driver", "replay_inputs", "follows_speed", "FOLLOW_GAINS", "driver_outputs", "driver_step"]
 
 REPLAYED = ("throttle", "brake", "steer", "awd_pressure_cmd")
 FOLLOWED = ("steer", "awd_pressure_cmd", "vx_target", "ax_target")  # replayed when following the measured speed
@@ -99,80 +100,136 @@ def replay_inputs(table: pd.DataFrame, source: str = "<table>", follow_speed: bo
     return out
 
 
+KINDS = ("acceleration", "slalom", "replay")  # DRIVER_PARAMS.kind is the index
+
+DRIVER_PARAMS = make_dtype(
+    [
+        ("kind", "i8"),  # index into KINDS
+        ("follow", "b1"),  # replay follows the measured speed
+        ("dt", "f8"),  # [s] co-simulation step
+        ("step_time", "f8"),  # [s] acceleration: time of the throttle step
+        ("throttle", "f8"),  # [0-1] acceleration: throttle after the step
+        ("throttle_ramp_time", "f8"),  # [s]
+        ("target_speed", "f8"),  # [m/s] slalom
+        ("speed_gain", "f8"),  # [1/(m/s)]
+        ("speed_integral_gain", "f8"),  # [1/m]
+        ("steer_amplitude", "f8"),  # [rad]
+        ("steer_period", "f8"),  # [s]
+        ("steer_start", "f8"),  # [s]
+        ("kp", "f8"),  # FOLLOW_GAINS
+        ("ki", "f8"),
+        ("a_throttle", "f8"),
+        ("a_coast", "f8"),
+        ("a_brake", "f8"),
+        ("integral_max", "f8"),
+    ]
+)
+#: one replayed row on the co-simulation grid (NaN where the log has no such column)
+REPLAY_ROW = make_dtype([(name, "f8") for name in (*REPLAYED, "vx_target", "ax_target")])
+DRIVER_OUTPUTS = make_dtype([(name, "f8") for name in REPLAYED])  # awd_pressure_cmd NaN unless replayed
+
+
+@kernel
+def _demand(p, integral: float, row, vx: float) -> tuple[float, float]:
+    """Speed error [m/s] and acceleration demand u [m/s^2] of the speed-following driver (module doc)."""
+    e = row.vx_target - vx
+    return e, row.ax_target + p.kp * e + p.ki * integral
+
+
+@kernel
+def driver_outputs(p_arr, s_arr, row_arr, t: float, vx: float, y_arr) -> None:
+    """throttle, brake, steer (and the replayed awd_pressure_cmd) at ``t`` [s] for the speed ``vx`` [m/s] into
+    ``y``; ``row`` is the replayed row at t (replay only)."""
+    p, integral, row, y = p_arr[0], s_arr[0].integral, row_arr[0], y_arr[0]
+    y.awd_pressure_cmd = math.nan
+    if p.kind == 0:  # acceleration
+        on = t >= p.step_time
+        ramp = 1.0 if p.throttle_ramp_time <= 0.0 else min((t - p.step_time) / p.throttle_ramp_time, 1.0)
+        y.throttle, y.brake, y.steer = (p.throttle * ramp if on else 0.0), (0.0 if on else 1.0), 0.0
+    elif p.kind == 1:  # slalom
+        u = p.speed_gain * (p.target_speed - vx) + p.speed_integral_gain * integral
+        steer = p.steer_amplitude * math.sin(2 * math.pi * (t - p.steer_start) / p.steer_period)
+        y.throttle, y.brake = min(max(u, 0.0), 1.0), min(max(-u, 0.0), 1.0) * 0.2
+        y.steer = steer if t >= p.steer_start else 0.0
+    elif p.follow:
+        u = _demand(p, integral, row, vx)[1]
+        y.throttle = min(max(u / p.a_throttle, 0.0), 1.0)
+        y.brake = min(max((-u - p.a_coast) / p.a_brake, 0.0), 1.0)
+        y.steer, y.awd_pressure_cmd = row.steer, row.awd_pressure_cmd
+    else:
+        y.throttle, y.brake, y.steer, y.awd_pressure_cmd = row.throttle, row.brake, row.steer, row.awd_pressure_cmd
+
+
+@kernel
+def driver_step(p_arr, s_arr, row_arr, vx: float) -> None:
+    """Advance the speed controller's integral [m] over one step (slalom, speed-following replay)."""
+    p, st, row = p_arr[0], s_arr[0], row_arr[0]
+    if p.kind == 1:
+        st.integral = min(max(st.integral + p.dt * (p.target_speed - vx), -5.0), 5.0)
+    elif p.kind == 2 and p.follow:
+        e, u = _demand(p, st.integral, row, vx)
+        saturated = (u > p.a_throttle and e > 0) or (u < -(p.a_coast + p.a_brake) and e < 0)
+        if not saturated:
+            st.integral = min(max(st.integral + p.dt * e, -p.integral_max), p.integral_max)
+
+
 class Driver:
-    """Produces ``throttle``, ``brake``, ``steer`` (and ``awd_pressure_cmd`` when replaying) each step."""
+    """Produces ``throttle``, ``brake``, ``steer`` (and ``awd_pressure_cmd`` when replaying) each step: the Python
+    face of the kernels driver_outputs / driver_step on the records DRIVER_PARAMS, a state with the speed
+    controller's ``integral`` [m], and the replayed rows resampled onto the step grid (``grid``)."""
 
     def __init__(self, scenario: Scenario, cosim_step: float, replay: dict[str, np.ndarray] | None = None):
         self.s, self.dt = scenario, cosim_step
-        # speed-controller integral state [m], warm-started so a rolling start begins at initial_throttle
-        ki = scenario.speed_integral_gain
-        self.integral = scenario.initial_throttle / ki if (scenario.kind == "slalom" and ki > 0) else 0.0
-        self.replay = replay
         if scenario.kind == "replay" and replay is None:
             raise ValueError(f"{scenario.source}: replay scenario without replay inputs")
+        self.replay = replay
         self.follow = replay is not None and "vx_target" in replay
-        g = FOLLOW_GAINS
-        self._gains = (g["kp"], g["ki"], g["a_throttle"], g["a_coast"], g["a_brake"], g["integral_max"])
-        self._grid: dict[str, list[float]] = {}
-        if replay is not None:
-            n = int(round(scenario.duration / cosim_step)) + 1
-            tk = np.arange(n) * cosim_step  # == k * cosim_step for every k, as the callers compute t
-            names = FOLLOWED if self.follow else REPLAYED
-            self._grid = {k: np.interp(tk, replay["t"], replay[k]).tolist() for k in names if k in replay}
-            self._n_grid = n
+        g, sc = FOLLOW_GAINS, scenario
+        self.params = record(
+            DRIVER_PARAMS,
+            kind=KINDS.index(sc.kind), follow=self.follow, dt=cosim_step, step_time=sc.step_time,
+            throttle=sc.throttle, throttle_ramp_time=sc.throttle_ramp_time, target_speed=sc.target_speed,
+            speed_gain=sc.speed_gain, speed_integral_gain=sc.speed_integral_gain, steer_amplitude=sc.steer_amplitude,
+            steer_period=sc.steer_period, steer_start=sc.steer_start, **g,
+        )  # fmt: skip
+        # speed-controller integral state [m], warm-started so a rolling start begins at initial_throttle
+        ki = sc.speed_integral_gain
+        integral = sc.initial_throttle / ki if (sc.kind == "slalom" and ki > 0) else 0.0
         if self.follow:  # warm start: throttle(0) = initial_throttle (cruise) + a_ff(0) / A_THROTTLE
-            self.integral = g["a_throttle"] * scenario.initial_throttle / g["ki"]
+            integral = g["a_throttle"] * sc.initial_throttle / g["ki"]
+        self._state = record(make_dtype([("integral", "f8")]), integral=integral)
+        self._names = (FOLLOWED if self.follow else REPLAYED) if replay is not None else ()
+        n = int(round(sc.duration / cosim_step)) + 1 if replay is not None else 1
+        self.grid = records(n, REPLAY_ROW, np.nan)  # the replayed rows at t_k = k * cosim_step
+        tk = np.arange(n) * cosim_step  # == k * cosim_step for every k, as the callers compute t
+        for name in self._names:
+            if name in replay:
+                self.grid[name] = np.interp(tk, replay["t"], replay[name])
+        self._row, self._y = records(1, REPLAY_ROW, np.nan), records(1, DRIVER_OUTPUTS)
 
-    def _replayed(self, t: float) -> dict[str, float]:
-        """Replayed inputs at ``t`` [s]: the precomputed grid value when t = k * dt, else interpolated."""
+    @property
+    def integral(self) -> float:
+        """[m] the speed controller's integral state."""
+        return float(self._state[0]["integral"])
+
+    def _row_at(self, t: float) -> np.ndarray:
+        """The replayed row at ``t`` [s]: the grid row when t = k * dt, else interpolated from the table."""
         k = int(round(t / self.dt))
-        if 0 <= k < self._n_grid and k * self.dt == t:
-            return {name: col[k] for name, col in self._grid.items()}
-        r = self.replay
-        return {name: float(np.interp(t, r["t"], r[name])) for name in self._grid}
+        if 0 <= k < len(self.grid) and k * self.dt == t:
+            return self.grid[k : k + 1]
+        for name in self._names:
+            if name in self.replay:
+                self._row[0][name] = float(np.interp(t, self.replay["t"], self.replay[name]))
+        return self._row
 
     def outputs(self, t: float, vx: float) -> dict[str, float]:
-        s = self.s
-        if s.kind == "acceleration":
-            on = t >= s.step_time
-            ramp = 1.0 if s.throttle_ramp_time <= 0.0 else min((t - s.step_time) / s.throttle_ramp_time, 1.0)
-            return {"throttle": s.throttle * ramp if on else 0.0, "brake": 0.0 if on else 1.0, "steer": 0.0}
-        if s.kind == "slalom":
-            u = s.speed_gain * (s.target_speed - vx) + s.speed_integral_gain * self.integral
-            steer = s.steer_amplitude * math.sin(2 * math.pi * (t - s.steer_start) / s.steer_period)
-            return {
-                "throttle": min(max(u, 0.0), 1.0),
-                "brake": min(max(-u, 0.0), 1.0) * 0.2,
-                "steer": steer if t >= s.steer_start else 0.0,
-            }
-        if self.follow:
-            return self._follow(self._replayed(t), vx)
-        return self._replayed(t)
-
-    def _demand(self, y: dict[str, float], vx: float) -> tuple[float, float]:
-        """Speed error [m/s] and acceleration demand u [m/s^2] of the speed-following driver."""
-        kp, ki = self._gains[0], self._gains[1]
-        e = y["vx_target"] - vx
-        return e, y["ax_target"] + kp * e + ki * self.integral
-
-    def _follow(self, y: dict[str, float], vx: float) -> dict[str, float]:
-        _, u = self._demand(y, vx)
-        a_thr, a_coast, a_brk = self._gains[2], self._gains[3], self._gains[4]
-        out = {
-            "throttle": min(max(u / a_thr, 0.0), 1.0),
-            "brake": min(max((-u - a_coast) / a_brk, 0.0), 1.0),
-            "steer": y["steer"],
-        }
-        if "awd_pressure_cmd" in y:
-            out["awd_pressure_cmd"] = y["awd_pressure_cmd"]
+        """throttle [0-1], brake [0-1], steer [rad] (and awd_pressure_cmd [Pa] when it is replayed) at ``t``."""
+        driver_outputs(self.params, self._state, self._row_at(t), t, vx, self._y)
+        y = self._y[0]
+        out = {"throttle": float(y["throttle"]), "brake": float(y["brake"]), "steer": float(y["steer"])}
+        if "awd_pressure_cmd" in self._names and self.replay is not None and "awd_pressure_cmd" in self.replay:
+            out["awd_pressure_cmd"] = float(y["awd_pressure_cmd"])
         return out
 
     def step(self, t: float, vx: float) -> None:
-        if self.s.kind == "slalom":
-            self.integral = min(max(self.integral + self.dt * (self.s.target_speed - vx), -5.0), 5.0)
-        elif self.follow:
-            e, u = self._demand(self._replayed(t), vx)
-            a_thr, a_coast, a_brk, i_max = self._gains[2:]
-            saturated = (u > a_thr and e > 0) or (u < -(a_coast + a_brk) and e < 0)
-            if not saturated:
-                self.integral = min(max(self.integral + self.dt * e, -i_max), i_max)
+        driver_step(self.params, self._state, self._row_at(t), vx)

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import math
 
+from awd_sim.models.compiled import kernel
+
 __all__ = [
     "shape_b",
     "normalized_curve",
@@ -39,28 +41,33 @@ __all__ = [
 ]
 
 
+@kernel
 def shape_b(c: float, e: float = 0.0) -> float:
     """B such that the normalised curve peaks at rho = 1 (exact for E = 0, used for all E)."""
     return math.tan(math.pi / (2.0 * c))
 
 
+@kernel
 def normalized_curve(rho: float, b: float, c: float, e: float) -> float:
     """f(rho) = sin(C atan(B rho - E (B rho - atan(B rho)))) for rho >= 0 (peak 1 at rho = 1)."""
     br = b * rho
     return math.sin(c * math.atan(br - e * (br - math.atan(br))))
 
 
+@kernel
 def cornering_stiffness(c_static: float, fz: float, fz0: float, q: float) -> float:
     """C_alpha(F_z) = C_static (F_z/F_z0) (1 - q (F_z/F_z0 - 1)) [N/rad], floored at 5 % of C_static F_z/F_z0."""
     ratio = fz / fz0
     return c_static * ratio * max(1.0 - q * (ratio - 1.0), 0.05)
 
 
+@kernel
 def curve_slope_at_zero(b: float, c: float) -> float:
     """df/drho at 0 = B C; the longitudinal slip stiffness is C_k = mu F_z B C / k_M [N per unit slip]."""
     return b * c
 
 
+@kernel
 def _curve_and_slope(rho: float, b: float, c: float, e: float) -> tuple[float, float]:
     """(f(rho), df/drho) of the normalised curve at rho >= 0, sharing the arctangents."""
     br = b * rho
@@ -69,27 +76,27 @@ def _curve_and_slope(rho: float, b: float, c: float, e: float) -> tuple[float, f
     return math.sin(phi), math.cos(phi) * c / (1.0 + x * x) * b * (1.0 - e + e / (1.0 + br * br))
 
 
+@kernel
 def curve_slope(rho: float, b: float, c: float, e: float) -> float:
     """df/drho of the normalised curve at rho >= 0."""
     return _curve_and_slope(rho, b, c, e)[1]
 
 
+@kernel
 def tire_forces(
     kappa: float, slip_y: float, fz: float, mu: float, mu_y: float, kappa_peak: float, c_alpha: float,
-    b: float, c: float, e: float, slip_limited: bool, lateral_saturation: bool,
-    lateral_shape: tuple[float, float, float] | None = None,
+    b: float, c: float, e: float, slip_limited: bool, lateral_saturation: bool, by: float, cy: float, ey: float,
 ) -> tuple[float, float, float]:  # fmt: skip
     """(F_x [N], F_y [N], dF_x/dkappa [N per unit slip]) of one tire from relaxed slips ``kappa``, ``slip_y`` [-]
     and load ``fz`` [N].
 
     ``c_alpha`` is this tire's cornering stiffness at load ``fz`` [N/rad]; (b, c, e) shape the longitudinal
-    curve, ``lateral_shape`` = (B_y, C_y, E_y) the lateral one (default: the same). The slope is what the chassis'
+    curve, (by, cy, ey) = (B_y, C_y, E_y) the lateral one. The slope is what the chassis'
     implicit wheel-tyre coupling needs; combined: dF_x/dk_n = mu F_z [f'(rho) (k_n/rho)^2 + f(rho)/rho
     (1 - (k_n/rho)^2)], dk_n/dkappa = 1/k_M, floored at 0 past the peak.
     """
     if fz <= 0.0:
         return 0.0, 0.0, 0.0
-    by, cy, ey = lateral_shape if lateral_shape is not None else (b, c, e)
     kn = kappa / kappa_peak
     k_lin = mu * fz * b * c / kappa_peak  # slip stiffness at zero slip
     if not slip_limited:
@@ -106,12 +113,13 @@ def tire_forces(
     if rho < 1e-12:
         return 0.0, 0.0, k_lin
     f, df = _curve_and_slope(rho, b, c, e)
-    f_y = f if (by, cy, ey) == (b, c, e) else normalized_curve(rho, by, cy, ey)
+    f_y = f if (by == b and cy == c and ey == e) else normalized_curve(rho, by, cy, ey)
     w = (kn / rho) ** 2
     slope = max(mu * fz * (df * w + f / rho * (1.0 - w)) / kappa_peak, 0.0)
     return mu * fz * f / rho * kn, -mu_y * fz * f_y / rho * an, slope
 
 
+@kernel
 def friction_ellipse_scale(fx: float, fy: float, fx_max: float, fy_max: float) -> float:
     """Factor <= 1 that brings (F_x, F_y) [N] inside the ellipse (F_x/F_x,max)^2 + (F_y/F_y,max)^2 <= 1."""
     if fx_max <= 0.0 or fy_max <= 0.0:
