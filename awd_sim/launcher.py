@@ -41,6 +41,7 @@ from pathlib import Path
 from awd_sim.nodes.graph import NODES, SIM_NODES
 from awd_sim.nodes.lockstep import RUN_NS_PREFIX, GraphError, parse_wait_for
 from awd_sim.params import Scenario, load_scenario, load_vehicle
+from awd_sim.simulation import compile_kernels
 
 __all__ = [
     "DomainCollisionError",
@@ -368,8 +369,12 @@ def run(
 
 def _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeout, discovery_timeout) -> Scenario:
     """Every input of :func:`run` checked before any process starts (RunInputError / the params loader's)."""
-    load_vehicle(vehicle_path)  # fail early, with the params loader's message
+    vehicle = load_vehicle(vehicle_path)  # fail early, with the params loader's message
     scenario = load_scenario(scenario_path)
+    try:
+        compile_kernels(vehicle, scenario)  # the nodes then load compiled kernels from the cache
+    except Exception:  # noqa: BLE001 - a vehicle that cannot run fails in its node, which the run then names
+        pass
     unknown = sorted(set(exclude) - set(NODES))
     if unknown:
         raise RunInputError(f"exclude names unknown node {unknown[0]!r}; nodes are {list(NODES)}", unknown[0])

@@ -34,7 +34,10 @@ from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.params import Scenario, Vehicle
 from awd_sim.table import load_csv
 
-__all__ = ["Components", "build_components", "SimulationError", "SimResult", "simulate", "simulate_batch", "summary"]
+__all__ = [
+    "Components", "build_components", "SimulationError", "SimResult", "simulate", "simulate_batch", "summary",
+    "compile_kernels",
+]  # fmt: skip
 
 
 class SimulationError(RuntimeError):
@@ -173,6 +176,16 @@ def simulate(
         raise SimulationError(f"{vehicle.name} / {scenario.name}: {e}", partial) from e
     table = pd.DataFrame({n: np.asarray(v, dtype=float) for n, v in cols.items()})
     return SimResult(table, chassis.energy, time.perf_counter() - t0, vehicle.name, scenario.name)
+
+
+def compile_kernels(vehicle: Vehicle, scenario: Scenario) -> float:
+    """Compile (or load from the on-disk cache) every kernel a run of ``vehicle`` on ``scenario`` uses, by
+    simulating two steps in-process; returns the wall time [s]. The launcher calls it before it starts the nodes,
+    so they load the cache instead of compiling at once, each on its own (awd_sim.models.compiled)."""
+    t0 = time.perf_counter()
+    short = dataclasses.replace(scenario, kind="acceleration", duration=2 * scenario.cosim_step, replay_file="")
+    simulate(vehicle, short)
+    return time.perf_counter() - t0
 
 
 def _run_one(args: tuple[Vehicle, Scenario, pd.DataFrame | None]) -> SimResult:

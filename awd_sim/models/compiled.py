@@ -24,8 +24,9 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from numba.extending import overload
 
-__all__ = ["kernel", "record", "records", "fields_of", "make_dtype", "CACHE_DIR", "source_hash"]
+__all__ = ["kernel", "record", "records", "fields_of", "copy_fields", "make_dtype", "CACHE_DIR", "source_hash"]
 
 
 def source_hash(paths) -> str:
@@ -80,3 +81,20 @@ def record(dtype: np.dtype, **values) -> np.ndarray:
 def fields_of(arr: np.ndarray) -> np.record:
     """Attribute view (``rec.name``) of a one-element record array's element; assignments write through."""
     return arr.view(np.recarray)[0]
+
+
+def copy_fields(dst, src) -> None:
+    """Copy every field of record ``src`` that record ``dst`` also has (by name); compiled code binds the field
+    list at compile time (one assignment per shared field)."""
+    for name in src.dtype.names:
+        if name in dst.dtype.names:
+            dst[name] = src[name]
+
+
+@overload(copy_fields)
+def _copy_fields_compiled(dst, src):
+    shared = [name for name in src.fields if name in dst.fields]
+    lines = ["def impl(dst, src):", *(f"    dst.{name} = src.{name}" for name in shared), "    return None"]
+    scope = {"__name__": __name__}  # the generated impl belongs to this module (numba's cache re-imports it)
+    exec("\n".join(lines), scope)
+    return scope["impl"]

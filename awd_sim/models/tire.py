@@ -41,9 +41,9 @@ __all__ = [
 ]
 
 
-@kernel
 def shape_b(c: float, e: float = 0.0) -> float:
-    """B such that the normalised curve peaks at rho = 1 (exact for E = 0, used for all E)."""
+    """B such that the normalised curve peaks at rho = 1 (exact for E = 0, used for all E); parameter-time
+    (plain Python: a process that builds a model need not start numba's code generator)."""
     return math.tan(math.pi / (2.0 * c))
 
 
@@ -61,7 +61,6 @@ def cornering_stiffness(c_static: float, fz: float, fz0: float, q: float) -> flo
     return c_static * ratio * max(1.0 - q * (ratio - 1.0), 0.05)
 
 
-@kernel
 def curve_slope_at_zero(b: float, c: float) -> float:
     """df/drho at 0 = B C; the longitudinal slip stiffness is C_k = mu F_z B C / k_M [N per unit slip]."""
     return b * c
