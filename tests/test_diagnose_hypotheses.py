@@ -136,3 +136,20 @@ def test_sensor_bias_and_scale_are_profiled_out_and_reported(ice, biased_log):
     assert ev.base.ssr < 0.2 * raw.ssr  # without the nuisance terms the model would look wrong
     # integrated and low-range signals are in the objective (a drift of y or yaw counts)
     assert {"x", "y", "yaw", "vy"} <= set(ev.signals)
+
+
+def test_the_mass_nuisance_absorbs_a_mass_error_unless_the_hypothesis_fits_the_mass_itself(ice):
+    # a log of the reference car; the model 4 % heavier: the mass nuisance (prior sd 3 %) takes the difference,
+    # and a hypothesis on body.mass is evaluated without it (else the two would split one mass change)
+    from dataclasses import replace
+
+    g = generate(ice, scenario("ice_acceleration_4wd", duration=5.0), SensorModel(seed=5, scale_sd=0.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        log = measurement_from_table(g.measured)
+    heavy = replace(ice, body=replace(ice.body, mass=1.04 * ice.body.mass))
+    ev = Evaluator(log, heavy, processes=1, discretisation_floor=False)
+    assert ev.base.mass == pytest.approx(1.0 / 1.04 - 1.0, abs=0.01)
+    free = ev.evaluate(ev.obj.base_table, mass=False)
+    assert free.mass == 0.0 and free.r.size == ev.base.r.size
+    assert free.ssr > 2.0 * ev.base.ssr

@@ -73,6 +73,7 @@ STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lat
 LATERAL_SIGNALS = frozenset({"ay", "yaw_rate", "vy", "yaw", "y"})
 PAIR_TOP = 4  # pairs of the PAIR_TOP best significant hypotheses are fitted together when no single one suffices
 DEBUG = False
+MASS_PATHS = frozenset({"body.mass"})  # hypotheses on these paths replace the mass nuisance
 INTERVAL_OFFSET_STEP_S = 0.005  # [s] central-difference step of the residual's derivative by the time offset
 #: [s] the model-form level of a sample is the largest |residual| within +- this (nuisance.DISCRETISATION_WINDOW_S)
 MODEL_FORM_WINDOW_S = 0.15
@@ -518,13 +519,17 @@ def diagnose(
 
     sims: list[dict[tuple, Any]] = [{} for _ in hyps]  # simulated tables, re-evaluated when the offset moves
 
+    # a hypothesis that fits the mass itself is evaluated without the mass nuisance (the same direction: the two
+    # would split one mass change, and the hypothesis would look neither significant nor well determined)
+    own_mass = [any(p.path in MASS_PATHS for p in h.params) for h in hyps]
+
     def evl(i: int, sim: pd.DataFrame | None, offset: float | None = None):
-        return ev.evaluate(sim, offset=offset)
+        return ev.evaluate(sim, offset=offset, mass=not own_mass[i])
 
     def seed_cache() -> None:
         for i, h in enumerate(hyps):
             if h.switch_on is None:
-                caches[i][_key(u_best[i])] = ev.base
+                caches[i][_key(u_best[i])] = evl(i, ev.obj.base_table) if own_mass[i] else ev.base
                 sims[i][_key(u_best[i])] = ev.obj.base_table
 
     def new_offset(offset: float) -> None:
@@ -787,7 +792,7 @@ def diagnose(
     if best is not None and verdict == "confident":
         sim_best = ev.simulate([best.vehicle(vehicle)])[0]
         if sim_best is not None:
-            e = ev.evaluate(sim_best)
+            e = ev.evaluate(sim_best, mass=not any(p.path in MASS_PATHS for p in best.hypothesis.params))
             cmp = compare(meas, sim_best, time_offset=ev.time_offset)
             confirmed = {
                 "effect": best.name,
@@ -850,9 +855,10 @@ def _pairs(
             return b.vehicle(a.vehicle(vehicle, vals[0]), vals[1])
 
         u = np.array([p.to_u((a.values, b.values)[who][p.short]) for who, p in owned])
+        free_mass = any(p.path in MASS_PATHS for p in (*a.hypothesis.params, *b.hypothesis.params))
 
-        def evl(sim: pd.DataFrame | None):
-            return ev.evaluate(sim)
+        def evl(sim: pd.DataFrame | None, free_mass=free_mass):
+            return ev.evaluate(sim, mass=not free_mass)
 
         cur = evl(ev.simulate([build(u)])[0])
         radius = 0.3

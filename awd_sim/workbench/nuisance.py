@@ -246,8 +246,13 @@ class Evaluator:
             parts.append(np.where(self.obj.valid[c] & np.isfinite(e), e, 0.0))
         return np.concatenate(parts)
 
-    def evaluate(self, sim: pd.DataFrame | None, nuisance: bool = True, offset: float | None = None) -> Evaluation:
-        """Profiled residual of ``sim`` (module doc); ``offset`` [s] instead of the current time offset."""
+    def evaluate(
+        self, sim: pd.DataFrame | None, nuisance: bool = True, offset: float | None = None, mass: bool = True
+    ) -> Evaluation:
+        """Profiled residual of ``sim`` (module doc); ``offset`` [s] instead of the current time offset.
+
+        ``mass`` False: no mass nuisance (its column and prior row are zero; same length of ``r``) -- for a
+        hypothesis that fits the mass itself, where the nuisance would split the same mass change with it."""
         raw = self.raw(sim, offset)
         nsig = len(self.signals)
         p = 2 * nsig + (1 if self.mass_column is not None else 0)
@@ -265,7 +270,7 @@ class Evaluator:
             pb = BIAS_PRIOR.get(self.units[c], 0.0)
             cols[sl, 2 * i] = np.where(ok, pb / self.sig_t[c], 0.0)
             cols[sl, 2 * i + 1] = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp[c]) / self.sig_t[c], 0.0)
-        if self.mass_column is not None:
+        if self.mass_column is not None and mass:
             cols[:, -1] = MASS_PRIOR * self.mass_column
         # ridge: min |raw + A beta|^2 + w^2 |beta|^2  (beta in prior-sd units, w = prior_weight)
         w = self.prior_weight
