@@ -28,6 +28,10 @@ def test_a_missing_effect_is_named_confidently_and_fitted_within_15_percent():
     s = _score("aero_drag/accel")
     assert s.verdicts == ["confident"] and s.named == ["aero_drag"], (s.verdicts, s.named, s.statements)
     assert all(s.within15.values()), s.values
+    # the 95 % interval covers the generator's true C_d; it is statistical resolution plus the model-form bound
+    assert all(s.covered.values()), (s.values, s.interval_parts)
+    part = s.interval_parts["effects.aero_drag.drag_coefficient"]
+    assert part["model_form_bound"] > 0.0 and part["statistical_sd"] > 0.0, part
 
 
 def test_a_wrong_base_parameter_is_named_as_a_parameter_with_an_interval_that_covers_the_truth():
