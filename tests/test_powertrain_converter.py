@@ -45,10 +45,9 @@ def test_damping_published_to_the_chassis_is_the_slope_of_the_published_torque(i
     assert y0["driveline_damping_front"] < 0.0
     # finite difference of T0 with carrier speed at fixed engine state, over one internal step (n_sub = 1)
     one = IcePowertrainModel(_light_turbine(ice), 0.0025, 0.0025)
-    one.state = dataclasses.replace(pt.state)
+    one.state = pt.state  # the setter copies the record's values
     dw = 0.01
     t_plus = one.outputs(1.0, (w + dw,) * 4)["powertrain_torque_front"]
-    one._pending = None
     t_minus = one.outputs(1.0, (w - dw,) * 4)["powertrain_torque_front"]
     assert y0["driveline_damping_front"] == pytest.approx((t_plus - t_minus) / (2 * dw), rel=0.05)
 

@@ -25,17 +25,22 @@ scales the combustion torque T_e. Published torques are the mean over the step t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
-from typing import NamedTuple
 
-from awd_sim.models.chassis import G, carrier_predictor, carrier_speeds
+import numba
+import numpy as np
+
+from awd_sim.models.chassis import G, carrier_speeds
+from awd_sim.models.compiled import fields_of, kernel, make_dtype, record
+from awd_sim.models.exchange import predicted_acceleration
 from awd_sim.models.friction import friction_torque, stuck
-from awd_sim.models.lookup import Table1D, Table2D
+from awd_sim.models.lookup import Table1D, Table2D, interp1, interp2
 from awd_sim.models.tire import shape_b
 from awd_sim.params import Vehicle
 
 __all__ = [
-    "IceState",
+    "ICE_PARAMS",
+    "ICE_STATE",
+    "ICE_ENERGY",
     "PowertrainEnergy",
     "IcePowertrainModel",
     "converter_torques",
@@ -48,81 +53,136 @@ LOCKUP_START_SPEED_RATIO = 0.9  # the lock-up starts engaging only above this sp
 MIN_SHIFT_TIME = 0.15  # [s] inertia phase without shift_dynamics (a quick clutch-to-clutch shift)
 STABILITY_MARGIN = 0.02  # spurious growth per co-simulation step the stability check accepts
 ROAD_SPEED = 60.0  # [m/s] speed of the weakest tyre damping assumed by the co-simulation stability check
+MAX_POINTS = 64  # breakpoints per table axis the parameters record holds
+MAX_GEARS = 16  # gears the parameters record holds
+
+#: parameters of one ICE powertrain, built once from the Vehicle (tables padded to MAX_POINTS, with lengths)
+ICE_PARAMS = make_dtype([
+    ("map_speed", "f8", (MAX_POINTS,)),  # [rad/s] engine map speed breakpoints
+    ("map_throttle", "f8", (MAX_POINTS,)),  # [1] engine map throttle breakpoints
+    ("map_torque", "f8", (MAX_POINTS, MAX_POINTS)),  # [N*m] map_torque[j, i] at (map_speed[i], map_throttle[j])
+    ("n_speed", "i8"),
+    ("n_throttle", "i8"),
+    ("tc_speed_ratio", "f8", (MAX_POINTS,)),  # [1] converter SR breakpoints
+    ("tc_capacity", "f8", (MAX_POINTS,)),  # K(SR) [rad/s/sqrt(N*m)]
+    ("tc_torque_ratio", "f8", (MAX_POINTS,)),  # TR(SR) [1]
+    ("n_tc", "i8"),
+    ("gear_ratio", "f8", (MAX_GEARS,)),  # N_t per gear
+    ("gear_inertia", "f8", (MAX_GEARS,)),  # I_t [kg*m^2] per gear
+    ("gear_efficiency", "f8", (MAX_GEARS,)),  # eta per gear
+    ("upshift_low", "f8", (MAX_GEARS,)),  # [m/s] up from gear i at throttle 0
+    ("upshift_full", "f8", (MAX_GEARS,)),  # [m/s] up from gear i at throttle 1
+    ("downshift_low", "f8", (MAX_GEARS,)),  # [m/s] down into gear i at throttle 0 (hysteresis applied)
+    ("downshift_full", "f8", (MAX_GEARS,)),  # [m/s] down into gear i at throttle 1
+    ("n_gears", "i8"),
+    ("has_tc", "b1"),  # effect torque_converter (else an ideal launch clutch holds the engine at idle)
+    ("shift_dyn", "b1"),  # effect shift_dynamics (torque reduction over the shift)
+    ("k_scale", "f8"),  # converter capacity_scale (1 without the converter)
+    ("coupling_zone", "f8"),
+    ("dip", "f8"),  # shift_dynamics torque_dip
+    ("shift_duration", "f8"),  # [s] inertia phase: shift_time (or MIN_SHIFT_TIME) in whole co-simulation steps
+    ("final_drive", "f8"),  # N_f
+    ("lockup_max", "f8"),  # [N*m] fully engaged lock-up capacity
+    ("lockup_speed", "f8"),  # [rad/s]
+    ("lockup_gear", "i8"),
+    ("lockup_ramp_time", "f8"),  # [s]
+    ("min_time_between_shifts", "f8"),  # [s]
+    ("control_steps", "i8"),  # co-simulation steps per transmission controller period
+    ("engine_inertia", "f8"),  # I_e [kg*m^2]
+    ("idle_speed", "f8"),  # [rad/s]
+    ("max_speed", "f8"),  # [rad/s]
+    ("idle_gain", "f8"),  # [N*m*s/rad]
+    ("wheel_radius", "f8"),  # [m]
+    ("diff_inertia_front", "f8"),  # [kg*m^2]
+    ("dt", "f8"),  # [s] co-simulation step
+    ("h", "f8"),  # [s] internal step dt / n_sub
+    ("n_sub", "i8"),
+])  # fmt: skip
+
+#: named states of the ICE powertrain (speeds in rad/s)
+ICE_STATE = make_dtype([
+    ("engine_speed", "f8"),  # omega_e, a state while the engine is free (converter open or slipping)
+    ("turbine_speed", "f8"),  # omega_t at the gearbox input, a state during a shift's inertia phase
+    ("gear", "i8"),  # engaged gear, 1-based (the old gear until the oncoming clutch locks)
+    ("target_gear", "i8"),  # gear being shifted into (== gear when not shifting)
+    ("shifting", "b1"),  # inertia phase under way: turbine free, shift clutches slipping
+    ("shift_elapsed", "f8"),  # [s] time since the shift began
+    ("shift_duration", "f8"),  # [s] length of this shift's inertia phase
+    ("since_shift", "f8"),  # [s] time since the last shift ended
+    ("locked", "b1"),  # lock-up clutch stuck (engine rigid with the turbine)
+    ("lockup_capacity", "f8"),  # [N*m] lock-up clutch capacity (ramps while engaging; 0 = open)
+    ("engine_free", "b1"),  # the engine was integrated as a free state in the last step
+    ("turbine_free", "b1"),  # the turbine was integrated as a free state in the last step
+    ("steps", "i8"),  # co-simulation steps taken (the transmission controller runs every control_period)
+    ("carrier_older", "f8"),  # [rad/s] front carrier speed two exchanges ago
+    ("carrier_old", "f8"),  # [rad/s] front carrier speed at the last exchange
+    ("carrier_count", "i8"),  # how many of those two exist (0, 1, 2)
+])  # fmt: skip
+
+#: powertrain energy ledger [J], see PowertrainEnergy
+ICE_ENERGY = make_dtype([
+    ("combustion", "f8"),  # work of T_e (after torque reduction) on the crankshaft
+    ("output", "f8"),  # work of the published carrier torque at the carrier speed the powertrain saw
+    ("converter", "f8"),  # T_pump omega_e - T_turbine omega_t >= 0
+    ("lockup", "f8"),  # lock-up clutch T * slip >= 0
+    ("shift_clutch", "f8"),  # shift clutches T * slip >= 0
+    ("launch_clutch", "f8"),  # ideal launch clutch below idle (no converter) T * slip >= 0
+    ("gearbox", "f8"),  # (1 - eta) gear losses, T_in omega_in - T_out omega_carrier >= 0
+    ("lock_snap", "f8"),  # kinetic energy gained when a free body joins the carrier (co-simulation O(dt))
+    ("inertia_switch", "f8"),  # 1/2 (I_t,new - I_t,old) omega_t^2 when the per-gear input inertia switches
+])  # fmt: skip
 
 
-@dataclass
-class IceState:
-    """Named states of the ICE powertrain (speeds in rad/s)."""
-
-    engine_speed: float  # omega_e, a state while the engine is free (converter open or slipping)
-    turbine_speed: float = 0.0  # omega_t at the gearbox input, a state during a shift's inertia phase
-    gear: int = 1  # engaged gear, 1-based (the old gear until the oncoming clutch locks)
-    target_gear: int = 1  # gear being shifted into (== gear when not shifting)
-    shifting: bool = False  # inertia phase under way: turbine free, shift clutches slipping
-    shift_elapsed: float = 0.0  # [s] time since the shift began
-    shift_duration: float = 0.0  # [s] length of this shift's inertia phase
-    since_shift: float = 10.0  # [s] time since the last shift ended
-    locked: bool = False  # lock-up clutch stuck (engine rigid with the turbine)
-    lockup_capacity: float = 0.0  # [N*m] lock-up clutch capacity (ramps while engaging; 0 = open)
-    engine_free: bool = False  # the engine was integrated as a free state in the last step
-    turbine_free: bool = False  # the turbine was integrated as a free state in the last step
-    steps: int = 0  # co-simulation steps taken (the transmission controller runs every control_period)
-    carrier_speed_history: tuple[float, ...] = ()  # [rad/s] front carrier speed at the last two exchanges
-
-
-@dataclass
 class PowertrainEnergy:
-    """Powertrain energy ledger over a run [J] (like chassis.Energy).
+    """Powertrain energy ledger over a run [J] (like chassis.Energy): attribute view of an ICE_ENERGY record.
 
     combustion = output + dissipated() + change of the free engine/turbine kinetic energy - lock_snap
     - inertia_switch (kinetic energy of bodies rigid with the carrier is the chassis').
     """
 
-    combustion: float = 0.0  # work of T_e (after torque reduction) on the crankshaft
-    output: float = 0.0  # work of the published carrier torque at the carrier speed the powertrain saw
-    converter: float = 0.0  # T_pump omega_e - T_turbine omega_t >= 0
-    lockup: float = 0.0  # lock-up clutch T * slip >= 0
-    shift_clutch: float = 0.0  # shift clutches T * slip >= 0
-    launch_clutch: float = 0.0  # ideal launch clutch below idle (no converter) T * slip >= 0
-    gearbox: float = 0.0  # (1 - eta) gear losses, T_in omega_in - T_out omega_carrier >= 0
-    lock_snap: float = 0.0  # kinetic energy gained when a free body joins the carrier (co-simulation O(dt))
-    inertia_switch: float = 0.0  # 1/2 (I_t,new - I_t,old) omega_t^2 when the per-gear input inertia switches
+    __slots__ = ("_arr",)
+
+    def __init__(self, arr: np.ndarray | None = None):
+        object.__setattr__(self, "_arr", record(ICE_ENERGY) if arr is None else arr)
+
+    def __getattr__(self, name: str) -> float:
+        if name in ICE_ENERGY.names:
+            return float(self._arr[0][name])
+        raise AttributeError(name)
+
+    def __setattr__(self, name: str, value: float) -> None:
+        if name not in ICE_ENERGY.names:
+            raise AttributeError(name)
+        self._arr[0][name] = value
+
+    def __repr__(self) -> str:
+        return "PowertrainEnergy(" + ", ".join(f"{n}={getattr(self, n)!r}" for n in ICE_ENERGY.names) + ")"
 
     def dissipated(self) -> float:
         return self.converter + self.lockup + self.shift_clutch + self.launch_clutch + self.gearbox
 
-    def add(self, other: PowertrainEnergy) -> None:
-        for f in fields(self):
-            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
+
+def _kernel_arg(arr: np.ndarray) -> np.ndarray:
+    """The record array a kernel takes: the array itself, or its np.recarray view under NUMBA_DISABLE_JIT (a plain
+    array's element has no attribute access in Python; compiled, the plain array dispatches ~10x faster)."""
+    return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr
 
 
-class _Flow(NamedTuple):
-    """One internal step's torques [N*m] and accelerations [rad/s^2]."""
-
-    t_comb: float  # combustion torque after torque reduction
-    t_pump: float  # converter pump torque (effective, incl. the implicit term)
-    t_turb: float  # converter turbine torque
-    t_lockup: float  # lock-up clutch, engine -> turbine
-    t_in: float  # torque into the gearbox input (turbine side)
-    t_lo: float  # shift clutch of the lower ratio (>= 0)
-    t_hi: float  # shift clutch of the higher ratio (<= 0)
-    t_out: float  # torque at the front carrier
-    alpha_e: float
-    alpha_t: float
-    held: bool = False  # the lock-up clutch sticks over this step (slip ends at zero)
+# -- scalar helpers with Python's min/max semantics (first argument kept on ties and NaN) ---------------------
+@kernel
+def _max(a: float, b: float) -> float:
+    return b if b > a else a
 
 
-class _Pending(NamedTuple):
-    key: tuple
-    state: IceState
-    energy: PowertrainEnergy
-    torque: float  # mean carrier torque over the step [N*m]
+@kernel
+def _min(a: float, b: float) -> float:
+    return b if b < a else a
 
 
-def converter_torques(
-    omega_e: float, omega_t: float, k_table: Table1D, tr_table: Table1D, k_scale: float, zone: float = 0.02
-) -> tuple[float, float]:
-    """(pump, turbine) torques [N*m] of the converter, seed 000 eq 1-2 'T_c'.
+# -- engine and converter -------------------------------------------------------------------------------------
+@kernel
+def converter_kernel(omega_e, omega_t, k_xs, k_ys, k_n, tr_xs, tr_ys, tr_n, k_scale, zone):
+    """(pump, turbine) torques [N*m] of the converter, seed 000 eq 1-2 'T_c' (K(SR) and TR(SR) as tables).
 
     SR = omega_t/omega_e. Drive (SR <= 1): T_pump = (omega_e / K(SR))^2 c(SR), T_turbine = TR(SR) T_pump.
     Overrun (SR > 1): a fluid coupling with the roles swapped, T_pump = -(omega_t / K(1/SR))^2 c(1/SR), TR = 1.
@@ -131,12 +191,333 @@ def converter_torques(
     if omega_e <= 1e-6 and omega_t <= 1e-6:
         return 0.0, 0.0
     if omega_t <= omega_e:
-        sr = max(omega_t, 0.0) / omega_e
-        tp = (omega_e / (k_scale * k_table(sr))) ** 2 * min(1.0, (1.0 - sr) / zone)
-        return tp, tr_table(sr) * tp
-    sr = max(omega_e, 0.0) / omega_t
-    tp = -((omega_t / (k_scale * k_table(sr))) ** 2) * min(1.0, (1.0 - sr) / zone)
+        sr = _max(omega_t, 0.0) / omega_e
+        q = omega_e / (k_scale * interp1(k_xs, k_ys, k_n, sr))
+        tp = q * q * _min(1.0, (1.0 - sr) / zone)
+        return tp, interp1(tr_xs, tr_ys, tr_n, sr) * tp
+    sr = _max(omega_e, 0.0) / omega_t
+    q = omega_t / (k_scale * interp1(k_xs, k_ys, k_n, sr))
+    tp = -(q * q) * _min(1.0, (1.0 - sr) / zone)
     return tp, tp
+
+
+def converter_torques(
+    omega_e: float, omega_t: float, k_table: Table1D, tr_table: Table1D, k_scale: float, zone: float = 0.02
+) -> tuple[float, float]:
+    """(pump, turbine) torques [N*m] of the converter with the K-factor and torque-ratio tables (converter_kernel)."""
+    tp, tt = converter_kernel(
+        float(omega_e), float(omega_t), k_table.xs, k_table.ys, k_table.n, tr_table.xs, tr_table.ys, tr_table.n,
+        float(k_scale), float(zone),
+    )  # fmt: skip
+    return float(tp), float(tt)
+
+
+@kernel
+def _converter(p, omega_e, omega_t):
+    return converter_kernel(
+        omega_e, omega_t, p.tc_speed_ratio, p.tc_capacity, p.n_tc, p.tc_speed_ratio, p.tc_torque_ratio, p.n_tc,
+        p.k_scale, p.coupling_zone,
+    )  # fmt: skip
+
+
+@kernel
+def _engine_map(p, omega_e, throttle):
+    return interp2(p.map_speed, p.n_speed, p.map_throttle, p.n_throttle, p.map_torque, omega_e, throttle)
+
+
+@kernel
+def _engine_torque(p, omega_e, throttle):
+    """T_e(omega_e, throttle) from the map, plus the idle governor below idle and fuel cut above max."""
+    if omega_e >= p.max_speed:
+        return _min(0.0, _engine_map(p, omega_e, 0.0))
+    t = _engine_map(p, omega_e, throttle)
+    if omega_e < p.idle_speed:
+        t = _max(t, _min(p.idle_gain * (p.idle_speed - omega_e), _engine_map(p, omega_e, 1.0)))
+    return t
+
+
+# -- gearbox and schedule -------------------------------------------------------------------------------------
+@kernel
+def _ratio(p, gear):
+    return p.gear_ratio[gear - 1]
+
+
+@kernel
+def _eta(p, gear, torque):
+    """Torque factor of the gear: eta driving, 1/eta when the carrier drives the engine."""
+    eta = p.gear_efficiency[gear - 1]
+    return eta if torque >= 0.0 else 1.0 / eta
+
+
+@kernel
+def _by_ratio(p, a, b):
+    """(lower-ratio gear, higher-ratio gear) of gears a, b (a first on a tie, like a stable sort)."""
+    if _ratio(p, b) < _ratio(p, a):
+        return b, a
+    return a, b
+
+
+@kernel
+def _upshift_speed(p, gear, throttle):
+    """Vehicle speed [m/s] above which the schedule shifts up from ``gear`` at ``throttle`` [0-1]."""
+    lo, hi = p.upshift_low[gear - 1], p.upshift_full[gear - 1]
+    return lo + throttle * (hi - lo)
+
+
+@kernel
+def _downshift_speed(p, gear, throttle):
+    """Vehicle speed [m/s] below which the schedule shifts down from ``gear + 1`` into ``gear``."""
+    lo, hi = p.downshift_low[gear - 1], p.downshift_full[gear - 1]
+    return lo + throttle * (hi - lo)
+
+
+@kernel
+def _reduction(p, s, elapsed):
+    """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi t / shift_time)."""
+    if not (s.shifting and p.shift_dyn):
+        return 1.0
+    return 1.0 - p.dip * math.sin(math.pi * _min(elapsed / s.shift_duration, 1.0))
+
+
+# -- one internal step ----------------------------------------------------------------------------------------
+@kernel
+def _flow(p, s, throttle, wc, we, wt, elapsed):
+    """Torques [N*m] and accelerations [rad/s^2] over one internal step h with the carrier speed wc held:
+    (t_comb, t_pump, t_turb, t_lockup, t_in, t_lo, t_hi, t_out, alpha_e, alpha_t, held) — combustion after
+    torque reduction, pump (effective, incl. the implicit term), turbine, lock-up (engine -> turbine), gearbox
+    input, shift clutch of the lower ratio (>= 0) and of the higher ratio (<= 0), front carrier; held: the
+    lock-up clutch sticks over this step (slip ends at zero)."""
+    h = p.h
+    f = _reduction(p, s, elapsed)
+    t_lu = tp = tt = alpha_e = 0.0
+    held = False
+    if p.has_tc and not s.locked:  # engine free behind the converter, implicit in omega_e
+        t_comb = f * _engine_torque(p, we, throttle)
+        tp, tt = _converter(p, we, wt)
+        dw = 1e-3 * _max(we, 1.0)
+        slope = (_converter(p, we + dw, wt)[0] - f * _engine_torque(p, we + dw, throttle) - tp + t_comb) / dw
+        j_e = p.engine_inertia + 0.5 * h * _max(slope, 0.0)  # linearised trapezoidal rule: second order, A-stable
+        cap = 0.0 if s.shifting else s.lockup_capacity
+        t_lu = friction_torque(t_comb - tp, we - wt, j_e, h, cap)
+        held = stuck(t_comb - tp, we - wt, j_e, h, cap)
+        alpha_e = (t_comb - tp - t_lu) / j_e
+        tp = t_comb - t_lu - p.engine_inertia * alpha_e  # the pump torque the implicit step applied
+        drive = tt + t_lu
+    else:  # engine rigid with the turbine (locked) or held at idle by the ideal launch clutch
+        t_comb = f * _engine_torque(p, we, throttle)
+        drive = t_comb
+    g = s.gear
+    if not s.shifting:
+        t_out = p.final_drive * _ratio(p, g) * _eta(p, g, drive) * drive
+        return t_comb, tp, tt, t_lu, drive, 0.0, 0.0, t_out, alpha_e, 0.0, held
+    joined = (not p.has_tc) and wt >= p.idle_speed
+    i_free = p.gear_inertia[g - 1] + (p.engine_inertia if joined else 0.0)
+    tau = _max(s.shift_duration - elapsed, h)
+    t_net = drive - i_free * (p.final_drive * _ratio(p, s.target_gear) * wc - wt) / tau
+    t_lo, t_hi = _max(t_net, 0.0), _min(t_net, 0.0)
+    g_lo, g_hi = _by_ratio(p, g, s.target_gear)
+    t_out = p.final_drive * (
+        _ratio(p, g_lo) * _eta(p, g_lo, t_lo) * t_lo + _ratio(p, g_hi) * _eta(p, g_hi, t_hi) * t_hi
+    )
+    alpha_t = (drive - t_net) / i_free
+    return t_comb, tp, tt, t_lu, drive, t_lo, t_hi, t_out, (alpha_e if not joined else alpha_t), alpha_t, False
+
+
+@kernel
+def _start_speeds(p, s, wc):
+    """(omega_e, omega_t, lock_snap) at the start of the step: free bodies from the state, rigid ones from the
+    carrier speed wc; lock_snap [J] the kinetic energy a body that was free and is now rigid gains."""
+    i_t = p.gear_inertia[s.gear - 1]
+    wt_rigid = wc * p.final_drive * _ratio(p, s.gear)
+    snap = 0.0
+    if s.shifting and s.turbine_free:
+        wt = s.turbine_speed
+    else:
+        wt = wt_rigid
+        if s.turbine_free:
+            snap += 0.5 * i_t * (wt * wt - s.turbine_speed * s.turbine_speed)
+            if not p.has_tc:  # the engine went through the inertia phase with the turbine
+                w1, w0 = _max(wt, p.idle_speed), _max(s.turbine_speed, p.idle_speed)
+                snap += 0.5 * p.engine_inertia * (w1 * w1 - w0 * w0)
+    if not p.has_tc:
+        return _max(wt, p.idle_speed), wt, snap
+    if s.locked:
+        if s.engine_free:
+            snap += 0.5 * p.engine_inertia * (wt * wt - s.engine_speed * s.engine_speed)
+        return wt, wt, snap
+    return (s.engine_speed if s.engine_free else wt), wt, snap
+
+
+@kernel
+def _book(p, led, s, wc, t_comb, t_pump, t_turb, t_lockup, t_in, t_lo, t_hi, t_out, we, wt, we1, wt1):
+    """Work over one internal step: constant torques, linear speeds -> exact with the mean speeds."""
+    h, nf = p.h, p.final_drive
+    wem, wtm = 0.5 * (we + we1), 0.5 * (wt + wt1)
+    led.combustion += h * t_comb * wem
+    led.output += h * t_out * wc
+    if p.has_tc and not s.locked:
+        led.converter += h * (t_pump * wem - t_turb * wtm)
+        led.lockup += h * t_lockup * (wem - wtm)
+    elif not p.has_tc:
+        led.launch_clutch += h * t_in * (wem - wtm)
+    if s.shifting:
+        lo, hi = _by_ratio(p, s.gear, s.target_gear)
+        w_lo, w_hi = nf * _ratio(p, lo) * wc, nf * _ratio(p, hi) * wc
+        led.shift_clutch += h * (t_lo * (wtm - w_lo) + t_hi * (wtm - w_hi))
+        led.gearbox += h * (t_lo * w_lo + t_hi * w_hi - t_out * wc)
+    else:
+        led.gearbox += h * (t_in * wtm - t_out * wc)
+
+
+@kernel
+def _update_lockup(p, s, omega_t):
+    """Lock-up command: engage (capacity ramp) in gear >= lockup_gear above lockup_speed, open otherwise."""
+    if not p.has_tc:
+        return
+    allowed = 0 < p.lockup_gear <= s.gear and not s.shifting
+    if not allowed or omega_t < p.lockup_speed - LOCKUP_RELEASE_MARGIN:
+        s.locked, s.lockup_capacity = False, 0.0
+    elif not s.locked and (s.lockup_capacity > 0.0 or omega_t > p.lockup_speed):
+        if s.lockup_capacity > 0.0 or omega_t > LOCKUP_START_SPEED_RATIO * s.engine_speed:
+            s.lockup_capacity = _min(s.lockup_capacity + p.lockup_max * p.dt / p.lockup_ramp_time, p.lockup_max)
+
+
+@kernel
+def _update_shift(p, s, throttle, speed):
+    """Shift schedule; a shift opens the lock-up and starts an inertia phase (shift_time, else MIN_SHIFT_TIME)."""
+    if s.shifting:
+        s.shift_elapsed += p.dt
+        if s.shift_elapsed >= s.shift_duration - 0.5 * p.dt:
+            s.gear, s.shifting, s.shift_elapsed, s.since_shift = s.target_gear, False, 0.0, 0.0
+        return
+    s.since_shift += p.dt
+    if s.since_shift < p.min_time_between_shifts or s.steps % p.control_steps != 0:
+        return
+    thr = _min(_max(throttle, 0.0), 1.0)
+    new = s.gear
+    if s.gear < p.n_gears and speed > _upshift_speed(p, s.gear, thr):
+        new = s.gear + 1
+    elif s.gear > 1 and speed < _downshift_speed(p, s.gear - 1, thr):
+        new = s.gear - 1
+    if new == s.gear:
+        return
+    s.locked, s.lockup_capacity = False, 0.0
+    s.target_gear, s.shifting, s.shift_elapsed = new, True, 0.0
+    s.shift_duration = p.shift_duration
+
+
+@kernel
+def _advance(p, s, led, throttle, wc):
+    """Integrate one co-simulation step (inputs held) on the state ``s`` in place, booking the energy into the
+    (zeroed) ledger ``led``; returns the mean carrier torque over the step [N*m]."""
+    h = p.h
+    we, wt, snap = _start_speeds(p, s, wc)
+    led.lock_snap += snap
+    engine_free, sync = p.has_tc and not s.locked, wc * p.final_drive * _ratio(p, s.target_gear)
+    torque, lock = 0.0, False
+    rigid_turbine = not s.shifting
+    accel = predicted_acceleration(s.carrier_count, s.carrier_older, s.carrier_old, wc, p.dt)  # as the chassis
+    dwt = p.final_drive * _ratio(p, s.gear) * accel if rigid_turbine else 0.0
+    for j in range(p.n_sub):
+        elapsed = s.shift_elapsed + j * h
+        # a turbine rigid with the carrier follows the carrier's predicted (extrapolated) speed
+        t_comb, t_pump, t_turb, t_lu, t_in, t_lo, t_hi, t_out, alpha_e, alpha_t, held = _flow(
+            p, s, throttle, wc, we, wt + 0.5 * h * dwt, elapsed
+        )
+        we1, wt1 = we + h * alpha_e, wt + h * (alpha_t if not rigid_turbine else dwt)
+        if s.shifting and s.shift_duration - elapsed <= 1.001 * h:
+            wt1 = sync  # the last internal step of the inertia phase lands on the synchronous speed
+        lock = held
+        if lock:
+            we1 = wt1  # the lock-up holds: its slip ends at zero (friction element)
+        if not p.has_tc:
+            we1 = _max(wt1, p.idle_speed)
+        _book(p, led, s, wc, t_comb, t_pump, t_turb, t_lu, t_in, t_lo, t_hi, t_out, we, wt, we1, wt1)
+        torque += t_out
+        we, wt = we1, wt1
+    s.engine_speed, s.turbine_speed = we, wt
+    s.engine_free, s.turbine_free = engine_free, s.shifting
+    s.carrier_older, s.carrier_old, s.carrier_count = s.carrier_old, wc, min(s.carrier_count + 1, 2)
+    s.steps += 1
+    s.locked = s.locked or lock
+    gear = s.gear
+    _update_lockup(p, s, wt)
+    _update_shift(p, s, throttle, wc * p.wheel_radius)
+    if s.gear != gear:  # the oncoming clutch locked: the input inertia is the new gear's from now on
+        led.inertia_switch += 0.5 * (p.gear_inertia[s.gear - 1] - p.gear_inertia[gear - 1]) * wt * wt
+    return torque / p.n_sub
+
+
+@kernel
+def _damping(p, s, throttle, wc, we):
+    """D = dT0/d omega_carrier [N*m*s/rad] <= 0: n^2 eta dT_turbine/d omega_t (converter slipping),
+    n^2 eta dT_e/d omega_e (engine rigid), 0 while a shift clutch slips."""
+    if s.shifting:
+        return 0.0
+    n = p.final_drive * _ratio(p, s.gear)
+    wt = n * wc
+    dw = 1e-3 * _max(abs(wt), 1.0)
+    if p.has_tc and not s.locked:
+        tt = _converter(p, we, wt)[1]
+        slope = (_converter(p, we, wt + dw)[1] - _converter(p, we, wt - dw)[1]) / (2.0 * dw)
+    elif s.locked or wt >= p.idle_speed:
+        tt = _engine_map(p, wt, throttle)
+        slope = (_engine_map(p, wt + dw, throttle) - _engine_map(p, wt - dw, throttle)) / (2.0 * dw)
+    else:
+        return 0.0
+    return _min(n * n * _eta(p, s.gear, tt) * slope, 0.0)
+
+
+@kernel
+def _zero(led):
+    led.combustion = led.output = led.converter = led.lockup = led.shift_clutch = 0.0
+    led.launch_clutch = led.gearbox = led.lock_snap = led.inertia_switch = 0.0
+
+
+@kernel
+def _outputs(params, state, pending_state, pending_energy, throttle, wc, advance):
+    """The signals at t_k: (mean carrier torque of the pending step, front driveline inertia, damping, engine
+    speed, gear). With ``advance`` the pending step is (re)computed: the state copied into ``pending_state`` and
+    advanced, its energy booked into ``pending_energy``; else the torque is NaN (the caller keeps the last)."""
+    p, s = params[0], state[0]
+    torque = math.nan
+    if advance:
+        pending_state[0] = state[0]
+        _zero(pending_energy[0])
+        torque = _advance(p, pending_state[0], pending_energy[0], throttle, wc)
+    we = _start_speeds(p, s, wc)[0]
+    g = s.gear
+    n = p.final_drive * _ratio(p, g)
+    if s.shifting:
+        inertia = 0.0
+    else:
+        engine_rigid = s.locked or ((not p.has_tc) and n * wc >= p.idle_speed)
+        inertia = (p.gear_inertia[g - 1] + (p.engine_inertia if engine_rigid else 0.0)) * n * n
+    return torque, inertia + p.diff_inertia_front, _damping(p, s, throttle, wc, we), we, g
+
+
+@kernel
+def _commit(state, pending_state, energy, pending_energy):
+    """The pending step becomes the state; its energy is added to the run's ledger."""
+    state[0] = pending_state[0]
+    e, d = energy[0], pending_energy[0]
+    e.combustion += d.combustion
+    e.output += d.output
+    e.converter += d.converter
+    e.lockup += d.lockup
+    e.shift_clutch += d.shift_clutch
+    e.launch_clutch += d.launch_clutch
+    e.gearbox += d.gearbox
+    e.lock_snap += d.lock_snap
+    e.inertia_switch += d.inertia_switch
+
+
+def _padded(values, size: int, what: str, source: str) -> np.ndarray:
+    if len(values) > size:
+        raise ValueError(f"{source}: {what} has {len(values)} entries, the compiled powertrain holds at most {size}")
+    out = np.zeros(size)
+    out[: len(values)] = values
+    return out
 
 
 class IcePowertrainModel:
@@ -145,6 +526,8 @@ class IcePowertrainModel:
     Inputs each co-simulation step: ``throttle`` [0-1] and the wheel speeds [rad/s] (the front carrier
     speed of an open differential is the mean of its wheels). Outputs: ``powertrain_torque_front|rear``,
     ``driveline_inertia_front|rear``, ``driveline_damping_front|rear``, ``engine_speed``, ``gear``.
+    The per-step arithmetic is the kernels above on an ICE_PARAMS, an ICE_STATE and ICE_ENERGY records;
+    ``state`` is the attribute view of the state record (reads and assignments write through).
     """
 
     def __init__(self, vehicle: Vehicle, cosim_step: float, internal_step: float, check: bool = True):
@@ -154,9 +537,6 @@ class IcePowertrainModel:
         self.e, self.tc, self.tr = vehicle.ice.engine, vehicle.ice.torque_converter, vehicle.ice.transmission
         self.dt, self.n_sub = cosim_step, max(1, int(round(cosim_step / internal_step)))
         self.h = cosim_step / self.n_sub
-        self.map = Table2D(self.e.map_speed, self.e.map_throttle, self.e.map_torque)
-        self.k_table = Table1D(self.tc.speed_ratio, self.tc.capacity_factor)
-        self.tr_table = Table1D(self.tc.speed_ratio, self.tc.torque_ratio)
         self.has_tc = vehicle.on("torque_converter")
         self.k_scale = vehicle.value("torque_converter", "capacity_scale") if self.has_tc else 1.0
         self.shift_dyn = vehicle.on("shift_dynamics")
@@ -165,11 +545,64 @@ class IcePowertrainModel:
         self.nf = vehicle.driveline.final_drive_ratio
         self.lockup_max = 2.0 * max(self.e.map_torque)  # [N*m] fully engaged lock-up capacity
         self.control_steps = max(1, round(self.tr.control_period / cosim_step))  # steps per controller period
-        self.state = IceState(engine_speed=self.e.idle_speed)
-        self.energy = PowertrainEnergy()
-        self._pending: _Pending | None = None
+        self._p = _kernel_arg(self._params(vehicle.source or vehicle.name))
+        self._pr = self._p[0]  # the parameters record, for the Python-side helpers
+        self._s = _kernel_arg(record(ICE_STATE, engine_speed=self.e.idle_speed, gear=1, target_gear=1,
+                                     since_shift=10.0))  # fmt: skip
+        self._ps = _kernel_arg(record(ICE_STATE))  # the pending step's state
+        self._e, self._pe = _kernel_arg(record(ICE_ENERGY)), _kernel_arg(record(ICE_ENERGY))
+        self._state = fields_of(self._s)
+        self.energy = PowertrainEnergy(self._e)
+        self._key: tuple | None = None  # (throttle, carrier speed) of the pending step
+        self._torque = 0.0  # its mean carrier torque [N*m]
         if check and self.has_tc:
             check_cosim_stability(vehicle, cosim_step, internal_step)
+
+    def _params(self, source: str) -> np.ndarray:
+        """The ICE_PARAMS record of this vehicle and step (tables padded, downshift speeds defaulted)."""
+        e, tc, tr = self.e, self.tc, self.tr
+        hyst = tr.downshift_hysteresis
+        down_lo = tr.downshift_speed_low_throttle or [u - hyst for u in tr.upshift_speed_low_throttle]
+        down_hi = tr.downshift_speed_full_throttle or [u - hyst for u in tr.upshift_speed_full_throttle]
+        tables = {
+            "map_speed": e.map_speed, "map_throttle": e.map_throttle, "tc_speed_ratio": tc.speed_ratio,
+            "tc_capacity": tc.capacity_factor, "tc_torque_ratio": tc.torque_ratio,
+        }  # fmt: skip
+        gears = {
+            "gear_ratio": tr.gear_ratios, "gear_inertia": tr.gear_inertias, "gear_efficiency": tr.gear_efficiencies,
+            "upshift_low": tr.upshift_speed_low_throttle, "upshift_full": tr.upshift_speed_full_throttle,
+            "downshift_low": down_lo, "downshift_full": down_hi,
+        }  # fmt: skip
+        arrays = {k: _padded(v, MAX_POINTS, k, source) for k, v in tables.items()}
+        arrays.update({k: _padded(v, MAX_GEARS, k, source) for k, v in gears.items()})
+        n_sp, n_th = len(e.map_speed), len(e.map_throttle)
+        grid = np.zeros((MAX_POINTS, MAX_POINTS))
+        grid[:n_th, :n_sp] = Table2D(e.map_speed, e.map_throttle, e.map_torque).rows  # (validates the grid)
+        shift_time = self.shift_time if self.shift_dyn else MIN_SHIFT_TIME
+        return record(
+            ICE_PARAMS, **arrays, map_torque=grid, n_speed=n_sp, n_throttle=n_th, n_tc=len(tc.speed_ratio),
+            n_gears=len(tr.gear_ratios), has_tc=self.has_tc, shift_dyn=self.shift_dyn, k_scale=self.k_scale,
+            coupling_zone=tc.coupling_zone, dip=self.dip,
+            shift_duration=self.dt * max(1, round(shift_time / self.dt)),
+            final_drive=self.nf, lockup_max=self.lockup_max, lockup_speed=tc.lockup_speed,
+            lockup_gear=tc.lockup_gear, lockup_ramp_time=tc.lockup_ramp_time,
+            min_time_between_shifts=tr.min_time_between_shifts, control_steps=self.control_steps,
+            engine_inertia=e.inertia, idle_speed=e.idle_speed, max_speed=e.max_speed, idle_gain=e.idle_gain,
+            wheel_radius=self.v.wheels.radius, diff_inertia_front=self.v.driveline.diff_inertia_front,
+            dt=self.dt, h=self.h, n_sub=self.n_sub,
+        )  # fmt: skip
+
+    # -- state -------------------------------------------------------------------------------------------------
+    @property
+    def state(self) -> np.record:
+        """The ICE_STATE record (attribute access by name; assignments write through)."""
+        return self._state
+
+    @state.setter
+    def state(self, value) -> None:
+        """Copy the values of another ICE_STATE record (or one-element array) into this model's state."""
+        self._s[0] = value[0] if isinstance(value, np.ndarray) else value
+        self._key = None
 
     def start_rolling(
         self, speed: float, throttle: float = 0.3, gear: int | None = None, engine_speed: float | None = None
@@ -178,13 +611,14 @@ class IcePowertrainModel:
         speed is closest to ``engine_speed`` [rad/s] if given, else the gear the schedule holds at ``throttle``;
         the engine at ``engine_speed`` (or the turbine speed), the lock-up closed where it would be."""
         st, n = self.state, len(self.tr.gear_ratios)
+        self._key = None
         omega_c = speed / self.v.wheels.radius
         if gear is None and engine_speed is not None:
             gear = min(range(1, n + 1), key=lambda g: abs(omega_c * self.nf * self._ratio(g) - engine_speed))
         if gear is None:
             gear = 1 + sum(speed > self._upshift_speed(g, throttle) for g in range(1, n))
         st.gear = st.target_gear = min(max(int(gear), 1), n)
-        omega_t = omega_c * self.nf * self._ratio(st.gear)
+        omega_t = omega_c * self.nf * self._ratio(int(st.gear))
         tc = self.tc
         lock_ok = self.has_tc and 0 < tc.lockup_gear <= st.gear and omega_t > tc.lockup_speed
         if engine_speed is not None and abs(engine_speed - omega_t) > (1.0 - LOCKUP_START_SPEED_RATIO) * omega_t:
@@ -198,262 +632,56 @@ class IcePowertrainModel:
         st.engine_free = self.has_tc and not lock_ok
         st.since_shift = self.tr.min_time_between_shifts
 
-    # -- engine and converter -----------------------------------------------------------------
+    # -- engine, converter, schedule (Python faces of the kernels) ---------------------------------------------
     def engine_torque(self, omega_e: float, throttle: float) -> float:
         """T_e(omega_e, throttle) from the map, plus the idle governor below idle and fuel cut above max."""
-        if omega_e >= self.e.max_speed:
-            return min(0.0, self.map(omega_e, 0.0))
-        t = self.map(omega_e, throttle)
-        if omega_e < self.e.idle_speed:
-            t = max(t, min(self.e.idle_gain * (self.e.idle_speed - omega_e), self.map(omega_e, 1.0)))
-        return t
+        return float(_engine_torque(self._pr, float(omega_e), float(throttle)))
 
     def _converter(self, omega_e: float, omega_t: float) -> tuple[float, float]:
-        return converter_torques(omega_e, omega_t, self.k_table, self.tr_table, self.k_scale, self.tc.coupling_zone)
+        tp, tt = _converter(self._pr, float(omega_e), float(omega_t))
+        return float(tp), float(tt)
 
-    # -- helpers -----------------------------------------------------------------------------
     def _upshift_speed(self, gear: int, throttle: float) -> float:
         """Vehicle speed [m/s] above which the schedule shifts up from ``gear`` at ``throttle`` [0-1]."""
-        tr = self.tr
-        lo, hi = tr.upshift_speed_low_throttle[gear - 1], tr.upshift_speed_full_throttle[gear - 1]
-        return lo + throttle * (hi - lo)
+        return float(_upshift_speed(self._pr, int(gear), float(throttle)))
 
     def _downshift_speed(self, gear: int, throttle: float) -> float:
         """Vehicle speed [m/s] below which the schedule shifts down from ``gear + 1`` into ``gear``."""
-        tr = self.tr
-        if tr.downshift_speed_low_throttle is None:
-            lo = tr.upshift_speed_low_throttle[gear - 1] - tr.downshift_hysteresis
-        else:
-            lo = tr.downshift_speed_low_throttle[gear - 1]
-        if tr.downshift_speed_full_throttle is None:
-            hi = tr.upshift_speed_full_throttle[gear - 1] - tr.downshift_hysteresis
-        else:
-            hi = tr.downshift_speed_full_throttle[gear - 1]
-        return lo + throttle * (hi - lo)
+        return float(_downshift_speed(self._pr, int(gear), float(throttle)))
 
     def _ratio(self, gear: int) -> float:
         return self.tr.gear_ratios[gear - 1]
 
-    def _eta(self, gear: int, torque: float) -> float:
-        """Torque factor of the gear: eta driving, 1/eta when the carrier drives the engine."""
-        eta = self.tr.gear_efficiencies[gear - 1]
-        return eta if torque >= 0.0 else 1.0 / eta
-
-    def _reduction(self, st: IceState, elapsed: float) -> float:
-        """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi t / shift_time)."""
-        if not (st.shifting and self.shift_dyn):
-            return 1.0
-        return 1.0 - self.dip * math.sin(math.pi * min(elapsed / st.shift_duration, 1.0))
-
-    # -- one internal step ---------------------------------------------------------------------
-    def _flow(self, st: IceState, throttle: float, wc: float, we: float, wt: float, elapsed: float) -> _Flow:
-        """Torques and accelerations over one internal step h with the carrier speed wc held."""
-        h, e = self.h, self.e
-        f = self._reduction(st, elapsed)
-        t_lu = tp = tt = alpha_e = 0.0
-        held = False
-        if self.has_tc and not st.locked:  # engine free behind the converter, implicit in omega_e
-            t_comb = f * self.engine_torque(we, throttle)
-            tp, tt = self._converter(we, wt)
-            dw = 1e-3 * max(we, 1.0)
-            slope = (self._converter(we + dw, wt)[0] - f * self.engine_torque(we + dw, throttle) - tp + t_comb) / dw
-            j_e = e.inertia + 0.5 * h * max(slope, 0.0)  # linearised trapezoidal rule: second order, A-stable
-            cap = 0.0 if st.shifting else st.lockup_capacity
-            t_lu = friction_torque(t_comb - tp, we - wt, j_e, h, cap)
-            held = stuck(t_comb - tp, we - wt, j_e, h, cap)
-            alpha_e = (t_comb - tp - t_lu) / j_e
-            tp = t_comb - t_lu - e.inertia * alpha_e  # the pump torque the implicit step applied
-            drive = tt + t_lu
-        else:  # engine rigid with the turbine (locked) or held at idle by the ideal launch clutch
-            t_comb = drive = f * self.engine_torque(we, throttle)
-        g = st.gear
-        if not st.shifting:
-            t_out = self.nf * self._ratio(g) * self._eta(g, drive) * drive
-            return _Flow(t_comb, tp, tt, t_lu, drive, 0.0, 0.0, t_out, alpha_e, 0.0, held)
-        joined = not self.has_tc and wt >= e.idle_speed
-        i_free = self.tr.gear_inertias[g - 1] + (e.inertia if joined else 0.0)
-        tau = max(st.shift_duration - elapsed, h)
-        t_net = drive - i_free * (self.nf * self._ratio(st.target_gear) * wc - wt) / tau
-        t_lo, t_hi = max(t_net, 0.0), min(t_net, 0.0)
-        g_lo, g_hi = sorted((g, st.target_gear), key=self._ratio)
-        t_out = self.nf * (
-            self._ratio(g_lo) * self._eta(g_lo, t_lo) * t_lo + self._ratio(g_hi) * self._eta(g_hi, t_hi) * t_hi
-        )
-        alpha_t = (drive - t_net) / i_free
-        return _Flow(t_comb, tp, tt, t_lu, drive, t_lo, t_hi, t_out, alpha_e if not joined else alpha_t, alpha_t)
-
-    def _start_speeds(self, st: IceState, wc: float, led: PowertrainEnergy) -> tuple[float, float]:
-        """(omega_e, omega_t) at the start of the step: free bodies from the state, rigid ones from the carrier
-        speed wc; a body that was free and is now rigid books its speed change as ``lock_snap``."""
-        e, i_t = self.e, self.tr.gear_inertias[st.gear - 1]
-        wt_rigid = wc * self.nf * self._ratio(st.gear)
-        if st.shifting and st.turbine_free:
-            wt = st.turbine_speed
-        else:
-            wt = wt_rigid
-            if st.turbine_free:
-                led.lock_snap += 0.5 * i_t * (wt * wt - st.turbine_speed**2)
-                if not self.has_tc:  # the engine went through the inertia phase with the turbine
-                    led.lock_snap += (
-                        0.5 * e.inertia * (max(wt, e.idle_speed) ** 2 - max(st.turbine_speed, e.idle_speed) ** 2)
-                    )
-        if not self.has_tc:
-            return max(wt, e.idle_speed), wt
-        if st.locked:
-            if st.engine_free:
-                led.lock_snap += 0.5 * e.inertia * (wt * wt - st.engine_speed**2)
-            return wt, wt
-        return (st.engine_speed if st.engine_free else wt), wt
-
-    def _advance(self, throttle: float, wheel_speeds: tuple[float, float, float, float]) -> _Pending:
-        """Integrate one co-simulation step (inputs held) on a copy of the state; book the energy."""
-        st, led, h = replace(self.state), PowertrainEnergy(), self.h
-        wc, _ = carrier_speeds(wheel_speeds)
-        we, wt = self._start_speeds(st, wc, led)
-        engine_free, sync = self.has_tc and not st.locked, wc * self.nf * self._ratio(st.target_gear)
-        torque, lock = 0.0, False
-        rigid_turbine = not st.shifting
-        accel = carrier_predictor(st.carrier_speed_history, wc, self.dt)  # [rad/s^2], as the chassis predicts
-        dwt = self.nf * self._ratio(st.gear) * accel if rigid_turbine else 0.0
-        for j in range(self.n_sub):
-            elapsed = st.shift_elapsed + j * h
-            # a turbine rigid with the carrier follows the carrier's predicted (extrapolated) speed
-            fl = self._flow(st, throttle, wc, we, wt + 0.5 * h * dwt, elapsed)
-            we1, wt1 = we + h * fl.alpha_e, wt + h * (fl.alpha_t if not rigid_turbine else dwt)
-            if st.shifting and st.shift_duration - elapsed <= 1.001 * h:
-                wt1 = sync  # the last internal step of the inertia phase lands on the synchronous speed
-            lock = fl.held
-            if lock:
-                we1 = wt1  # the lock-up holds: its slip ends at zero (friction element)
-            if not self.has_tc:
-                we1 = max(wt1, self.e.idle_speed)
-            self._book(led, st, fl, wc, we, wt, we1, wt1)
-            torque += fl.t_out
-            we, wt = we1, wt1
-        st.engine_speed, st.turbine_speed = we, wt
-        st.engine_free, st.turbine_free = engine_free, st.shifting
-        st.carrier_speed_history = (st.carrier_speed_history + (wc,))[-2:]
-        st.steps += 1
-        st.locked = st.locked or lock
-        gear = st.gear
-        self._update_lockup(st, wt)
-        self._update_shift(st, throttle, wc * self.v.wheels.radius)
-        if st.gear != gear:  # the oncoming clutch locked: the input inertia is the new gear's from now on
-            i_t = self.tr.gear_inertias
-            led.inertia_switch += 0.5 * (i_t[st.gear - 1] - i_t[gear - 1]) * wt * wt
-        return _Pending((throttle, wc), st, led, torque / self.n_sub)
-
-    def _book(self, led: PowertrainEnergy, st: IceState, fl: _Flow, wc: float, we, wt, we1, wt1) -> None:
-        """Work over one internal step: constant torques, linear speeds -> exact with the mean speeds."""
-        h, nf = self.h, self.nf
-        wem, wtm = 0.5 * (we + we1), 0.5 * (wt + wt1)
-        led.combustion += h * fl.t_comb * wem
-        led.output += h * fl.t_out * wc
-        if self.has_tc and not st.locked:
-            led.converter += h * (fl.t_pump * wem - fl.t_turb * wtm)
-            led.lockup += h * fl.t_lockup * (wem - wtm)
-        elif not self.has_tc:
-            led.launch_clutch += h * fl.t_in * (wem - wtm)
-        if st.shifting:
-            lo, hi = sorted((st.gear, st.target_gear), key=self._ratio)
-            w_lo, w_hi = nf * self._ratio(lo) * wc, nf * self._ratio(hi) * wc
-            led.shift_clutch += h * (fl.t_lo * (wtm - w_lo) + fl.t_hi * (wtm - w_hi))
-            led.gearbox += h * (fl.t_lo * w_lo + fl.t_hi * w_hi - fl.t_out * wc)
-        else:
-            led.gearbox += h * (fl.t_in * wtm - fl.t_out * wc)
-
-    # -- co-simulation interface -------------------------------------------------------------
-    def _pending_for(self, throttle: float, wheel_speeds: tuple[float, float, float, float]) -> _Pending:
-        wc, _ = carrier_speeds(wheel_speeds)
-        if self._pending is None or self._pending.key != (throttle, wc):
-            self._pending = self._advance(throttle, wheel_speeds)
-        return self._pending
-
+    # -- co-simulation interface -------------------------------------------------------------------------------
     def outputs(self, throttle: float, wheel_speeds: tuple[float, float, float, float]) -> dict[str, float]:
-        """Signals at t_k: the carrier torque is the mean over the step this powertrain takes with these inputs."""
-        st = self.state
-        wc, _ = carrier_speeds(wheel_speeds)
-        we, _ = self._start_speeds(st, wc, PowertrainEnergy())
-        g = st.gear
-        n = self.nf * self._ratio(g)
-        if st.shifting:
-            inertia = 0.0
-        else:
-            engine_rigid = st.locked or (not self.has_tc and n * wc >= self.e.idle_speed)
-            inertia = (self.tr.gear_inertias[g - 1] + (self.e.inertia if engine_rigid else 0.0)) * n * n
+        """Signals at t_k: the carrier torque is the mean over the step this powertrain takes with these inputs
+        (computed on a copy of the state, kept pending until step() commits it)."""
+        throttle, wc = float(throttle), float(carrier_speeds(wheel_speeds)[0])
+        key = (throttle, wc)
+        advance = key != self._key
+        torque, inertia, damping, we, g = _outputs(self._p, self._s, self._ps, self._pe, throttle, wc, advance)
+        if advance:
+            self._key, self._torque = key, float(torque)
         return {
-            "powertrain_torque_front": self._pending_for(throttle, wheel_speeds).torque,
+            "powertrain_torque_front": self._torque,
             "powertrain_torque_rear": 0.0,
-            "driveline_inertia_front": inertia + self.v.driveline.diff_inertia_front,
+            "driveline_inertia_front": float(inertia),
             "driveline_inertia_rear": self.v.driveline.diff_inertia_rear,
-            "driveline_damping_front": self._damping(throttle, wc, we),
+            "driveline_damping_front": float(damping),
             "driveline_damping_rear": 0.0,
-            "engine_speed": we,
+            "engine_speed": float(we),
             "gear": float(g),
             "motor_speed_front": 0.0,
             "motor_speed_rear": 0.0,
         }
 
-    def _damping(self, throttle: float, wc: float, we: float) -> float:
-        """D = dT0/d omega_carrier [N*m*s/rad] <= 0: n^2 eta dT_turbine/d omega_t (converter slipping),
-        n^2 eta dT_e/d omega_e (engine rigid), 0 while a shift clutch slips."""
-        st = self.state
-        if st.shifting:
-            return 0.0
-        n = self.nf * self._ratio(st.gear)
-        wt = n * wc
-        dw = 1e-3 * max(abs(wt), 1.0)
-        if self.has_tc and not st.locked:
-            tt = self._converter(we, wt)[1]
-            slope = (self._converter(we, wt + dw)[1] - self._converter(we, wt - dw)[1]) / (2.0 * dw)
-        elif st.locked or wt >= self.e.idle_speed:
-            tt = self.map(wt, throttle)
-            slope = (self.map(wt + dw, throttle) - self.map(wt - dw, throttle)) / (2.0 * dw)
-        else:
-            return 0.0
-        return min(n * n * self._eta(st.gear, tt) * slope, 0.0)
-
     def step(self, throttle: float, wheel_speeds: tuple[float, float, float, float]) -> None:
         """Advance engine, turbine, lock-up and shift state by one co-simulation step (inputs held)."""
-        p = self._pending_for(throttle, wheel_speeds)
-        self.state, self._pending = p.state, None
-        self.energy.add(p.energy)
-
-    def _update_lockup(self, st: IceState, omega_t: float) -> None:
-        """Lock-up command: engage (capacity ramp) in gear >= lockup_gear above lockup_speed, open otherwise."""
-        tc = self.tc
-        if not self.has_tc:
-            return
-        allowed = 0 < tc.lockup_gear <= st.gear and not st.shifting
-        if not allowed or omega_t < tc.lockup_speed - LOCKUP_RELEASE_MARGIN:
-            st.locked, st.lockup_capacity = False, 0.0
-        elif not st.locked and (st.lockup_capacity > 0.0 or omega_t > tc.lockup_speed):
-            if st.lockup_capacity > 0.0 or omega_t > LOCKUP_START_SPEED_RATIO * st.engine_speed:
-                st.lockup_capacity = min(st.lockup_capacity + self.lockup_max * self.dt / tc.lockup_ramp_time,
-                                         self.lockup_max)  # fmt: skip
-
-    def _update_shift(self, st: IceState, throttle: float, speed: float) -> None:
-        """Shift schedule; a shift opens the lock-up and starts an inertia phase (shift_time, else MIN_SHIFT_TIME)."""
-        tr = self.tr
-        if st.shifting:
-            st.shift_elapsed += self.dt
-            if st.shift_elapsed >= st.shift_duration - 0.5 * self.dt:
-                st.gear, st.shifting, st.shift_elapsed, st.since_shift = st.target_gear, False, 0.0, 0.0
-            return
-        st.since_shift += self.dt
-        if st.since_shift < tr.min_time_between_shifts or st.steps % self.control_steps:
-            return
-        thr = min(max(throttle, 0.0), 1.0)
-        new = st.gear
-        if st.gear < len(tr.gear_ratios) and speed > self._upshift_speed(st.gear, thr):
-            new = st.gear + 1
-        elif st.gear > 1 and speed < self._downshift_speed(st.gear - 1, thr):
-            new = st.gear - 1
-        if new == st.gear:
-            return
-        st.locked, st.lockup_capacity = False, 0.0
-        st.target_gear, st.shifting, st.shift_elapsed = new, True, 0.0
-        st.shift_duration = self.dt * max(1, round((self.shift_time if self.shift_dyn else MIN_SHIFT_TIME) / self.dt))
+        throttle, wc = float(throttle), float(carrier_speeds(wheel_speeds)[0])
+        if (throttle, wc) != self._key:
+            _outputs(self._p, self._s, self._ps, self._pe, throttle, wc, True)
+        _commit(self._s, self._ps, self._e, self._pe)
+        self._key = None
 
 
 def _radius(m11: float, m12: float, m21: float, m22: float) -> float:
