@@ -1,0 +1,108 @@
+"""The compiled ICE powertrain: interpreted and compiled kernels agree, the cache serves a second process, and
+the record state API and the pending step behave as the co-simulation interface needs."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from awd_sim.models.powertrain_ice import IcePowertrainModel
+from awd_sim.simulation import simulate
+from tests.conftest import ROOT, scenario
+
+_RUN = """
+import json, sys
+import numpy as np
+from awd_sim.params import load_vehicle
+from awd_sim.simulation import simulate
+from tests.conftest import PARAMS, scenario
+led = {}
+res = simulate(load_vehicle(PARAMS / "ice_suv.yaml"), scenario("ice_acceleration_2wd", duration=8.0),
+               observer=lambda k, c: led.update(e=c.powertrain.energy))
+np.save(sys.argv[1], res.table.to_numpy())
+json.dump({n: getattr(led["e"], n) for n in ("combustion", "output", "converter", "lockup", "shift_clutch",
+                                               "gearbox", "lock_snap", "inertia_switch")}, open(sys.argv[2], "w"))
+"""
+
+_STATS = """
+import json
+import awd_sim.models.powertrain_ice as m
+from awd_sim.params import load_vehicle
+from tests.conftest import PARAMS
+pt = m.IcePowertrainModel(load_vehicle(PARAMS / "ice_suv.yaml"), 0.01, 0.0025)
+pt.start_rolling(10.0)
+pt.outputs(0.5, (30.0,) * 4)
+pt.step(0.5, (30.0,) * 4)
+kernels = {n: getattr(m, n) for n in ("_outputs", "_commit", "_engine_torque", "_converter")}
+print(json.dumps({n: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
+                  for n, k in kernels.items()}))
+"""
+
+
+def _python(code: str, *args: str, **env: str) -> str:
+    e = {**os.environ, "PYTHONPATH": str(ROOT), **env}
+    done = subprocess.run([sys.executable, "-c", code, *args], cwd=ROOT, env=e, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def test_interpreted_kernels_reproduce_the_compiled_run_bit_for_bit(ice, tmp_path):
+    """NUMBA_DISABLE_JIT runs the same functions as plain Python: no fastmath, no reordering, no second copy."""
+    last = {}
+    res = simulate(ice, scenario("ice_acceleration_2wd", duration=8.0), observer=lambda k, c: last.update(c=c))
+    assert np.count_nonzero(np.diff(res.table.gear.to_numpy())) >= 1  # the run goes through a shift
+    _python(_RUN, str(tmp_path / "t.npy"), str(tmp_path / "e.json"), NUMBA_DISABLE_JIT="1")
+    interpreted = np.load(tmp_path / "t.npy")
+    assert np.array_equal(interpreted.view(np.uint64), res.table.to_numpy().view(np.uint64))
+    ledger = json.loads((tmp_path / "e.json").read_text())
+    assert ledger == {n: getattr(last["c"].powertrain.energy, n) for n in ledger}
+
+
+def test_a_second_process_loads_the_kernels_from_the_cache():
+    """Entry kernels called from Python hit the on-disk cache (the kernels they call are compiled into them)."""
+    _python(_STATS)  # compiles (or loads) and writes the cache
+    stats = json.loads(_python(_STATS).strip().splitlines()[-1])
+    for name, (hits, misses) in stats.items():
+        assert hits >= 1 and misses == 0, (name, hits, misses)
+
+
+def test_outputs_leave_the_state_alone_and_step_commits_the_published_step(ice):
+    dt, w1, w2 = 0.01, (40.0, 40.2, 40.0, 40.0), (35.0, 35.0, 35.0, 35.0)
+    a, b = IcePowertrainModel(ice, dt, 0.0025), IcePowertrainModel(ice, dt, 0.0025)
+    for pt in (a, b):
+        pt.start_rolling(12.0, throttle=0.6)
+    before = a._s.tobytes()
+    y = a.outputs(0.6, w1)
+    a.outputs(0.6, w2)  # a probe with other inputs: the published step for w1 is recomputed in step()
+    assert a._s.tobytes() == before
+    a.step(0.6, w1)
+    assert b.outputs(0.6, w1) == y
+    b.step(0.6, w1)
+    assert a._s.tobytes() == b._s.tobytes() and a._e.tobytes() == b._e.tobytes()
+    # the torque published at t_k is the mean over the committed step: its work at the carrier speed is the ledger's
+    wc = 0.5 * (w1[0] + w1[1])
+    assert a.energy.output == pytest.approx(y["powertrain_torque_front"] * wc * dt, rel=1e-12)
+    assert a.state.steps == 1
+
+
+def test_state_attributes_write_through_to_the_kernels_and_assignment_copies(ice):
+    pt = IcePowertrainModel(ice, 0.01, 0.0025)
+    pt.start_rolling(20.0, throttle=0.3, gear=4)
+    pt.state.locked, pt.state.engine_free = True, False
+    pt.state.gear = pt.state.target_gear = 5
+    tr, e, nf = ice.ice.transmission, ice.ice.engine, ice.driveline.final_drive_ratio
+    y = pt.outputs(0.3, (20.0 / ice.wheels.radius,) * 4)
+    n = nf * tr.gear_ratios[4]
+    assert y["gear"] == 5.0  # module docstring: (I_t + I_e if locked) n^2 + I_d at the carrier
+    assert y["driveline_inertia_front"] == pytest.approx(
+        (tr.gear_inertias[4] + e.inertia) * n * n + ice.driveline.diff_inertia_front, rel=1e-12
+    )
+    other = IcePowertrainModel(ice, 0.01, 0.0025)
+    other.state = pt.state
+    pt.state.gear = 2
+    assert other.state.gear == 5 and other.state.locked
