@@ -168,17 +168,6 @@ def _kernel_arg(arr: np.ndarray) -> np.ndarray:
     return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr
 
 
-# -- scalar helpers with Python's min/max semantics (first argument kept on ties and NaN) ---------------------
-@kernel
-def _max(a: float, b: float) -> float:
-    return b if b > a else a
-
-
-@kernel
-def _min(a: float, b: float) -> float:
-    return b if b < a else a
-
-
 # -- engine and converter -------------------------------------------------------------------------------------
 @kernel
 def converter_kernel(omega_e, omega_t, k_xs, k_ys, k_n, tr_xs, tr_ys, tr_n, k_scale, zone):
@@ -191,13 +180,13 @@ def converter_kernel(omega_e, omega_t, k_xs, k_ys, k_n, tr_xs, tr_ys, tr_n, k_sc
     if omega_e <= 1e-6 and omega_t <= 1e-6:
         return 0.0, 0.0
     if omega_t <= omega_e:
-        sr = _max(omega_t, 0.0) / omega_e
+        sr = max(omega_t, 0.0) / omega_e
         q = omega_e / (k_scale * interp1(k_xs, k_ys, k_n, sr))
-        tp = q * q * _min(1.0, (1.0 - sr) / zone)
+        tp = q * q * min(1.0, (1.0 - sr) / zone)
         return tp, interp1(tr_xs, tr_ys, tr_n, sr) * tp
-    sr = _max(omega_e, 0.0) / omega_t
+    sr = max(omega_e, 0.0) / omega_t
     q = omega_t / (k_scale * interp1(k_xs, k_ys, k_n, sr))
-    tp = -(q * q) * _min(1.0, (1.0 - sr) / zone)
+    tp = -(q * q) * min(1.0, (1.0 - sr) / zone)
     return tp, tp
 
 
@@ -229,10 +218,10 @@ def _engine_map(p, omega_e, throttle):
 def _engine_torque(p, omega_e, throttle):
     """T_e(omega_e, throttle) from the map, plus the idle governor below idle and fuel cut above max."""
     if omega_e >= p.max_speed:
-        return _min(0.0, _engine_map(p, omega_e, 0.0))
+        return min(0.0, _engine_map(p, omega_e, 0.0))
     t = _engine_map(p, omega_e, throttle)
     if omega_e < p.idle_speed:
-        t = _max(t, _min(p.idle_gain * (p.idle_speed - omega_e), _engine_map(p, omega_e, 1.0)))
+        t = max(t, min(p.idle_gain * (p.idle_speed - omega_e), _engine_map(p, omega_e, 1.0)))
     return t
 
 
@@ -276,7 +265,7 @@ def _reduction(p, s, elapsed):
     """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi t / shift_time)."""
     if not (s.shifting and p.shift_dyn):
         return 1.0
-    return 1.0 - p.dip * math.sin(math.pi * _min(elapsed / s.shift_duration, 1.0))
+    return 1.0 - p.dip * math.sin(math.pi * min(elapsed / s.shift_duration, 1.0))
 
 
 # -- one internal step ----------------------------------------------------------------------------------------
@@ -294,9 +283,9 @@ def _flow(p, s, throttle, wc, we, wt, elapsed):
     if p.has_tc and not s.locked:  # engine free behind the converter, implicit in omega_e
         t_comb = f * _engine_torque(p, we, throttle)
         tp, tt = _converter(p, we, wt)
-        dw = 1e-3 * _max(we, 1.0)
+        dw = 1e-3 * max(we, 1.0)
         slope = (_converter(p, we + dw, wt)[0] - f * _engine_torque(p, we + dw, throttle) - tp + t_comb) / dw
-        j_e = p.engine_inertia + 0.5 * h * _max(slope, 0.0)  # linearised trapezoidal rule: second order, A-stable
+        j_e = p.engine_inertia + 0.5 * h * max(slope, 0.0)  # linearised trapezoidal rule: second order, A-stable
         cap = 0.0 if s.shifting else s.lockup_capacity
         t_lu = friction_torque(t_comb - tp, we - wt, j_e, h, cap)
         held = stuck(t_comb - tp, we - wt, j_e, h, cap)
@@ -312,9 +301,9 @@ def _flow(p, s, throttle, wc, we, wt, elapsed):
         return t_comb, tp, tt, t_lu, drive, 0.0, 0.0, t_out, alpha_e, 0.0, held
     joined = (not p.has_tc) and wt >= p.idle_speed
     i_free = p.gear_inertia[g - 1] + (p.engine_inertia if joined else 0.0)
-    tau = _max(s.shift_duration - elapsed, h)
+    tau = max(s.shift_duration - elapsed, h)
     t_net = drive - i_free * (p.final_drive * _ratio(p, s.target_gear) * wc - wt) / tau
-    t_lo, t_hi = _max(t_net, 0.0), _min(t_net, 0.0)
+    t_lo, t_hi = max(t_net, 0.0), min(t_net, 0.0)
     g_lo, g_hi = _by_ratio(p, g, s.target_gear)
     t_out = p.final_drive * (
         _ratio(p, g_lo) * _eta(p, g_lo, t_lo) * t_lo + _ratio(p, g_hi) * _eta(p, g_hi, t_hi) * t_hi
@@ -337,10 +326,10 @@ def _start_speeds(p, s, wc):
         if s.turbine_free:
             snap += 0.5 * i_t * (wt * wt - s.turbine_speed * s.turbine_speed)
             if not p.has_tc:  # the engine went through the inertia phase with the turbine
-                w1, w0 = _max(wt, p.idle_speed), _max(s.turbine_speed, p.idle_speed)
+                w1, w0 = max(wt, p.idle_speed), max(s.turbine_speed, p.idle_speed)
                 snap += 0.5 * p.engine_inertia * (w1 * w1 - w0 * w0)
     if not p.has_tc:
-        return _max(wt, p.idle_speed), wt, snap
+        return max(wt, p.idle_speed), wt, snap
     if s.locked:
         if s.engine_free:
             snap += 0.5 * p.engine_inertia * (wt * wt - s.engine_speed * s.engine_speed)
@@ -379,7 +368,7 @@ def _update_lockup(p, s, omega_t):
         s.locked, s.lockup_capacity = False, 0.0
     elif not s.locked and (s.lockup_capacity > 0.0 or omega_t > p.lockup_speed):
         if s.lockup_capacity > 0.0 or omega_t > LOCKUP_START_SPEED_RATIO * s.engine_speed:
-            s.lockup_capacity = _min(s.lockup_capacity + p.lockup_max * p.dt / p.lockup_ramp_time, p.lockup_max)
+            s.lockup_capacity = min(s.lockup_capacity + p.lockup_max * p.dt / p.lockup_ramp_time, p.lockup_max)
 
 
 @kernel
@@ -393,7 +382,7 @@ def _update_shift(p, s, throttle, speed):
     s.since_shift += p.dt
     if s.since_shift < p.min_time_between_shifts or s.steps % p.control_steps != 0:
         return
-    thr = _min(_max(throttle, 0.0), 1.0)
+    thr = min(max(throttle, 0.0), 1.0)
     new = s.gear
     if s.gear < p.n_gears and speed > _upshift_speed(p, s.gear, thr):
         new = s.gear + 1
@@ -431,7 +420,7 @@ def _advance(p, s, led, throttle, wc):
         if lock:
             we1 = wt1  # the lock-up holds: its slip ends at zero (friction element)
         if not p.has_tc:
-            we1 = _max(wt1, p.idle_speed)
+            we1 = max(wt1, p.idle_speed)
         _book(p, led, s, wc, t_comb, t_pump, t_turb, t_lu, t_in, t_lo, t_hi, t_out, we, wt, we1, wt1)
         torque += t_out
         we, wt = we1, wt1
@@ -456,7 +445,7 @@ def _damping(p, s, throttle, wc, we):
         return 0.0
     n = p.final_drive * _ratio(p, s.gear)
     wt = n * wc
-    dw = 1e-3 * _max(abs(wt), 1.0)
+    dw = 1e-3 * max(abs(wt), 1.0)
     if p.has_tc and not s.locked:
         tt = _converter(p, we, wt)[1]
         slope = (_converter(p, we, wt + dw)[1] - _converter(p, we, wt - dw)[1]) / (2.0 * dw)
@@ -465,7 +454,7 @@ def _damping(p, s, throttle, wc, we):
         slope = (_engine_map(p, wt + dw, throttle) - _engine_map(p, wt - dw, throttle)) / (2.0 * dw)
     else:
         return 0.0
-    return _min(n * n * _eta(p, s.gear, tt) * slope, 0.0)
+    return min(n * n * _eta(p, s.gear, tt) * slope, 0.0)
 
 
 @kernel
