@@ -1,5 +1,6 @@
-"""The compiled ICE powertrain: interpreted and compiled kernels agree, the cache serves a second process, and
-the record state API and the pending step behave as the co-simulation interface needs."""
+"""The compiled ICE powertrain (and the compiled coupling, AWD controller and EV powertrain): interpreted and
+compiled kernels agree, the cache serves a second process, and the record state API and the pending step behave
+as the co-simulation interface needs."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from awd_sim.models.powertrain_ice import IcePowertrainModel
+from awd_sim.models.powertrain_ice import ICE_ENERGY, IcePowertrainModel
 from awd_sim.simulation import simulate
 from tests.conftest import ROOT, scenario
 
@@ -21,27 +22,45 @@ import numpy as np
 from awd_sim.params import load_vehicle
 from awd_sim.simulation import simulate
 from tests.conftest import PARAMS, scenario
-led = {}
-res = simulate(load_vehicle(PARAMS / "ice_suv.yaml"), scenario("ice_acceleration_2wd", duration=8.0),
-               observer=lambda k, c: led.update(e=c.powertrain.energy))
+from tests.test_powertrain_compiled import ledgers
+vehicle, name, changes = json.loads(sys.argv[3])
+last = {}
+res = simulate(load_vehicle(PARAMS / vehicle), scenario(name, **changes), observer=lambda k, c: last.update(c=c))
 np.save(sys.argv[1], res.table.to_numpy())
-json.dump({n: getattr(led["e"], n) for n in ("combustion", "output", "converter", "lockup", "shift_clutch",
-                                               "gearbox", "lock_snap", "inertia_switch")}, open(sys.argv[2], "w"))
+json.dump(ledgers(res, last["c"]), open(sys.argv[2], "w"))
 """
 
 _STATS = """
 import json
+import awd_sim.models.awd_controller as ac
+import awd_sim.models.coupling as cp
+import awd_sim.models.powertrain_ev as ev
 import awd_sim.models.powertrain_ice as m
 from awd_sim.params import load_vehicle
-from tests.conftest import PARAMS
-pt = m.IcePowertrainModel(load_vehicle(PARAMS / "ice_suv.yaml"), 0.01, 0.0025)
+from tests.conftest import PARAMS, scenario
+ice = load_vehicle(PARAMS / "ice_suv.yaml")
+pt = m.IcePowertrainModel(ice, 0.01, 0.0025)
 pt.start_rolling(10.0)
 pt.outputs(0.5, (30.0,) * 4)
 pt.step(0.5, (30.0,) * 4)
+awd = cp.AwdModule(ice, 0.01)
+awd.step(1e6)
+awd.outputs()
+ac.AwdController(ice, scenario("ice_slalom_4wd", awd_mode="auto")).outputs((30.0, 30.0, 29.0, 29.0))
+ev.EvPowertrainModel(load_vehicle(PARAMS / "vf8.yaml"), 0.01, 0.0025).outputs(0.5, (30.0,) * 4)
 kernels = {n: getattr(m, n) for n in ("_outputs", "_commit", "_engine_torque", "_converter")}
+kernels.update(coupling_step=cp._step, coupling_outputs=cp._outputs, ev=ev.axle_torques, awd=ac.pressure_command)
 print(json.dumps({n: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
                   for n, k in kernels.items()}))
 """
+
+
+def ledgers(res, components) -> dict[str, float]:
+    """The chassis' friction work and, for an ICE, the powertrain's whole ledger [J] at the end of a run."""
+    out = {"clutch": res.energy.clutch, "brake": res.energy.brake}
+    if hasattr(components.powertrain, "energy"):
+        out.update({f"pt_{n}": getattr(components.powertrain.energy, n) for n in ICE_ENERGY.names})
+    return out
 
 
 def _python(code: str, *args: str, **env: str) -> str:
@@ -51,16 +70,28 @@ def _python(code: str, *args: str, **env: str) -> str:
     return done.stdout
 
 
-def test_interpreted_kernels_reproduce_the_compiled_run_bit_for_bit(ice, tmp_path):
+@pytest.mark.parametrize(
+    "vehicle, name, changes, shifts",
+    [
+        ("ice_suv.yaml", "ice_acceleration_4wd", {"duration": 8.0}, 1),  # launch, shifts, lock-up, coupling engaged
+        ("ice_suv.yaml", "ice_slalom_2wd", {"duration": 4.0, "awd_mode": "auto"}, 0),  # auto AWD law
+        ("vf8.yaml", "vf8_0_100_50_50", {"duration": 4.0}, 0),  # EV powertrain
+    ],
+)
+def test_interpreted_kernels_reproduce_the_compiled_run_bit_for_bit(vehicle, name, changes, shifts, tmp_path):
     """NUMBA_DISABLE_JIT runs the same functions as plain Python: no fastmath, no reordering, no second copy."""
+    from awd_sim.params import load_vehicle
+    from tests.conftest import PARAMS
+
     last = {}
-    res = simulate(ice, scenario("ice_acceleration_2wd", duration=8.0), observer=lambda k, c: last.update(c=c))
-    assert np.count_nonzero(np.diff(res.table.gear.to_numpy())) >= 1  # the run goes through a shift
-    _python(_RUN, str(tmp_path / "t.npy"), str(tmp_path / "e.json"), NUMBA_DISABLE_JIT="1")
+    v = load_vehicle(PARAMS / vehicle)
+    res = simulate(v, scenario(name, **changes), observer=lambda k, c: last.update(c=c))
+    assert np.count_nonzero(np.diff(res.table.gear.to_numpy())) >= shifts
+    _python(_RUN, str(tmp_path / "t.npy"), str(tmp_path / "e.json"), json.dumps([vehicle, name, changes]),
+            NUMBA_DISABLE_JIT="1")  # fmt: skip
     interpreted = np.load(tmp_path / "t.npy")
     assert np.array_equal(interpreted.view(np.uint64), res.table.to_numpy().view(np.uint64))
-    ledger = json.loads((tmp_path / "e.json").read_text())
-    assert ledger == {n: getattr(last["c"].powertrain.energy, n) for n in ledger}
+    assert json.loads((tmp_path / "e.json").read_text()) == ledgers(res, last["c"])
 
 
 def test_a_second_process_loads_the_kernels_from_the_cache():
