@@ -26,8 +26,10 @@ import pandas as pd
 
 from awd_sim.conventions import TABLE_COLUMNS
 from awd_sim.models.awd_controller import AwdController
-from awd_sim.models.chassis import WHEELS, ChassisInputs, ChassisModel, Energy, NonFiniteStateError
-from awd_sim.models.coupling import AwdModule
+from awd_sim.models.chassis import WHEELS, ChassisModel, Energy, NonFiniteStateError
+from awd_sim.models.compiled import record, records
+from awd_sim.models.cosim_loop import TABLE, run_ev, run_ice
+from awd_sim.models.coupling import COUPLING_PARAMS, COUPLING_STATE, AwdModule
 from awd_sim.models.driver import Driver, follows_speed, replay_inputs
 from awd_sim.models.powertrain_ev import EvPowertrainModel
 from awd_sim.models.powertrain_ice import IcePowertrainModel
@@ -133,6 +135,25 @@ class SimResult:
     extra: dict = field(default_factory=dict)
 
 
+def loop_arguments(c: Components) -> tuple:
+    """(loop kernel, its component arguments) of awd_sim.models.cosim_loop for components ``c``: the record arrays
+    the components' Python faces hold, so the compiled loop and the faces (and the nodes) share one state."""
+    ch, drv, pt = c.chassis, c.driver, c.powertrain
+    awd = (True, c.awd._p, c.awd._s) if c.awd else (False, *_NO_COUPLING_RECORDS)
+    chassis = (*ch._args, ch._y)
+    driver = (drv.params, drv._state, drv.grid, drv._y, drv.replays_pressure)
+    if isinstance(pt, IcePowertrainModel):
+        powertrain = (pt._p, pt._s, pt._ps, pt._pe, pt._e, float(pt.v.driveline.diff_inertia_rear))
+        return run_ice, (chassis, driver, c.controller._p, awd, powertrain)
+    ev = pt.ev
+    powertrain = (pt._p, float(pt.inertia_front), float(pt.inertia_rear), float(ev.motor_front.reduction_ratio),
+                  float(ev.motor_rear.reduction_ratio))  # fmt: skip
+    return run_ev, (chassis, driver, c.controller._p, awd, powertrain)
+
+
+_NO_COUPLING_RECORDS = (record(COUPLING_PARAMS), record(COUPLING_STATE))  # typed stand-ins (never read)
+
+
 def simulate(
     vehicle: Vehicle,
     scenario: Scenario,
@@ -142,40 +163,37 @@ def simulate(
 ) -> SimResult:
     """Run ``scenario`` on ``vehicle`` in-process; returns the canonical table (one row per co-sim step).
 
-    ``observer(k, components)``, if given, is called after every step (for tests and diagnostics).
+    The loop is compiled (awd_sim.models.cosim_loop): it runs in one kernel call, in chunks of 500 steps when
+    ``progress(fraction)`` is given, step by step when ``observer(k, components)`` is (called after every step,
+    for tests and diagnostics; the components' states are the loop's).
     """
     c = build_components(vehicle, scenario, replay)
-    cols: dict[str, list[float]] = {name: [] for name in TABLE_COLUMNS}
+    table = records(c.n_steps + 1, TABLE, np.nan)
+    run, args = loop_arguments(c)
+    chunk = 1 if observer else (500 if progress else c.n_steps + 1)
     t0 = time.perf_counter()
-    chassis, driver, pt, awd = c.chassis, c.driver, c.powertrain, c.awd
-    try:
-        for k in range(c.n_steps + 1):
-            t = k * c.dt
-            y_ch = chassis.outputs()
-            y_awd = awd.outputs() if awd else NO_COUPLING
-            y_drv = driver.outputs(t, y_ch["vx"])
-            ws = wheel_speeds_of(y_ch)
-            p_cmd = c.controller.outputs(ws, y_drv.get("awd_pressure_cmd"))
-            y_pt = pt.outputs(y_drv["throttle"], ws)
-            row = {"t": t, **y_ch, **y_awd, **y_drv, **y_pt, "awd_pressure_cmd": p_cmd}
-            for name in TABLE_COLUMNS:
-                cols[name].append(row[name])
-            if k == c.n_steps:
-                break
-            driver.step(t, y_ch["vx"])
-            if awd:
-                awd.step(p_cmd)
-            pt.step(y_drv["throttle"], ws)
-            chassis.step(ChassisInputs.from_signals({**y_drv, **y_pt, **y_awd}))
-            if observer:
-                observer(k, c)
-            if progress and k % 500 == 0:
-                progress(t / scenario.duration)
-    except NonFiniteStateError as e:
-        partial = pd.DataFrame({n: np.asarray(v, dtype=float) for n, v in cols.items()})
-        raise SimulationError(f"{vehicle.name} / {scenario.name}: {e}", partial) from e
-    table = pd.DataFrame({n: np.asarray(v, dtype=float) for n, v in cols.items()})
-    return SimResult(table, chassis.energy, time.perf_counter() - t0, vehicle.name, scenario.name)
+    k = 0
+    while k <= c.n_steps:
+        end = run(k, k + chunk, c.n_steps, c.dt, *args, table)
+        if end < k + chunk and end < c.n_steps:  # the chassis state failed at step `end`
+            partial = _frame(table[: end + 1])
+            try:
+                c.chassis._check_finite()
+                c.chassis._check_bounds()
+            except NonFiniteStateError as e:
+                raise SimulationError(f"{vehicle.name} / {scenario.name}: {e}", partial) from e
+            raise SimulationError(f"{vehicle.name} / {scenario.name}: the chassis state failed", partial)
+        if observer and k < c.n_steps:
+            observer(k, c)
+        if progress:
+            progress(min(k * c.dt / scenario.duration, 1.0))
+        k += chunk
+    return SimResult(_frame(table), c.chassis.energy, time.perf_counter() - t0, vehicle.name, scenario.name)
+
+
+def _frame(table: np.ndarray) -> pd.DataFrame:
+    """The canonical table (TABLE_COLUMNS) of loop records."""
+    return pd.DataFrame({name: np.array(table[name], dtype=float) for name in TABLE_COLUMNS})
 
 
 def compile_kernels(vehicle: Vehicle, scenario: Scenario) -> float:

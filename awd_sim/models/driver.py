@@ -212,6 +212,11 @@ class Driver:
         """[m] the speed controller's integral state."""
         return float(self._state[0]["integral"])
 
+    @property
+    def replays_pressure(self) -> bool:
+        """Whether outputs() carries a replayed ``awd_pressure_cmd``."""
+        return self.replay is not None and "awd_pressure_cmd" in self._names and "awd_pressure_cmd" in self.replay
+
     def _row_at(self, t: float) -> np.ndarray:
         """The replayed row at ``t`` [s]: the grid row when t = k * dt, else interpolated from the table."""
         k = int(round(t / self.dt))
@@ -227,7 +232,7 @@ class Driver:
         driver_outputs(self.params, self._state, self._row_at(t), t, vx, self._y)
         y = self._y[0]
         out = {"throttle": float(y["throttle"]), "brake": float(y["brake"]), "steer": float(y["steer"])}
-        if "awd_pressure_cmd" in self._names and self.replay is not None and "awd_pressure_cmd" in self.replay:
+        if self.replays_pressure:
             out["awd_pressure_cmd"] = float(y["awd_pressure_cmd"])
         return out
 
