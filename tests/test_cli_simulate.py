@@ -48,25 +48,34 @@ def test_bad_vehicle_file_exits_2_naming_file_and_key(tmp_path, capsys):
     assert not (tmp_path / "ice_slalom_4wd.csv").exists()
 
 
-def test_run_that_turns_non_finite_keeps_the_partial_table(tmp_path, capsys, monkeypatch):
-    from awd_sim.models.chassis import ChassisModel
+_BLOW_UP = """
+import math
+from awd_sim.effects import Effect, EffectParam
 
-    original = ChassisModel.step
 
-    def failing_step(self, u):  # a state that blows up at t = 0.5 s
-        original(self, u)
-        if self.state.t > 0.5:
-            self.state.yaw_rate = float("inf")
-            self._check_finite()
+def blow_up(b, p):
+    \"\"\"A broken user effect: a yaw moment that turns infinite at t >= t_fail.\"\"\"
+    return 0.0, 0.0, math.inf if b.t >= p["t_fail"] else 0.0
 
-    monkeypatch.setattr(ChassisModel, "step", failing_step)
+
+EFFECT = Effect(name="blow_up", summary="a broken plug-in", equation="M_z = inf for t >= t_fail", signature="",
+                params=(EffectParam("t_fail", "s", 0.0, 100.0, 0.5, "time it fails"),), wrench=blow_up)
+"""
+
+
+def test_run_that_turns_non_finite_keeps_the_partial_table(tmp_path, capsys, catalogue_restored):
+    plugin = tmp_path / "blow_up.py"
+    plugin.write_text(_BLOW_UP)
+    data = yaml.safe_load((PARAMS / "ice_suv.yaml").read_text())
+    data["/**"]["ros__parameters"]["effects"]["blow_up"] = {"plugin": str(plugin), "enabled": True, "t_fail": 0.5}
+    vehicle = tmp_path / "broken.yaml"
+    vehicle.write_text(yaml.safe_dump(data, sort_keys=False))
     sc = _short_scenario(tmp_path)
-    rc = main(["simulate", "--vehicle", str(PARAMS / "ice_suv.yaml"), "--scenario", str(sc), "--out", str(tmp_path)])
+    rc = main(["simulate", "--vehicle", str(vehicle), "--scenario", str(sc), "--out", str(tmp_path)])
     err = capsys.readouterr().err
-    assert rc == 1 and "yaw_rate" in err and "t = 0.5" in err
+    assert rc == 1 and "chassis state '" in err and ("is nan" in err or "is inf" in err) and "at t = 0.51" in err
     partial = load_csv(tmp_path / "ice_slalom_4wd.csv")
     dt = load_scenario(sc).cosim_step
     assert 0.5 - dt <= partial.t.iloc[-1] <= 0.5 + dt
-    monkeypatch.setattr(ChassisModel, "step", original)
     full = simulate(load_vehicle(PARAMS / "ice_suv.yaml"), load_scenario(sc)).table
-    assert partial.equals(full.iloc[: len(partial)])  # every row written is a correct row
+    assert partial.equals(full.iloc[: len(partial)])  # every row written is a correct row (the effect acted 0)
