@@ -20,11 +20,11 @@ import json, sys, time
 t0 = time.perf_counter()
 from awd_sim.params import load_scenario, load_vehicle
 from awd_sim.simulation import simulate
-from awd_sim.models import chassis_kernels
+from awd_sim.models import cosim_loop
 import dataclasses
 sc = dataclasses.replace(load_scenario("params/scenarios/ice_slalom_4wd.yaml"), duration=float(sys.argv[1]))
 res = simulate(load_vehicle(sys.argv[2]), sc)
-stats = chassis_kernels.cosim_step.stats if hasattr(chassis_kernels.cosim_step, "stats") else None
+stats = cosim_loop.run_ice.stats if hasattr(cosim_loop.run_ice, "stats") else None
 print(json.dumps({
     "wall": time.perf_counter() - t0,
     "hits": sum(stats.cache_hits.values()) if stats else 0,
