@@ -134,7 +134,7 @@ ICE_ENERGY = make_dtype([
 
 
 class PowertrainEnergy:
-    """Powertrain energy ledger over a run [J] (like chassis.Energy): attribute view of an ICE_ENERGY record.
+    """Powertrain energy ledger over a run [J] (like chassis.Energy): read-only attribute view of an ICE_ENERGY record.
 
     combustion = output + dissipated() + change of the free engine/turbine kinetic energy - lock_snap
     - inertia_switch (kinetic energy of bodies rigid with the carrier is the chassis').
@@ -143,17 +143,12 @@ class PowertrainEnergy:
     __slots__ = ("_arr",)
 
     def __init__(self, arr: np.ndarray | None = None):
-        object.__setattr__(self, "_arr", record(ICE_ENERGY) if arr is None else arr)
+        self._arr = record(ICE_ENERGY) if arr is None else arr
 
     def __getattr__(self, name: str) -> float:
         if name in ICE_ENERGY.names:
             return float(self._arr[0][name])
         raise AttributeError(name)
-
-    def __setattr__(self, name: str, value: float) -> None:
-        if name not in ICE_ENERGY.names:
-            raise AttributeError(name)
-        self._arr[0][name] = value
 
     def __repr__(self) -> str:
         return "PowertrainEnergy(" + ", ".join(f"{n}={getattr(self, n)!r}" for n in ICE_ENERGY.names) + ")"
