@@ -12,7 +12,9 @@ Parameters (ROS parameters of every node)
   a vehicle file if its ``ros__parameters`` hold ``vehicle``, a scenario file if they hold
   ``scenario``). This keeps one loader with one set of checks and bitwise-identical values.
 * ``step_timeout`` [s wall, default 10]: longest wait for one input of one step (step 0, which also
-  waits for the peers' start-up, gets ``discovery_timeout``); then the node
+  waits for the peers' start-up and discovery, gets ``discovery_timeout + step_timeout``: a peer that started
+  later may still be in its own discovery, and when that fails it, not this node, names what is missing);
+  then the node
   exits with an error naming itself, the topic, the step time and the node expected to publish it.
 * ``discovery_timeout`` [s wall, default 30]: longest wait for DDS discovery before step 0.
 * ``with_recorder`` [bool, default true]: count the recorder among the readers to wait for.
@@ -497,7 +499,8 @@ class Lockstep:
         self._floor = want
         topics = tuple(self.inbox) if topics is None else topics
         t0 = time.monotonic()
-        limit = self.discovery_timeout if k == 0 else self.step_timeout  # step 0 waits for every peer's start-up
+        # step 0 waits for every peer's start-up and discovery (module doc), the others for one step
+        limit = self.discovery_timeout + self.step_timeout if k == 0 else self.step_timeout
         deadline = t0 + limit
         spin = self.spin
         for topic in topics:
