@@ -11,9 +11,6 @@ The control law is the kernel :func:`pressure_command` on an AWD_CONTROLLER_PARA
 
 from __future__ import annotations
 
-import numba
-import numpy as np
-
 from awd_sim.models.chassis import carrier_speeds
 from awd_sim.models.compiled import kernel, make_dtype, record
 from awd_sim.params import Scenario, Vehicle
@@ -52,8 +49,7 @@ class AwdController:
         self.gain, self.deadband = scenario.awd_auto_gain, scenario.awd_auto_deadband
         params = record(AWD_CONTROLLER_PARAMS, mode=MODES.get(self.mode, MODES["auto"]), max_pressure=self.p_max,
                         gain=self.gain, deadband=self.deadband)  # fmt: skip
-        # a plain array's element has no attribute access in Python: its recarray view under NUMBA_DISABLE_JIT
-        self._p = params.view(np.recarray) if numba.config.DISABLE_JIT else params
+        self._p = params
 
     def outputs(self, wheel_speeds: tuple[float, float, float, float], replayed_cmd: float | None = None) -> float:
         """awd_pressure_cmd [Pa]."""

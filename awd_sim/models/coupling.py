@@ -11,9 +11,6 @@ from __future__ import annotations
 
 import math
 
-import numba
-import numpy as np
-
 from awd_sim.models.compiled import fields_of, kernel, make_dtype, record
 from awd_sim.params import Coupling, Vehicle
 
@@ -151,13 +148,13 @@ class AwdModule:
         self.decay_first = math.exp(-self.frac * cosim_step / self.tau)
         self.decay_rest = math.exp(-(1.0 - self.frac) * cosim_step / self.tau)
         p = self.p
-        self._p = _kernel_arg(record(
+        self._p = (record(
             COUPLING_PARAMS, lag=self.lag, n_delay=self.n_delay, frac=self.frac, decay_first=self.decay_first,
             decay_rest=self.decay_rest, max_command=p.max_pressure * 1.5, friction_coefficient=p.friction_coefficient,
             effective_radius=effective_radius(p.outer_diameter, p.inner_diameter), piston_area=p.piston_area,
             spring_force=self.f_spring, n_surfaces=p.n_surfaces, rear_drive_ratio=p.rear_drive_ratio,
         ))  # fmt: skip
-        self._s = _kernel_arg(record(COUPLING_STATE))
+        self._s = record(COUPLING_STATE)
         self.state = fields_of(self._s)
 
     def outputs(self) -> dict[str, float]:
@@ -168,8 +165,3 @@ class AwdModule:
     def step(self, awd_pressure_cmd: float) -> None:
         """Advance one co-simulation step with the command held constant over it."""
         _step(self._p, self._s, float(awd_pressure_cmd))
-
-
-def _kernel_arg(arr: np.ndarray) -> np.ndarray:
-    """The record array a kernel takes (its np.recarray view under NUMBA_DISABLE_JIT, see powertrain_ice)."""
-    return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr

@@ -10,9 +10,6 @@ own motor's limits. The per-step arithmetic is the kernel :func:`axle_torques` o
 
 from __future__ import annotations
 
-import numba
-import numpy as np
-
 from awd_sim.models.chassis import carrier_speeds
 from awd_sim.models.compiled import kernel, make_dtype, record
 from awd_sim.params import Motor, Vehicle
@@ -81,8 +78,7 @@ class EvPowertrainModel:
             front_ratio=mf.reduction_ratio, front_efficiency=mf.efficiency, rear_torque_max=mr.torque_max,
             rear_power_max=mr.power_max, rear_ratio=mr.reduction_ratio, rear_efficiency=mr.efficiency,
         )  # fmt: skip
-        # a plain array's element has no attribute access in Python: its recarray view under NUMBA_DISABLE_JIT
-        self._p = params.view(np.recarray) if numba.config.DISABLE_JIT else params
+        self._p = params
         # constant reflected inertias [kg*m^2] at the carriers
         self.inertia_front = mf.inertia * mf.reduction_ratio**2 + vehicle.driveline.diff_inertia_front
         self.inertia_rear = mr.inertia * mr.reduction_ratio**2 + vehicle.driveline.diff_inertia_rear

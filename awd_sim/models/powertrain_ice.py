@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from awd_sim.models.chassis import G, carrier_speeds
@@ -155,12 +154,6 @@ class PowertrainEnergy:
 
     def dissipated(self) -> float:
         return self.converter + self.lockup + self.shift_clutch + self.launch_clutch + self.gearbox
-
-
-def _kernel_arg(arr: np.ndarray) -> np.ndarray:
-    """The record array a kernel takes: the array itself, or its np.recarray view under NUMBA_DISABLE_JIT (a plain
-    array's element has no attribute access in Python; compiled, the plain array dispatches ~10x faster)."""
-    return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr
 
 
 # -- engine and converter -------------------------------------------------------------------------------------
@@ -529,12 +522,12 @@ class IcePowertrainModel:
         self.nf = vehicle.driveline.final_drive_ratio
         self.lockup_max = 2.0 * max(self.e.map_torque)  # [N*m] fully engaged lock-up capacity
         self.control_steps = max(1, round(self.tr.control_period / cosim_step))  # steps per controller period
-        self._p = _kernel_arg(self._params(vehicle.source or vehicle.name))
+        self._p = self._params(vehicle.source or vehicle.name)
         self._pr = self._p[0]  # the parameters record, for the Python-side helpers
-        self._s = _kernel_arg(record(ICE_STATE, engine_speed=self.e.idle_speed, gear=1, target_gear=1,
+        self._s = (record(ICE_STATE, engine_speed=self.e.idle_speed, gear=1, target_gear=1,
                                      since_shift=10.0))  # fmt: skip
-        self._ps = _kernel_arg(record(ICE_STATE))  # the pending step's state
-        self._e, self._pe = _kernel_arg(record(ICE_ENERGY)), _kernel_arg(record(ICE_ENERGY))
+        self._ps = record(ICE_STATE)  # the pending step's state
+        self._e, self._pe = (record(ICE_ENERGY)), (record(ICE_ENERGY))
         self._state = fields_of(self._s)
         self.energy = PowertrainEnergy(self._e)
         self._key: tuple | None = None  # (throttle, carrier speed) of the pending step
@@ -721,21 +714,36 @@ def exchange_spectral_radius(
     return _radius(m11, m12, m21, m22), math.exp(re_max * pt.dt)
 
 
+def _worst_exchange_growth(vehicle: Vehicle, cosim_step: float, internal_step: float) -> tuple[float, str]:
+    """(worst spurious growth, where) of check_cosim_stability, computed once per distinct set of the parameters
+    it depends on (a batch or a diagnosis builds many vehicles that differ elsewhere)."""
+    key = (repr(vehicle.ice), repr(vehicle.tire), repr(vehicle.body), repr(vehicle.wheels), repr(vehicle.driveline),
+           vehicle.value("torque_converter", "capacity_scale"), cosim_step, internal_step)  # fmt: skip
+    if key not in _GROWTH:
+        pt = IcePowertrainModel(vehicle, cosim_step, internal_step, check=False)
+        worst, where = -1.0, ""
+        e = vehicle.ice.engine
+        for g in range(1, len(pt.tr.gear_ratios) + 1):
+            for sr in pt.tc.speed_ratio[:-1]:
+                for we in (e.idle_speed, 0.5 * e.max_speed, 0.9 * e.max_speed):
+                    rho, rho_exact = exchange_spectral_radius(pt, g, sr, we)
+                    if rho - max(rho_exact, 1.0) > worst:
+                        worst = rho - max(rho_exact, 1.0)
+                        where = f"gear {g}, SR {sr:.2f}, engine speed {we:.0f} rad/s"
+        _GROWTH[key] = (worst, where)
+    return _GROWTH[key]
+
+
+_GROWTH: dict[tuple, tuple[float, str]] = {}
+
+
 def check_cosim_stability(
     vehicle: Vehicle, cosim_step: float, internal_step: float, margin: float = STABILITY_MARGIN
 ) -> float:
     """Worst spurious growth per step, rho_cosim - max(rho_exact, 1), of the engine/converter/carrier exchange
     over gears, SR table points and engine speeds (idle, 1/2 and 9/10 of max) at full throttle; ValueError
     naming the file, the step and the limit ``margin`` if it is exceeded."""
-    pt = IcePowertrainModel(vehicle, cosim_step, internal_step, check=False)
-    worst, where = -1.0, ""
-    e = vehicle.ice.engine
-    for g in range(1, len(pt.tr.gear_ratios) + 1):
-        for sr in pt.tc.speed_ratio[:-1]:
-            for we in (e.idle_speed, 0.5 * e.max_speed, 0.9 * e.max_speed):
-                rho, rho_exact = exchange_spectral_radius(pt, g, sr, we)
-                if rho - max(rho_exact, 1.0) > worst:
-                    worst, where = rho - max(rho_exact, 1.0), f"gear {g}, SR {sr:.2f}, engine speed {we:.0f} rad/s"
+    worst, where = _worst_exchange_growth(vehicle, cosim_step, internal_step)
     if worst > margin:
         raise ValueError(
             f"{vehicle.source or vehicle.name}: cosim_step {cosim_step} s is outside the stable region of the "
