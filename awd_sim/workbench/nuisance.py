@@ -239,7 +239,9 @@ class Evaluator:
         """Normalised residual without nuisance terms, concatenated over :attr:`signals`."""
         if sim is None:
             return np.full(self.n * len(self.signals), FAILED_RESIDUAL)
-        lp = self.lowpassed(sim, offset)
+        return self._raw(self.lowpassed(sim, offset))
+
+    def _raw(self, lp: dict[str, np.ndarray]) -> np.ndarray:
         parts = []
         for c in self.signals:
             e = (lp[c] - self.obj.meas_lp[c]) / self.sig_t[c]
@@ -253,34 +255,59 @@ class Evaluator:
 
         ``mass`` False: no mass nuisance (its column and prior row are zero; same length of ``r``) -- for a
         hypothesis that fits the mass itself, where the nuisance would split the same mass change with it."""
-        raw = self.raw(sim, offset)
         nsig = len(self.signals)
         p = 2 * nsig + (1 if self.mass_column is not None else 0)
+        lp = self.lowpassed(sim, offset) if sim is not None else {}
+        raw = self._raw(lp) if sim is not None else self.raw(None)
         if sim is None or not nuisance:
             r = np.concatenate([raw, np.zeros(p)])
             return Evaluation(r, raw, {}, {}, 0.0, float(r @ r), failed=sim is None)
-        lp = self.lowpassed(sim, offset)
         n = self.n
         # design: columns of d(raw)/d(beta) in normalised units, beta = (bias_s / prior, k_s / prior, dm / prior)
         # measured = (1 + k) truth + b  ->  the model predicts meas as (1 + k) sim + b: raw + (k sim + b) / sigma
-        cols = np.zeros((raw.size, p))
+        # A bias or scale column is nonzero only on its own signal's rows: the normal equations are assembled
+        # block by block (a dense A^T A of N rows x 2 S + 1 columns cost more than the simulation itself)
+        cb = np.zeros((nsig, n))  # bias column of signal i, on its rows
+        cs = np.zeros((nsig, n))  # scale column
         for i, c in enumerate(self.signals):
-            sl = slice(i * n, (i + 1) * n)
             ok = self.obj.valid[c] & np.isfinite(lp[c])
             pb = BIAS_PRIOR.get(self.units[c], 0.0)
-            cols[sl, 2 * i] = np.where(ok, pb / self.sig_t[c], 0.0)
-            cols[sl, 2 * i + 1] = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp[c]) / self.sig_t[c], 0.0)
-        if self.mass_column is not None and mass:
-            cols[:, -1] = MASS_PRIOR * self.mass_column
+            cb[i] = np.where(ok, pb / self.sig_t[c], 0.0)
+            cs[i] = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp[c]) / self.sig_t[c], 0.0)
+        has_mass = self.mass_column is not None
+        cm = (MASS_PRIOR * self.mass_column if mass else np.zeros(raw.size)) if has_mass else None
+        rr = raw.reshape(nsig, n)
+        ata = np.zeros((p, p))
+        atr = np.zeros(p)
+        ib, isc = 2 * np.arange(nsig), 2 * np.arange(nsig) + 1
+        ata[ib, ib] = np.einsum("ij,ij->i", cb, cb)
+        ata[isc, isc] = np.einsum("ij,ij->i", cs, cs)
+        ata[ib, isc] = ata[isc, ib] = np.einsum("ij,ij->i", cb, cs)
+        atr[ib] = np.einsum("ij,ij->i", cb, rr)
+        atr[isc] = np.einsum("ij,ij->i", cs, rr)
+        if cm is not None:
+            mm = cm.reshape(nsig, n)
+            ata[ib, -1] = ata[-1, ib] = np.einsum("ij,ij->i", cb, mm)
+            ata[isc, -1] = ata[-1, isc] = np.einsum("ij,ij->i", cs, mm)
+            ata[-1, -1] = float(cm @ cm)
+            atr[-1] = float(cm @ raw)
+
+        def fitted(beta: np.ndarray) -> np.ndarray:
+            """A beta (the design times beta), on the data rows."""
+            out = beta[ib, None] * cb + beta[isc, None] * cs
+            if cm is not None:
+                out = out + beta[-1] * cm.reshape(nsig, n)
+            return out.ravel()
+
         # ridge: min |raw + A beta|^2 + w^2 |beta|^2  (beta in prior-sd units, w = prior_weight)
         w = self.prior_weight
-        ata = cols.T @ cols + w * w * np.eye(p)
-        beta = -np.linalg.solve(ata, cols.T @ raw)
-        if self.mass_column is not None and abs(beta[-1]) > MASS_CLIP:
+        ata += w * w * np.eye(p)
+        beta = -np.linalg.solve(ata, atr)
+        if has_mass and abs(beta[-1]) > MASS_CLIP:
             beta[-1] = math.copysign(MASS_CLIP, beta[-1])
-            rest = raw + cols[:, -1] * beta[-1]
-            beta[:-1] = -np.linalg.solve(ata[:-1, :-1], cols[:, :-1].T @ rest)
-        r = np.concatenate([raw + cols @ beta, w * beta])
+            # rest = raw + cm beta_m; A_{:-1}^T rest = atr[:-1] + ata[:-1, -1] beta_m (ata's off-diagonal is A^T cm)
+            beta[:-1] = -np.linalg.solve(ata[:-1, :-1], atr[:-1] + ata[:-1, -1] * beta[-1])
+        r = np.concatenate([raw + fitted(beta), w * beta])
         bias = {c: float(beta[2 * i] * BIAS_PRIOR.get(self.units[c], 0.0)) for i, c in enumerate(self.signals)}
         scale = {c: float(beta[2 * i + 1] * SCALE_PRIOR) for i, c in enumerate(self.signals)}
         mass = float(beta[-1] * MASS_PRIOR) if self.mass_column is not None else 0.0
