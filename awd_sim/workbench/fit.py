@@ -38,6 +38,7 @@ not white, so the plain formula would be far too optimistic.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from collections.abc import Callable, Mapping, Sequence
@@ -146,10 +147,17 @@ def knob(path: str, vehicle: Vehicle, bounds: tuple[float, float] | None = None)
 # ---------------------------------------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=64)
+def _butter2(wn: float) -> tuple[np.ndarray, np.ndarray]:
+    """Second-order Butterworth low-pass (b, a) at normalised cut-off ``wn`` (designed once: a diagnosis filters
+    thousands of signals at the same few cut-offs)."""
+    return butter(2, wn)
+
+
 def _lowpass(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
     if fc <= 0 or fc >= 0.5 * fs or y.size < 16:
         return y.copy()
-    b, a = butter(2, fc / (0.5 * fs))
+    b, a = _butter2(fc / (0.5 * fs))
     return filtfilt(b, a, y, padlen=min(3 * max(len(a), len(b)), y.size - 1))
 
 
