@@ -237,6 +237,11 @@ def simulate_open_loop(
     return out
 
 
+#: below this many steps in all (variants x log rows) a batch runs serially: the compiled loop takes ~5 us per step,
+#: so starting a process pool (~60 ms) and pickling the log to it costs more than it saves
+POOL_MIN_STEPS = 200_000
+
+
 def open_loop_batch(
     measured: pd.DataFrame | Measurement,
     vehicles: Sequence[Vehicle],
@@ -245,14 +250,15 @@ def open_loop_batch(
     scenario: Scenario | None = None,
 ) -> list[pd.DataFrame | None]:
     """Open-loop tables of many vehicle variants over ``processes`` worker processes (results in input order,
-    equal to serial runs); None for a variant whose run failed (non-finite state, overflow)."""
+    equal to serial runs; serial for small batches, POOL_MIN_STEPS); None for a variant whose run failed
+    (non-finite state, overflow)."""
     tab = _table(measured)
     sc = scenario or replay_scenario(tab)
     rep = replay_table(tab, _follow(sc))
     t0 = float(tab["t"].iloc[0])
     if not vehicles:
         return []
-    if processes is not None and processes <= 1 or len(vehicles) == 1:
+    if processes is not None and processes <= 1 or len(vehicles) * len(tab) < POOL_MIN_STEPS:
         return [_safe_table(v, sc, rep, t0) for v in vehicles]
     # simulate_batch would re-raise a failed variant's SimulationError in the parent, and that exception does
     # not unpickle (its __init__ needs 'partial'), which hangs the pool; so each worker catches its own failure.
