@@ -237,9 +237,9 @@ def simulate_open_loop(
     return out
 
 
-#: below this many steps in all (variants x log rows) a batch runs serially: the compiled loop takes ~5 us per step,
+#: below this many steps in all (variants x log rows, ~0.2 s) a batch runs serially: the compiled loop takes ~5 us per step,
 #: so starting a process pool (~60 ms) and pickling the log to it costs more than it saves
-POOL_MIN_STEPS = 200_000
+POOL_MIN_STEPS = 40_000
 
 
 def open_loop_batch(
