@@ -237,8 +237,8 @@ def simulate_open_loop(
     return out
 
 
-#: below this many steps in all (variants x log rows, ~0.2 s) a batch runs serially: the compiled loop takes ~5 us per step,
-#: so starting a process pool (~60 ms) and pickling the log to it costs more than it saves
+#: below this many steps in all (variants x log rows, ~0.2 s) a batch runs serially: the compiled loop takes about
+#: 5 us per step, so starting a process pool (~60 ms) and pickling the log to it costs more than it saves
 POOL_MIN_STEPS = 40_000
 
 
