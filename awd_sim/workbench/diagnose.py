@@ -69,7 +69,8 @@ WEAK_COLUMN = 0.2
 SCREEN_ITERS = 3
 OFFSET_ROUNDS = 2
 OFFSET_MOVE_S = 0.0015  # [s] a re-estimated offset that moved less than this is kept
-STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lateral-only hypothesis
+STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lateral-only hypothesis, unless the
+#: starting model misses its lateral signals (ay, yaw_rate, vy, y, yaw) by more than their floor (a side wind)
 LATERAL_SIGNALS = frozenset({"ay", "yaw_rate", "vy", "yaw", "y"})
 PAIR_TOP = 4  # pairs of the PAIR_TOP best significant hypotheses are fitted together when no single one suffices
 DEBUG = False
@@ -502,6 +503,10 @@ def diagnose(
     all_hyps = hypotheses(vehicle, effects)
     steer = meas.table["steer"].to_numpy(dtype=float) if "steer" in meas.table.columns else np.zeros(1)
     steered = bool(np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD) if np.isfinite(steer).any() else False
+    # lateral motion the starting model misses counts as excitation too: a side force on a straight run moves
+    # ay, yaw_rate, vy, y and yaw without any steering, and a lateral-only hypothesis is what can explain it
+    lateral_floor = {c: v for c, v in ev.per_signal_floor(ev.base.r).items() if c in LATERAL_SIGNALS}
+    steered = steered or not V.signals_within(lateral_floor)[0]
 
     def testable(h: Hypothesis) -> bool:
         obs = set(h.observables) & set(ev.signals)
