@@ -16,7 +16,10 @@
 3. Screening, all hypotheses batched: one bounded Gauss-Newton step on the primary parameter (forward-difference
    Jacobian of step ``fd_step`` in normalised units u = (x - low) / (high - low), ``scipy.optimize.lsq_linear``
    with a trust radius); the ``keep_top`` best by the information criterion get ``screen_iters - 1`` more steps;
-   the ``refine_top`` best missing effects with more parameters also fit those, kept only if the criterion pays.
+   the ``refine_top`` best missing effects with more parameters also fit those (jointly, from the primary-only fit
+   and from :data:`REFINE_STARTS` of each other parameter), kept only if the criterion improves by
+   ``verdict.DELTA_SIGNIFICANT`` (else the others stay at the file's values: a straight run pins a side force's
+   moment, not the force and its lever arm apart).
 4. Statistics and verdict: :mod:`awd_sim.workbench.verdict` (effective sample size from the residual's
    autocorrelation; consistent / confident / ambiguous / unexplained; 95 % intervals = a statistical part
    inflated by N / N_eff, never narrower than the floor, with the time offset profiled, plus the largest shift a
@@ -67,6 +70,13 @@ EXPLAINED_THRESHOLD = 0.5
 COLLINEAR_COS = 0.95
 WEAK_COLUMN = 0.2
 SCREEN_ITERS = 3
+#: refinement starts of every non-primary parameter, in normalised units u = (x - low) / (high - low)
+REFINE_STARTS = (0.25, 0.75)
+#: Gauss-Newton steps of a joint refinement (they stop early when a step gains < 0.1 %): a valley that is curved
+#: in the parameters (a force and its lever arm, whose product is the moment) takes more than a few
+REFINE_ITERS = 8
+#: smallest finite-difference step in normalised units (the step adapts to the Gauss-Newton step, up to fd_step)
+FD_MIN = 0.0025
 OFFSET_ROUNDS = 2
 OFFSET_MOVE_S = 0.0015  # [s] a re-estimated offset that moved less than this is kept
 STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lateral-only hypothesis, unless the
@@ -443,6 +453,23 @@ class HypothesisResult:
         }
 
 
+def _reestimated_offset(ev: Any, sim: pd.DataFrame) -> float:
+    """The log's time offset re-estimated on a fitted model's ``sim``: the profiled SSR minimised near the current
+    offset and near the cross-correlation of ``sim`` with the log, whichever is lower. The starting model's offset
+    can be far off when what the model lacks dominates its residual (a side wind on a straight run: no motion
+    signal varies but through the missing effect), and the profile around it alone moves only OFFSET_SPAN_S."""
+    best = ev.profile_offset(sim)
+    try:
+        xc = ev.obj.offset_for(sim)
+    except ValueError:
+        return best[0]
+    if abs(xc - ev.time_offset) > OFFSET_MOVE_S:
+        alt = ev.profile_offset(sim, center=xc)
+        if alt[1] < best[1]:
+            best = alt
+    return best[0]
+
+
 def _fd(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, float, np.ndarray]]:
     """Finite-difference points (index, step, u + step e_i) in the normalised parameters, stepping inwards at 1."""
     pts = []
@@ -481,7 +508,7 @@ def diagnose(
     import time
 
     from awd_sim.workbench import verdict as V
-    from awd_sim.workbench.nuisance import FLOOR_FRACTION, MASS_STEP, Evaluator
+    from awd_sim.workbench.nuisance import FLOOR_FRACTION, MASS_STEP, OFFSET_SPAN_S, Evaluator
 
     t_start = time.perf_counter()
     stage = ["starting model"]
@@ -520,6 +547,7 @@ def diagnose(
     u_best = [np.array([p.to_u(p.nominal) for p in h.params]) for h in hyps]
     lives: list[list[int]] = [[0] if h.params else [] for h in hyps]
     radius = [0.5] * len(hyps)
+    fdh = [fd_step] * len(hyps)  # per hypothesis: the finite-difference step, adapted to the last step (gn)
     jacs: list[np.ndarray] = [np.zeros((0, 0)) for _ in hyps]
 
     sims: list[dict[tuple, Any]] = [{} for _ in hyps]  # simulated tables, re-evaluated when the offset moves
@@ -576,7 +604,7 @@ def diagnose(
         for it in range(iters):
             if not active:
                 return
-            fds = {i: _fd(u_best[i], lives[i], fd_step) for i in active}
+            fds = {i: _fd(u_best[i], lives[i], fdh[i]) for i in active}
             back: dict[int, np.ndarray] = {}
             if central and it == 0:
                 for i in active:
@@ -606,6 +634,10 @@ def diagnose(
                 lo = np.maximum(-ui, -radius[i])
                 hi = np.minimum(1.0 - ui, radius[i])
                 step = lsq_linear(jac, -r0, bounds=(lo - 1e-12, hi + 1e-12)).x
+                # the next difference step follows the step length: a parameter the log pins down to a small part
+                # of its range (a force of +-3000 N known to some 10 N) has a residual that the profiled nuisance
+                # terms make sub-quadratic over fd_step, and a secant that long mis-states its slope near the fit
+                fdh[i] = float(np.clip(2.0 * np.max(np.abs(step)), FD_MIN, fd_step))
                 if np.max(np.abs(step)) < 2e-4:
                     continue
                 u1 = u_best[i].copy()
@@ -639,17 +671,47 @@ def diagnose(
     gn(top, max(screen_iters - 1, 0))
 
     def refine(idx: list[int]) -> None:
+        """All parameters of a hypothesis together, from its primary-only fit and from REFINE_STARTS of every
+        other parameter (the primary re-fitted there first): the primary fitted with the others held at their
+        start can be a compensation (a side force at lever arm 0 standing in for the force and its moment), and a
+        joint Gauss-Newton step from there cannot reach a basin the others have to move far for."""
         for i in idx:
             h = hyps[i]
             if len(h.params) < 2 or len(lives[i]) == len(h.params):
                 continue
             saved = (u_best[i].copy(), list(lives[i]), radius[i])
             before = ic(i, u_best[i], n_eff0)
-            lives[i] = list(range(len(h.params)))
-            radius[i] = 0.3
-            gn([i], 3)
-            if ic(i, u_best[i], n_eff0) >= before:
+            prim = list(lives[i])
+            starts = [saved[0].copy()]
+            for j in range(len(h.params)):
+                if j in prim:
+                    continue
+                for uj in REFINE_STARTS:
+                    if abs(uj - saved[0][j]) > 0.05:
+                        v = saved[0].copy()
+                        v[j] = uj
+                        starts.append(v)
+            best: tuple[float, np.ndarray] | None = None
+            for k, start in enumerate(starts):
+                u_best[i] = start.copy()
+                lives[i], radius[i] = prim, 0.5 if k > 0 else 0.3  # the primary converged at this start first
+                fdh[i] = fd_step if k > 0 else fdh[i]
+                run([(i, u_best[i])])
+                gn([i], REFINE_ITERS // 2, central=k > 0)
+                if k == 0 and ic(i, u_best[i], n_eff0) < before:  # the primary alone, converged: the reference
+                    saved, before = (u_best[i].copy(), list(prim), radius[i]), ic(i, u_best[i], n_eff0)
+                lives[i] = list(range(len(h.params)))
+                radius[i] = 0.3
+                gn([i], REFINE_ITERS)
+                q = ic(i, u_best[i], n_eff0)
+                if DEBUG:
+                    print("refine", h.name, k, start, u_best[i], q, ev_of(i, u_best[i]).ssr)
+                if best is None or q < best[0]:
+                    best = (q, u_best[i].copy())
+            if best is None or before - best[0] < V.DELTA_SIGNIFICANT:  # the others freed only on strong evidence
                 u_best[i], lives[i], radius[i] = saved
+            else:
+                u_best[i], lives[i], radius[i] = best[1], list(range(len(h.params))), 0.3
             hyps_refined.add(i)
 
     hyps_refined: set[int] = set()
@@ -658,17 +720,29 @@ def diagnose(
     refine(order[:refine_top])
     # -- time offset: re-estimated on the best model (motion signals), every kept hypothesis re-fitted ----------
     stage[0] = "time offset"
+    offset_start = ev.time_offset
     for _ in range(OFFSET_ROUNDS if time_offset == "auto" and top else 0):
         b = min(top, key=lambda i: ic(i, u_best[i], n_eff0))
         sim_b = sims[b].get(_key(u_best[b]))
         if sim_b is None:
             break
-        o = ev.best_offset(sim_b)
+        o = _reestimated_offset(ev, sim_b)
         if abs(o - ev.time_offset) < OFFSET_MOVE_S:
             break
         new_offset(o)
         n_eff0 = ev.n_eff(ev.base.r)
         gn(top, 1)
+    if abs(ev.time_offset - offset_start) > OFFSET_SPAN_S:
+        # the starting model's offset was far off (its residual, not the lag, set it): the fits made there are
+        # re-done at the new offset, the refined ones from their start again (primary first)
+        stage[0] = "re-fitting"
+        for i in hyps_refined:
+            u_best[i] = np.array([p.to_u(p.nominal) for p in hyps[i].params])
+            lives[i], radius[i], fdh[i] = [0], 0.5, fd_step
+        run([(i, u_best[i]) for i in hyps_refined])
+        gn(sorted(hyps_refined), 1, central=True)
+        gn(top, max(screen_iters - 1, 1))
+        refine(sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))[:refine_top])
     # -- statistics and verdict ------------------------------------------------------------------------------
     stage[0] = "verdict"
     q0 = ev.base.ssr
@@ -694,7 +768,7 @@ def diagnose(
     # intervals of the leading hypotheses: Jacobian of the profiled residual at the fit
     stage[0] = "intervals"
     lead = rank[: max(refine_top, 3)]
-    pts = {i: _fd(u_best[i], lives[i], fd_step) for i in lead if lives[i]}
+    pts = {i: _fd(u_best[i], lives[i], fdh[i]) for i in lead if lives[i]}
     run([(i, v) for i, p in pts.items() for _, _, v in p])
     # the mass nuisance is linearised at the fitted hypothesis, not at the starting model (a coast-down's mass
     # sensitivity depends on the drag that is being fitted): one heavier run per leading hypothesis

@@ -314,10 +314,15 @@ class Evaluator:
         # the model predicts meas = (1 + k) sim + b; report the sensor's errors in that sense
         return Evaluation(r, raw, bias, scale, mass, float(r @ r))
 
-    def best_offset(self, sim: pd.DataFrame) -> float:
+    def best_offset(self, sim: pd.DataFrame, center: float | None = None) -> float:
         """Time offset [s] minimising the profiled SSR of ``sim`` (all signals but awd_pressure) on a grid of
-        OFFSET_GRID_S within +- OFFSET_SPAN_S of the current offset, refined by a parabola through the minimum."""
-        o0 = self.time_offset
+        OFFSET_GRID_S within +- OFFSET_SPAN_S of ``center`` (default: the current offset), refined by a parabola
+        through the minimum."""
+        return self.profile_offset(sim, center)[0]
+
+    def profile_offset(self, sim: pd.DataFrame, center: float | None = None) -> tuple[float, float]:
+        """(:meth:`best_offset`, the smallest profiled SSR on its grid)."""
+        o0 = self.time_offset if center is None else float(center)
         grid = o0 + np.arange(-OFFSET_SPAN_S, OFFSET_SPAN_S + 1e-12, OFFSET_GRID_S)
         keep = np.concatenate([np.full(self.n, c != "awd_pressure") for c in self.signals] + [np.ones(0, dtype=bool)])
         ssr = []
@@ -330,8 +335,8 @@ class Evaluator:
             a, b, c = ssr[k - 1], ssr[k], ssr[k + 1]
             den = a - 2 * b + c
             if den > 0:
-                return float(grid[k] + 0.5 * (a - c) / den * OFFSET_GRID_S)
-        return float(grid[k])
+                return float(grid[k] + 0.5 * (a - c) / den * OFFSET_GRID_S), float(ssr[k])
+        return float(grid[k]), float(ssr[k])
 
     def evaluate_vehicles(self, vehicles: Sequence[Vehicle]) -> list[Evaluation]:
         return [self.evaluate(s) for s in self.simulate(vehicles)]
