@@ -5,14 +5,16 @@ The truth logs are made as the diagnosis test set makes them (awd_sim.workbench.
 with the plug-in ON, the truth-model variant no hypothesis covers (another lateral tyre curve, degressive
 cornering stiffness, pitch/roll lags, the mass off by up to 3 %), 10x finer steps, sensor noise, scale errors,
 biases, dropouts and a log time offset of 10-40 ms. The diagnosed vehicle is the same file with the plug-in listed
-but ``enabled: false`` at the catalogue defaults (force 0, lever arm 0): the model does not know the wind.
+but ``enabled: false`` at the catalogue defaults (force 0, lever arm 0; on the straight run the lever arm is kept,
+below): the model does not know the wind.
 
 Both logs are 20 s long. The slalom is the shipped ICE slalom (16.7 m/s, 0.05 rad, 2.5 s period) run for 20 s
 instead of its 12 s: on a slalom the force and the lever arm trade along a valley where the moment about the
 neutral steer point is fixed (about l F + 0.2 m F), and only the steady parts that build up over the log (the vy
 offset and the linear part of the y drift, the tyre drag on vx) tell F from l. On the 12 s slalom with this truth
-variant that valley is flat from about 300 to 1000 N (within a few units of the information criterion; the
-interval covers 300 N but the fit is not within 15 %); on 20 s its minimum is near the truth.
+variant that valley is flat from about 300 to 1000 N (within a few units of the information criterion; the fit
+there is 187 N, its interval [79, 295] N); on 20 s its minimum is near the truth. The fit within 15 % is not robust
+across seeds yet: 350 N and 343 N on the 20 s slalom with seeds 302 and 303 (docs/VALIDATION.md, 8a).
 
 The straight run is the slalom scenario with ``steer_amplitude`` 0 (20 s): the speed controller holds 16.7 m/s
 and the wheel is held straight, so the truth car drifts (y about 28 m, yaw about 0.17 rad after 20 s). The
