@@ -7,8 +7,9 @@ workbench shows a user when it suspects an effect is missing, so it is written f
 A vehicle params file lists every built-in effect under ``effects:`` with ``enabled: true|false`` and,
 when enabled, a value for each of the effect's parameters (see :mod:`awd_sim.params`).
 
-Plug-ins: an effect that acts as a force/moment on the body (``wrench``) needs no code in the chassis. A
-user writes it in a file of their own that defines ``EFFECT = Effect(..., wrench=fn)`` and names that file in
+Plug-ins: an effect that acts as a force/moment on the body (``wrench``) or as a torque on a differential
+carrier (``shaft_torque``) needs no code in the chassis. A user writes it in a file of their own that defines
+``EFFECT = Effect(..., wrench=fn)`` (or ``shaft_torque=fn``) and names that file in
 the vehicle params (``effects: {my_effect: {plugin: path/to/file.py, enabled: ..., <params>}}``), or ships it in
 a package under the entry-point group ``awd_sim.effects``; :func:`load_plugin` registers it in the catalogue,
 so the chassis adds its wrench, books its work, and the diagnosis considers it. Built-in ``aero_drag``,
@@ -76,8 +77,16 @@ class Effect:
     #: (body a body_effects.BODY_STATE record, params this effect's params_record); None for an effect that acts
     #: inside a submodel (tyre, converter, hydraulics, ...)
     wrench: Callable[..., tuple[float, float, float]] | None = None
+    #: shaft-torque plug-in: (body, params) -> (T_front [N*m], T_rear [N*m]) on the front and rear differential
+    #: carriers (positive drives the car forward), compiled like a wrench; body carries the carrier speeds
+    shaft_torque: Callable[..., tuple[float, float]] | None = None
     #: where a plug-in came from ("" = built in); a built-in effect must be listed in every vehicle file
     source: str = ""
+
+    @property
+    def acts_on_chassis(self) -> bool:
+        """Whether the chassis evaluates this effect (a body wrench, a carrier torque or both)."""
+        return self.wrench is not None or self.shaft_torque is not None
 
     @property
     def marker(self) -> str:
@@ -271,23 +280,24 @@ def params_record(eff: Effect, values: Mapping[str, float] | None = None) -> np.
     return record(eff.params_dtype, **{p.name: float(values.get(p.name, p.default)) for p in eff.params})
 
 
-def _compiled_wrench(eff: Effect) -> Callable[..., tuple[float, float, float]]:
-    """``eff.wrench`` compiled (cache=True) and tried once on a standing body with the default parameters, so a
-    wrench numba cannot compile fails here, naming the plug-in, not deep inside a run."""
-    fn = eff.wrench if hasattr(eff.wrench, "py_func") else kernel(eff.wrench)
+def _compiled(eff: Effect, fn: Callable, n_out: int) -> Callable:
+    """``fn`` (eff's wrench or shaft torque) compiled (cache=True) and tried once on a standing body with the
+    default parameters, so a function numba cannot compile fails here, naming the plug-in, not deep in a run."""
+    compiled = fn if hasattr(fn, "py_func") else kernel(fn)
     body = record(body_effects.BODY_STATE, mass=1000.0, total_load=9806.65)
     try:
-        out = fn(body[0], params_record(eff)[0])
-        ok = len(out) == 3 and all(np.isfinite(float(v)) for v in out)
+        out = compiled(body[0], params_record(eff)[0])
+        ok = len(out) == n_out and all(np.isfinite(float(v)) for v in out)
     except Exception as e:  # a user's function: say which and why
         first = str(e).strip().splitlines()[0] if str(e).strip() else ""
         raise PluginError(
-            f"{eff.source}: the wrench of effect {eff.name!r} cannot be compiled or evaluated: {type(e).__name__}: "
-            f"{first} (it must take (body, params) records and return three floats, using arithmetic and math only)"
+            f"{eff.source}: the {fn.__name__} of effect {eff.name!r} cannot be compiled or evaluated: "
+            f"{type(e).__name__}: {first} (it must take (body, params) records and return {n_out} floats, using "
+            "arithmetic and math only)"
         ) from None
     if not ok:
-        raise PluginError(f"{eff.source}: the wrench of effect {eff.name!r} must return three finite floats")
-    return fn
+        raise PluginError(f"{eff.source}: the {fn.__name__} of effect {eff.name!r} must return {n_out} finite floats")
+    return compiled
 
 
 def register(eff: Effect) -> Effect:
@@ -296,9 +306,13 @@ def register(eff: Effect) -> Effect:
     if old is not None and old.source != eff.source:
         where = "built in" if old.builtin else f"from {old.source}"
         raise PluginError(f"{eff.source}: effect {eff.name!r} already exists ({where}); choose another name")
-    if eff.wrench is None:
-        raise PluginError(f"{eff.source}: effect {eff.name!r} has no wrench(body, params) function")
-    eff = replace(eff, wrench=_compiled_wrench(eff))
+    if not eff.acts_on_chassis:
+        raise PluginError(
+            f"{eff.source}: effect {eff.name!r} has neither a wrench(body, params) nor a shaft_torque(body, params)"
+        )
+    wrench = _compiled(eff, eff.wrench, 3) if eff.wrench is not None else None
+    shaft = _compiled(eff, eff.shaft_torque, 2) if eff.shaft_torque is not None else None
+    eff = replace(eff, wrench=wrench, shaft_torque=shaft)
     CATALOGUE[eff.name] = eff
     return eff
 

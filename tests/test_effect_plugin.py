@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -68,3 +69,39 @@ def test_a_missing_or_misnamed_plugin_is_an_error_naming_the_file_and_key(tmp_pa
         load_vehicle(_vehicle_with(tmp_path, {"plugin": "nowhere.py", "enabled": False}))
     with pytest.raises(ParamsError, match=r"defines effect 'side_wind', not 'gust'"):
         load_vehicle(_vehicle_with(tmp_path, {"plugin": str(SIDE_WIND), "enabled": False}, "gust"))
+
+
+REAR_DRAG = Path(__file__).resolve().parents[1] / "examples" / "effects" / "rear_driveline_drag.py"
+
+
+def test_shaft_torque_plugin_acts_on_the_rear_carrier_and_the_energy_ledger_closes(tmp_path):
+    """A rear-carrier drag torque T(omega_r) on a car coasting from 20 m/s: the rear tyres pass it to the road, so
+    the car decelerates by an extra T / (r m_eff), m_eff = m + (4 J_w + J_pt,f + J_pt,r) / r^2 (Newton, quasi-steady);
+    over a driven, braked run its work is booked and drive work = kinetic energy gained + every loss (the ledger
+    of tests/test_chassis_energy.py)."""
+    from tests.test_chassis_energy import JP, _inputs, _kinetic
+
+    entry = {"plugin": str(REAR_DRAG), "enabled": True, "viscous": 0.8, "coulomb": 15.0}
+    v = load_vehicle(_vehicle_with(tmp_path, entry, "rear_driveline_drag"))
+    u = ChassisInputs(driveline_inertia_front=JP[0], driveline_inertia_rear=JP[1])
+    runs = {}
+    for name, veh in (("drag", v), ("plain", load_vehicle(PARAMS / "ice_suv.yaml"))):
+        ch = ChassisModel(veh, 0.01, 0.0025, initial_speed=20.0)
+        trace = []
+        for _ in range(200):
+            ch.step(u)
+            trace.append((ch.state.ax, ch.state.wheel_speed[2], ch.state.wheel_speed[3]))
+        runs[name] = trace[100:]  # after the tyres' transient
+    extra = sum(a - b[0] for (a, _, _), b in zip(runs["drag"], runs["plain"], strict=True)) / 100
+    torque = sum(-(0.8 * 0.5 * (wl + wr) + 15.0 * math.tanh(0.5 * (wl + wr))) for _, wl, wr in runs["drag"]) / 100
+    r = v.wheels.radius
+    m_eff = v.body.mass + (4 * v.wheels.inertia + JP[0] + JP[1]) / r**2
+    assert torque < -50.0
+    assert extra == pytest.approx(torque / (r * m_eff), rel=0.05)
+    ch = ChassisModel(v, 0.01, 0.0025, initial_speed=5.0)
+    ke0 = _kinetic(v, ch)
+    for k in range(900):
+        ch.step(_inputs(k, 0.01))
+    en = ch.energy
+    assert en.effects["rear_driveline_drag"] > 1e3  # it took energy out of the motion
+    assert _kinetic(v, ch) - ke0 + en.dissipated() == pytest.approx(en.drive, rel=0.01)

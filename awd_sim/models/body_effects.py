@@ -37,6 +37,8 @@ BODY_STATE_FIELDS = (
     ("yaw_rate", "rad/s"),
     ("mass", "kg"),
     ("total_load", "N, sum of the wheel loads"),
+    ("carrier_speed_front", "rad/s, front differential carrier"),
+    ("carrier_speed_rear", "rad/s, rear differential carrier"),
 )
 BODY_STATE = make_dtype([(name, "f8") for name, _ in BODY_STATE_FIELDS])
 
@@ -61,27 +63,40 @@ def road_grade(b, p) -> tuple[float, float, float]:
 
 
 def apply_wrenches(b, qs, enabled, out) -> None:
-    """Each enabled effect j's (F_x [N], F_y [N], M_z [N*m]) = wrench_j(b, qs[j][0]) into ``out[j]``; ``qs`` is the
-    tuple of the effects' one-element parameter records, in catalogue order. (Python version; compiled code
-    uses the overload below, which binds each wrench statically.)"""
+    """Each enabled effect j's contribution into ``out[j]``: (F_x [N], F_y [N], M_z [N*m]) = wrench_j(b, qs[j][0])
+    and (T_front [N*m], T_rear [N*m]) = shaft_torque_j(b, qs[j][0]) (zeros for what it does not have); ``qs`` is
+    the tuple of the effects' one-element parameter records, in catalogue order. (Python version; compiled code
+    uses the overload below, which binds each function statically.)"""
     for j, q in enumerate(qs):
         if enabled[j]:
-            out[j, 0], out[j, 1], out[j, 2] = _wrench_of(q.dtype)(b, q[0])
+            eff = _effect_of(q.dtype)
+            if eff.wrench is not None:
+                out[j, 0], out[j, 1], out[j, 2] = eff.wrench(b, q[0])
+            if eff.shaft_torque is not None:
+                out[j, 3], out[j, 4] = eff.shaft_torque(b, q[0])
 
 
-def _wrench_of(dtype):
-    """The catalogue wrench whose parameter record has ``dtype`` (found by the record's marker field)."""
+def _effect_of(dtype):
+    """The catalogue effect whose parameter record has ``dtype`` (found by the record's marker field)."""
     from awd_sim.effects import by_marker  # the catalogue imports this module
 
-    return by_marker(next(iter(dtype.fields))).wrench
+    return by_marker(next(iter(dtype.fields)))
 
 
 @overload(apply_wrenches)
 def _apply_wrenches_compiled(b, qs, enabled, out):
-    fns = {f"wrench_{j}": _wrench_of(t.dtype) for j, t in enumerate(qs.types)}
-    fns["__name__"] = __name__  # the generated impl belongs to this module (numba's cache re-imports it)
+    scope = {"__name__": __name__}  # the generated impl belongs to this module (numba's cache re-imports it)
     lines = ["def impl(b, qs, enabled, out):"]
-    for j in range(len(qs.types)):
-        lines += [f"    if enabled[{j}]:", f"        out[{j}, 0], out[{j}, 1], out[{j}, 2] = wrench_{j}(b, qs[{j}][0])"]
-    exec("\n".join([*lines, "    return None"]), fns)  # static calls: one generated line per effect
-    return fns["impl"]
+    for j, t in enumerate(qs.types):  # static calls: generated lines per effect
+        eff = _effect_of(t.dtype)
+        lines.append(f"    if enabled[{j}]:")
+        if eff.wrench is not None:
+            scope[f"wrench_{j}"] = eff.wrench
+            lines.append(f"        out[{j}, 0], out[{j}, 1], out[{j}, 2] = wrench_{j}(b, qs[{j}][0])")
+        if eff.shaft_torque is not None:
+            scope[f"shaft_{j}"] = eff.shaft_torque
+            lines.append(f"        out[{j}, 3], out[{j}, 4] = shaft_{j}(b, qs[{j}][0])")
+        if eff.wrench is None and eff.shaft_torque is None:
+            lines.append("        pass")
+    exec("\n".join([*lines, "    return None"]), scope)
+    return scope["impl"]

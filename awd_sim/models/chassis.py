@@ -32,7 +32,8 @@ Brakes: the same friction element between each wheel and the ground (slip = whee
 standstill is held without chatter.
 
 Body wrenches: aero drag, rolling resistance, grade and any plug-in effect add (F_x, F_y, M_z) at the CG
-(awd_sim.effects, awd_sim.models.body_effects); their work is booked per effect.
+(awd_sim.effects, awd_sim.models.body_effects); a shaft-torque plug-in adds (T_front, T_rear) to the carriers,
+beside the powertrain's; their work is booked per effect.
 
 Compiled: the arithmetic is awd_sim.models.chassis_kernels (numba, one implementation, records of
 awd_sim.models.chassis_records); this class is its Python face, which the node and the in-process loop both use.
@@ -138,8 +139,9 @@ class Energy:
     """Energy bookkeeping over a run [J] (for the power-balance check); a snapshot of the chassis' ledger."""
 
     drive: float = 0.0  # work of the powertrain torques on the carriers
-    #: per body-wrench effect, the work it takes out of the motion (aero_drag, rolling_resistance, road_grade =
-    #: potential energy gained, plug-ins; negative for an effect that drives the car, e.g. a tail wind)
+    #: per chassis effect (wrench or shaft torque), the work it takes out of the motion (aero_drag,
+    #: rolling_resistance, road_grade = potential energy gained, plug-ins; negative for an effect that drives the
+    #: car, e.g. a tail wind)
     effects: dict[str, float] = field(default_factory=dict)
     tire_long: float = 0.0  # F_x * slip velocity (incl. low-speed damping)
     tire_lat: float = 0.0  # -F_y * lateral contact velocity
@@ -154,10 +156,10 @@ class Energy:
 
 
 def _wrench_effects(vehicle: Vehicle) -> tuple[tuple, tuple, np.ndarray]:
-    """(effects, their parameter records, enabled mask) of every body-wrench effect in the catalogue: all of them
-    go to the kernel (one compiled specialisation per catalogue, not per vehicle); those the vehicle switches on
-    act."""
-    effects = tuple(eff for eff in CATALOGUE.values() if eff.wrench is not None)
+    """(effects, their parameter records, enabled mask) of every chassis effect (wrench, shaft torque) in the
+    catalogue: all of them go to the kernel (one compiled specialisation per catalogue, not per vehicle); those
+    the vehicle switches on act."""
+    effects = tuple(eff for eff in CATALOGUE.values() if eff.acts_on_chassis)
     values = [dict(vehicle.effects[e.name].values) if e.name in vehicle.effects else None for e in effects]
     records = tuple(params_record(e, v) for e, v in zip(effects, values, strict=True))
     enabled = np.array([e.name in vehicle.effects and vehicle.on(e.name) for e in effects], dtype=np.bool_)
@@ -181,7 +183,8 @@ class ChassisModel:
         self._u, self._e, self._w, self._y = record(INPUTS), record(ENERGY), record(SCRATCH), record(OUTPUTS)
         effects, self._effect_params, self._enabled = _wrench_effects(vehicle)
         self._names = tuple(e.name for e in effects)
-        self._work, self._wrench = np.zeros(len(effects)), np.zeros((len(effects), 3))  # [J], [N, N, N*m]
+        self._work = np.zeros(len(effects))  # [J] per effect
+        self._wrench = np.zeros((len(effects), 5))  # F_x, F_y [N], M_z, T_front, T_rear [N*m] per effect
         self._args = (self._p, self._s, self._u, self._e, self._w, self._effect_params, self._enabled)
         self._args += (self._work, self._wrench, record(BODY_STATE))
 

@@ -4,7 +4,7 @@ Arguments are record elements: ``p`` PARAMS, ``s`` STATE, ``u`` INPUTS, ``e`` EN
 the tuple of the one-element parameter records of every body-wrench effect in the catalogue (each effect's
 wrench is bound through its record's type, awd_sim.models.body_effects.apply_wrenches), ``enabled`` which of
 them act, ``work`` [J] and ``wrench`` [N, N*m] (one row each) their booked work
-and last wrench, ``body`` a one-element body_effects.BODY_STATE record.
+and last contribution (F_x, F_y, M_z, T_front, T_rear), ``body`` a one-element body_effects.BODY_STATE record.
 """
 
 from __future__ import annotations
@@ -187,8 +187,8 @@ def _driveline(p, s, u, w) -> None:
     else:
         sp_f, sp_r = mean_f, mean_r
         jc_f, jc_r = jpair_f + jp_f - h * damp_f, jpair_r + jp_r - h * damp_r
-    tpt_f = _carrier_torque(s, u.powertrain_torque_front, u.driveline_damping_front, sp_f, 0, h)
-    tpt_r = _carrier_torque(s, u.powertrain_torque_rear, u.driveline_damping_rear, sp_r, 1, h)
+    tpt_f = _carrier_torque(s, u.powertrain_torque_front, u.driveline_damping_front, sp_f, 0, h) + w.t_eff[0]
+    tpt_r = _carrier_torque(s, u.powertrain_torque_rear, u.driveline_damping_rear, sp_r, 1, h) + w.t_eff[1]
     # carrier a's net torque is e0[a] + sign[a] * (1 - b[a]) * T_c (sign -1 front, +1 rear)
     shaft_f = shaft_r = b_f = b_r = 0.0
     if p.compliance:
@@ -238,12 +238,23 @@ def _clip_fx(p, fx: float, fy: float, fz: float) -> float:
 
 @kernel
 def _effect_wrenches(p, s, w, qs, enabled, wrench, body) -> None:
-    """Every enabled body-wrench effect's (F_x [N], F_y [N], M_z [N*m]) at the CG into the rows of ``wrench``."""
+    """Every enabled effect's (F_x [N], F_y [N], M_z [N*m]) at the CG and (T_front, T_rear) [N*m] on the carriers
+    into its row of ``wrench``; the carrier torques' sums into w.t_eff."""
     b = body[0]
     b.t, b.x, b.y, b.yaw, b.vx, b.vy, b.yaw_rate = s.t, s.x, s.y, s.yaw, s.vx, s.vy, s.yaw_rate
     b.mass = p.mass
     b.total_load = 0.0 + w.fz[0] + w.fz[1] + w.fz[2] + w.fz[3]
+    if p.compliance:
+        b.carrier_speed_front, b.carrier_speed_rear = s.carrier_speed[0], s.carrier_speed[1]
+    else:
+        b.carrier_speed_front = 0.5 * (s.wheel_speed[0] + s.wheel_speed[1])
+        b.carrier_speed_rear = 0.5 * (s.wheel_speed[2] + s.wheel_speed[3])
     apply_wrenches(b, qs, enabled, wrench)
+    w.t_eff[0] = w.t_eff[1] = 0.0
+    for j in range(len(enabled)):
+        if enabled[j]:
+            w.t_eff[0] += wrench[j, 3]
+            w.t_eff[1] += wrench[j, 4]
 
 
 @kernel
@@ -289,8 +300,9 @@ def _book_work(p, s, e, w, enabled, wrench, work) -> None:
 
 
 @kernel
-def _advance_driveline(p, s, e, w) -> None:
-    """Semi-implicit Euler of wheel and carrier speeds (and shaft twist); books brake, shaft, pack, drive work."""
+def _advance_driveline(p, s, e, w, enabled, wrench, work) -> None:
+    """Semi-implicit Euler of wheel and carrier speeds (and shaft twist); books brake, shaft, pack, drive work and
+    the shaft-torque effects' work."""
     h = p.h
     for i in range(4):
         w_old = s.wheel_speed[i]
@@ -308,8 +320,11 @@ def _advance_driveline(p, s, e, w) -> None:
         new_f, new_r = mean_f, mean_r
     slip_new = new_f - new_r
     e.clutch += 0.5 * h * w.tc * (w.slip + slip_new)  # exact work of a constant torque, linear speeds
-    e.drive += 0.5 * h * (w.t_in[0] + w.tc) * (w.speeds[0] + new_f)
-    e.drive += 0.5 * h * (w.t_in[1] + -w.tc) * (w.speeds[1] + new_r)
+    e.drive += 0.5 * h * (w.t_in[0] - w.t_eff[0] + w.tc) * (w.speeds[0] + new_f)
+    e.drive += 0.5 * h * (w.t_in[1] - w.t_eff[1] + -w.tc) * (w.speeds[1] + new_r)
+    for j in range(len(enabled)):  # work the carrier torque takes out of the motion, like a wrench's
+        if enabled[j] and (wrench[j, 3] != 0.0 or wrench[j, 4] != 0.0):
+            work[j] -= 0.5 * h * (wrench[j, 3] * (w.speeds[0] + new_f) + wrench[j, 4] * (w.speeds[1] + new_r))
 
 
 @kernel
@@ -318,13 +333,13 @@ def _substep(p, s, u, e, w, qs, enabled, work, wrench, body) -> None:
     h, r = p.h, p.radius
     tire_state(p, s, u.steer, w)
     _implicit_tire(p, s, u.steer, w)
+    _effect_wrenches(p, s, w, qs, enabled, wrench, body)
     _driveline(p, s, u, w)
     for i in range(4):
         w.fx[i] = _clip_fx(p, w.f0[i] + w.dfda[i] * w.alpha_w[i], w.fy[i], w.fz[i])
-    _effect_wrenches(p, s, w, qs, enabled, wrench, body)
     _body_accelerations(p, s, u.steer, w, enabled, wrench)
     _book_work(p, s, e, w, enabled, wrench, work)
-    _advance_driveline(p, s, e, w)
+    _advance_driveline(p, s, e, w, enabled, wrench, work)
     ax, ay, dr = w.ax, w.ay, w.yaw_accel
     vx_dot = ax + s.vy * s.yaw_rate
     vy_dot = ay - s.vx * s.yaw_rate

@@ -169,7 +169,8 @@ SCRATCH = make_dtype(
         ("tb", "f8", _W),  # [N*m] brake torques
         ("alpha_c", "f8", _A),  # [rad/s^2] carrier accelerations
         ("speeds", "f8", _A),  # [rad/s] carrier speeds at the start of the substep
-        ("t_in", "f8", _A),  # [N*m] torque delivered to each carrier (powertrain -/+ pack)
+        ("t_in", "f8", _A),  # [N*m] torque delivered to each carrier (powertrain + effects -/+ pack)
+        ("t_eff", "f8", _A),  # [N*m] shaft-torque effects on each carrier
         ("tc", "f8"),  # [N*m] pack torque, front -> rear
         ("slip", "f8"),  # [rad/s] pack slip at the start of the substep
         ("ax", "f8"),  # [m/s^2] body accelerations of this substep
