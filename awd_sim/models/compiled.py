@@ -19,7 +19,6 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
-import warnings
 from pathlib import Path
 
 import numba
@@ -50,9 +49,6 @@ def _cache_dir() -> Path:
 #: where compiled kernels (and generated effect shims, awd_sim.models.effect_shim) are cached
 CACHE_DIR = _cache_dir()
 numba.config.CACHE_DIR = str(CACHE_DIR)
-
-# tuples of compiled plug-in functions are numba's first-class functions; they work, the warning is noise
-warnings.filterwarnings("ignore", category=numba.NumbaExperimentalFeatureWarning)
 
 #: the decorator of every compiled physics function (no fastmath: results are IEEE-exact and reproducible)
 kernel = numba.njit(cache=True)
