@@ -76,7 +76,7 @@ REFINE_STARTS = (0.25, 0.75)
 #: in the parameters (a force and its lever arm, whose product is the moment) takes more than a few
 REFINE_ITERS = 8
 #: smallest finite-difference step in normalised units (the step adapts to the Gauss-Newton step, up to fd_step)
-FD_MIN = 0.0025
+FD_MIN = 0.01
 OFFSET_ROUNDS = 2
 OFFSET_MOVE_S = 0.0015  # [s] a re-estimated offset that moved less than this is kept
 STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lateral-only hypothesis, unless the
