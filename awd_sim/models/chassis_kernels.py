@@ -52,9 +52,16 @@ def wheel_loads(p, ax: float, ay: float, fz) -> None:
 
 
 @kernel
-def contact_velocities(p, s, steer: float, vxw, vyw) -> None:
-    """Wheel-frame contact-point velocities (v_xw, v_yw) [m/s] of the four wheels into ``vxw``, ``vyw``."""
-    cd, sd = math.cos(steer), math.sin(steer)
+def _set_steer(w, steer: float) -> None:
+    """cos and sin of the road-wheel angle ``steer`` [rad] into the scratch record, for the substep's kernels."""
+    w.cos_steer, w.sin_steer = math.cos(steer), math.sin(steer)
+
+
+@kernel
+def contact_velocities(p, s, w) -> None:
+    """Wheel-frame contact-point velocities (v_xw, v_yw) [m/s] of the four wheels into ``w.vxw``, ``w.vyw``
+    (steer from w.cos_steer, w.sin_steer)."""
+    cd, sd, vxw, vyw = w.cos_steer, w.sin_steer, w.vxw, w.vyw
     r, vx0, vy0 = s.yaw_rate, s.vx, s.vy
     px, py = p.pos_x, p.pos_y
     vx_l, vx_r = vx0 - r * py[0], vx0 - r * py[1]
@@ -92,11 +99,11 @@ def _low_speed_damping(p, fx, fy, fz, c_alpha, speed, omega, vxw, vyw):
 
 
 @kernel
-def tire_state(p, s, steer: float, w) -> None:
+def tire_state(p, s, w) -> None:
     """Loads, contact velocities, tyre forces, dF_x/dkappa [N] and the low-speed damping dF_x/d(omega r) [N*s/m]
     per wheel into the scratch record ``w`` (fz, vxw, vyw, fx, fy, slope, damp)."""
     wheel_loads(p, s.ax_load, s.ay_load, w.fz)
-    contact_velocities(p, s, steer, w.vxw, w.vyw)
+    contact_velocities(p, s, w)
     for i in range(4):
         w.fx[i], w.fy[i], w.slope[i], w.damp[i] = 0.0, 0.0, 0.0, 0.0
         fz = w.fz[i]
@@ -117,7 +124,7 @@ def tire_state(p, s, steer: float, w) -> None:
 
 
 @kernel
-def _implicit_tire(p, s, steer: float, w) -> None:
+def _implicit_tire(p, s, w) -> None:
     """Linearly implicit wheel-tire coupling over one substep (stable for any relaxation length).
 
     F_x,new = F_x + C dk_0 + (C g + d) r h alpha_w, with C = dF_x/dkappa, d the low-speed damping and
@@ -126,7 +133,7 @@ def _implicit_tire(p, s, steer: float, w) -> None:
     last substep, so a steadily accelerating car has no bias). Sets f0 = F_x + C dk_0 [N],
     dfda = dF_x/dalpha_w [N*s^2] and jw = J + r dF_x/dalpha_w [kg*m^2]."""
     h, r = p.h, p.radius
-    a_front = s.ax * math.cos(steer) + s.ay * math.sin(steer)
+    a_front = s.ax * w.cos_steer + s.ay * w.sin_steer
     for i in range(4):
         speed = abs(w.vxw[i])
         a = speed * h / p.sigma_x
@@ -258,10 +265,10 @@ def _effect_wrenches(p, s, w, qs, enabled, wrench, body) -> None:
 
 
 @kernel
-def _body_accelerations(p, s, steer: float, w, enabled, wrench) -> None:
+def _body_accelerations(p, s, w, enabled, wrench) -> None:
     """(a_x, a_y, dr/dt) into ``w``: body-frame accelerations [m/s^2] and yaw acceleration [rad/s^2] from the tyre
     forces and the effects' wrenches."""
-    cd, sd = math.cos(steer), math.sin(steer)
+    cd, sd = w.cos_steer, w.sin_steer
     fxb = fyb = mz = 0.0
     for i in range(4):
         if i < 2:
@@ -331,13 +338,14 @@ def _advance_driveline(p, s, e, w, enabled, wrench, work) -> None:
 def _substep(p, s, u, e, w, qs, enabled, work, wrench, body) -> None:
     """One internal step of length h (records); the pack and carrier torques stay in ``w``."""
     h, r = p.h, p.radius
-    tire_state(p, s, u.steer, w)
-    _implicit_tire(p, s, u.steer, w)
+    _set_steer(w, u.steer)
+    tire_state(p, s, w)
+    _implicit_tire(p, s, w)
     _effect_wrenches(p, s, w, qs, enabled, wrench, body)
     _driveline(p, s, u, w)
     for i in range(4):
         w.fx[i] = _clip_fx(p, w.f0[i] + w.dfda[i] * w.alpha_w[i], w.fy[i], w.fz[i])
-    _body_accelerations(p, s, u.steer, w, enabled, wrench)
+    _body_accelerations(p, s, w, enabled, wrench)
     _book_work(p, s, e, w, enabled, wrench, work)
     _advance_driveline(p, s, e, w, enabled, wrench, work)
     ax, ay, dr = w.ax, w.ay, w.yaw_accel
@@ -354,7 +362,7 @@ def _substep(p, s, u, e, w, qs, enabled, work, wrench, body) -> None:
     s.ax_load += (ax - s.ax_load) * p.pitch_gain
     s.ay_load += (ay - s.ay_load) * p.roll_gain
     # relaxed slips, exact over h for frozen contact velocities
-    contact_velocities(p, s, u.steer, w.vxw, w.vyw)
+    contact_velocities(p, s, w)
     for i in range(4):
         speed = abs(w.vxw[i])
         s.kappa[i] = _relax(s.kappa[i], s.wheel_speed[i] * r - w.vxw[i], speed, p.sigma_x, h)
@@ -426,7 +434,8 @@ def cosim_step(p_arr, s_arr, u_arr, e_arr, w_arr, qs, enabled, work, wrench, bod
 @kernel
 def forces(p_arr, s_arr, steer: float, w_arr) -> None:
     """tire_state on one-element record arrays (what Python calls: arrays pass to numba fast, records do not)."""
-    tire_state(p_arr[0], s_arr[0], steer, w_arr[0])
+    _set_steer(w_arr[0], steer)
+    tire_state(p_arr[0], s_arr[0], w_arr[0])
 
 
 @kernel
@@ -434,14 +443,15 @@ def outputs(p_arr, s_arr, w_arr, y_arr) -> None:
     """Chassis signals at the current time into the OUTPUTS record ``y`` (state only; ``w`` is scratch); takes
     one-element record arrays."""
     p, s, w, y = p_arr[0], s_arr[0], w_arr[0], y_arr[0]
-    contact_velocities(p, s, s.steer, w.vxw, w.vyw)
+    _set_steer(w, s.steer)
+    contact_velocities(p, s, w)
     y.vx, y.vy, y.ax, y.ay, y.yaw_rate = s.vx, s.vy, s.ax, s.ay, s.yaw_rate
     y.x, y.y, y.yaw = s.x, s.y, s.yaw
     y.awd_torque = s.coupling_torque / p.pack_ratio
     y.drive_torque_front, y.drive_torque_rear = s.axle_torque[0], s.axle_torque[1]
     ws = s.wheel_speed
     y.awd_slip_speed = 0.5 * (ws[0] + ws[1]) - 0.5 * (ws[2] + ws[3])
-    slips = w.fx  # reuse the scratch row: reported slip ratios, bounded to [-1, 1]
+    slips = w.fx  # scratch row: slip ratios (w r - v_xw) / max(|w r|, |v_xw|, 0.1 m/s), bounded to [-1, 1]
     for i in range(4):
         wr = ws[i] * p.radius
         slips[i] = (wr - w.vxw[i]) / max(abs(wr), abs(w.vxw[i]), 0.1)

@@ -155,6 +155,8 @@ OUTPUTS = make_dtype([(name, "f8") for name in OUTPUT_NAMES])
 
 SCRATCH = make_dtype(
     [  # one internal step's intermediate values (no state)
+        ("cos_steer", "f8"),  # [-] cos and sin of the road-wheel angle of this substep
+        ("sin_steer", "f8"),
         ("fx", "f8", _W),  # [N] tyre forces, wheel frame
         ("fy", "f8", _W),
         ("fz", "f8", _W),
