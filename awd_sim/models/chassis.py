@@ -43,7 +43,8 @@ integrated exactly over h for frozen contact velocities (awd_sim.models.tire). T
 linearly implicit: the wheel-tyre slip (F_x at the end-of-step slip through dF_x/dkappa, the same force on
 wheel and body), the friction elements, the half-shaft spring-damper (backward Euler on the twist) and the
 powertrain's published slope D = dT/dw (carrier inertia J - h D). The powertrain torque is applied about the
-carrier speed both sides extrapolate (carrier_predictor), which makes the exchange second order.
+carrier speed both sides extrapolate (awd_sim.models.exchange.predicted_acceleration), which makes the exchange
+second order.
 """
 
 from __future__ import annotations
@@ -70,13 +71,11 @@ from awd_sim.models.chassis_records import (
     initial_state,
 )
 from awd_sim.models.compiled import fields_of, record
-from awd_sim.models.exchange import predicted_acceleration
 from awd_sim.params import Vehicle
 
 __all__ = [
     "WHEELS",
     "carrier_speeds",
-    "carrier_predictor",
     "ChassisInputs",
     "Energy",
     "ChassisModel",
@@ -92,15 +91,6 @@ def carrier_speeds(wheel_speeds) -> tuple:
     (``wheel_speeds`` ordered as WHEELS; floats or numpy arrays)."""
     w = wheel_speeds
     return 0.5 * (w[0] + w[1]), 0.5 * (w[2] + w[3])
-
-
-def carrier_predictor(history: tuple[float, ...], current: float, dt: float) -> float:
-    """Carrier acceleration [rad/s^2] predicted from the last (up to two) exchanges' carrier speeds ``history``
-    and the ``current`` one (awd_sim.models.exchange.predicted_acceleration)."""
-    n = len(history)
-    older = history[-2] if n >= 2 else 0.0
-    old = history[-1] if n >= 1 else 0.0
-    return predicted_acceleration(min(n, 2), older, old, current, dt)
 
 
 class NonFiniteStateError(FloatingPointError):
@@ -262,11 +252,6 @@ class ChassisModel:
             for i, val in enumerate(getattr(st, lst)):
                 if not np.isfinite(val):
                     raise NonFiniteStateError(f"chassis state '{lst}[{i}]' is {val} at t = {st.t:.6f} s")
-
-    def slip_ratios(self) -> list[float]:
-        """Reported slip ratio per wheel: (w r - v_xw) / max(|w r|, |v_xw|, 0.1 m/s) [-], bounded to [-1, 1]."""
-        y = self.outputs()
-        return [y[f"wheel_slip_{w}"] for w in WHEELS]
 
     def outputs(self) -> dict[str, float]:
         """Chassis signals at the current time (state only)."""

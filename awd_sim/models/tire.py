@@ -34,7 +34,6 @@ from awd_sim.models.compiled import kernel
 __all__ = [
     "shape_b",
     "normalized_curve",
-    "curve_slope_at_zero",
     "tire_forces",
     "friction_ellipse_scale",
     "cornering_stiffness",
@@ -61,11 +60,6 @@ def cornering_stiffness(c_static: float, fz: float, fz0: float, q: float) -> flo
     return c_static * ratio * max(1.0 - q * (ratio - 1.0), 0.05)
 
 
-def curve_slope_at_zero(b: float, c: float) -> float:
-    """df/drho at 0 = B C; the longitudinal slip stiffness is C_k = mu F_z B C / k_M [N per unit slip]."""
-    return b * c
-
-
 @kernel
 def _curve_and_slope(rho: float, b: float, c: float, e: float) -> tuple[float, float]:
     """(f(rho), df/drho) of the normalised curve at rho >= 0, sharing the arctangents."""
@@ -73,12 +67,6 @@ def _curve_and_slope(rho: float, b: float, c: float, e: float) -> tuple[float, f
     x = br - e * (br - math.atan(br))
     phi = c * math.atan(x)
     return math.sin(phi), math.cos(phi) * c / (1.0 + x * x) * b * (1.0 - e + e / (1.0 + br * br))
-
-
-@kernel
-def curve_slope(rho: float, b: float, c: float, e: float) -> float:
-    """df/drho of the normalised curve at rho >= 0."""
-    return _curve_and_slope(rho, b, c, e)[1]
 
 
 @kernel
