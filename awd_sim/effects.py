@@ -18,6 +18,7 @@ so the chassis adds its wrench, books its work, and the diagnosis considers it. 
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import sys
 from collections.abc import Callable, Mapping
@@ -88,10 +89,11 @@ class Effect:
         """Whether the chassis evaluates this effect (a body wrench, a carrier torque or both)."""
         return self.wrench is not None or self.shaft_torque is not None
 
-    @property
+    @functools.cached_property
     def marker(self) -> str:
         """Name of the first field of this effect's parameter record: identifies the effect to the compiled
-        chassis (awd_sim.models.body_effects.apply_wrenches); a plug-in's includes a hash of its source file."""
+        chassis (awd_sim.models.body_effects.apply_wrenches); a plug-in's includes a hash of its source file, read
+        once (at registration, when its functions are compiled), not at every vehicle built."""
         if self.builtin or not Path(self.source).is_file():
             return f"effect_{self.name}"
         return f"effect_{self.name}_{source_hash([self.source])}"
