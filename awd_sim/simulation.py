@@ -28,7 +28,7 @@ from awd_sim.conventions import TABLE_COLUMNS
 from awd_sim.models.awd_controller import AwdController
 from awd_sim.models.chassis import WHEELS, ChassisModel, Energy, NonFiniteStateError
 from awd_sim.models.compiled import record, records
-from awd_sim.models.cosim_loop import TABLE, run_ev, run_ice
+from awd_sim.models.cosim_loop import TABLE, ChassisArgs, CouplingArgs, DriverArgs, EvArgs, IceArgs, run_ev, run_ice
 from awd_sim.models.coupling import COUPLING_PARAMS, COUPLING_STATE, AwdModule
 from awd_sim.models.driver import Driver, follows_speed, replay_inputs
 from awd_sim.models.powertrain_ev import EvPowertrainModel
@@ -139,15 +139,15 @@ def loop_arguments(c: Components) -> tuple:
     """(loop kernel, its component arguments) of awd_sim.models.cosim_loop for components ``c``: the record arrays
     the components' Python faces hold, so the compiled loop and the faces (and the nodes) share one state."""
     ch, drv, pt = c.chassis, c.driver, c.powertrain
-    awd = (True, c.awd._p, c.awd._s) if c.awd else (False, *_NO_COUPLING_RECORDS)
-    chassis = (*ch._args, ch._y)
-    driver = (drv.params, drv._state, drv.grid, drv._y, drv.replays_pressure)
+    awd = CouplingArgs(True, c.awd._p, c.awd._s) if c.awd else CouplingArgs(False, *_NO_COUPLING_RECORDS)
+    chassis = ChassisArgs(*ch._args, ch._y)
+    driver = DriverArgs(drv.params, drv._state, drv.grid, drv._y, drv.replays_pressure)
     if isinstance(pt, IcePowertrainModel):
-        powertrain = (pt._p, pt._s, pt._ps, pt._pe, pt._e, float(pt.v.driveline.diff_inertia_rear))
+        powertrain = IceArgs(pt._p, pt._s, pt._ps, pt._pe, pt._e, float(pt.v.driveline.diff_inertia_rear))
         return run_ice, (chassis, driver, c.controller._p, awd, powertrain)
     ev = pt.ev
-    powertrain = (pt._p, float(pt.inertia_front), float(pt.inertia_rear), float(ev.motor_front.reduction_ratio),
-                  float(ev.motor_rear.reduction_ratio))  # fmt: skip
+    powertrain = EvArgs(pt._p, float(pt.inertia_front), float(pt.inertia_rear),
+                        float(ev.motor_front.reduction_ratio), float(ev.motor_rear.reduction_ratio))  # fmt: skip
     return run_ev, (chassis, driver, c.controller._p, awd, powertrain)
 
 

@@ -8,14 +8,14 @@ Each step k (t_k = k dt) runs exactly what the nodes do (the same kernels, the s
 4. powertrain outputs from throttle and carrier speeds (ICE: the step it will take, pending);
 5. the table row k; then every component advances to t_{k+1} with those inputs held.
 
-Arguments are the components' record arrays (awd_sim.simulation.loop_arguments): ``ch`` the chassis tuple of
-chassis_kernels.cosim_step plus its OUTPUTS record, ``drv`` (params, state, replay grid, outputs, replays
-awd_pressure_cmd), ``ctl`` the controller params, ``awd`` (has coupling, params, state), ``pt`` the powertrain's
-(ICE: params, state, pending state, pending energy, energy, rear driveline inertia; EV: params, front and rear
-inertia, front and rear motor ratio), ``table`` the TABLE records (one per step).
+Arguments are the components' record arrays (awd_sim.simulation.loop_arguments), as the named tuples below:
+``ch`` ChassisArgs, ``drv`` DriverArgs, ``ctl`` the controller's params, ``awd`` CouplingArgs, ``pt`` IceArgs or
+EvArgs, ``table`` the TABLE records (one per step).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 from awd_sim.conventions import TABLE_COLUMNS
 from awd_sim.models import chassis_kernels as ck
@@ -28,10 +28,65 @@ from awd_sim.models.powertrain_ev import axle_torques
 from awd_sim.models.powertrain_ice import _commit as ice_commit
 from awd_sim.models.powertrain_ice import _outputs as ice_outputs
 
-__all__ = ["TABLE", "run_ice", "run_ev", "OK"]
+__all__ = ["TABLE", "run_ice", "run_ev", "OK", "ChassisArgs", "DriverArgs", "CouplingArgs", "IceArgs", "EvArgs"]
 
 OK = ck.OK
 TABLE = make_dtype([(name, "f8") for name in TABLE_COLUMNS])  # one row per co-simulation step
+
+
+class ChassisArgs(NamedTuple):
+    """chassis_kernels.cosim_step's arguments (ChassisModel's records) and its OUTPUTS record ``y``."""
+
+    p: object
+    s: object
+    u: object
+    e: object
+    w: object
+    qs: tuple
+    enabled: object
+    work: object
+    wrench: object
+    body: object
+    y: object
+
+
+class DriverArgs(NamedTuple):
+    """The driver's params, state, replay grid and outputs records, and whether it replays awd_pressure_cmd."""
+
+    p: object
+    s: object
+    grid: object
+    y: object
+    replays_pressure: bool
+
+
+class CouplingArgs(NamedTuple):
+    """Whether the vehicle has an AWD coupling, and its params and state records (typed stand-ins if not)."""
+
+    present: bool
+    p: object
+    s: object
+
+
+class IceArgs(NamedTuple):
+    """The ICE powertrain's records (state, pending step, ledgers) and the rear driveline inertia [kg*m^2]."""
+
+    p: object
+    s: object
+    pending_state: object
+    pending_energy: object
+    energy: object
+    inertia_rear: float
+
+
+class EvArgs(NamedTuple):
+    """The EV powertrain's params, reflected carrier inertias [kg*m^2] and motor reduction ratios [-]."""
+
+    p: object
+    inertia_front: float
+    inertia_rear: float
+    ratio_front: float
+    ratio_rear: float
 
 
 @kernel
@@ -46,13 +101,12 @@ def _inputs_of_step(k, dt, ch, drv, ctl, awd, row) -> float:
     """Steps 1-3 at t_k: chassis and coupling outputs, driver, controller; fills ``row`` (t, the driver's, the
     chassis', awd_pressure) and the chassis' steer, brake and awd_capacity inputs; returns awd_pressure_cmd."""
     t = k * dt
-    p_ch, s_ch, u_ch, w_ch, y_ch = ch[0], ch[1], ch[2], ch[4], ch[10]
-    ck.outputs(p_ch, s_ch, w_ch, y_ch)
-    y = y_ch[0]
-    pressure, capacity = awd_outputs(awd[1], awd[2]) if awd[0] else (0.0, 0.0)
-    driver_outputs(drv[0], drv[1], _grid_row(drv[2], k), t, y.vx, drv[3])
-    d = drv[3][0]
-    replayed = d.awd_pressure_cmd if drv[4] else 0.0
+    ck.outputs(ch.p, ch.s, ch.w, ch.y)
+    y = ch.y[0]
+    pressure, capacity = awd_outputs(awd.p, awd.s) if awd.present else (0.0, 0.0)
+    driver_outputs(drv.p, drv.s, _grid_row(drv.grid, k), t, y.vx, drv.y)
+    d = drv.y[0]
+    replayed = d.awd_pressure_cmd if drv.replays_pressure else 0.0
     front = 0.5 * (y.wheel_speed_fl + y.wheel_speed_fr)
     rear = 0.5 * (y.wheel_speed_rl + y.wheel_speed_rr)
     p_cmd = pressure_command(ctl, front, rear, replayed)
@@ -60,7 +114,7 @@ def _inputs_of_step(k, dt, ch, drv, ctl, awd, row) -> float:
     r.t, r.throttle, r.brake, r.steer = t, d.throttle, d.brake, d.steer
     r.awd_pressure_cmd, r.awd_pressure = p_cmd, pressure
     copy_fields(r, y)
-    u = u_ch[0]
+    u = ch.u[0]
     u.steer, u.brake, u.awd_capacity = d.steer, d.brake, capacity
     return p_cmd
 
@@ -68,11 +122,10 @@ def _inputs_of_step(k, dt, ch, drv, ctl, awd, row) -> float:
 @kernel
 def _advance(k, dt, ch, drv, awd, p_cmd) -> int:
     """Step 5 for the driver, the coupling and the chassis (the powertrain has stepped): the chassis' status."""
-    y = ch[10][0]
-    driver_step(drv[0], drv[1], _grid_row(drv[2], k), y.vx)
-    if awd[0]:
-        awd_step(awd[1], awd[2], p_cmd)
-    return ck.cosim_step(ch[0], ch[1], ch[2], ch[3], ch[4], ch[5], ch[6], ch[7], ch[8], ch[9])
+    driver_step(drv.p, drv.s, _grid_row(drv.grid, k), ch.y[0].vx)
+    if awd.present:
+        awd_step(awd.p, awd.s, p_cmd)
+    return ck.cosim_step(ch.p, ch.s, ch.u, ch.e, ch.w, ch.qs, ch.enabled, ch.work, ch.wrench, ch.body)
 
 
 @kernel
@@ -82,16 +135,17 @@ def run_ice(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, table) -> int:
     for k in range(k0, min(k1, n_steps + 1)):
         row = table[k : k + 1]
         p_cmd = _inputs_of_step(k, dt, ch, drv, ctl, awd, row)
-        y, r, u = ch[10][0], row[0], ch[2][0]
+        y, r, u = ch.y[0], row[0], ch.u[0]
         wc = 0.5 * (y.wheel_speed_fl + y.wheel_speed_fr)
-        torque, inertia, damping, we, gear = ice_outputs(pt[0], pt[1], pt[2], pt[3], r.throttle, wc, True)
+        torque, inertia, damping, we, gear = ice_outputs(pt.p, pt.s, pt.pending_state, pt.pending_energy,
+                                                         r.throttle, wc, True)  # fmt: skip
         r.engine_speed, r.gear, r.motor_speed_front, r.motor_speed_rear = we, gear, 0.0, 0.0
         if k == n_steps:
             return k1
         u.powertrain_torque_front, u.powertrain_torque_rear = torque, 0.0
-        u.driveline_inertia_front, u.driveline_inertia_rear = inertia, pt[5]
+        u.driveline_inertia_front, u.driveline_inertia_rear = inertia, pt.inertia_rear
         u.driveline_damping_front, u.driveline_damping_rear = damping, 0.0
-        ice_commit(pt[1], pt[2], pt[4], pt[3])
+        ice_commit(pt.s, pt.pending_state, pt.energy, pt.pending_energy)
         if _advance(k, dt, ch, drv, awd, p_cmd) != OK:
             return k
     return k1
@@ -103,15 +157,16 @@ def run_ev(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, table) -> int:
     for k in range(k0, min(k1, n_steps + 1)):
         row = table[k : k + 1]
         p_cmd = _inputs_of_step(k, dt, ch, drv, ctl, awd, row)
-        y, r, u = ch[10][0], row[0], ch[2][0]
+        y, r, u = ch.y[0], row[0], ch.u[0]
         cf = 0.5 * (y.wheel_speed_fl + y.wheel_speed_fr)
         cr = 0.5 * (y.wheel_speed_rl + y.wheel_speed_rr)
-        t_f, t_r = axle_torques(pt[0], r.throttle, cf, cr)
-        r.engine_speed, r.gear, r.motor_speed_front, r.motor_speed_rear = 0.0, 0.0, cf * pt[3], cr * pt[4]
+        t_f, t_r = axle_torques(pt.p, r.throttle, cf, cr)
+        r.engine_speed, r.gear = 0.0, 0.0
+        r.motor_speed_front, r.motor_speed_rear = cf * pt.ratio_front, cr * pt.ratio_rear
         if k == n_steps:
             return k1
         u.powertrain_torque_front, u.powertrain_torque_rear = t_f, t_r
-        u.driveline_inertia_front, u.driveline_inertia_rear = pt[1], pt[2]
+        u.driveline_inertia_front, u.driveline_inertia_rear = pt.inertia_front, pt.inertia_rear
         u.driveline_damping_front = u.driveline_damping_rear = 0.0
         if _advance(k, dt, ch, drv, awd, p_cmd) != OK:
             return k
