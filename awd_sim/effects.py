@@ -123,6 +123,11 @@ class Effect:
         )
 
 
+#: what the coupling's torque moves besides the torques themselves (which the diagnosis leaves out of its objective,
+#: awd_sim.workbench.fit.EXCLUDED_SIGNALS): the torque it passes to the rear axle comes out of the front's, so
+#: every wheel's slip and speed
+_COUPLED_WHEELS = tuple(f"wheel_{q}_{w}" for q in ("slip", "speed") for w in ("fl", "fr", "rl", "rr"))
+
 _CATALOGUE = (
     Effect(
         name="aero_drag",
@@ -216,7 +221,7 @@ _CATALOGUE = (
             EffectParam("dead_time", "s", 0.0, 0.2, 0.01, "pure transport delay T_d"),
         ),
         applies_to=("ice",),
-        signals=("awd_pressure", "awd_torque", "drive_torque_rear", "drive_torque_front"),
+        signals=("awd_pressure", "awd_torque", "drive_torque_rear", "drive_torque_front", *_COUPLED_WHEELS),
         primary="time_constant",
     ),
     Effect(
@@ -227,7 +232,7 @@ _CATALOGUE = (
         "the right by that pressure; low-pressure AWD commands transmit nothing.",
         params=(EffectParam("preload_force", "N", 0.0, 8000.0, 1500.0, "return spring force F_spring"),),
         applies_to=("ice",),
-        signals=("awd_torque", "drive_torque_rear", "drive_torque_front"),
+        signals=("awd_torque", "drive_torque_rear", "drive_torque_front", *_COUPLED_WHEELS),
     ),
     Effect(
         name="torque_converter",

@@ -91,6 +91,14 @@ MODEL_FORM_WINDOW_S = 0.15
 #: a per-signal lag is reported only if it is >= 2 samples AND shifting by it removes >= this share of the
 #: signal's residual sum of squares (a control run, model vs its own noisy output, gives no significant lag)
 LAG_MIN_GAIN = 0.1
+#: the mass nuisance's non-linear part: relative steps of the mass factor searched around the current one, for the
+#: starting model and the MASS_TOP best hypotheses, MASS_ROUNDS times (each hypothesis re-fitted at its new mass)
+MASS_SEARCH = (-0.03, -0.015, 0.015, 0.03)
+MASS_TOP = 3
+MASS_ROUNDS = 3
+MASS_MOVE = 0.001  # a searched mass factor that moved less than this is kept
+#: the mass factor is the last coordinate of every hypothesis' normalised vector u: f = low + u (high - low)
+MASS_RANGE = (0.88, 1.12)
 #: residual-signature regressors: measured signals (mean |.| over all *slip* signals for "slip")
 _REGRESSORS = ("vx", "vx^2", "ax", "ay", "slip", "awd_pressure")
 
@@ -375,6 +383,8 @@ class HypothesisResult:
     refined: bool = False
     windows: list[dict[str, float]] = field(default_factory=list)
     n_params: int = 0
+    #: the mass nuisance's searched part: this hypothesis was simulated at the vehicle's mass times this [-]
+    mass_factor: float = 1.0
 
     @property
     def name(self) -> str:
@@ -470,6 +480,44 @@ def _reestimated_offset(ev: Any, sim: pd.DataFrame) -> float:
     return best[0]
 
 
+def mass_search(ssr_at: Callable[[list[float]], list[float]], f0: float, q0: float) -> tuple[float, float]:
+    """The mass factor f [-] (the simulated mass times f) that minimises the profiled SSR ``ssr_at([f, ...])`` near
+    ``f0`` (whose SSR is ``q0``): the grid f0 (1 + MASS_SEARCH), then the vertex of the parabola through the best
+    grid point and its two neighbours. Returns (f, SSR), (f0, q0) when nothing is lower.
+
+    Why a search: the mass nuisance's linear column (one heavier run) cannot move a gear shift. A car 2 % lighter
+    reaches its shift speeds up to 0.3 s earlier; the engine speed then differs by 100 rad/s for that long, which
+    the linearised column (the shift moved by a few ms) does not resemble at all."""
+    fs = [f0 * (1.0 + d) for d in MASS_SEARCH]
+    pts = sorted([(f0, q0), *zip(fs, ssr_at(fs), strict=True)])
+    k = min(range(len(pts)), key=lambda j: pts[j][1])
+    if 0 < k < len(pts) - 1:
+        (fa, qa), (fb, qb), (fc, qc) = pts[k - 1 : k + 2]
+        den = (fb - fa) * (qb - qc) - (fb - fc) * (qb - qa)
+        if den != 0.0:
+            fv = fb - 0.5 * ((fb - fa) ** 2 * (qb - qc) - (fb - fc) ** 2 * (qb - qa)) / den
+            if fa < fv < fc and abs(fv - fb) > 1e-4 * fb:
+                pts.append((fv, ssr_at([fv])[0]))
+    return min(pts, key=lambda fq: fq[1])
+
+
+def _mass_scaled(veh: Vehicle, factor: float) -> Vehicle:
+    return veh if factor == 1.0 else replace(veh, body=replace(veh.body, mass=veh.body.mass * factor))
+
+
+def _mass_u(factor: float) -> float:
+    """The mass factor [-] as the normalised coordinate (MASS_RANGE)."""
+    lo, hi = MASS_RANGE
+    return (factor - lo) / (hi - lo)
+
+
+def _mass_factor(u: np.ndarray | tuple) -> float:
+    """The mass factor [-] of a hypothesis' normalised vector (its last coordinate; exactly 1 at the start)."""
+    lo, hi = MASS_RANGE
+    x = float(u[-1])
+    return 1.0 if x == _mass_u(1.0) else lo + x * (hi - lo)
+
+
 def _fd(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, float, np.ndarray]]:
     """Finite-difference points (index, step, u + step e_i) in the normalised parameters, stepping inwards at 1."""
     pts = []
@@ -544,7 +592,8 @@ def diagnose(
     hyps = [h for h in all_hyps if testable(h)]
     untestable = [h.name for h in all_hyps if h not in hyps]
     caches: list[dict[tuple, Any]] = [{} for _ in hyps]
-    u_best = [np.array([p.to_u(p.nominal) for p in h.params]) for h in hyps]
+    # u: the parameters normalised to their bounds, then the mass nuisance's searched factor (_mass_u)
+    u_best = [np.array([p.to_u(p.nominal) for p in h.params] + [_mass_u(1.0)]) for h in hyps]
     lives: list[list[int]] = [[0] if h.params else [] for h in hyps]
     radius = [0.5] * len(hyps)
     fdh = [fd_step] * len(hyps)  # per hypothesis: the finite-difference step, adapted to the last step (gn)
@@ -555,33 +604,45 @@ def diagnose(
     # a hypothesis that fits the mass itself is evaluated without the mass nuisance (the same direction: the two
     # would split one mass change, and the hypothesis would look neither significant nor well determined)
     own_mass = [any(p.path in MASS_PATHS for p in h.params) for h in hyps]
+    # the mass nuisance's searched part (mass_search): the starting model's factor here, each hypothesis' in u
+    base_mass = {"factor": 1.0, "sim": ev.obj.base_table}
 
-    def evl(i: int, sim: pd.DataFrame | None, offset: float | None = None):
-        return ev.evaluate(sim, offset=offset, mass=not own_mass[i])
+    def evl(i: int, sim: pd.DataFrame | None, u: np.ndarray | tuple, offset: float | None = None):
+        return ev.evaluate(sim, offset=offset, mass=not own_mass[i], mass_offset=_mass_factor(u) - 1.0)
+
+    def build(i: int, u: np.ndarray) -> Vehicle:
+        v = hyps[i].vehicle(vehicle, [p.to_x(x) for p, x in zip(hyps[i].params, u[:-1], strict=True)])
+        return _mass_scaled(v, _mass_factor(u))
+
+    def evaluate_base() -> None:
+        ev.base = ev.evaluate(base_mass["sim"], mass_offset=base_mass["factor"] - 1.0)
 
     def seed_cache() -> None:
         for i, h in enumerate(hyps):
-            if h.switch_on is None:
-                caches[i][_key(u_best[i])] = evl(i, ev.obj.base_table) if own_mass[i] else ev.base
+            if h.switch_on is None:  # at the vehicle's values and mass: the starting model's run
+                caches[i][_key(u_best[i])] = evl(i, ev.obj.base_table, u_best[i])
                 sims[i][_key(u_best[i])] = ev.obj.base_table
 
     def new_offset(offset: float) -> None:
         ev.set_time_offset(offset)
+        evaluate_base()
         for i in range(len(hyps)):
             for k, sim in sims[i].items():
-                caches[i][k] = evl(i, sim)
+                caches[i][k] = evl(i, sim, k)
 
     def run(jobs: list[tuple[int, np.ndarray]]) -> None:
         uniq: dict[tuple, tuple[int, np.ndarray]] = {}
         for i, u in jobs:
+            if _key(u) not in caches[i] and _key(u) in sims[i]:  # simulated, its evaluation dropped (widen_floor)
+                caches[i][_key(u)] = evl(i, sims[i][_key(u)], u)
             if _key(u) not in caches[i]:
                 uniq.setdefault((i, _key(u)), (i, u))
         items = list(uniq.values())
         if not items:
             return
-        vehs = [hyps[i].vehicle(vehicle, [p.to_x(x) for p, x in zip(hyps[i].params, u, strict=True)]) for i, u in items]
+        vehs = [build(i, u) for i, u in items]
         for (i, u), sim in zip(items, ev.simulate(vehs), strict=True):
-            caches[i][_key(u)] = evl(i, sim)
+            caches[i][_key(u)] = evl(i, sim, u)
             sims[i][_key(u)] = sim
         tick()
 
@@ -657,11 +718,25 @@ def diagnose(
                         nxt.append(i)
             active = nxt
 
-    seed_cache()
     if time_offset == "auto":  # the offset as a nuisance of the starting model: profiled SSR, not only correlation
         o = ev.best_offset(ev.obj.base_table)
         if abs(o - ev.time_offset) >= OFFSET_MOVE_S:
             new_offset(o)
+    if ev.mass_column is not None:  # the starting model's mass nuisance, searched (the hypotheses' are later)
+        stage[0] = "mass"
+
+        def base_ssr(fs: list[float]) -> list[float]:
+            runs = ev.simulate([_mass_scaled(vehicle, f) for f in fs])
+            base_runs.update(zip(fs, runs, strict=True))
+            return [ev.evaluate(r, mass_offset=f - 1.0).ssr for f, r in zip(fs, runs, strict=True)]
+
+        base_runs: dict[float, pd.DataFrame | None] = {}
+        f_base, _ = mass_search(base_ssr, 1.0, ev.base.ssr)
+        if f_base != 1.0 and base_runs.get(f_base) is not None:
+            base_mass.update(factor=f_base, sim=base_runs[f_base])
+            evaluate_base()
+        tick()
+    seed_cache()
     n_eff0 = ev.n_eff(ev.base.r)
     stage[0] = "screening"
     run([(i, u_best[i]) for i in range(len(hyps))])  # switched-on effects at their start values
@@ -714,10 +789,62 @@ def diagnose(
                 u_best[i], lives[i], radius[i] = best[1], list(range(len(h.params))), 0.3
             hyps_refined.add(i)
 
+    def search_mass(i: int) -> bool:
+        """mass_search for hypothesis i at its fit (the last coordinate of u; for a hypothesis on the mass, its
+        mass parameter scaled); whether it moved."""
+        j = next((j for j, p in enumerate(hyps[i].params) if p.path in MASS_PATHS), None)
+        u0 = u_best[i]
+
+        def at(f: float) -> np.ndarray:
+            u = u0.copy()
+            if j is None:
+                u[-1] = np.clip(_mass_u(_mass_factor(u0) * f), 0.0, 1.0)
+            else:
+                par = hyps[i].params[j]
+                u[j] = np.clip(par.to_u(par.to_x(u0[j]) * f), 0.0, 1.0)
+            return u
+
+        def ssr_at(fs: list[float]) -> list[float]:
+            run([(i, at(f)) for f in fs])
+            return [ev_of(i, at(f)).ssr for f in fs]
+
+        f, _ = mass_search(ssr_at, 1.0, ev_of(i, u0).ssr)
+        if abs(f - 1.0) < MASS_MOVE:
+            return False
+        u_best[i] = at(f)
+        return True
+
+    def mass_stage(rounds: int) -> None:
+        """search_mass for the MASS_TOP best hypotheses; each that moved is re-fitted with its mass factor free
+        (two joint Gauss-Newton steps: mass, drag and the like trade along a valley that a search in one of them
+        at a time does not follow)."""
+        stage[0] = "mass"
+        for k in range(rounds if ev.mass_column is not None else 0):
+            lead_m = sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))[:MASS_TOP]
+            before = {i: ev_of(i, u_best[i]).ssr for i in lead_m}
+            for i in lead_m if k == 0 else ():
+                search_mass(i)
+            saved = {i: list(lives[i]) for i in lead_m}
+            for i in lead_m:
+                if not own_mass[i]:
+                    lives[i] = [*lives[i], len(hyps[i].params)]
+                radius[i] = max(radius[i], 0.2)
+            gn(lead_m, 3)
+            for i in lead_m:
+                lives[i] = saved[i]
+            if DEBUG:
+                for i in lead_m:
+                    print("mass", hyps[i].name, before[i], ev_of(i, u_best[i]).ssr, _mass_factor(u_best[i]), u_best[i])
+            if all(ev_of(i, u_best[i]).ssr > (1.0 - 1e-3) * before[i] for i in lead_m):
+                return
+
     hyps_refined: set[int] = set()
     stage[0] = "refining"
     order = sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))
     refine(order[:refine_top])
+    # -- the mass nuisance of the leading hypotheses, searched by simulation (each re-fitted at its mass), before
+    # the time offset is re-estimated on the best of them: a shift that a wrong mass puts 0.1 s late biases it
+    mass_stage(MASS_ROUNDS)
     # -- time offset: re-estimated on the best model (motion signals), every kept hypothesis re-fitted ----------
     stage[0] = "time offset"
     offset_start = ev.time_offset
@@ -727,6 +854,8 @@ def diagnose(
         if sim_b is None:
             break
         o = _reestimated_offset(ev, sim_b)
+        if DEBUG:
+            print("offset", ev.time_offset, "->", o, "on", hyps[b].name, u_best[b])
         if abs(o - ev.time_offset) < OFFSET_MOVE_S:
             break
         new_offset(o)
@@ -737,12 +866,24 @@ def diagnose(
         # re-done at the new offset, the refined ones from their start again (primary first)
         stage[0] = "re-fitting"
         for i in hyps_refined:
-            u_best[i] = np.array([p.to_u(p.nominal) for p in hyps[i].params])
+            u_best[i] = np.array([p.to_u(p.nominal) for p in hyps[i].params] + [u_best[i][-1]])
             lives[i], radius[i], fdh[i] = [0], 0.5, fd_step
         run([(i, u_best[i]) for i in hyps_refined])
         gn(sorted(hyps_refined), 1, central=True)
         gn(top, max(screen_iters - 1, 1))
         refine(sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))[:refine_top])
+    if ev.time_offset != offset_start:
+        mass_stage(MASS_ROUNDS)
+    # -- the discretisation floor also covers the best hypothesis' own events (shifts where it puts them) --------
+    if hyps:
+        b = min(top or range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0))
+        sim_b = sims[b].get(_key(u_best[b]))
+        if sim_b is not None and ev.widen_floor(build(b, u_best[b]), sim_b):
+            evaluate_base()
+            for i in range(len(hyps)):
+                caches[i] = {}
+                run([(i, u_best[i])])
+            n_eff0 = ev.n_eff(ev.base.r)
     # -- statistics and verdict ------------------------------------------------------------------------------
     stage[0] = "verdict"
     q0 = ev.base.ssr
@@ -755,13 +896,14 @@ def diagnose(
     for i, h in enumerate(hyps):
         e = ev_of(i, u_best[i])
         res = HypothesisResult(h, n_params=len(h.params))
-        res.values = {p.short: p.to_x(x) for p, x in zip(h.params, u_best[i], strict=True)}
+        res.values = {p.short: p.to_x(x) for p, x in zip(h.params, u_best[i][:-1], strict=True)}
         res.fitted = tuple(h.params[j].short for j in lives[i])
         res.ssr = e.ssr
         res.bic = V.information_criterion(e.ssr, nv, n_eff, len(lives[i]) + h.k_structure)
         res.explained_fraction = 1.0 - e.ssr / q0 if q0 > 0 else 0.0
         res.excess_removed = (q0 - e.ssr) / (q0 - nv) if q0 > nv else 0.0
         res.nuisance = {"time_offset": ev.time_offset, "mass_change": e.mass, "bias": e.bias, "scale": e.scale}
+        res.mass_factor = _mass_factor(u_best[i])
         res.refined = i in hyps_refined
         results.append(res)
     rank = sorted(range(len(hyps)), key=lambda i: (results[i].bic, -results[i].explained_fraction))
@@ -775,9 +917,7 @@ def diagnose(
     heavy = {}
     if ev.mass_column is not None and pts:
         idx = list(pts)
-        vehs = [hyps[i].vehicle(vehicle, [p.to_x(x) for p, x in zip(hyps[i].params, u_best[i], strict=True)])
-                for i in idx]  # fmt: skip
-        vehs = [replace(v, body=replace(v.body, mass=v.body.mass * (1.0 + MASS_STEP))) for v in vehs]
+        vehs = [_mass_scaled(build(i, u_best[i]), 1.0 + MASS_STEP) for i in idx]
         for i, sim in zip(idx, ev.simulate(vehs), strict=True):
             if sim is not None and sims[i].get(_key(u_best[i])) is not None:
                 heavy[i] = (ev.raw(sim) - ev.raw(sims[i][_key(u_best[i])])) / MASS_STEP
@@ -791,8 +931,8 @@ def diagnose(
             ev.mass_column = heavy[i]
         sim0 = sims[i].get(_key(u_best[i]))
         if sim0 is not None and all(sims[i].get(_key(v)) is not None for _, _, v in p):
-            r0 = evl(i, sim0).r
-            jac = np.column_stack([(evl(i, sims[i][_key(v)]).r - r0) / h for _, h, v in p])
+            r0 = evl(i, sim0, u_best[i]).r
+            jac = np.column_stack([(evl(i, sims[i][_key(v)], v).r - r0) / h for _, h, v in p])
         else:
             r0 = ev_of(i, u_best[i]).r
             jac = np.column_stack([(ev_of(i, v).r - r0) / h for _, h, v in p])
@@ -800,7 +940,8 @@ def diagnose(
         jo = np.zeros((r0.size, 0))
         if time_offset == "auto" and sim0 is not None:
             o, ho = ev.time_offset, INTERVAL_OFFSET_STEP_S
-            jo = ((evl(i, sim0, offset=o + ho).r - evl(i, sim0, offset=o - ho).r) / (2.0 * ho))[:, None]
+            r_plus, r_minus = evl(i, sim0, u_best[i], offset=o + ho).r, evl(i, sim0, u_best[i], offset=o - ho).r
+            jo = ((r_plus - r_minus) / (2.0 * ho))[:, None]
         ev.mass_column, ev.prior_weight = saved
         nd = ev.n * len(ev.signals)
         jp = V.project_out(jac, jo)
@@ -869,9 +1010,12 @@ def diagnose(
     base_cmp = compare(meas, ev.obj.base_table, time_offset=ev.time_offset)
     confirmed: dict[str, Any] = {}
     if best is not None and verdict == "confident":
-        sim_best = ev.simulate([best.vehicle(vehicle)])[0]
+        sim_best = ev.simulate([_mass_scaled(best.vehicle(vehicle), best.mass_factor)])[0]
         if sim_best is not None:
-            e = ev.evaluate(sim_best, mass=not any(p.path in MASS_PATHS for p in best.hypothesis.params))
+            e = ev.evaluate(
+                sim_best, mass=not any(p.path in MASS_PATHS for p in best.hypothesis.params),
+                mass_offset=best.mass_factor - 1.0,
+            )  # fmt: skip
             cmp = compare(meas, sim_best, time_offset=ev.time_offset)
             confirmed = {
                 "effect": best.name,
@@ -927,17 +1071,19 @@ def _pairs(
         if not pa:
             continue
 
-        def build(u: np.ndarray, a=a, b=b, owned=owned) -> Vehicle:
+        free_mass = any(p.path in MASS_PATHS for p in (*a.hypothesis.params, *b.hypothesis.params))
+        factor = 1.0 if free_mass else a.mass_factor  # the better one's searched mass nuisance
+
+        def build(u: np.ndarray, a=a, b=b, owned=owned, factor=factor) -> Vehicle:
             vals = [dict(a.values), dict(b.values)]
             for (who, p), x in zip(owned, u, strict=True):
                 vals[who][p.short] = p.to_x(x)
-            return b.vehicle(a.vehicle(vehicle, vals[0]), vals[1])
+            return _mass_scaled(b.vehicle(a.vehicle(vehicle, vals[0]), vals[1]), factor)
 
         u = np.array([p.to_u((a.values, b.values)[who][p.short]) for who, p in owned])
-        free_mass = any(p.path in MASS_PATHS for p in (*a.hypothesis.params, *b.hypothesis.params))
 
-        def evl(sim: pd.DataFrame | None, free_mass=free_mass):
-            return ev.evaluate(sim, mass=not free_mass)
+        def evl(sim: pd.DataFrame | None, free_mass=free_mass, factor=factor):
+            return ev.evaluate(sim, mass=not free_mass, mass_offset=factor - 1.0)
 
         cur = evl(ev.simulate([build(u)])[0])
         radius = 0.3

@@ -171,22 +171,10 @@ class Evaluator:
         # discretisation part of the floor, time-local: the starting model at DISCRETISATION_REFINE x finer steps
         self.sig_t = {c: np.full(self.n, self.sigma[c]) for c in self.signals}
         self.discretisation: dict[str, float] = {}
-        if discretisation_floor and not noise_only:
-            sc = obj.scenario
-            fine_sc = dataclasses.replace(
-                sc,
-                cosim_step=sc.cosim_step / DISCRETISATION_REFINE,
-                internal_step=sc.internal_step / DISCRETISATION_REFINE,
-            )
-            fine = open_loop_batch(obj.table, [vehicle], processes=1, scenario=fine_sc)[0]
-            if fine is not None:
-                lf, lb = self.lowpassed(fine), self.lowpassed(obj.base_table)
-                win = max(1, int(round(DISCRETISATION_WINDOW_S / obj.dt)))
-                for c in self.signals:
-                    d = np.nan_to_num(np.abs(lf[c] - lb[c]))
-                    d = maximum_filter1d(d, size=2 * win + 1)
-                    self.discretisation[c] = float(np.sqrt(np.mean(d[obj.valid[c]] ** 2)))
-                    self.sig_t[c] = np.sqrt(self.sigma[c] ** 2 + (DISCRETISATION_K * d) ** 2)
+        self._disc = {c: np.zeros(self.n) for c in self.signals}  # d_s(t), the moving maximum
+        self._discretisation_floor = discretisation_floor and not noise_only
+        if self._discretisation_floor:
+            self._widen_by_discretisation(vehicle, obj.base_table)
         self.valid = np.concatenate([obj.valid[c] for c in self.signals])
         self.n_valid = int(self.valid.sum())
         self.mass_column: np.ndarray | None = None
@@ -204,6 +192,35 @@ class Evaluator:
             if self._heavier is not None:
                 self.mass_column = (self.raw(self._heavier) - base_raw) / MASS_STEP
         self.base = self.evaluate(obj.base_table)
+
+    def _widen_by_discretisation(self, vehicle: Vehicle, coarse: pd.DataFrame) -> bool:
+        """d_s(t) = max(d_s(t), the moving maximum of |LP(``vehicle`` at steps / DISCRETISATION_REFINE) -
+        LP(``coarse``)|), its run at the default steps; sig_t widened by it. Whether the fine run succeeded."""
+        obj = self.obj
+        sc = obj.scenario
+        fine_sc = dataclasses.replace(
+            sc, cosim_step=sc.cosim_step / DISCRETISATION_REFINE, internal_step=sc.internal_step / DISCRETISATION_REFINE
+        )
+        fine = open_loop_batch(obj.table, [vehicle], processes=1, scenario=fine_sc)[0]
+        if fine is None:
+            return False
+        lf, lb = self.lowpassed(fine), self.lowpassed(coarse)
+        win = max(1, int(round(DISCRETISATION_WINDOW_S / obj.dt)))
+        for c in self.signals:
+            d = maximum_filter1d(np.nan_to_num(np.abs(lf[c] - lb[c])), size=2 * win + 1)
+            self._disc[c] = np.maximum(self._disc[c], d)
+            self.discretisation[c] = float(np.sqrt(np.mean(self._disc[c][obj.valid[c]] ** 2)))
+            self.sig_t[c] = np.sqrt(self.sigma[c] ** 2 + (DISCRETISATION_K * self._disc[c]) ** 2)
+        return True
+
+    def widen_floor(self, vehicle: Vehicle, coarse: pd.DataFrame) -> bool:
+        """The discretisation part of the floor also covers ``vehicle`` (a fitted hypothesis, whose shifts or
+        clutch events may fall elsewhere than the starting model's), ``coarse`` its run at the default steps;
+        the mass column and the starting model's evaluation are recomputed. Whether the floor changed."""
+        if not self._discretisation_floor or not self._widen_by_discretisation(vehicle, coarse):
+            return False
+        self.set_time_offset(self.time_offset)
+        return True
 
     # -- simulation and residual ------------------------------------------------------------------------------
     @property
@@ -249,12 +266,19 @@ class Evaluator:
         return np.concatenate(parts)
 
     def evaluate(
-        self, sim: pd.DataFrame | None, nuisance: bool = True, offset: float | None = None, mass: bool = True
+        self,
+        sim: pd.DataFrame | None,
+        nuisance: bool = True,
+        offset: float | None = None,
+        mass: bool = True,
+        mass_offset: float = 0.0,
     ) -> Evaluation:
         """Profiled residual of ``sim`` (module doc); ``offset`` [s] instead of the current time offset.
 
         ``mass`` False: no mass nuisance (its column and prior row are zero; same length of ``r``) -- for a
-        hypothesis that fits the mass itself, where the nuisance would split the same mass change with it."""
+        hypothesis that fits the mass itself, where the nuisance would split the same mass change with it.
+        ``mass_offset`` dm0/m [-]: the mass change already simulated in ``sim`` (the non-linear part of the mass
+        nuisance, awd_sim.workbench.diagnose's mass search); the prior then weighs the total dm0/m + beta_m."""
         nsig = len(self.signals)
         p = 2 * nsig + (1 if self.mass_column is not None else 0)
         lp = self.lowpassed(sim, offset) if sim is not None else {}
@@ -302,15 +326,21 @@ class Evaluator:
         # ridge: min |raw + A beta|^2 + w^2 |beta|^2  (beta in prior-sd units, w = prior_weight)
         w = self.prior_weight
         ata += w * w * np.eye(p)
+        b0 = mass_offset / MASS_PRIOR if has_mass and mass else 0.0  # prior centred on -b0: |beta_m + b0| penalised
+        if b0:
+            atr[-1] += w * w * b0
         beta = -np.linalg.solve(ata, atr)
         if has_mass and abs(beta[-1]) > MASS_CLIP:
             beta[-1] = math.copysign(MASS_CLIP, beta[-1])
             # rest = raw + cm beta_m; A_{:-1}^T rest = atr[:-1] + ata[:-1, -1] beta_m (ata's off-diagonal is A^T cm)
             beta[:-1] = -np.linalg.solve(ata[:-1, :-1], atr[:-1] + ata[:-1, -1] * beta[-1])
-        r = np.concatenate([raw + fitted(beta), w * beta])
+        prior = w * beta
+        if b0:
+            prior[-1] += w * b0
+        r = np.concatenate([raw + fitted(beta), prior])
         bias = {c: float(beta[2 * i] * BIAS_PRIOR.get(self.units[c], 0.0)) for i, c in enumerate(self.signals)}
         scale = {c: float(beta[2 * i + 1] * SCALE_PRIOR) for i, c in enumerate(self.signals)}
-        mass = float(beta[-1] * MASS_PRIOR) if self.mass_column is not None else 0.0
+        mass = float((beta[-1] + b0) * MASS_PRIOR) if self.mass_column is not None else 0.0
         # the model predicts meas = (1 + k) sim + b; report the sensor's errors in that sense
         return Evaluation(r, raw, bias, scale, mass, float(r @ r))
 
