@@ -14,6 +14,12 @@ the vehicle params (``effects: {my_effect: {plugin: path/to/file.py, enabled: ..
 a package under the entry-point group ``awd_sim.effects``; :func:`load_plugin` registers it in the catalogue,
 so the chassis adds its wrench, books its work, and the diagnosis considers it. Built-in ``aero_drag``,
 ``rolling_resistance`` and ``road_grade`` use the same interface (awd_sim.models.body_effects).
+
+The third interface is a filter or delay on an exchanged command signal (``signal_filter=fn, signal=NAME,
+filter_state=FIELDS``): NAME one of :data:`FILTERED_SIGNALS` (the canonical ``kind: input`` signals), FIELDS the
+named fields of its own state record. The component that consumes NAME (:data:`FILTERED_SIGNALS`) calls
+``fn(state, params, t, dt, value) -> filtered value`` once per co-simulation step and uses what it returns
+(awd_sim.models.signal_filters); the recorded table keeps the command as published.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.models import body_effects
 from awd_sim.models.compiled import kernel, make_dtype, record, source_hash
 
@@ -41,7 +48,19 @@ __all__ = [
     "load_plugin",
     "PluginError",
     "params_record",
+    "state_record",
+    "FILTERED_SIGNALS",
 ]
+
+#: the exchanged command signals a signal-filter plug-in may act on -> the component (node) that consumes it and
+#: applies the filter: every canonical ``kind: input`` signal of msg_conventions/signals.yaml
+FILTERED_SIGNALS: dict[str, str] = {
+    "throttle": "powertrain",
+    "brake": "chassis",
+    "steer": "chassis",
+    "awd_pressure_cmd": "awd_module",
+}
+assert tuple(FILTERED_SIGNALS) == INPUT_SIGNALS, "a new input signal needs its consumer here"
 
 
 class PluginError(ValueError):
@@ -81,6 +100,16 @@ class Effect:
     #: shaft-torque plug-in: (body, params) -> (T_front [N*m], T_rear [N*m]) on the front and rear differential
     #: carriers (positive drives the car forward), compiled like a wrench; body carries the carrier speeds
     shaft_torque: Callable[..., tuple[float, float]] | None = None
+    #: signal-filter plug-in: (state, params, t [s], dt [s], value) -> the value the consumer of ``signal`` uses,
+    #: called once per co-simulation step k with t = t_k = k dt, dt the co-simulation step and value the command
+    #: published for step k (held over [t_k, t_k+1)); state this effect's state_record (it may change its fields),
+    #: params its params_record; compiled like a wrench. Chained in catalogue order when several act on one signal.
+    signal_filter: Callable[..., float] | None = None
+    #: the signal a signal_filter acts on: a key of FILTERED_SIGNALS
+    signal: str = ""
+    #: the signal filter's state record, as make_dtype fields: (name, "f8" | "i8" | "b1" [, shape]); zeroed at
+    #: the start of a run (the system at rest)
+    filter_state: tuple[tuple, ...] = ()
     #: where a plug-in came from ("" = built in); a built-in effect must be listed in every vehicle file
     source: str = ""
 
@@ -88,6 +117,11 @@ class Effect:
     def acts_on_chassis(self) -> bool:
         """Whether the chassis evaluates this effect (a body wrench, a carrier torque or both)."""
         return self.wrench is not None or self.shaft_torque is not None
+
+    @property
+    def state_dtype(self) -> np.dtype:
+        """The named record a signal filter keeps its state in (filter_state's fields)."""
+        return make_dtype(list(self.filter_state))
 
     @functools.cached_property
     def marker(self) -> str:
@@ -282,6 +316,11 @@ def params_record(eff: Effect, values: Mapping[str, float] | None = None) -> np.
     return record(eff.params_dtype, **{p.name: float(values.get(p.name, p.default)) for p in eff.params})
 
 
+def state_record(eff: Effect) -> np.ndarray:
+    """One-element, zeroed record of ``eff``'s signal-filter state (Effect.filter_state)."""
+    return record(eff.state_dtype)
+
+
 def _compiled(eff: Effect, fn: Callable, n_out: int) -> Callable:
     """``fn`` (eff's wrench or shaft torque) compiled (cache=True) and tried once on a standing body with the
     default parameters, so a function numba cannot compile fails here, naming the plug-in, not deep in a run."""
@@ -302,25 +341,80 @@ def _compiled(eff: Effect, fn: Callable, n_out: int) -> Callable:
     return compiled
 
 
+_STATE_FIELD = "(name, 'f8' | 'i8' | 'b1' [, shape])"
+
+
+def _state_checked(eff: Effect) -> None:
+    """A signal filter's ``signal`` and ``filter_state`` are what the interface expects (PluginError if not)."""
+    if eff.signal_filter is None:
+        if eff.signal or eff.filter_state:
+            raise PluginError(f"{eff.source}: effect {eff.name!r} gives signal/filter_state but no signal_filter")
+        return
+    if eff.signal not in FILTERED_SIGNALS:
+        raise PluginError(
+            f"{eff.source}: the signal_filter of effect {eff.name!r} names signal {eff.signal!r}; expected one of "
+            f"the exchanged command signals {list(FILTERED_SIGNALS)}"
+        )
+    fields = eff.filter_state
+    if not fields:
+        raise PluginError(
+            f"{eff.source}: the signal_filter of effect {eff.name!r} declares no state; expected "
+            f"filter_state=((name, type), ...), each field {_STATE_FIELD}"
+        )
+    for f in fields:
+        ok = isinstance(f, tuple) and len(f) in (2, 3) and isinstance(f[0], str) and f[0].isidentifier()
+        if not ok or f[1] not in ("f8", "i8", "b1"):
+            raise PluginError(f"{eff.source}: filter_state field {f!r} of effect {eff.name!r}: expected {_STATE_FIELD}")
+    try:
+        eff.state_dtype  # noqa: B018 - a shape numpy cannot take fails here
+    except (TypeError, ValueError) as e:
+        raise PluginError(f"{eff.source}: filter_state of effect {eff.name!r}: {e}; expected {_STATE_FIELD}") from None
+
+
+def _compiled_filter(eff: Effect, fn: Callable) -> Callable:
+    """``fn`` (eff's signal filter) compiled (cache=True) and tried once on a zeroed state with the default
+    parameters (t = 0 s, dt = 0.01 s, value 0), so a function numba cannot compile fails here, naming the plug-in."""
+    compiled = fn if hasattr(fn, "py_func") else kernel(fn)
+    try:
+        out = compiled(state_record(eff)[0], params_record(eff)[0], 0.0, 0.01, 0.0)
+        ok = isinstance(out, float | int) and not isinstance(out, bool) and np.isfinite(float(out))
+    except Exception as e:  # a user's function: say which and why
+        first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        raise PluginError(
+            f"{eff.source}: the signal_filter {fn.__name__} of effect {eff.name!r} cannot be compiled or evaluated: "
+            f"{type(e).__name__}: {first} (it must take (state, params, t, dt, value), state and params records, "
+            "t, dt and value floats, and return one float, using arithmetic and math only)"
+        ) from None
+    if not ok:
+        raise PluginError(
+            f"{eff.source}: the signal_filter {fn.__name__} of effect {eff.name!r} must return one finite float"
+        )
+    return compiled
+
+
 def register(eff: Effect) -> Effect:
-    """Add a plug-in effect to the catalogue (idempotent for the same source), its wrench compiled; returns it."""
+    """Add a plug-in effect to the catalogue (idempotent for the same source), its functions compiled; returns it."""
     old = CATALOGUE.get(eff.name)
     if old is not None and old.source != eff.source:
         where = "built in" if old.builtin else f"from {old.source}"
         raise PluginError(f"{eff.source}: effect {eff.name!r} already exists ({where}); choose another name")
-    if not eff.acts_on_chassis:
+    _state_checked(eff)
+    if not eff.acts_on_chassis and eff.signal_filter is None:
         raise PluginError(
-            f"{eff.source}: effect {eff.name!r} has neither a wrench(body, params) nor a shaft_torque(body, params)"
+            f"{eff.source}: effect {eff.name!r} has none of wrench(body, params), shaft_torque(body, params) and "
+            "signal_filter(state, params, t, dt, value)"
         )
     wrench = _compiled(eff, eff.wrench, 3) if eff.wrench is not None else None
     shaft = _compiled(eff, eff.shaft_torque, 2) if eff.shaft_torque is not None else None
-    eff = replace(eff, wrench=wrench, shaft_torque=shaft)
+    filt = _compiled_filter(eff, eff.signal_filter) if eff.signal_filter is not None else None
+    eff = replace(eff, wrench=wrench, shaft_torque=shaft, signal_filter=filt)
     CATALOGUE[eff.name] = eff
     return eff
 
 
 def load_plugin(path: str | Path) -> Effect:
-    """Import a user's effect file (it must define ``EFFECT``, an :class:`Effect` with a ``wrench``) and register it."""
+    """Import a user's effect file (it must define ``EFFECT``, an :class:`Effect` with a ``wrench``, a
+    ``shaft_torque`` or a ``signal_filter``) and register it."""
     path = Path(path).resolve()
     if not path.is_file():
         raise PluginError(f"{path}: effect plug-in file not found (expected a Python file defining EFFECT)")

@@ -8,6 +8,9 @@ Each co-simulation step k (t_k = k * cosim_step):
 4. ``powertrain`` reads throttle and wheel speeds -> carrier torques and reflected inertias;
 5. every component advances to t_{k+1} with those inputs held (zero-order hold).
 
+A signal-filter plug-in on throttle, steer, brake or awd_pressure_cmd is applied by the component that consumes
+the command (awd_sim.models.signal_filters); the table records the command as published.
+
 The ROS nodes (awd_sim.nodes) call exactly these component methods with exactly these inputs, so a
 run through the graph equals this function bit for bit. Deterministic: no randomness, no wall clock.
 """
@@ -33,6 +36,7 @@ from awd_sim.models.coupling import COUPLING_PARAMS, COUPLING_STATE, AwdModule
 from awd_sim.models.driver import Driver, follows_speed, replay_inputs
 from awd_sim.models.powertrain_ev import EvPowertrainModel
 from awd_sim.models.powertrain_ice import IcePowertrainModel
+from awd_sim.models.signal_filters import InputFilters, SignalFilters, input_filters
 from awd_sim.params import Scenario, Vehicle
 from awd_sim.table import load_csv
 
@@ -55,7 +59,9 @@ class SimulationError(RuntimeError):
 
 @dataclass
 class Components:
-    """The five component models of one vehicle + scenario."""
+    """The five component models of one vehicle + scenario, and the signal filters their consumers apply
+    (``filters[signal]``, awd_sim.models.signal_filters: throttle in the powertrain, steer and brake in the
+    chassis, awd_pressure_cmd in the coupling)."""
 
     driver: Driver
     controller: AwdController
@@ -64,6 +70,7 @@ class Components:
     chassis: ChassisModel
     n_steps: int
     dt: float
+    filters: dict[str, SignalFilters]
 
 
 NO_COUPLING = {"awd_pressure": 0.0, "awd_capacity": 0.0}  # awd_module outputs of a vehicle without coupling
@@ -118,7 +125,8 @@ def build_components(vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame 
         pt = EvPowertrainModel(vehicle, dt, h)
     awd = AwdModule(vehicle, dt) if vehicle.coupling is not None else None
     n_steps = int(round(scenario.duration / dt))
-    return Components(Driver(scenario, dt, rep), AwdController(vehicle, scenario), awd, pt, chassis, n_steps, dt)
+    controller = AwdController(vehicle, scenario)
+    return Components(Driver(scenario, dt, rep), controller, awd, pt, chassis, n_steps, dt, input_filters(vehicle))
 
 
 def wheel_speeds_of(y: dict[str, float]) -> tuple[float, float, float, float]:
@@ -142,13 +150,14 @@ def loop_arguments(c: Components) -> tuple:
     awd = CouplingArgs(True, c.awd._p, c.awd._s) if c.awd else CouplingArgs(False, *_NO_COUPLING_RECORDS)
     chassis = ChassisArgs(*ch._args, ch._y)
     driver = DriverArgs(drv.params, drv._state, drv.grid, drv._y, drv.replays_pressure)
+    filters = InputFilters(**{s: f.args for s, f in c.filters.items()})
     if isinstance(pt, IcePowertrainModel):
         powertrain = IceArgs(pt._p, pt._s, pt._ps, pt._pe, pt._e, float(pt.v.driveline.diff_inertia_rear))
-        return run_ice, (chassis, driver, c.controller._p, awd, powertrain)
+        return run_ice, (chassis, driver, c.controller._p, awd, powertrain, filters)
     ev = pt.ev
     powertrain = EvArgs(pt._p, float(pt.inertia_front), float(pt.inertia_rear),
                         float(ev.motor_front.reduction_ratio), float(ev.motor_rear.reduction_ratio))  # fmt: skip
-    return run_ev, (chassis, driver, c.controller._p, awd, powertrain)
+    return run_ev, (chassis, driver, c.controller._p, awd, powertrain, filters)
 
 
 _NO_COUPLING_RECORDS = (record(COUPLING_PARAMS), record(COUPLING_STATE))  # typed stand-ins (never read)

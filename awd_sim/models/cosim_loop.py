@@ -8,9 +8,13 @@ Each step k (t_k = k dt) runs exactly what the nodes do (the same kernels, the s
 4. powertrain outputs from throttle and carrier speeds (ICE: the step it will take, pending);
 5. the table row k; then every component advances to t_{k+1} with those inputs held.
 
+Signal-filter plug-ins (awd_sim.models.signal_filters) act where a command is consumed, as in the nodes: the
+powertrain's throttle at step 4, the chassis' steer and brake and the coupling's awd_pressure_cmd at step 5; the
+table row keeps the commands as published.
+
 Arguments are the components' record arrays (awd_sim.simulation.loop_arguments), as the named tuples below:
 ``ch`` ChassisArgs, ``drv`` DriverArgs, ``ctl`` the controller's params, ``awd`` CouplingArgs, ``pt`` IceArgs or
-EvArgs, ``table`` the TABLE records (one per step).
+EvArgs, ``flt`` signal_filters.InputFilters, ``table`` the TABLE records (one per step).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from awd_sim.models.driver import driver_outputs, driver_step
 from awd_sim.models.powertrain_ev import axle_torques
 from awd_sim.models.powertrain_ice import _commit as ice_commit
 from awd_sim.models.powertrain_ice import _outputs as ice_outputs
+from awd_sim.models.signal_filters import filter_value
 
 __all__ = ["TABLE", "run_ice", "run_ev", "OK", "ChassisArgs", "DriverArgs", "CouplingArgs", "IceArgs", "EvArgs"]
 
@@ -120,16 +125,21 @@ def _inputs_of_step(k, dt, ch, drv, ctl, awd, row) -> float:
 
 
 @kernel
-def _advance(k, dt, ch, drv, awd, p_cmd) -> int:
-    """Step 5 for the driver, the coupling and the chassis (the powertrain has stepped): the chassis' status."""
+def _advance(k, dt, ch, drv, awd, flt, p_cmd) -> int:
+    """Step 5 for the driver, the coupling and the chassis (the powertrain has stepped), the coupling's and the
+    chassis' commands through their signal filters: the chassis' status."""
+    t = k * dt
     driver_step(drv.p, drv.s, _grid_row(drv.grid, k), ch.y[0].vx)
     if awd.present:
-        awd_step(awd.p, awd.s, p_cmd)
+        awd_step(awd.p, awd.s, filter_value(flt.awd_pressure_cmd, t, dt, p_cmd))
+    u = ch.u[0]
+    u.steer = filter_value(flt.steer, t, dt, u.steer)
+    u.brake = filter_value(flt.brake, t, dt, u.brake)
     return ck.cosim_step(ch.p, ch.s, ch.u, ch.e, ch.w, ch.qs, ch.enabled, ch.work, ch.wrench, ch.body)
 
 
 @kernel
-def run_ice(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, table) -> int:
+def run_ice(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, flt, table) -> int:
     """Steps k0 <= k < k1 of an ICE vehicle (rows k0..k1-1, and row n_steps when reached); returns k1, or the
     step at which the chassis state failed (its row written)."""
     for k in range(k0, min(k1, n_steps + 1)):
@@ -137,8 +147,9 @@ def run_ice(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, table) -> int:
         p_cmd = _inputs_of_step(k, dt, ch, drv, ctl, awd, row)
         y, r, u = ch.y[0], row[0], ch.u[0]
         wc = 0.5 * (y.wheel_speed_fl + y.wheel_speed_fr)
+        throttle = filter_value(flt.throttle, k * dt, dt, r.throttle)
         torque, inertia, damping, we, gear = ice_outputs(pt.p, pt.s, pt.pending_state, pt.pending_energy,
-                                                         r.throttle, wc, True)  # fmt: skip
+                                                         throttle, wc, True)  # fmt: skip
         r.engine_speed, r.gear, r.motor_speed_front, r.motor_speed_rear = we, gear, 0.0, 0.0
         if k == n_steps:
             return k1
@@ -146,13 +157,13 @@ def run_ice(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, table) -> int:
         u.driveline_inertia_front, u.driveline_inertia_rear = inertia, pt.inertia_rear
         u.driveline_damping_front, u.driveline_damping_rear = damping, 0.0
         ice_commit(pt.s, pt.pending_state, pt.energy, pt.pending_energy)
-        if _advance(k, dt, ch, drv, awd, p_cmd) != OK:
+        if _advance(k, dt, ch, drv, awd, flt, p_cmd) != OK:
             return k
     return k1
 
 
 @kernel
-def run_ev(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, table) -> int:
+def run_ev(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, flt, table) -> int:
     """Steps k0 <= k < k1 of a dual-motor EV (see run_ice)."""
     for k in range(k0, min(k1, n_steps + 1)):
         row = table[k : k + 1]
@@ -160,7 +171,7 @@ def run_ev(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, table) -> int:
         y, r, u = ch.y[0], row[0], ch.u[0]
         cf = 0.5 * (y.wheel_speed_fl + y.wheel_speed_fr)
         cr = 0.5 * (y.wheel_speed_rl + y.wheel_speed_rr)
-        t_f, t_r = axle_torques(pt.p, r.throttle, cf, cr)
+        t_f, t_r = axle_torques(pt.p, filter_value(flt.throttle, k * dt, dt, r.throttle), cf, cr)
         r.engine_speed, r.gear = 0.0, 0.0
         r.motor_speed_front, r.motor_speed_rear = cf * pt.ratio_front, cr * pt.ratio_rear
         if k == n_steps:
@@ -168,6 +179,6 @@ def run_ev(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, table) -> int:
         u.powertrain_torque_front, u.powertrain_torque_rear = t_f, t_r
         u.driveline_inertia_front, u.driveline_inertia_rear = pt.inertia_front, pt.inertia_rear
         u.driveline_damping_front = u.driveline_damping_rear = 0.0
-        if _advance(k, dt, ch, drv, awd, p_cmd) != OK:
+        if _advance(k, dt, ch, drv, awd, flt, p_cmd) != OK:
             return k
     return k1

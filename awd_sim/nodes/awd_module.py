@@ -1,7 +1,8 @@
 """``awd_module`` node: hydraulic pressure and clutch capacity (awd_sim.models.coupling.AwdModule).
 
 State-only outputs: publishes /awd/capacity and /awd/pressure for t_k, then waits for /awd/pressure_cmd
-at t_k and advances to t_{k+1}. A vehicle without coupling (EV) publishes 0 Pa / 0 N*m, as simulate does.
+at t_k and advances to t_{k+1}, the command through the vehicle's signal-filter plug-ins
+(awd_sim.models.signal_filters). A vehicle without coupling (EV) publishes 0 Pa / 0 N*m, as simulate does.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ def run(argv: Sequence[str]) -> None:
 
     ls = Lockstep(NAME, argv, graph.INPUTS[NAME], graph.outputs_of(NAME))
     try:
-        awd = build_components(ls.vehicle, ls.scenario).awd
+        c = build_components(ls.vehicle, ls.scenario)
+        awd, pressure_filter = c.awd, c.filters["awd_pressure_cmd"]
         ls.wait_discovery()
         for k in range(ls.n_steps + 1):
             y = awd.outputs() if awd else NO_COUPLING
@@ -29,7 +31,7 @@ def run(argv: Sequence[str]) -> None:
                 break
             p_cmd = ls.take(k)["awd_pressure_cmd"]
             if awd:
-                awd.step(p_cmd)
+                awd.step(pressure_filter(ls.t(k), ls.dt, p_cmd))
         ls.finish()
     finally:
         ls.close()

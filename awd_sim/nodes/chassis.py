@@ -2,7 +2,8 @@
 
 At every t_k it publishes its state (/vehicle/twist and /vehicle/wheels first, they start the step's
 chain; then pose, accel, axle torque, coupling and /clock), then waits for the driver command, the
-powertrain torques and the AWD capacity stamped t_k and advances to t_{k+1} with them held.
+powertrain torques and the AWD capacity stamped t_k and advances to t_{k+1} with them held, steer and brake
+through the vehicle's signal-filter plug-ins (awd_sim.models.signal_filters), as simulate does.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ def run(argv: Sequence[str]) -> None:
     order = (*[t for t in FIRST if t in outputs], *[t for t in outputs if t not in FIRST])
     ls = Lockstep(NAME, argv, graph.INPUTS[NAME], order)
     try:
-        chassis = build_components(ls.vehicle, ls.scenario).chassis
+        c = build_components(ls.vehicle, ls.scenario)
+        chassis, steer, brake = c.chassis, c.filters["steer"], c.filters["brake"]
         ls.wait_discovery()
         for k in range(ls.n_steps + 1):
             y = chassis.outputs()
@@ -32,7 +34,10 @@ def run(argv: Sequence[str]) -> None:
                 ls.publish(topic, y, k)
             if k == ls.n_steps:
                 break
-            chassis.step(ChassisInputs.from_signals(ls.take(k)))
+            u = ls.take(k)
+            t = ls.t(k)
+            u["steer"], u["brake"] = steer(t, ls.dt, u["steer"]), brake(t, ls.dt, u["brake"])
+            chassis.step(ChassisInputs.from_signals(u))
         ls.finish()
     finally:
         ls.close()

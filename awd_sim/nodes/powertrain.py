@@ -2,7 +2,8 @@
 
 Model: awd_sim.models.powertrain_ice / powertrain_ev (as built by awd_sim.simulation.build_components).
 Inputs: /driver/command, /vehicle/wheels. Outputs: /powertrain/axle_torque (first: the chassis waits for
-it), /powertrain/state. Same calls as simulate: ``outputs(throttle, ws)`` then ``step(throttle, ws)``.
+it), /powertrain/state. Same calls as simulate: ``outputs(throttle, ws)`` then ``step(throttle, ws)``, the throttle
+through the vehicle's signal-filter plug-ins (awd_sim.models.signal_filters) once per step.
 """
 
 from __future__ import annotations
@@ -20,11 +21,12 @@ def run(argv: Sequence[str]) -> None:
 
     ls = Lockstep(NAME, argv, graph.INPUTS[NAME], graph.outputs_of(NAME))
     try:
-        pt = build_components(ls.vehicle, ls.scenario).powertrain
+        c = build_components(ls.vehicle, ls.scenario)
+        pt, throttle_filter = c.powertrain, c.filters["throttle"]
         ls.wait_discovery()
         for k in range(ls.n_steps + 1):
             u = ls.take(k)
-            throttle, ws = u["throttle"], wheel_speeds_of(u)
+            throttle, ws = throttle_filter(ls.t(k), ls.dt, u["throttle"]), wheel_speeds_of(u)
             y = pt.outputs(throttle, ws)
             ls.publish("/powertrain/axle_torque", y, k)
             ls.publish("/powertrain/state", y, k)
