@@ -147,7 +147,8 @@ def test_graph_with_signal_filter_plugins_equals_inprocess_bitwise(tmp_path):
     veh_path = _vehicle_file(tmp_path, _four_filters(tmp_path, True), hydraulic_lag=True)
     sc_path = short_scenario(tmp_path, "ice_slalom_4wd", **SLALOM)
     info = run(veh_path, sc_path, tmp_path / "bag", timeout=180)  # domain: ROS_DOMAIN_ID, else a free one
-    assert all(rc == 0 for rc in info.returncodes.values()), info.returncodes
+    failed = {n: (info.log_dir / f"{n}.log").read_text()[-1500:] for n, rc in info.returncodes.items() if rc != 0}
+    assert not failed, (info.returncodes, failed)
     ref = simulate(load_vehicle(veh_path), load_scenario(sc_path)).table
     assert ref.awd_pressure.iloc[3] == 0.0 < ref.awd_pressure_cmd.iloc[0]  # the 3-step delay acted
     assert_graph_equals_inprocess(bag_to_table(info.bag_dir), ref)
