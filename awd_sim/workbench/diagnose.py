@@ -94,6 +94,8 @@ LAG_MIN_GAIN = 0.1
 #: the mass nuisance's non-linear part: relative steps of the mass factor searched around the current one, for the
 #: starting model and the MASS_TOP best hypotheses, MASS_ROUNDS times (each hypothesis re-fitted at its new mass)
 MASS_SEARCH = (-0.03, -0.015, 0.015, 0.03)
+#: the same for a hypothesis on the mass itself (its bounds are wider: a mass 8 % off is a parameter error)
+MASS_SEARCH_OWN = (-0.08, -0.04, 0.04, 0.08)
 MASS_TOP = 3
 MASS_ROUNDS = 3
 MASS_MOVE = 0.001  # a searched mass factor that moved less than this is kept
@@ -480,15 +482,17 @@ def _reestimated_offset(ev: Any, sim: pd.DataFrame) -> float:
     return best[0]
 
 
-def mass_search(ssr_at: Callable[[list[float]], list[float]], f0: float, q0: float) -> tuple[float, float]:
+def mass_search(
+    ssr_at: Callable[[list[float]], list[float]], f0: float, q0: float, steps: Sequence[float] = MASS_SEARCH
+) -> tuple[float, float]:
     """The mass factor f [-] (the simulated mass times f) that minimises the profiled SSR ``ssr_at([f, ...])`` near
-    ``f0`` (whose SSR is ``q0``): the grid f0 (1 + MASS_SEARCH), then the vertex of the parabola through the best
+    ``f0`` (whose SSR is ``q0``): the grid f0 (1 + ``steps``), then the vertex of the parabola through the best
     grid point and its two neighbours. Returns (f, SSR), (f0, q0) when nothing is lower.
 
     Why a search: the mass nuisance's linear column (one heavier run) cannot move a gear shift. A car 2 % lighter
     reaches its shift speeds up to 0.3 s earlier; the engine speed then differs by 100 rad/s for that long, which
     the linearised column (the shift moved by a few ms) does not resemble at all."""
-    fs = [f0 * (1.0 + d) for d in MASS_SEARCH]
+    fs = [f0 * (1.0 + d) for d in steps]
     pts = sorted([(f0, q0), *zip(fs, ssr_at(fs), strict=True)])
     k = min(range(len(pts)), key=lambda j: pts[j][1])
     if 0 < k < len(pts) - 1:
@@ -620,8 +624,9 @@ def diagnose(
     def seed_cache() -> None:
         for i, h in enumerate(hyps):
             if h.switch_on is None:  # at the vehicle's values and mass: the starting model's run
-                caches[i][_key(u_best[i])] = evl(i, ev.obj.base_table, u_best[i])
-                sims[i][_key(u_best[i])] = ev.obj.base_table
+                sim = base_mass["sim"] if own_mass[i] else ev.obj.base_table  # the mass one starts at the search's
+                caches[i][_key(u_best[i])] = evl(i, sim, u_best[i])
+                sims[i][_key(u_best[i])] = sim
 
     def new_offset(offset: float) -> None:
         ev.set_time_offset(offset)
@@ -731,10 +736,14 @@ def diagnose(
             return [ev.evaluate(r, mass_offset=f - 1.0).ssr for f, r in zip(fs, runs, strict=True)]
 
         base_runs: dict[float, pd.DataFrame | None] = {}
-        f_base, _ = mass_search(base_ssr, 1.0, ev.base.ssr)
+        f_base, _ = mass_search(base_ssr, 1.0, ev.base.ssr, MASS_SEARCH_OWN)
         if f_base != 1.0 and base_runs.get(f_base) is not None:
             base_mass.update(factor=f_base, sim=base_runs[f_base])
             evaluate_base()
+            for i in (i for i in range(len(hyps)) if own_mass[i] and hyps[i].switch_on is None):
+                for j, par in enumerate(hyps[i].params):  # a hypothesis on the mass starts where the search ended
+                    if par.path in MASS_PATHS:
+                        u_best[i][j] = np.clip(par.to_u(par.nominal * f_base), 0.0, 1.0)
         tick()
     seed_cache()
     n_eff0 = ev.n_eff(ev.base.r)
@@ -808,7 +817,7 @@ def diagnose(
             run([(i, at(f)) for f in fs])
             return [ev_of(i, at(f)).ssr for f in fs]
 
-        f, _ = mass_search(ssr_at, 1.0, ev_of(i, u0).ssr)
+        f, _ = mass_search(ssr_at, 1.0, ev_of(i, u0).ssr, MASS_SEARCH if j is None else MASS_SEARCH_OWN)
         if abs(f - 1.0) < MASS_MOVE:
             return False
         u_best[i] = at(f)
@@ -821,9 +830,11 @@ def diagnose(
         stage[0] = "mass"
         for k in range(rounds if ev.mass_column is not None else 0):
             lead_m = sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))[:MASS_TOP]
+            lead_m += [i for i in top if own_mass[i] and i not in lead_m]  # the mass hypothesis always
             before = {i: ev_of(i, u_best[i]).ssr for i in lead_m}
-            for i in lead_m if k == 0 else ():
-                search_mass(i)
+            for i in lead_m:
+                if k == 0 or own_mass[i]:
+                    search_mass(i)
             saved = {i: list(lives[i]) for i in lead_m}
             for i in lead_m:
                 if not own_mass[i]:
