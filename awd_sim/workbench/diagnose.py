@@ -53,6 +53,7 @@ from awd_sim.workbench.compare import _clean, compare
 from awd_sim.workbench.fit import Objective
 from awd_sim.workbench.hypotheses import BASE_PARAMETERS, Hypothesis, hypotheses
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
+from awd_sim.workbench.threads import one_blas_thread
 from awd_sim.workbench.time_offset import estimate_time_offset
 
 __all__ = [
@@ -481,6 +482,7 @@ def _fd(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, floa
     return pts
 
 
+@one_blas_thread
 def diagnose(
     measured: pd.DataFrame | Measurement,
     vehicle: Vehicle,
