@@ -43,6 +43,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.signal import butter, fftconvolve, sosfiltfilt
 
+from awd_sim.models.compiled import kernel
+
 __all__ = ["IsoParams", "IsoRating", "iso18571", "phase_shift", "dtw_path", "smoothed_derivative", "rating_class"]
 
 
@@ -164,35 +166,56 @@ def dtw_path(c: np.ndarray, t: np.ndarray, window: int | None = None) -> tuple[n
     """
     n, m = c.size, t.size
     w = max(n, m) if window is None else max(int(window), abs(n - m))
+    ii, jj = _dtw_kernel(np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(t, dtype=float), int(w))
+    return ii, jj
+
+
+@kernel
+def _dtw_kernel(c: np.ndarray, t: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`dtw_path` compiled: the same operations in the same order as the row recursion written with
+    numpy (cumsum and minimum.accumulate are sequential), so the path is the same to the last bit."""
+    n, m = c.size, t.size
     d = np.full((n, m), np.inf)
     hi0 = min(m - 1, w)
-    d[0, : hi0 + 1] = np.cumsum((c[0] - t[: hi0 + 1]) ** 2)
+    acc = 0.0
+    for j in range(hi0 + 1):
+        e = c[0] - t[j]
+        acc = e * e if j == 0 else acc + e * e
+        d[0, j] = acc
     for i in range(1, n):
         lo, hi = max(0, i - w), min(m - 1, i + w)
-        cost = (c[i] - t[lo : hi + 1]) ** 2
-        prev = d[i - 1]
-        diag = prev[lo - 1 : hi] if lo > 0 else np.concatenate([[np.inf], prev[:hi]])
-        a = cost + np.minimum(prev[lo : hi + 1], diag)
-        s = np.cumsum(cost)
-        d[i, lo : hi + 1] = s + np.minimum.accumulate(a - s)
-    i, j = n - 1, m - 1
-    ii, jj = [i], [j]
+        s = 0.0
+        best = np.inf
+        for j in range(lo, hi + 1):
+            e = c[i] - t[j]
+            cost = e * e
+            up = d[i - 1, j]
+            diag = d[i - 1, j - 1] if j > 0 else np.inf
+            a = cost + (up if up <= diag or np.isnan(up) else diag)
+            s = cost if j == lo else s + cost
+            x = a - s
+            best = x if j == lo else (best if best <= x or np.isnan(best) else x)
+            d[i, j] = s + best
+    ii = np.empty(n + m, np.int64)
+    jj = np.empty(n + m, np.int64)
+    i, j, k = n - 1, m - 1, 0
+    ii[0], jj[0] = i, j
     while i > 0 or j > 0:
         if i == 0:
             j -= 1
         elif j == 0:
             i -= 1
         else:
-            diag_, up, left = d[i - 1, j - 1], d[i - 1, j], d[i, j - 1]
-            if diag_ <= up and diag_ <= left:
+            diag_, up_, left = d[i - 1, j - 1], d[i - 1, j], d[i, j - 1]
+            if diag_ <= up_ and diag_ <= left:
                 i, j = i - 1, j - 1
-            elif up <= left:
+            elif up_ <= left:
                 i -= 1
             else:
                 j -= 1
-        ii.append(i)
-        jj.append(j)
-    return np.asarray(ii[::-1]), np.asarray(jj[::-1])
+        k += 1
+        ii[k], jj[k] = i, j
+    return ii[: k + 1][::-1].copy(), jj[: k + 1][::-1].copy()
 
 
 def smoothed_derivative(x: np.ndarray, dt: float) -> np.ndarray:
