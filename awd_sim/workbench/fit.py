@@ -41,6 +41,7 @@ import dataclasses
 import functools
 import math
 import typing
+import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -161,6 +162,15 @@ def _lowpass(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
     return filtfilt(b, a, y, padlen=min(3 * max(len(a), len(b)), y.size - 1))
 
 
+def _lowpass_rows(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
+    """:func:`_lowpass` of every row of ``y`` (signals x samples) in one filtfilt call (equal to row by row:
+    the same filter runs along each row; the initial conditions are solved for once, not per signal)."""
+    if fc <= 0 or fc >= 0.5 * fs or y.shape[-1] < 16:
+        return y.copy()
+    b, a = _butter2(fc / (0.5 * fs))
+    return filtfilt(b, a, y, axis=-1, padlen=min(3 * max(len(a), len(b)), y.shape[-1] - 1))
+
+
 def _fill(y: np.ndarray) -> np.ndarray:
     ok = np.isfinite(y)
     if ok.all() or not ok.any():
@@ -200,6 +210,7 @@ class Objective:
         profile_offset: bool = True,
     ):
         meas = measured if isinstance(measured, Measurement) else measurement_from_table(measured)
+        self._column_cache: dict[int, tuple[weakref.ref, dict[str, np.ndarray]]] = {}
         self.table = meas.table
         self.t = self.table["t"].to_numpy(dtype=float)
         self.dt = float(meas.dt)
@@ -276,11 +287,21 @@ class Objective:
         else the fixed offset."""
         if offset is None:
             offset = self.offset_for(sim) if self.auto_offset else self.time_offset
-        ts = sim["t"].to_numpy(dtype=float) + offset
-        out = {}
-        for c in self.signals:
-            out[c] = np.interp(self.t, ts, sim[c].to_numpy(dtype=float), left=np.nan, right=np.nan)
-        return out
+        cols = self._columns(sim)
+        ts = cols["t"] + offset
+        return {c: np.interp(self.t, ts, cols[c], left=np.nan, right=np.nan) for c in self.signals}
+
+    def _columns(self, sim: pd.DataFrame) -> dict[str, np.ndarray]:
+        """``t`` and the used signals of ``sim`` as float arrays, read from the table once per table (a diagnosis
+        aligns every simulated table many times: at each trial time offset and whenever the offset moves). The
+        tables are not modified after they are simulated; an entry is dropped when its table is."""
+        hit = self._column_cache.get(id(sim))
+        if hit is not None and hit[0]() is sim and all(c in hit[1] for c in self.signals):
+            return hit[1]
+        cols = {c: sim[c].to_numpy(dtype=float) for c in ("t", *self.signals)}
+        self._column_cache[id(sim)] = (weakref.ref(sim), cols)
+        weakref.finalize(sim, self._column_cache.pop, id(sim), None)
+        return cols
 
     def residual(self, sim: pd.DataFrame | None, offset: float | None = None) -> np.ndarray:
         """Concatenated normalised residual over ``self.signals`` (fixed length); offset as in :meth:`aligned`."""
@@ -288,13 +309,11 @@ class Objective:
         if sim is None:
             return np.full(n * len(self.signals), FAILED_RESIDUAL)
         al = self.aligned(sim, offset)
+        lps = _lowpass_rows(np.vstack([_fill(al[c]) for c in self.signals]), self.fs, self.lowpass_hz)
         parts = []
-        for c in self.signals:
-            s = al[c]
-            ok = np.isfinite(s)
-            lp = _lowpass(_fill(s), self.fs, self.lowpass_hz)
+        for c, lp in zip(self.signals, lps, strict=True):
             e = (lp - self.meas_lp[c]) / self.scale[c]
-            parts.append(np.where(self.valid[c] & ok, e, 0.0))
+            parts.append(np.where(self.valid[c] & np.isfinite(al[c]), e, 0.0))
         return np.concatenate(parts)
 
     def residuals(self, vehicles: Sequence[Vehicle]) -> list[np.ndarray]:

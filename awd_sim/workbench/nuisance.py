@@ -42,7 +42,15 @@ from scipy.ndimage import maximum_filter1d
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.params import Vehicle
-from awd_sim.workbench.fit import EXCLUDED_SIGNALS, FAILED_RESIDUAL, Objective, _fill, _lowpass, effective_samples
+from awd_sim.workbench.fit import (
+    EXCLUDED_SIGNALS,
+    FAILED_RESIDUAL,
+    Objective,
+    _fill,
+    _lowpass,
+    _lowpass_rows,
+    effective_samples,
+)
 from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.openloop import open_loop_batch
 
@@ -189,6 +197,13 @@ class Evaluator:
                     self.sig_t[c] = np.sqrt(self.sigma[c] ** 2 + (DISCRETISATION_K * d) ** 2)
         self.valid = np.concatenate([obj.valid[c] for c in self.signals])
         self.n_valid = int(self.valid.sum())
+        # the same per-signal arrays as signals x samples matrices, for the algebra on all signals at once
+        k = len(self.signals)
+        self._valid_m = self.valid.reshape(k, self.n)
+        self._meas_m = np.vstack([obj.meas_lp[c] for c in self.signals]) if k else np.zeros((0, self.n))
+        self._sig_m = np.vstack([self.sig_t[c] for c in self.signals]) if k else np.zeros((0, self.n))
+        prior = np.array([BIAS_PRIOR.get(self.units[c], 0.0) for c in self.signals])
+        self._bias_m = prior[:, None] / self._sig_m  # bias column of each signal, before the mask
         self.mass_column: np.ndarray | None = None
         self._heavier: pd.DataFrame | None = None
         self.vehicle = vehicle
@@ -228,25 +243,27 @@ class Evaluator:
 
     def lowpassed(self, sim: pd.DataFrame, offset: float | None = None) -> dict[str, np.ndarray]:
         """Simulated signals aligned with the log and low-passed (NaN where the simulation has no sample)."""
+        return dict(zip(self.signals, self._lowpassed(sim, offset), strict=True))
+
+    def _lowpassed(self, sim: pd.DataFrame, offset: float | None = None) -> np.ndarray:
+        """:meth:`lowpassed` as a signals x samples matrix (all signals filtered in one call)."""
         al = self.obj.aligned(sim, offset)
-        out = {}
-        for c in self.signals:
-            s = al[c]
-            out[c] = np.where(np.isfinite(s), _lowpass(_fill(s), self.obj.fs, self.obj.lowpass_hz), np.nan)
-        return out
+        if not self.signals:
+            return np.zeros((0, self.n))
+        a = np.vstack([al[c] for c in self.signals])
+        lp = _lowpass_rows(np.vstack([_fill(x) for x in a]), self.obj.fs, self.obj.lowpass_hz)
+        return np.where(np.isfinite(a), lp, np.nan)
 
     def raw(self, sim: pd.DataFrame | None, offset: float | None = None) -> np.ndarray:
         """Normalised residual without nuisance terms, concatenated over :attr:`signals`."""
         if sim is None:
             return np.full(self.n * len(self.signals), FAILED_RESIDUAL)
-        return self._raw(self.lowpassed(sim, offset))
+        return self._raw(self._lowpassed(sim, offset))
 
-    def _raw(self, lp: dict[str, np.ndarray]) -> np.ndarray:
-        parts = []
-        for c in self.signals:
-            e = (lp[c] - self.obj.meas_lp[c]) / self.sig_t[c]
-            parts.append(np.where(self.obj.valid[c] & np.isfinite(e), e, 0.0))
-        return np.concatenate(parts)
+    def _raw(self, lp: np.ndarray) -> np.ndarray:
+        """Normalised residual of low-passed signals (matrix of :meth:`_lowpassed`), concatenated."""
+        e = (lp - self._meas_m) / self._sig_m
+        return np.where(self._valid_m & np.isfinite(e), e, 0.0).ravel()
 
     def evaluate(
         self, sim: pd.DataFrame | None, nuisance: bool = True, offset: float | None = None, mass: bool = True
@@ -257,9 +274,9 @@ class Evaluator:
         hypothesis that fits the mass itself, where the nuisance would split the same mass change with it."""
         nsig = len(self.signals)
         p = 2 * nsig + (1 if self.mass_column is not None else 0)
-        lp = self.lowpassed(sim, offset) if sim is not None else {}
-        raw = self._raw(lp) if sim is not None else self.raw(None)
-        if sim is None or not nuisance:
+        lp = self._lowpassed(sim, offset) if sim is not None else None
+        raw = self._raw(lp) if lp is not None else self.raw(None)
+        if lp is None or not nuisance:
             r = np.concatenate([raw, np.zeros(p)])
             return Evaluation(r, raw, {}, {}, 0.0, float(r @ r), failed=sim is None)
         n = self.n
@@ -267,13 +284,9 @@ class Evaluator:
         # measured = (1 + k) truth + b  ->  the model predicts meas as (1 + k) sim + b: raw + (k sim + b) / sigma
         # A bias or scale column is nonzero only on its own signal's rows: the normal equations are assembled
         # block by block (a dense A^T A of N rows x 2 S + 1 columns cost more than the simulation itself)
-        cb = np.zeros((nsig, n))  # bias column of signal i, on its rows
-        cs = np.zeros((nsig, n))  # scale column
-        for i, c in enumerate(self.signals):
-            ok = self.obj.valid[c] & np.isfinite(lp[c])
-            pb = BIAS_PRIOR.get(self.units[c], 0.0)
-            cb[i] = np.where(ok, pb / self.sig_t[c], 0.0)
-            cs[i] = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp[c]) / self.sig_t[c], 0.0)
+        ok = self._valid_m & np.isfinite(lp)
+        cb = np.where(ok, self._bias_m, 0.0)  # row i: the bias column of signal i, on its rows
+        cs = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp) / self._sig_m, 0.0)  # the scale column
         has_mass = self.mass_column is not None
         cm = (MASS_PRIOR * self.mass_column if mass else np.zeros(raw.size)) if has_mass else None
         rr = raw.reshape(nsig, n)
