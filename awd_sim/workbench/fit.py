@@ -179,6 +179,18 @@ def _fill(y: np.ndarray) -> np.ndarray:
     return np.interp(idx, idx[ok], y[ok])
 
 
+def _fill_rows(y: np.ndarray) -> np.ndarray:
+    """:func:`_fill` of every row of ``y`` (signals x samples); only rows with gaps are interpolated."""
+    ok = np.isfinite(y)
+    out = np.where(ok, y, 0.0)
+    gaps = np.flatnonzero(ok.any(axis=1) & ~ok.all(axis=1))
+    if gaps.size:
+        idx = np.arange(y.shape[1])
+        for i in gaps:
+            out[i] = np.interp(idx, idx[ok[i]], y[i][ok[i]])
+    return out
+
+
 def effective_samples(e: np.ndarray, max_lag: int = 2000) -> float:
     """N_eff = N / (1 + 2 sum_k rho_k) of a residual (sum until rho first drops below 0.05)."""
     n = e.size
@@ -309,7 +321,7 @@ class Objective:
         if sim is None:
             return np.full(n * len(self.signals), FAILED_RESIDUAL)
         al = self.aligned(sim, offset)
-        lps = _lowpass_rows(np.vstack([_fill(al[c]) for c in self.signals]), self.fs, self.lowpass_hz)
+        lps = _lowpass_rows(_fill_rows(np.vstack([al[c] for c in self.signals])), self.fs, self.lowpass_hz)
         parts = []
         for c, lp in zip(self.signals, lps, strict=True):
             e = (lp - self.meas_lp[c]) / self.scale[c]

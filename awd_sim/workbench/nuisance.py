@@ -47,6 +47,7 @@ from awd_sim.workbench.fit import (
     FAILED_RESIDUAL,
     Objective,
     _fill,
+    _fill_rows,
     _lowpass,
     _lowpass_rows,
     effective_samples,
@@ -251,7 +252,7 @@ class Evaluator:
         if not self.signals:
             return np.zeros((0, self.n))
         a = np.vstack([al[c] for c in self.signals])
-        lp = _lowpass_rows(np.vstack([_fill(x) for x in a]), self.obj.fs, self.obj.lowpass_hz)
+        lp = _lowpass_rows(_fill_rows(a), self.obj.fs, self.obj.lowpass_hz)
         return np.where(np.isfinite(a), lp, np.nan)
 
     def raw(self, sim: pd.DataFrame | None, offset: float | None = None) -> np.ndarray:
