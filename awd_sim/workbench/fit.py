@@ -180,14 +180,29 @@ def _fill(y: np.ndarray) -> np.ndarray:
 
 
 def _fill_rows(y: np.ndarray) -> np.ndarray:
-    """:func:`_fill` of every row of ``y`` (signals x samples); only rows with gaps are interpolated."""
+    """:func:`_fill` of every row of ``y`` (signals x samples), equal to it bit for bit. A row whose finite
+    samples are one block (a simulation shifted by the time offset lacks only its first or last samples) is
+    filled by holding the block's end values, which is what the interpolation gives there; other rows with gaps
+    are interpolated."""
     ok = np.isfinite(y)
     out = np.where(ok, y, 0.0)
-    gaps = np.flatnonzero(ok.any(axis=1) & ~ok.all(axis=1))
-    if gaps.size:
-        idx = np.arange(y.shape[1])
-        for i in gaps:
-            out[i] = np.interp(idx, idx[ok[i]], y[i][ok[i]])
+    some = ok.any(axis=1)
+    if ok.all():
+        return out
+    n = y.shape[1]
+    first = np.argmax(ok, axis=1)
+    last = n - 1 - np.argmax(ok[:, ::-1], axis=1)
+    block = some & (ok.sum(axis=1) == last - first + 1)
+    rows = np.flatnonzero(block & ((first > 0) | (last < n - 1)))
+    if rows.size:
+        col = np.arange(n)
+        lo, hi = y[rows, first[rows]][:, None], y[rows, last[rows]][:, None]
+        part = out[rows]
+        part = np.where(col < first[rows, None], lo, np.where(col > last[rows, None], hi, part))
+        out[rows] = part
+    idx = np.arange(n)
+    for i in np.flatnonzero(some & ~block):
+        out[i] = np.interp(idx, idx[ok[i]], y[i][ok[i]])
     return out
 
 

@@ -206,6 +206,7 @@ class Evaluator:
         prior = np.array([BIAS_PRIOR.get(self.units[c], 0.0) for c in self.signals])
         self._bias_m = prior[:, None] / self._sig_m  # bias column of each signal, before the mask
         self.mass_column: np.ndarray | None = None
+        self._mass_cache: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, float]] = {}
         self._heavier: pd.DataFrame | None = None
         self.vehicle = vehicle
         self.n_sims = obj.n_sims
@@ -289,7 +290,7 @@ class Evaluator:
         cb = np.where(ok, self._bias_m, 0.0)  # row i: the bias column of signal i, on its rows
         cs = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp) / self._sig_m, 0.0)  # the scale column
         has_mass = self.mass_column is not None
-        cm = (MASS_PRIOR * self.mass_column if mass else np.zeros(raw.size)) if has_mass else None
+        cm, cmcm = self._mass_design(mass) if has_mass else (None, 0.0)
         rr = raw.reshape(nsig, n)
         ata = np.zeros((p, p))
         atr = np.zeros(p)
@@ -303,7 +304,7 @@ class Evaluator:
             mm = cm.reshape(nsig, n)
             ata[ib, -1] = ata[-1, ib] = np.einsum("ij,ij->i", cb, mm)
             ata[isc, -1] = ata[-1, isc] = np.einsum("ij,ij->i", cs, mm)
-            ata[-1, -1] = float(cm @ cm)
+            ata[-1, -1] = cmcm
             atr[-1] = float(cm @ raw)
 
         def fitted(beta: np.ndarray) -> np.ndarray:
@@ -327,6 +328,18 @@ class Evaluator:
         mass = float(beta[-1] * MASS_PRIOR) if self.mass_column is not None else 0.0
         # the model predicts meas = (1 + k) sim + b; report the sensor's errors in that sense
         return Evaluation(r, raw, bias, scale, mass, float(r @ r))
+
+    def _mass_design(self, mass: bool) -> tuple[np.ndarray, float]:
+        """The mass column of the design (zero with ``mass`` False) and its square norm, kept while
+        :attr:`mass_column` is the same array (it is replaced, never changed in place)."""
+        key = (id(self.mass_column), mass)
+        hit = self._mass_cache.get(key)
+        if hit is None or hit[0] is not self.mass_column:
+            cm = MASS_PRIOR * self.mass_column if mass else np.zeros(self.mass_column.size)
+            hit = (self.mass_column, cm, float(cm @ cm))
+            self._mass_cache = {k: v for k, v in self._mass_cache.items() if v[0] is self.mass_column}
+            self._mass_cache[key] = hit
+        return hit[1], hit[2]
 
     def best_offset(self, sim: pd.DataFrame, center: float | None = None) -> float:
         """Time offset [s] minimising the profiled SSR of ``sim`` (all signals but awd_pressure) on a grid of

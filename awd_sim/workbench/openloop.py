@@ -210,9 +210,9 @@ def check_replay_length(scenario: Scenario, source: str = "<measured log>") -> N
 
 
 def _shift(sim: pd.DataFrame, t0: float) -> pd.DataFrame:
-    out = sim.copy()
-    out["t"] = out["t"].to_numpy() + t0
-    return out
+    """``sim`` (a table just simulated, owned by the caller) with ``t`` moved by ``t0``, in place (no copy)."""
+    sim["t"] = sim["t"].to_numpy() + t0
+    return sim
 
 
 def _follow(sc: Scenario) -> bool:
