@@ -48,10 +48,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
-from scipy.signal import butter, filtfilt
+from scipy.signal import butter, filtfilt, lfilter_zi
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.effects import CATALOGUE
+from awd_sim.models.compiled import kernel
 from awd_sim.params import Vehicle, with_effect
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
 from awd_sim.workbench.openloop import open_loop_batch, replay_scenario
@@ -162,13 +163,50 @@ def _lowpass(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
     return filtfilt(b, a, y, padlen=min(3 * max(len(a), len(b)), y.size - 1))
 
 
+@functools.lru_cache(maxsize=64)
+def _butter2_zi(wn: float) -> np.ndarray:
+    """Steady-state initial conditions of :func:`_butter2` (``lfilter_zi``), shape (1, order)."""
+    b, a = _butter2(wn)
+    return lfilter_zi(b, a).reshape(1, -1)
+
+
 def _lowpass_rows(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
-    """:func:`_lowpass` of every row of ``y`` (signals x samples) in one filtfilt call (equal to row by row:
-    the same filter runs along each row; the initial conditions are solved for once, not per signal)."""
-    if fc <= 0 or fc >= 0.5 * fs or y.shape[-1] < 16:
+    """:func:`_lowpass` of every row of ``y`` (signals x samples) at once, equal to it bit for bit.
+
+    scipy's ``filtfilt`` (odd extension by ``padlen`` samples, forward and backward ``lfilter`` started from
+    ``lfilter_zi`` scaled by the first sample) written out for rows, with the initial conditions solved for once
+    per cut-off instead of once per call: a diagnosis filters some thousand signal matrices."""
+    n = y.shape[-1]
+    if fc <= 0 or fc >= 0.5 * fs or n < 16:
         return y.copy()
-    b, a = _butter2(fc / (0.5 * fs))
-    return filtfilt(b, a, y, axis=-1, padlen=min(3 * max(len(a), len(b)), y.shape[-1] - 1))
+    wn = fc / (0.5 * fs)
+    b, a = _butter2(wn)
+    zi = _butter2_zi(wn)
+    edge = min(3 * max(len(a), len(b)), n - 1)
+    x = np.asarray(y, dtype=float)
+    ext = np.concatenate((2 * x[:, :1] - x[:, edge:0:-1], x, 2 * x[:, -1:] - x[:, -2 : -(edge + 2) : -1]), axis=-1)
+    b, a = b / a[0], a / a[0]  # what lfilter does first (a[0] is 1 here)
+    f = _lfilter2_rows(b, a, ext, zi * ext[:, :1])
+    r = _lfilter2_rows(b, a, np.ascontiguousarray(f[:, ::-1]), zi * f[:, -1:])
+    return r[:, ::-1][:, edge:-edge] if edge > 0 else r[:, ::-1]
+
+
+@kernel
+def _lfilter2_rows(b: np.ndarray, a: np.ndarray, x: np.ndarray, z0: np.ndarray) -> np.ndarray:
+    """``scipy.signal.lfilter(b, a, x[i], zi=z0[i])[0]`` for every row of ``x``, for a second-order filter
+    (b, a normalised by a[0]): the transposed direct form II of scipy's C loop, the same products and sums in
+    the same order (y = z1 + b0 x; z1 = (z2 + x b1) - y a1; z2 = x b2 - y a2), so equal to it bit for bit."""
+    out = np.empty_like(x)
+    b0, b1, b2, a1, a2 = b[0], b[1], b[2], a[1], a[2]
+    for i in range(x.shape[0]):
+        z1, z2 = z0[i, 0], z0[i, 1]
+        for k in range(x.shape[1]):
+            xn = x[i, k]
+            yn = z1 + b0 * xn
+            z1 = z2 + xn * b1 - yn * a1
+            z2 = xn * b2 - yn * a2
+            out[i, k] = yn
+    return out
 
 
 def _fill(y: np.ndarray) -> np.ndarray:
