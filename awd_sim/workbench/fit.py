@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
-from scipy.signal import butter, filtfilt, lfilter_zi
+from scipy.signal import butter, lfilter_zi
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.effects import CATALOGUE
@@ -157,10 +157,8 @@ def _butter2(wn: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _lowpass(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
-    if fc <= 0 or fc >= 0.5 * fs or y.size < 16:
-        return y.copy()
-    b, a = _butter2(fc / (0.5 * fs))
-    return filtfilt(b, a, y, padlen=min(3 * max(len(a), len(b)), y.size - 1))
+    """Zero-phase 2nd-order Butterworth low-pass of one signal at ``fc`` [Hz] (:func:`_lowpass_rows`)."""
+    return _lowpass_rows(np.asarray(y, dtype=float)[None, :], fs, fc)[0]
 
 
 @functools.lru_cache(maxsize=64)
@@ -171,11 +169,13 @@ def _butter2_zi(wn: float) -> np.ndarray:
 
 
 def _lowpass_rows(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
-    """:func:`_lowpass` of every row of ``y`` (signals x samples) at once, equal to it bit for bit.
+    """Zero-phase 2nd-order Butterworth low-pass at ``fc`` [Hz] of every row of ``y`` (signals x samples at
+    ``fs`` [Hz]); a copy when ``fc`` is not below Nyquist or a row has fewer than 16 samples.
 
-    scipy's ``filtfilt`` (odd extension by ``padlen`` samples, forward and backward ``lfilter`` started from
-    ``lfilter_zi`` scaled by the first sample) written out for rows, with the initial conditions solved for once
-    per cut-off instead of once per call: a diagnosis filters some thousand signal matrices."""
+    Equal bit for bit to ``scipy.signal.filtfilt(b, a, row, padlen=min(9, n - 1))`` per row (odd extension,
+    forward and backward ``lfilter`` started from ``lfilter_zi`` scaled by the first sample; checked in
+    tests/test_workbench_fast_paths.py), with the initial conditions solved for once per cut-off and the
+    recursion compiled: a diagnosis filters some thousand signal matrices."""
     n = y.shape[-1]
     if fc <= 0 or fc >= 0.5 * fs or n < 16:
         return y.copy()
