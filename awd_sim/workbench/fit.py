@@ -55,7 +55,7 @@ from awd_sim.effects import CATALOGUE
 from awd_sim.models.compiled import kernel
 from awd_sim.params import Vehicle, with_effect
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
-from awd_sim.workbench.openloop import open_loop_batch, replay_scenario
+from awd_sim.workbench.openloop import open_loop_batch, replay_scenario, replay_table
 from awd_sim.workbench.time_offset import estimate_time_offset
 
 __all__ = ["Knob", "knob", "Objective", "FitResult", "fit", "least_squares_fd", "EXCLUDED_SIGNALS"]
@@ -283,6 +283,7 @@ class Objective:
         self.lowpass_hz = lowpass_hz
         self.processes = processes
         self.scenario = replay_scenario(self.table)
+        self.replay = replay_table(self.table, self.scenario.replay_longitudinal == "follow_speed")
         self.n_sims = 0
         base = self.simulate([vehicle])[0]
         if base is None:
@@ -339,7 +340,9 @@ class Objective:
     # -- simulation --------------------------------------------------------------------------
     def simulate(self, vehicles: Sequence[Vehicle]) -> list[pd.DataFrame | None]:
         self.n_sims += len(vehicles)
-        return open_loop_batch(self.table, vehicles, processes=self.processes, scenario=self.scenario)
+        return open_loop_batch(
+            self.table, vehicles, processes=self.processes, scenario=self.scenario, replay=self.replay
+        )
 
     def offset_for(self, sim: pd.DataFrame) -> float:
         """Time offset [s] that best aligns ``sim`` with the measurement (cross-correlation, time_offset module)."""

@@ -248,13 +248,15 @@ def open_loop_batch(
     *,
     processes: int | None = 2,
     scenario: Scenario | None = None,
+    replay: pd.DataFrame | None = None,
 ) -> list[pd.DataFrame | None]:
     """Open-loop tables of many vehicle variants over ``processes`` worker processes (results in input order,
     equal to serial runs; serial for small batches, POOL_MIN_STEPS); None for a variant whose run failed
-    (non-finite state, overflow)."""
+    (non-finite state, overflow). ``replay``: :func:`replay_table` of ``measured`` for ``scenario`` if the
+    caller has it already (a fit simulates hundreds of batches of one log)."""
     tab = _table(measured)
     sc = scenario or replay_scenario(tab)
-    rep = replay_table(tab, _follow(sc))
+    rep = replay_table(tab, _follow(sc)) if replay is None else replay
     t0 = float(tab["t"].iloc[0])
     if not vehicles:
         return []
