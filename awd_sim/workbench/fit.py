@@ -41,19 +41,21 @@ import dataclasses
 import functools
 import math
 import typing
+import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
-from scipy.signal import butter, filtfilt
+from scipy.signal import butter, lfilter_zi
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.effects import CATALOGUE
+from awd_sim.models.compiled import kernel
 from awd_sim.params import Vehicle, with_effect
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
-from awd_sim.workbench.openloop import open_loop_batch, replay_scenario
+from awd_sim.workbench.openloop import open_loop_batch, replay_scenario, replay_table
 from awd_sim.workbench.time_offset import estimate_time_offset
 
 __all__ = ["Knob", "knob", "Objective", "FitResult", "fit", "least_squares_fd", "EXCLUDED_SIGNALS"]
@@ -155,10 +157,56 @@ def _butter2(wn: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _lowpass(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
-    if fc <= 0 or fc >= 0.5 * fs or y.size < 16:
+    """Zero-phase 2nd-order Butterworth low-pass of one signal at ``fc`` [Hz] (:func:`_lowpass_rows`)."""
+    return _lowpass_rows(np.asarray(y, dtype=float)[None, :], fs, fc)[0]
+
+
+@functools.lru_cache(maxsize=64)
+def _butter2_zi(wn: float) -> np.ndarray:
+    """Steady-state initial conditions of :func:`_butter2` (``lfilter_zi``), shape (1, order)."""
+    b, a = _butter2(wn)
+    return lfilter_zi(b, a).reshape(1, -1)
+
+
+def _lowpass_rows(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
+    """Zero-phase 2nd-order Butterworth low-pass at ``fc`` [Hz] of every row of ``y`` (signals x samples at
+    ``fs`` [Hz]); a copy when ``fc`` is not below Nyquist or a row has fewer than 16 samples.
+
+    Equal bit for bit to ``scipy.signal.filtfilt(b, a, row, padlen=min(9, n - 1))`` per row (odd extension,
+    forward and backward ``lfilter`` started from ``lfilter_zi`` scaled by the first sample; checked in
+    tests/test_workbench_fast_paths.py), with the initial conditions solved for once per cut-off and the
+    recursion compiled: a diagnosis filters some thousand signal matrices."""
+    n = y.shape[-1]
+    if fc <= 0 or fc >= 0.5 * fs or n < 16:
         return y.copy()
-    b, a = _butter2(fc / (0.5 * fs))
-    return filtfilt(b, a, y, padlen=min(3 * max(len(a), len(b)), y.size - 1))
+    wn = fc / (0.5 * fs)
+    b, a = _butter2(wn)
+    zi = _butter2_zi(wn)
+    edge = min(3 * max(len(a), len(b)), n - 1)
+    x = np.asarray(y, dtype=float)
+    ext = np.concatenate((2 * x[:, :1] - x[:, edge:0:-1], x, 2 * x[:, -1:] - x[:, -2 : -(edge + 2) : -1]), axis=-1)
+    b, a = b / a[0], a / a[0]  # what lfilter does first (a[0] is 1 here)
+    f = _lfilter2_rows(b, a, ext, zi * ext[:, :1])
+    r = _lfilter2_rows(b, a, np.ascontiguousarray(f[:, ::-1]), zi * f[:, -1:])
+    return r[:, ::-1][:, edge:-edge] if edge > 0 else r[:, ::-1]
+
+
+@kernel
+def _lfilter2_rows(b: np.ndarray, a: np.ndarray, x: np.ndarray, z0: np.ndarray) -> np.ndarray:
+    """``scipy.signal.lfilter(b, a, x[i], zi=z0[i])[0]`` for every row of ``x``, for a second-order filter
+    (b, a normalised by a[0]): the transposed direct form II of scipy's C loop, the same products and sums in
+    the same order (y = z1 + b0 x; z1 = (z2 + x b1) - y a1; z2 = x b2 - y a2), so equal to it bit for bit."""
+    out = np.empty_like(x)
+    b0, b1, b2, a1, a2 = b[0], b[1], b[2], a[1], a[2]
+    for i in range(x.shape[0]):
+        z1, z2 = z0[i, 0], z0[i, 1]
+        for k in range(x.shape[1]):
+            xn = x[i, k]
+            yn = z1 + b0 * xn
+            z1 = z2 + xn * b1 - yn * a1
+            z2 = xn * b2 - yn * a2
+            out[i, k] = yn
+    return out
 
 
 def _fill(y: np.ndarray) -> np.ndarray:
@@ -167,6 +215,33 @@ def _fill(y: np.ndarray) -> np.ndarray:
         return np.where(ok, y, 0.0)
     idx = np.arange(y.size)
     return np.interp(idx, idx[ok], y[ok])
+
+
+def _fill_rows(y: np.ndarray) -> np.ndarray:
+    """:func:`_fill` of every row of ``y`` (signals x samples), equal to it bit for bit. A row whose finite
+    samples are one block (a simulation shifted by the time offset lacks only its first or last samples) is
+    filled by holding the block's end values, which is what the interpolation gives there; other rows with gaps
+    are interpolated."""
+    ok = np.isfinite(y)
+    out = np.where(ok, y, 0.0)
+    some = ok.any(axis=1)
+    if ok.all():
+        return out
+    n = y.shape[1]
+    first = np.argmax(ok, axis=1)
+    last = n - 1 - np.argmax(ok[:, ::-1], axis=1)
+    block = some & (ok.sum(axis=1) == last - first + 1)
+    rows = np.flatnonzero(block & ((first > 0) | (last < n - 1)))
+    if rows.size:
+        col = np.arange(n)
+        lo, hi = y[rows, first[rows]][:, None], y[rows, last[rows]][:, None]
+        part = out[rows]
+        part = np.where(col < first[rows, None], lo, np.where(col > last[rows, None], hi, part))
+        out[rows] = part
+    idx = np.arange(n)
+    for i in np.flatnonzero(some & ~block):
+        out[i] = np.interp(idx, idx[ok[i]], y[i][ok[i]])
+    return out
 
 
 def effective_samples(e: np.ndarray, max_lag: int = 2000) -> float:
@@ -200,6 +275,7 @@ class Objective:
         profile_offset: bool = True,
     ):
         meas = measured if isinstance(measured, Measurement) else measurement_from_table(measured)
+        self._column_cache: dict[int, tuple[weakref.ref, dict[str, np.ndarray]]] = {}
         self.table = meas.table
         self.t = self.table["t"].to_numpy(dtype=float)
         self.dt = float(meas.dt)
@@ -207,6 +283,7 @@ class Objective:
         self.lowpass_hz = lowpass_hz
         self.processes = processes
         self.scenario = replay_scenario(self.table)
+        self.replay = replay_table(self.table, self.scenario.replay_longitudinal == "follow_speed")
         self.n_sims = 0
         base = self.simulate([vehicle])[0]
         if base is None:
@@ -263,7 +340,9 @@ class Objective:
     # -- simulation --------------------------------------------------------------------------
     def simulate(self, vehicles: Sequence[Vehicle]) -> list[pd.DataFrame | None]:
         self.n_sims += len(vehicles)
-        return open_loop_batch(self.table, vehicles, processes=self.processes, scenario=self.scenario)
+        return open_loop_batch(
+            self.table, vehicles, processes=self.processes, scenario=self.scenario, replay=self.replay
+        )
 
     def offset_for(self, sim: pd.DataFrame) -> float:
         """Time offset [s] that best aligns ``sim`` with the measurement (cross-correlation, time_offset module)."""
@@ -276,11 +355,21 @@ class Objective:
         else the fixed offset."""
         if offset is None:
             offset = self.offset_for(sim) if self.auto_offset else self.time_offset
-        ts = sim["t"].to_numpy(dtype=float) + offset
-        out = {}
-        for c in self.signals:
-            out[c] = np.interp(self.t, ts, sim[c].to_numpy(dtype=float), left=np.nan, right=np.nan)
-        return out
+        cols = self._columns(sim)
+        ts = cols["t"] + offset
+        return {c: np.interp(self.t, ts, cols[c], left=np.nan, right=np.nan) for c in self.signals}
+
+    def _columns(self, sim: pd.DataFrame) -> dict[str, np.ndarray]:
+        """``t`` and the used signals of ``sim`` as float arrays, read from the table once per table (a diagnosis
+        aligns every simulated table many times: at each trial time offset and whenever the offset moves). The
+        tables are not modified after they are simulated; an entry is dropped when its table is."""
+        hit = self._column_cache.get(id(sim))
+        if hit is not None and hit[0]() is sim and all(c in hit[1] for c in self.signals):
+            return hit[1]
+        cols = {c: sim[c].to_numpy(dtype=float) for c in ("t", *self.signals)}
+        self._column_cache[id(sim)] = (weakref.ref(sim), cols)
+        weakref.finalize(sim, self._column_cache.pop, id(sim), None)
+        return cols
 
     def residual(self, sim: pd.DataFrame | None, offset: float | None = None) -> np.ndarray:
         """Concatenated normalised residual over ``self.signals`` (fixed length); offset as in :meth:`aligned`."""
@@ -288,13 +377,11 @@ class Objective:
         if sim is None:
             return np.full(n * len(self.signals), FAILED_RESIDUAL)
         al = self.aligned(sim, offset)
+        lps = _lowpass_rows(_fill_rows(np.vstack([al[c] for c in self.signals])), self.fs, self.lowpass_hz)
         parts = []
-        for c in self.signals:
-            s = al[c]
-            ok = np.isfinite(s)
-            lp = _lowpass(_fill(s), self.fs, self.lowpass_hz)
+        for c, lp in zip(self.signals, lps, strict=True):
             e = (lp - self.meas_lp[c]) / self.scale[c]
-            parts.append(np.where(self.valid[c] & ok, e, 0.0))
+            parts.append(np.where(self.valid[c] & np.isfinite(al[c]), e, 0.0))
         return np.concatenate(parts)
 
     def residuals(self, vehicles: Sequence[Vehicle]) -> list[np.ndarray]:

@@ -42,7 +42,16 @@ from scipy.ndimage import maximum_filter1d
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.params import Vehicle
-from awd_sim.workbench.fit import EXCLUDED_SIGNALS, FAILED_RESIDUAL, Objective, _fill, _lowpass, effective_samples
+from awd_sim.workbench.fit import (
+    EXCLUDED_SIGNALS,
+    FAILED_RESIDUAL,
+    Objective,
+    _fill,
+    _fill_rows,
+    _lowpass,
+    _lowpass_rows,
+    effective_samples,
+)
 from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.openloop import open_loop_batch
 
@@ -177,7 +186,15 @@ class Evaluator:
             self._widen_by_discretisation(vehicle, obj.base_table)
         self.valid = np.concatenate([obj.valid[c] for c in self.signals])
         self.n_valid = int(self.valid.sum())
+        # the same per-signal arrays as signals x samples matrices, for the algebra on all signals at once
+        k = len(self.signals)
+        self._valid_m = self.valid.reshape(k, self.n)
+        self._meas_m = np.vstack([obj.meas_lp[c] for c in self.signals]) if k else np.zeros((0, self.n))
+        self._sig_m = np.vstack([self.sig_t[c] for c in self.signals]) if k else np.zeros((0, self.n))
+        prior = np.array([BIAS_PRIOR.get(self.units[c], 0.0) for c in self.signals])
+        self._bias_m = prior[:, None] / self._sig_m  # bias column of each signal, before the mask
         self.mass_column: np.ndarray | None = None
+        self._mass_cache: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, float]] = {}
         self._heavier: pd.DataFrame | None = None
         self.vehicle = vehicle
         self.n_sims = obj.n_sims
@@ -245,25 +262,27 @@ class Evaluator:
 
     def lowpassed(self, sim: pd.DataFrame, offset: float | None = None) -> dict[str, np.ndarray]:
         """Simulated signals aligned with the log and low-passed (NaN where the simulation has no sample)."""
+        return dict(zip(self.signals, self._lowpassed(sim, offset), strict=True))
+
+    def _lowpassed(self, sim: pd.DataFrame, offset: float | None = None) -> np.ndarray:
+        """:meth:`lowpassed` as a signals x samples matrix (all signals filtered in one call)."""
         al = self.obj.aligned(sim, offset)
-        out = {}
-        for c in self.signals:
-            s = al[c]
-            out[c] = np.where(np.isfinite(s), _lowpass(_fill(s), self.obj.fs, self.obj.lowpass_hz), np.nan)
-        return out
+        if not self.signals:
+            return np.zeros((0, self.n))
+        a = np.vstack([al[c] for c in self.signals])
+        lp = _lowpass_rows(_fill_rows(a), self.obj.fs, self.obj.lowpass_hz)
+        return np.where(np.isfinite(a), lp, np.nan)
 
     def raw(self, sim: pd.DataFrame | None, offset: float | None = None) -> np.ndarray:
         """Normalised residual without nuisance terms, concatenated over :attr:`signals`."""
         if sim is None:
             return np.full(self.n * len(self.signals), FAILED_RESIDUAL)
-        return self._raw(self.lowpassed(sim, offset))
+        return self._raw(self._lowpassed(sim, offset))
 
-    def _raw(self, lp: dict[str, np.ndarray]) -> np.ndarray:
-        parts = []
-        for c in self.signals:
-            e = (lp[c] - self.obj.meas_lp[c]) / self.sig_t[c]
-            parts.append(np.where(self.obj.valid[c] & np.isfinite(e), e, 0.0))
-        return np.concatenate(parts)
+    def _raw(self, lp: np.ndarray) -> np.ndarray:
+        """Normalised residual of low-passed signals (matrix of :meth:`_lowpassed`), concatenated."""
+        e = (lp - self._meas_m) / self._sig_m
+        return np.where(self._valid_m & np.isfinite(e), e, 0.0).ravel()
 
     def evaluate(
         self,
@@ -281,9 +300,9 @@ class Evaluator:
         nuisance, awd_sim.workbench.diagnose's mass search); the prior then weighs the total dm0/m + beta_m."""
         nsig = len(self.signals)
         p = 2 * nsig + (1 if self.mass_column is not None else 0)
-        lp = self.lowpassed(sim, offset) if sim is not None else {}
-        raw = self._raw(lp) if sim is not None else self.raw(None)
-        if sim is None or not nuisance:
+        lp = self._lowpassed(sim, offset) if sim is not None else None
+        raw = self._raw(lp) if lp is not None else self.raw(None)
+        if lp is None or not nuisance:
             r = np.concatenate([raw, np.zeros(p)])
             return Evaluation(r, raw, {}, {}, 0.0, float(r @ r), failed=sim is None)
         n = self.n
@@ -291,15 +310,11 @@ class Evaluator:
         # measured = (1 + k) truth + b  ->  the model predicts meas as (1 + k) sim + b: raw + (k sim + b) / sigma
         # A bias or scale column is nonzero only on its own signal's rows: the normal equations are assembled
         # block by block (a dense A^T A of N rows x 2 S + 1 columns cost more than the simulation itself)
-        cb = np.zeros((nsig, n))  # bias column of signal i, on its rows
-        cs = np.zeros((nsig, n))  # scale column
-        for i, c in enumerate(self.signals):
-            ok = self.obj.valid[c] & np.isfinite(lp[c])
-            pb = BIAS_PRIOR.get(self.units[c], 0.0)
-            cb[i] = np.where(ok, pb / self.sig_t[c], 0.0)
-            cs[i] = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp[c]) / self.sig_t[c], 0.0)
+        ok = self._valid_m & np.isfinite(lp)
+        cb = np.where(ok, self._bias_m, 0.0)  # row i: the bias column of signal i, on its rows
+        cs = np.where(ok, SCALE_PRIOR * np.nan_to_num(lp) / self._sig_m, 0.0)  # the scale column
         has_mass = self.mass_column is not None
-        cm = (MASS_PRIOR * self.mass_column if mass else np.zeros(raw.size)) if has_mass else None
+        cm, cmcm = self._mass_design(mass) if has_mass else (None, 0.0)
         rr = raw.reshape(nsig, n)
         ata = np.zeros((p, p))
         atr = np.zeros(p)
@@ -313,7 +328,7 @@ class Evaluator:
             mm = cm.reshape(nsig, n)
             ata[ib, -1] = ata[-1, ib] = np.einsum("ij,ij->i", cb, mm)
             ata[isc, -1] = ata[-1, isc] = np.einsum("ij,ij->i", cs, mm)
-            ata[-1, -1] = float(cm @ cm)
+            ata[-1, -1] = cmcm
             atr[-1] = float(cm @ raw)
 
         def fitted(beta: np.ndarray) -> np.ndarray:
@@ -343,6 +358,18 @@ class Evaluator:
         mass = float((beta[-1] + b0) * MASS_PRIOR) if self.mass_column is not None else 0.0
         # the model predicts meas = (1 + k) sim + b; report the sensor's errors in that sense
         return Evaluation(r, raw, bias, scale, mass, float(r @ r))
+
+    def _mass_design(self, mass: bool) -> tuple[np.ndarray, float]:
+        """The mass column of the design (zero with ``mass`` False) and its square norm, kept while
+        :attr:`mass_column` is the same array (it is replaced, never changed in place)."""
+        key = (id(self.mass_column), mass)
+        hit = self._mass_cache.get(key)
+        if hit is None or hit[0] is not self.mass_column:
+            cm = MASS_PRIOR * self.mass_column if mass else np.zeros(self.mass_column.size)
+            hit = (self.mass_column, cm, float(cm @ cm))
+            self._mass_cache = {k: v for k, v in self._mass_cache.items() if v[0] is self.mass_column}
+            self._mass_cache[key] = hit
+        return hit[1], hit[2]
 
     def best_offset(self, sim: pd.DataFrame, center: float | None = None) -> float:
         """Time offset [s] minimising the profiled SSR of ``sim`` (all signals but awd_pressure) on a grid of
