@@ -190,9 +190,7 @@ class Evaluator:
         k = len(self.signals)
         self._valid_m = self.valid.reshape(k, self.n)
         self._meas_m = np.vstack([obj.meas_lp[c] for c in self.signals]) if k else np.zeros((0, self.n))
-        self._sig_m = np.vstack([self.sig_t[c] for c in self.signals]) if k else np.zeros((0, self.n))
-        prior = np.array([BIAS_PRIOR.get(self.units[c], 0.0) for c in self.signals])
-        self._bias_m = prior[:, None] / self._sig_m  # bias column of each signal, before the mask
+        self._floor_matrices()
         self.mass_column: np.ndarray | None = None
         self._mass_cache: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, float]] = {}
         self._heavier: pd.DataFrame | None = None
@@ -230,12 +228,20 @@ class Evaluator:
             self.sig_t[c] = np.sqrt(self.sigma[c] ** 2 + (DISCRETISATION_K * self._disc[c]) ** 2)
         return True
 
+    def _floor_matrices(self) -> None:
+        """sig_t as a signals x samples matrix and each signal's bias column (before the mask) on it."""
+        k = len(self.signals)
+        self._sig_m = np.vstack([self.sig_t[c] for c in self.signals]) if k else np.zeros((0, self.n))
+        prior = np.array([BIAS_PRIOR.get(self.units[c], 0.0) for c in self.signals])
+        self._bias_m = prior[:, None] / self._sig_m
+
     def widen_floor(self, vehicle: Vehicle, coarse: pd.DataFrame) -> bool:
         """The discretisation part of the floor also covers ``vehicle`` (a fitted hypothesis, whose shifts or
         clutch events may fall elsewhere than the starting model's), ``coarse`` its run at the default steps;
         the mass column and the starting model's evaluation are recomputed. Whether the floor changed."""
         if not self._discretisation_floor or not self._widen_by_discretisation(vehicle, coarse):
             return False
+        self._floor_matrices()
         self.set_time_offset(self.time_offset)
         return True
 
