@@ -717,7 +717,10 @@ def exchange_spectral_radius(
 def _worst_exchange_growth(vehicle: Vehicle, cosim_step: float, internal_step: float) -> tuple[float, str]:
     """(worst spurious growth, where) of check_cosim_stability, computed once per distinct set of the parameters
     it depends on (a batch or a diagnosis builds many vehicles that differ elsewhere)."""
-    key = (repr(vehicle.ice), repr(vehicle.tire), repr(vehicle.body), repr(vehicle.wheels), repr(vehicle.driveline),
+    # exactly what exchange_spectral_radius reads: a yaw-inertia or cornering-stiffness variant hits the cache
+    t, b, w, d = vehicle.tire, vehicle.body, vehicle.wheels, vehicle.driveline
+    key = (repr(vehicle.ice), t.peak_friction, t.shape_factor, t.slip_at_peak, b.mass, b.wheelbase,
+           b.cg_to_front_axle, w.inertia, w.radius, d.diff_inertia_front, d.final_drive_ratio,
            vehicle.value("torque_converter", "capacity_scale"), cosim_step, internal_step)  # fmt: skip
     if key not in _GROWTH:
         pt = IcePowertrainModel(vehicle, cosim_step, internal_step, check=False)
