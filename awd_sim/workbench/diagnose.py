@@ -223,13 +223,20 @@ class Diagnosis:
             return [f"verdict: CONSISTENT - the model is within its model-form floor ({floor}); nothing is claimed"]
         if self.verdict == "confident":
             iv = "; ".join(f"{k} 95 % [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in best.interval.items())
-            rest = (
-                "every signal is then within its floor"
-                if self.complete
-                else "something remains above the floor"
-                + (f" (with {' + '.join(self.pair['names'])} it reaches the floor)" if self.pair else "")
-                + ": run loop"
-            )
+            if self.pair.get("applied"):
+                vals = ", ".join(f"{k} {v:.4g}" for k, v in self.pair["values"].items())
+                rest = (
+                    f"fitted together with {self.pair['names'][1]} ({vals}) every signal reaches the floor "
+                    f"(criterion {self.pair['criterion_gain']:.0f} better than {best.name} alone): apply sets both"
+                )
+            elif self.complete:
+                rest = "every signal is then within its floor"
+            else:
+                rest = (
+                    "something remains above the floor"
+                    + (f" (with {' + '.join(self.pair['names'])} it reaches the floor)" if self.pair else "")
+                    + ": run loop"
+                )
             conf = self.confirmed.get("explained_fraction")
             extra = f" (re-simulated: {100 * conf:.1f} %)" if conf is not None else ""
             return [
@@ -1018,6 +1025,21 @@ def diagnose(
     complete = False
     if best is not None:
         complete = V.signals_within(ev.per_signal_floor(resid[best.name]))[0]
+    if verdict == "confident" and not complete and not pair:
+        # a second effect at once? the best with each other significant one: a pair that reaches the floor and
+        # beats the best alone by DELTA_SIGNIFICANT is applied whole (the best alone, fitted without the other,
+        # compensates for it: a return spring too strong for a missing lag)
+        stage[0] = "pairs"
+        others = [r for r in significant if r is not best][: PAIR_TOP - 1]
+        found = _pairs(ev, vehicle, [best, *others], run_pairs=True, fd_step=fd_step, tick=tick, anchored=True)
+        if found:
+            partner = next(r for r in results if r.name == found["names"][1])
+            k_pair = 2 + best.hypothesis.k_structure + partner.hypothesis.k_structure
+            ic_pair = V.information_criterion(found["ssr"], nv, n_eff, k_pair)
+            if DEBUG:
+                print("anchored pair", found["names"], found["values"], best.bic, ic_pair, reaches(found["r"]))
+            if best.bic - ic_pair >= V.DELTA_SIGNIFICANT and reaches(found.pop("r")):
+                pair = {**found, "applied": True, "criterion_gain": best.bic - ic_pair}
     stage[0] = "confirming"
     tick()
     base_cmp = compare(meas, ev.obj.base_table, time_offset=ev.time_offset)
@@ -1067,14 +1089,23 @@ def diagnose(
 
 
 def _pairs(
-    ev: Any, vehicle: Vehicle, singles: list[HypothesisResult], *, run_pairs: bool, fd_step: float, tick: Callable
+    ev: Any,
+    vehicle: Vehicle,
+    singles: list[HypothesisResult],
+    *,
+    run_pairs: bool,
+    fd_step: float,
+    tick: Callable,
+    anchored: bool = False,
 ) -> dict[str, Any]:
     """Fit every pair of ``singles`` together (primary parameters, from their single optima, two bounded
-    Gauss-Newton steps); the best pair by SSR: {names, values, ssr}."""
+    Gauss-Newton steps); the best pair by SSR: {names, values, ssr}. ``anchored``: only the pairs of the first
+    with each other one."""
     import itertools
 
     best: dict[str, Any] = {}
-    for a, b in itertools.combinations(singles, 2):
+    combos = [(singles[0], b) for b in singles[1:]] if anchored else itertools.combinations(singles, 2)
+    for a, b in combos:
         if a.hypothesis.switch_on and a.hypothesis.switch_on == b.hypothesis.switch_on:
             continue
         if a.name.split(".")[0] == b.name.split(".")[0]:
@@ -1087,20 +1118,23 @@ def _pairs(
         free_mass = any(p.path in MASS_PATHS for p in (*a.hypothesis.params, *b.hypothesis.params))
         factor = 1.0 if free_mass else a.mass_factor  # the better one's searched mass nuisance
 
-        def build(u: np.ndarray, a=a, b=b, owned=owned, factor=factor) -> Vehicle:
-            vals = [dict(a.values), dict(b.values)]
+        # anchored: the partner from its start values (its single fit compensated for the first one's absence)
+        b_vals = {p.short: p.nominal for p in b.hypothesis.params} if anchored else b.values
+
+        def build(u: np.ndarray, a=a, b=b, owned=owned, factor=factor, b_vals=b_vals) -> Vehicle:
+            vals = [dict(a.values), dict(b_vals)]
             for (who, p), x in zip(owned, u, strict=True):
                 vals[who][p.short] = p.to_x(x)
             return _mass_scaled(b.vehicle(a.vehicle(vehicle, vals[0]), vals[1]), factor)
 
-        u = np.array([p.to_u((a.values, b.values)[who][p.short]) for who, p in owned])
+        u = np.array([p.to_u((a.values, b_vals)[who][p.short]) for who, p in owned])
 
         def evl(sim: pd.DataFrame | None, free_mass=free_mass, factor=factor):
             return ev.evaluate(sim, mass=not free_mass, mass_offset=factor - 1.0)
 
         cur = evl(ev.simulate([build(u)])[0])
         radius = 0.3
-        for _ in range(2):
+        for _ in range(5 if anchored else 2):
             pts = _fd(u, list(range(u.size)), fd_step)
             evs = [evl(s) for s in ev.simulate([build(v) for _, _, v in pts])]
             jac = np.column_stack([(e.r - cur.r) / h for (_, h, _), e in zip(pts, evs, strict=True)])
@@ -1114,9 +1148,13 @@ def _pairs(
             else:
                 radius *= 0.3
         if not best or cur.ssr < best["ssr"]:
+            full = [dict(a.values), dict(b_vals)]
+            for (who, p), x in zip(owned, u, strict=True):
+                full[who][p.short] = p.to_x(x)
             best = {
                 "names": [a.name, b.name],
                 "values": {p.path: p.to_x(x) for p, x in zip(pa, u, strict=True)},
+                "parameters": {a.name: full[0], b.name: full[1]},  # every parameter of each, as simulated
                 "ssr": cur.ssr,
                 "ratio": cur.ssr / max(ev.n_valid, 1),
                 "r": cur.r,
@@ -1143,6 +1181,11 @@ def apply(
             f"{diagnosis.effects[0].name!r}); pass force=True"
         )
     new = diagnosis.effects[rank].vehicle(vehicle)
+    if rank == 0 and diagnosis.pair.get("applied"):  # the best and its partner, both at the pair's values
+        new = vehicle
+        for name in diagnosis.pair["names"]:
+            r = next(r for r in diagnosis.effects if r.name == name)
+            new = r.vehicle(new, diagnosis.pair["parameters"][name])
     if path is not None:
         save_vehicle(new, path)
     return new

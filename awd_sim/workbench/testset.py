@@ -541,6 +541,8 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
             break
         b = d.best
         named.append(b.name)
+        if d.pair.get("applied"):  # the best and a partner fitted together, both applied
+            named += [n for n in d.pair["names"] if n != b.name]
         statements.append(b.statement())
         obs += [s for s in b.hypothesis.observables if s not in obs]
         for p in b.hypothesis.params[:1]:
