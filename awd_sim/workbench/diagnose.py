@@ -97,7 +97,7 @@ LAG_MIN_GAIN = 0.1
 MASS_SEARCH = (-0.03, -0.015, 0.015, 0.03)
 #: the same for a hypothesis on the mass itself (its bounds are wider: a mass 8 % off is a parameter error)
 MASS_SEARCH_OWN = (-0.08, -0.04, 0.04, 0.08)
-MASS_TOP = 3
+MASS_TOP = 2
 MASS_ROUNDS = 3
 MASS_MOVE = 0.001  # a searched mass factor that moved less than this is kept
 #: the mass factor is the last coordinate of every hypothesis' normalised vector u: f = low + u (high - low)
@@ -893,7 +893,7 @@ def diagnose(
         gn(top, max(screen_iters - 1, 1))
         refine(sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))[:refine_top])
     if ev.time_offset != offset_start:
-        mass_stage(MASS_ROUNDS)
+        mass_stage(MASS_ROUNDS - 1)
     # -- the discretisation floor also covers the best hypothesis' own events (shifts where it puts them) --------
     if hyps:
         b = min(top or range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0))
