@@ -551,16 +551,6 @@ class Lockstep:
             "steps": self.n_steps + 1,
         }
 
-    def _recorder_reads(self, topics: Iterable[str]) -> bool:
-        """Whether this run's recorder (node ``recorder`` in this node's namespace) reads any of ``topics``; a reader
-        whose node DDS does not know yet counts as the recorder (graph information lags)."""
-        ns = self.node.get_namespace()
-        return any(
-            info.node_name == _UNKNOWN_NAME or (info.node_name == "recorder" and info.node_namespace == ns)
-            for t in topics
-            for info in self.node.get_subscriptions_info_by_topic(t)
-        )
-
     def finish(self) -> None:
         """Keep the publishers alive until their data is delivered, log stats, shut down.
 
@@ -568,9 +558,6 @@ class Lockstep:
         the graph (it leaves only after it has the final step of every lockstep topic, and every node
         published its final step only after taking the inputs it needed). The second condition avoids
         waiting for Fast DDS's periodic heartbeat (up to 3 s) that triggers the last acknowledgements.
-        It asks for the recorder by name: a peer that closed first lowers a topic's reader count too, and
-        taking that for the recorder's departure let a node close with messages the recorder had not yet
-        received (lost for good: a bag with gaps from a run whose nodes all exited 0).
         """
         from rclpy.duration import Duration
 
@@ -583,7 +570,9 @@ class Lockstep:
             pending = [t for t, pub in self.pubs.items() if not pub.wait_for_all_acked(now)]
             if not pending:
                 break
-            if self.with_recorder and not self._recorder_reads(pending):
+            if self.with_recorder and any(
+                pub.get_subscription_count() < len(graph.expected_subscribers(t)) for t, pub in self.pubs.items()
+            ):
                 break
             if time.monotonic() > deadline:
                 raise GraphError(
