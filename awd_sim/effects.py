@@ -326,21 +326,32 @@ def state_record(eff: Effect) -> np.ndarray:
     return record(eff.state_dtype)
 
 
-def _compiled(eff: Effect, fn: Callable, n_out: int) -> Callable:
-    """``fn`` (eff's wrench or shaft torque) compiled (cache=True) and tried once on a standing body with the
-    default parameters, so a function numba cannot compile fails here, naming the plug-in, not deep in a run."""
+def _tried(eff: Effect, fn: Callable, label: str, call: Callable, expected: str) -> tuple[Callable, object]:
+    """``fn`` compiled (cache=True) and ``call(compiled)``'s result; a PluginError naming the file, the effect and
+    ``label`` (which of its functions) when numba cannot compile it or the call fails."""
     compiled = fn if hasattr(fn, "py_func") else kernel(fn)
-    body = record(body_effects.BODY_STATE, mass=1000.0, total_load=9806.65)
     try:
-        out = compiled(body[0], params_record(eff)[0])
-        ok = len(out) == n_out and all(np.isfinite(float(v)) for v in out)
+        return compiled, call(compiled)
     except Exception as e:  # a user's function: say which and why
         first = str(e).strip().splitlines()[0] if str(e).strip() else ""
         raise PluginError(
-            f"{eff.source}: the {fn.__name__} of effect {eff.name!r} cannot be compiled or evaluated: "
-            f"{type(e).__name__}: {first} (it must take (body, params) records and return {n_out} floats, using "
-            "arithmetic and math only)"
+            f"{eff.source}: the {label} of effect {eff.name!r} cannot be compiled or evaluated: "
+            f"{type(e).__name__}: {first} ({expected})"
         ) from None
+
+
+def _compiled(eff: Effect, fn: Callable, n_out: int) -> Callable:
+    """``fn`` (eff's wrench or shaft torque) compiled (cache=True) and tried once on a standing body with the
+    default parameters, so a function numba cannot compile fails here, naming the plug-in, not deep in a run."""
+    body = record(body_effects.BODY_STATE, mass=1000.0, total_load=9806.65)
+    compiled, out = _tried(
+        eff, fn, fn.__name__, lambda c: c(body[0], params_record(eff)[0]),
+        f"it must take (body, params) records and return {n_out} floats, using arithmetic and math only",
+    )  # fmt: skip
+    try:
+        ok = len(out) == n_out and all(np.isfinite(float(v)) for v in out)
+    except TypeError:
+        ok = False
     if not ok:
         raise PluginError(f"{eff.source}: the {fn.__name__} of effect {eff.name!r} must return {n_out} finite floats")
     return compiled
@@ -379,17 +390,13 @@ def _state_checked(eff: Effect) -> None:
 def _compiled_filter(eff: Effect, fn: Callable) -> Callable:
     """``fn`` (eff's signal filter) compiled (cache=True) and tried once on a zeroed state with the default
     parameters (t = 0 s, dt = 0.01 s, value 0), so a function numba cannot compile fails here, naming the plug-in."""
-    compiled = fn if hasattr(fn, "py_func") else kernel(fn)
-    try:
-        out = compiled(state_record(eff)[0], params_record(eff)[0], 0.0, 0.01, 0.0)
-        ok = isinstance(out, float | int) and not isinstance(out, bool) and np.isfinite(float(out))
-    except Exception as e:  # a user's function: say which and why
-        first = str(e).strip().splitlines()[0] if str(e).strip() else ""
-        raise PluginError(
-            f"{eff.source}: the signal_filter {fn.__name__} of effect {eff.name!r} cannot be compiled or evaluated: "
-            f"{type(e).__name__}: {first} (it must take (state, params, t, dt, value), state and params records, "
-            "t, dt and value floats, and return one float, using arithmetic and math only)"
-        ) from None
+    compiled, out = _tried(
+        eff, fn, f"signal_filter {fn.__name__}",
+        lambda c: c(state_record(eff)[0], params_record(eff)[0], 0.0, 0.01, 0.0),
+        "it must take (state, params, t, dt, value), state and params records, t, dt and value floats, and return "
+        "one float, using arithmetic and math only",
+    )  # fmt: skip
+    ok = isinstance(out, float | int) and not isinstance(out, bool) and np.isfinite(float(out))
     if not ok:
         raise PluginError(
             f"{eff.source}: the signal_filter {fn.__name__} of effect {eff.name!r} must return one finite float"
