@@ -102,8 +102,14 @@ def _low_speed_damping(p, fx, fy, fz, c_alpha, speed, omega, vxw, vyw):
 def tire_state(p, s, w) -> None:
     """Loads, contact velocities, tyre forces, dF_x/dkappa [N] and the low-speed damping dF_x/d(omega r) [N*s/m]
     per wheel into the scratch record ``w`` (fz, vxw, vyw, fx, fy, slope, damp)."""
-    wheel_loads(p, s.ax_load, s.ay_load, w.fz)
     contact_velocities(p, s, w)
+    _tire_state_at(p, s, w)
+
+
+@kernel
+def _tire_state_at(p, s, w) -> None:
+    """tire_state for the contact velocities already in ``w`` (w.vxw, w.vyw)."""
+    wheel_loads(p, s.ax_load, s.ay_load, w.fz)
     for i in range(4):
         w.fx[i], w.fy[i], w.slope[i], w.damp[i] = 0.0, 0.0, 0.0, 0.0
         fz = w.fz[i]
@@ -129,18 +135,17 @@ def _implicit_tire(p, s, w) -> None:
 
     F_x,new = F_x + C dk_0 + (C g + d) r h alpha_w, with C = dF_x/dkappa, d the low-speed damping and
     dk_0 = kappa (e - 1) + (omega r - v - h a_xw) g the relaxed slip's change without the wheel's own
-    acceleration (g = (1 - e)/|v|, e = exp(-|v| h/sigma_x); a_xw the contact point's acceleration of the
-    last substep, so a steadily accelerating car has no bias). Sets f0 = F_x + C dk_0 [N],
-    dfda = dF_x/dalpha_w [N*s^2] and jw = J + r dF_x/dalpha_w [kg*m^2]."""
+    acceleration (g = (1 - e)/|v|, e = exp(-|v| h/sigma_x), from w.decay_x and w.gain_x; a_xw the contact
+    point's acceleration of the last substep, so a steadily accelerating car has no bias). Sets
+    f0 = F_x + C dk_0 [N], dfda = dF_x/dalpha_w [N*s^2] and jw = J + r dF_x/dalpha_w [kg*m^2]."""
     h, r = p.h, p.radius
     a_front = s.ax * w.cos_steer + s.ay * w.sin_steer
     for i in range(4):
         speed = abs(w.vxw[i])
-        a = speed * h / p.sigma_x
-        if a < 1e-9:
+        if speed * h / p.sigma_x < 1e-9:
             e, g = 1.0, h / p.sigma_x
         else:
-            e, g = math.exp(-a), -math.expm1(-a) / speed
+            e, g = w.decay_x[i], w.gain_x[i] / speed
         a_xw = a_front if i < 2 else s.ax
         dk0 = s.kappa[i] * (e - 1.0) + (s.wheel_speed[i] * r - w.vxw[i] - h * a_xw) * g
         w.f0[i] = w.fx[i] + w.slope[i] * dk0
@@ -285,13 +290,28 @@ def _body_accelerations(p, s, w, enabled, wrench) -> None:
 
 
 @kernel
-def _relax(sl: float, drive: float, speed: float, sigma: float, h: float) -> float:
-    """Exact solution over h of sigma ds/dt = drive - speed s, for drive and speed frozen."""
+def _decay(speed: float, sigma: float, h: float) -> tuple[float, float]:
+    """(exp(-a), -expm1(-a)) of a = speed h / sigma, the relaxation over h ((1, 0) for a < 1e-9, unused)."""
     a = speed * h / sigma
     if a < 1e-9:
+        return 1.0, 0.0
+    return math.exp(-a), -math.expm1(-a)
+
+
+@kernel
+def _decay_x(p, w) -> None:
+    """_decay of the longitudinal relaxation at the contact velocities in ``w`` into w.decay_x, w.gain_x."""
+    for i in range(4):
+        w.decay_x[i], w.gain_x[i] = _decay(abs(w.vxw[i]), p.sigma_x, p.h)
+
+
+@kernel
+def _relax(sl: float, drive: float, speed: float, sigma: float, h: float, decay: float, gain: float) -> float:
+    """Exact solution over h of sigma ds/dt = drive - speed s, for drive and speed frozen; (decay, gain) is
+    _decay(speed, sigma, h)."""
+    if speed * h / sigma < 1e-9:
         return sl + h * drive / sigma
-    e = math.exp(-a)
-    return sl * e + drive * (-math.expm1(-a)) / speed
+    return sl * decay + drive * gain / speed
 
 
 @kernel
@@ -335,11 +355,17 @@ def _advance_driveline(p, s, e, w, enabled, wrench, work) -> None:
 
 
 @kernel
-def _substep(p, s, u, e, w, qs, enabled, work, wrench, body) -> None:
-    """One internal step of length h (records); the pack and carrier torques stay in ``w``."""
+def _substep(p, s, u, e, w, qs, enabled, work, wrench, body, fresh: bool) -> None:
+    """One internal step of length h (records); the pack and carrier torques stay in ``w``.
+
+    Not ``fresh``: ``w`` holds what the previous substep left for this state and this steer (steer's cos and
+    sin, the contact velocities and their longitudinal decay), as between the substeps of one cosim_step."""
     h, r = p.h, p.radius
-    _set_steer(w, u.steer)
-    tire_state(p, s, w)
+    if fresh:
+        _set_steer(w, u.steer)
+        contact_velocities(p, s, w)
+        _decay_x(p, w)
+    _tire_state_at(p, s, w)
     _implicit_tire(p, s, w)
     _effect_wrenches(p, s, w, qs, enabled, wrench, body)
     _driveline(p, s, u, w)
@@ -365,8 +391,11 @@ def _substep(p, s, u, e, w, qs, enabled, work, wrench, body) -> None:
     contact_velocities(p, s, w)
     for i in range(4):
         speed = abs(w.vxw[i])
-        s.kappa[i] = _relax(s.kappa[i], s.wheel_speed[i] * r - w.vxw[i], speed, p.sigma_x, h)
-        s.slip_y[i] = _relax(s.slip_y[i], w.vyw[i], speed, p.sigma_y, h)
+        dx, gx = _decay(speed, p.sigma_x, h)
+        dy, gy = (dx, gx) if p.sigma_y == p.sigma_x else _decay(speed, p.sigma_y, h)
+        w.decay_x[i], w.gain_x[i] = dx, gx  # the next substep's (same state and steer)
+        s.kappa[i] = _relax(s.kappa[i], s.wheel_speed[i] * r - w.vxw[i], speed, p.sigma_x, h, dx, gx)
+        s.slip_y[i] = _relax(s.slip_y[i], w.vyw[i], speed, p.sigma_y, h, dy, gy)
     s.t += h
 
 
@@ -410,7 +439,7 @@ def state_status(p, s) -> int:
 @kernel
 def substep(p_arr, s_arr, u_arr, e_arr, w_arr, qs, enabled, work, wrench, body) -> None:
     """One internal step of length h (ChassisModel.substep) on one-element record arrays."""
-    _substep(p_arr[0], s_arr[0], u_arr[0], e_arr[0], w_arr[0], qs, enabled, work, wrench, body)
+    _substep(p_arr[0], s_arr[0], u_arr[0], e_arr[0], w_arr[0], qs, enabled, work, wrench, body, True)
 
 
 @kernel
@@ -421,8 +450,8 @@ def cosim_step(p_arr, s_arr, u_arr, e_arr, w_arr, qs, enabled, work, wrench, bod
     s.steer = u.steer
     _exchange(p, s)
     tc_sum = tf_sum = tr_sum = 0.0
-    for _ in range(p.n_sub):
-        _substep(p, s, u, e, w, qs, enabled, work, wrench, body)
+    for j in range(p.n_sub):
+        _substep(p, s, u, e, w, qs, enabled, work, wrench, body, j == 0)
         tc_sum += w.tc
         tf_sum += w.t_in[0]
         tr_sum += w.t_in[1]

@@ -162,6 +162,8 @@ SCRATCH = make_dtype(
         ("fz", "f8", _W),
         ("vxw", "f8", _W),  # [m/s] contact-point velocities, wheel frame
         ("vyw", "f8", _W),
+        ("decay_x", "f8", _W),  # [-] exp(-a), a = |v_xw| h / sigma_x, at these contact velocities (_decay)
+        ("gain_x", "f8", _W),  # [-] -expm1(-a), same a
         ("slope", "f8", _W),  # [N] dF_x/dkappa
         ("damp", "f8", _W),  # [N*s/m] low-speed damping dF_x/d(omega r)
         ("f0", "f8", _W),  # [N] F_x + C dk_0 (implicit wheel-tyre coupling)
