@@ -18,12 +18,15 @@ run through the graph equals this function bit for bit. Deterministic: no random
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing as mp
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 import pandas as pd
 
@@ -200,9 +203,13 @@ def simulate(
     return SimResult(_frame(table), c.chassis.energy, time.perf_counter() - t0, vehicle.name, scenario.name)
 
 
+assert TABLE.names == tuple(TABLE_COLUMNS) and TABLE.itemsize == 8 * len(TABLE_COLUMNS)  # rows are plain f8
+
+
 def _frame(table: np.ndarray) -> pd.DataFrame:
-    """The canonical table (TABLE_COLUMNS) of loop records."""
-    return pd.DataFrame({name: np.array(table[name], dtype=float) for name in TABLE_COLUMNS})
+    """The canonical table (TABLE_COLUMNS) of loop records (a copy: the rows viewed as a float matrix)."""
+    values = np.asarray(table).view(np.float64).reshape(len(table), len(TABLE_COLUMNS))
+    return pd.DataFrame(values.copy(), columns=list(TABLE_COLUMNS))
 
 
 def compile_kernels(vehicle: Vehicle, scenario: Scenario) -> float:
@@ -222,17 +229,23 @@ def _run_one(args: tuple[Vehicle, Scenario, pd.DataFrame | None]) -> SimResult:
 def simulate_batch(
     vehicles: Sequence[Vehicle], scenario: Scenario, replay: pd.DataFrame | None = None, processes: int | None = None
 ) -> list[SimResult]:
-    """Run N vehicle variants on one scenario, spread over ``processes`` worker processes (default: all cores).
+    """Run N vehicle variants on one scenario on ``processes`` cores (default: all); results come back in input
+    order and equal the serial runs exactly.
 
-    Results come back in input order and equal the serial runs exactly.
+    Each run is ``simulate`` in one of ``processes`` threads of this process: the compiled loop releases the GIL
+    (awd_sim.models.compiled.kernel), so the loops run in parallel while one thread builds its components or its
+    table; a failed variant raises its SimulationError (the first in input order). Under NUMBA_DISABLE_JIT the
+    runs are spread over worker processes instead.
     """
-    import multiprocessing as mp
     import os
 
     n = processes or os.cpu_count() or 1
     jobs = [(v, scenario, replay) for v in vehicles]
     if n <= 1 or len(jobs) == 1:
         return [_run_one(j) for j in jobs]
+    if not numba.config.DISABLE_JIT:
+        with ThreadPoolExecutor(min(n, len(jobs))) as pool:
+            return list(pool.map(_run_one, jobs))
     ctx = mp.get_context("fork" if sys.platform != "win32" else "spawn")
     with ctx.Pool(n) as pool:
         return pool.map(_run_one, jobs, chunksize=max(1, len(jobs) // (4 * n)))

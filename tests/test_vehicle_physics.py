@@ -28,6 +28,17 @@ def test_batch_runs_equal_serial_runs(ice):
     assert all(s.equals(b) for s, b in zip(serial, batch, strict=True))
 
 
+def test_batch_of_mixed_vehicles_equals_serial_runs_tables_and_energy(ice, vf8):
+    sc = scenario("ice_slalom_4wd", duration=1.5)
+    drag = [with_effect(ice, "aero_drag", True, drag_coefficient=0.3 + 0.05 * i, frontal_area=2.75) for i in range(5)]
+    variants = [*drag, ice, vf8, drag[0]]  # more runs than threads, other structures, a repeated vehicle
+    serial = [simulate(v, sc) for v in variants]
+    batch = simulate_batch(variants, sc, processes=3)
+    for s, b in zip(serial, batch, strict=True):
+        assert s.table.equals(b.table) and list(s.table.columns) == list(b.table.columns)
+        assert s.energy == b.energy
+
+
 def test_standstill_launch_is_finite_smooth_and_step_independent(vf8):
     sc = scenario("vf8_0_100_50_50", duration=3.0)
     coarse = simulate(vf8, sc).table

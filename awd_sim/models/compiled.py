@@ -50,8 +50,9 @@ def _cache_dir() -> Path:
 CACHE_DIR = _cache_dir()
 numba.config.CACHE_DIR = str(CACHE_DIR)
 
-#: the decorator of every compiled physics function (no fastmath: results are IEEE-exact and reproducible)
-kernel = numba.njit(cache=True)
+#: the decorator of every compiled physics function (no fastmath: results are IEEE-exact and reproducible);
+#: nogil: a compiled call releases the GIL, so simulate_batch's threads run their loops on all cores at once
+kernel = numba.njit(cache=True, nogil=True)
 
 
 def make_dtype(fields: list[tuple]) -> np.dtype:
