@@ -83,7 +83,7 @@ def _effect_of(dtype):
     return by_marker(next(iter(dtype.fields)))
 
 
-@overload(apply_wrenches)
+@overload(apply_wrenches, inline="always")
 def _apply_wrenches_compiled(b, qs, enabled, out):
     scope = {"__name__": __name__}  # the generated impl belongs to this module (numba's cache re-imports it)
     lines = ["def impl(b, qs, enabled, out):"]

@@ -51,8 +51,12 @@ CACHE_DIR = _cache_dir()
 numba.config.CACHE_DIR = str(CACHE_DIR)
 
 #: the decorator of every compiled physics function (no fastmath: results are IEEE-exact and reproducible);
-#: nogil: a compiled call releases the GIL, so simulate_batch's threads run their loops on all cores at once
-kernel = numba.njit(cache=True, nogil=True)
+#: nogil: a compiled call releases the GIL, so simulate_batch's threads run their loops on all cores at once;
+#: no NRT (numba's reference-counted arrays): kernels only read and write the arrays they are given, never
+#: allocate or return new ones, and without NRT a call does not incref/decref (atomically) every array argument,
+#: which cost about a third of the loop (4.45 -> 2.95 ms for the ICE AWD slalom). Effect plug-ins are compiled
+#: with it too, so a plug-in's wrench or filter may use arithmetic, math and its records, not new arrays.
+kernel = numba.njit(cache=True, nogil=True, _nrt=False)
 
 
 def make_dtype(fields: list[tuple]) -> np.dtype:

@@ -95,10 +95,9 @@ class EvArgs(NamedTuple):
 
 
 @kernel
-def _grid_row(grid, k):
-    """The replay grid's row k as a one-element array (a run without replay has a one-row grid)."""
-    j = min(k, len(grid) - 1)
-    return grid[j : j + 1]
+def _grid_index(grid, k: int) -> int:
+    """The replay grid's row for step k (a run without replay has a one-row grid)."""
+    return min(k, len(grid) - 1)
 
 
 @kernel
@@ -109,7 +108,8 @@ def _inputs_of_step(k, dt, ch, drv, ctl, awd, row) -> float:
     ck.outputs(ch.p, ch.s, ch.w, ch.y)
     y = ch.y[0]
     pressure, capacity = awd_outputs(awd.p, awd.s) if awd.present else (0.0, 0.0)
-    driver_outputs(drv.p, drv.s, _grid_row(drv.grid, k), t, y.vx, drv.y)
+    j = _grid_index(drv.grid, k)
+    driver_outputs(drv.p, drv.s, drv.grid[j : j + 1], t, y.vx, drv.y)
     d = drv.y[0]
     replayed = d.awd_pressure_cmd if drv.replays_pressure else 0.0
     front = 0.5 * (y.wheel_speed_fl + y.wheel_speed_fr)
@@ -129,7 +129,8 @@ def _advance(k, dt, ch, drv, awd, flt, p_cmd) -> int:
     """Step 5 for the driver, the coupling and the chassis (the powertrain has stepped), the coupling's and the
     chassis' commands through their signal filters: the chassis' status."""
     t = k * dt
-    driver_step(drv.p, drv.s, _grid_row(drv.grid, k), ch.y[0].vx)
+    j = _grid_index(drv.grid, k)
+    driver_step(drv.p, drv.s, drv.grid[j : j + 1], ch.y[0].vx)
     if awd.present:
         awd_step(awd.p, awd.s, filter_value(flt.awd_pressure_cmd, t, dt, p_cmd))
     u = ch.u[0]
