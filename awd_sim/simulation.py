@@ -204,12 +204,13 @@ def simulate(
 
 
 assert TABLE.names == tuple(TABLE_COLUMNS) and TABLE.itemsize == 8 * len(TABLE_COLUMNS)  # rows are plain f8
+_COLUMNS = pd.Index(TABLE_COLUMNS)  # immutable, shared by every table
 
 
 def _frame(table: np.ndarray) -> pd.DataFrame:
     """The canonical table (TABLE_COLUMNS) of loop records (a copy: the rows viewed as a float matrix)."""
     values = np.asarray(table).view(np.float64).reshape(len(table), len(TABLE_COLUMNS))
-    return pd.DataFrame(values.copy(), columns=list(TABLE_COLUMNS))
+    return pd.DataFrame(values.copy(), columns=_COLUMNS, copy=False)
 
 
 def compile_kernels(vehicle: Vehicle, scenario: Scenario) -> float:

@@ -68,7 +68,9 @@ def records(n: int, dtype: np.dtype, fill: float = 0.0) -> np.ndarray:
     """``n`` records of ``dtype`` filled with ``fill``: a plain structured array, which numba takes fastest, or
     a ``np.recarray`` under NUMBA_DISABLE_JIT, where the kernels run as Python and need attribute access."""
     arr = np.zeros(n, dtype=dtype)  # zeroed, padding included (records compare and copy as bytes)
-    if fill != 0.0:
+    if fill != 0.0 and dtype.itemsize == 8 * len(dtype.names) and all(dtype[k] == np.float64 for k in dtype.names):
+        arr.view(np.float64).fill(fill)  # plain f8 fields without padding: one fill
+    elif fill != 0.0:
         for name in dtype.names:
             arr[name] = fill
     return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr
