@@ -96,7 +96,7 @@ def tire_forces(
         f, df = _curve_and_slope(abs(kn), b, c, e)
         return mu * fz * math.copysign(f, kn) if kn else 0.0, -c_alpha * slip_y, max(mu * fz * df / kappa_peak, 0.0)
     an = slip_y / (mu_y * fz * by * cy / c_alpha)
-    rho = math.hypot(kn, an)
+    rho = math.sqrt(kn * kn + an * an)  # = hypot to round-off (slips are far from over- and underflow), 3x faster
     if rho < 1e-12:
         return 0.0, 0.0, k_lin
     f, df = _curve_and_slope(rho, b, c, e)
