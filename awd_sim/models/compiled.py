@@ -50,8 +50,13 @@ def _cache_dir() -> Path:
 CACHE_DIR = _cache_dir()
 numba.config.CACHE_DIR = str(CACHE_DIR)
 
-#: the decorator of every compiled physics function (no fastmath: results are IEEE-exact and reproducible)
-kernel = numba.njit(cache=True)
+#: the decorator of every compiled physics function (no fastmath: results are IEEE-exact and reproducible);
+#: nogil: a compiled call releases the GIL, so simulate_batch's threads run their loops on all cores at once;
+#: no NRT (numba's reference-counted arrays): kernels only read and write the arrays they are given, never
+#: allocate or return new ones, and without NRT a call does not incref/decref (atomically) every array argument,
+#: which cost about a third of the loop (4.45 -> 2.95 ms for the ICE AWD slalom). Effect plug-ins are compiled
+#: with it too, so a plug-in's wrench or filter may use arithmetic, math and its records, not new arrays.
+kernel = numba.njit(cache=True, nogil=True, _nrt=False)
 
 
 def make_dtype(fields: list[tuple]) -> np.dtype:
@@ -63,7 +68,9 @@ def records(n: int, dtype: np.dtype, fill: float = 0.0) -> np.ndarray:
     """``n`` records of ``dtype`` filled with ``fill``: a plain structured array, which numba takes fastest, or
     a ``np.recarray`` under NUMBA_DISABLE_JIT, where the kernels run as Python and need attribute access."""
     arr = np.zeros(n, dtype=dtype)  # zeroed, padding included (records compare and copy as bytes)
-    if fill != 0.0:
+    if fill != 0.0 and dtype.itemsize == 8 * len(dtype.names) and all(dtype[k] == np.float64 for k in dtype.names):
+        arr.view(np.float64).fill(fill)  # plain f8 fields without padding: one fill
+    elif fill != 0.0:
         for name in dtype.names:
             arr[name] = fill
     return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr
