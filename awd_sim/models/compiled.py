@@ -25,7 +25,17 @@ import numba
 import numpy as np
 from numba.extending import overload
 
-__all__ = ["kernel", "record", "records", "fields_of", "copy_fields", "make_dtype", "CACHE_DIR", "source_hash"]
+__all__ = [
+    "kernel",
+    "array_kernel",
+    "record",
+    "records",
+    "fields_of",
+    "copy_fields",
+    "make_dtype",
+    "CACHE_DIR",
+    "source_hash",
+]
 
 
 def source_hash(paths) -> str:
@@ -57,6 +67,9 @@ numba.config.CACHE_DIR = str(CACHE_DIR)
 #: which cost about a third of the loop (4.45 -> 2.95 ms for the ICE AWD slalom). Effect plug-ins are compiled
 #: with it too, so a plug-in's wrench or filter may use arithmetic, math and its records, not new arrays.
 kernel = numba.njit(cache=True, nogil=True, _nrt=False)
+#: the decorator of compiled helpers outside the physics loop that allocate their results (the workbench's
+#: zero-phase filter and the ISO 18571 DTW): numba's reference counting on, otherwise as ``kernel``
+array_kernel = numba.njit(cache=True, nogil=True)
 
 
 def make_dtype(fields: list[tuple]) -> np.dtype:

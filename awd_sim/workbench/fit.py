@@ -52,7 +52,7 @@ from scipy.signal import butter, lfilter_zi
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.effects import CATALOGUE
-from awd_sim.models.compiled import kernel
+from awd_sim.models.compiled import array_kernel
 from awd_sim.params import Vehicle, with_effect
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
 from awd_sim.workbench.openloop import open_loop_batch, replay_scenario, replay_table
@@ -191,7 +191,7 @@ def _lowpass_rows(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
     return r[:, ::-1][:, edge:-edge] if edge > 0 else r[:, ::-1]
 
 
-@kernel
+@array_kernel
 def _lfilter2_rows(b: np.ndarray, a: np.ndarray, x: np.ndarray, z0: np.ndarray) -> np.ndarray:
     """``scipy.signal.lfilter(b, a, x[i], zi=z0[i])[0]`` for every row of ``x``, for a second-order filter
     (b, a normalised by a[0]): the transposed direct form II of scipy's C loop, the same products and sums in

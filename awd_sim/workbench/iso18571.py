@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.signal import butter, fftconvolve, sosfiltfilt
 
-from awd_sim.models.compiled import kernel
+from awd_sim.models.compiled import array_kernel
 
 __all__ = ["IsoParams", "IsoRating", "iso18571", "phase_shift", "dtw_path", "smoothed_derivative", "rating_class"]
 
@@ -170,7 +170,7 @@ def dtw_path(c: np.ndarray, t: np.ndarray, window: int | None = None) -> tuple[n
     return ii, jj
 
 
-@kernel
+@array_kernel
 def _dtw_kernel(c: np.ndarray, t: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`dtw_path` compiled: the same operations in the same order as the row recursion written with
     numpy (cumsum and minimum.accumulate are sequential), so the path is the same to the last bit."""
