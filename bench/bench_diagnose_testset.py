@@ -77,6 +77,16 @@ def main(argv: list[str] | None = None) -> int:
             f"NRMSE reduction (before/after) per affected signal: min {min(red):.1f}x, median {np.median(red):.1f}x;"
             f" after / true model: max {max(vs_true):.2f}, median {np.median(vs_true):.2f}"
         )
+        # issue 8's "falls >= 3x and ends within 1.5x of the true model", strictly and where it can hold at all
+        trip = [x for s in rows for x in s.nrmse.values()]
+        both = [b >= 3.0 * a and a <= 1.5 * t for b, a, t in trip]
+        able = [(b, a, t) for b, a, t in trip if b >= 3.0 * t]  # the true model itself gains >= 3x
+        print(
+            f"  falls >= 3x and ends within 1.5x of the true model: {sum(both)} of {len(trip)} affected signals; "
+            f"of the {len(able)} where the true model itself gains >= 3x: "
+            f"{sum(b >= 3.0 * a and a <= 1.5 * t for b, a, t in able)}; "
+            f"ends within 1.5x of the true model: {sum(a <= 1.5 * t for _, a, t in trip)} of {len(trip)}"
+        )
     if rs:
         print(
             f"r after (excited vx, ax, ay, yaw_rate): min {min(rs):.4f}; >= 0.99 in {sum(r >= 0.99 for r in rs)}"
