@@ -41,7 +41,9 @@ from __future__ import annotations
 
 import gc
 import importlib
+import os
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -563,6 +565,10 @@ class Lockstep:
 
         st = self.stats()
         sys.stderr.write(f"awd_sim {self.name}: stats " + " ".join(f"{k}={v:.6g}" for k, v in st.items()) + "\n")
+        stage = ["delivering"]
+        watchdog = threading.Timer(self.step_timeout + SHUTDOWN_GRACE_S, self._stuck, args=(stage,))
+        watchdog.daemon = True
+        watchdog.start()
         t0 = time.monotonic()
         deadline = t0 + self.step_timeout
         now = Duration(seconds=0)
@@ -580,10 +586,25 @@ class Lockstep:
                 )
             time.sleep(0.005)
         t1 = time.monotonic()
+        stage[0] = "closing"
         self.close()
+        watchdog.cancel()
         sys.stderr.write(
             f"awd_sim {self.name}: delivered in {t1 - t0:.3f} s, closed in {time.monotonic() - t1:.3f} s\n"
         )
+
+    def _stuck(self, stage: list[str]) -> None:
+        """The finish watchdog: the delivery loop has its own deadline, so only a call that never returns (in
+        the middleware: seen once in a suite run, a node that had published every step never exited) gets here.
+        Exit at once, 0 if everything was delivered and only the teardown hangs, else 1, saying which."""
+        delivered = stage[0] == "closing"
+        sys.stderr.write(
+            f"awd_sim {self.name}: {'teardown' if delivered else 'delivery check'} did not return within "
+            f"{self.step_timeout + SHUTDOWN_GRACE_S:g} s after the last step (stuck in the middleware); "
+            f"exiting with {0 if delivered else 1}\n"
+        )
+        sys.stderr.flush()
+        os._exit(0 if delivered else 1)
 
     def close(self) -> None:
         """Destroy the node and shut the context down (idempotent)."""
@@ -595,6 +616,10 @@ class Lockstep:
         finally:
             if self.context.ok():
                 self.context.shutdown()
+
+
+#: [s] beyond step_timeout that finish() may take before its watchdog ends the process (Lockstep._stuck)
+SHUTDOWN_GRACE_S = 10.0
 
 
 def run_main(name: str, doc: str, body: Callable[[Sequence[str]], None], argv: Sequence[str] | None = None) -> int:
