@@ -45,7 +45,7 @@ from awd_sim.table import load_csv
 
 __all__ = [
     "Components", "build_components", "SimulationError", "SimResult", "simulate", "simulate_batch", "summary",
-    "compile_kernels",
+    "compile_kernels", "parallel_map",
 ]  # fmt: skip
 
 
@@ -227,29 +227,33 @@ def _run_one(args: tuple[Vehicle, Scenario, pd.DataFrame | None]) -> SimResult:
     return simulate(*args)
 
 
+def parallel_map(fn: Callable, jobs: Sequence, processes: int | None = None) -> list:
+    """``[fn(job) for job in jobs]`` on ``processes`` cores (default: all), in input order.
+
+    Threads of this process: the compiled loop releases the GIL (awd_sim.models.compiled.kernel), so the loops
+    run in parallel while one thread builds its components or its table. Under NUMBA_DISABLE_JIT the loops are
+    Python, so ``fn`` runs in worker processes instead (``fn`` and the jobs must then pickle). An exception of ``fn``
+    is raised here (the first in input order)."""
+    import os
+
+    n = min(processes or os.cpu_count() or 1, len(jobs))
+    if n <= 1:
+        return [fn(j) for j in jobs]
+    if not numba.config.DISABLE_JIT:
+        with ThreadPoolExecutor(n) as pool:
+            return list(pool.map(fn, jobs))
+    ctx = mp.get_context("fork" if sys.platform != "win32" else "spawn")
+    with ctx.Pool(n) as pool:
+        return pool.map(fn, jobs, chunksize=max(1, len(jobs) // (4 * n)))
+
+
 def simulate_batch(
     vehicles: Sequence[Vehicle], scenario: Scenario, replay: pd.DataFrame | None = None, processes: int | None = None
 ) -> list[SimResult]:
-    """Run N vehicle variants on one scenario on ``processes`` cores (default: all); results come back in input
-    order and equal the serial runs exactly.
-
-    Each run is ``simulate`` in one of ``processes`` threads of this process: the compiled loop releases the GIL
-    (awd_sim.models.compiled.kernel), so the loops run in parallel while one thread builds its components or its
-    table; a failed variant raises its SimulationError (the first in input order). Under NUMBA_DISABLE_JIT the
-    runs are spread over worker processes instead.
-    """
-    import os
-
-    n = processes or os.cpu_count() or 1
-    jobs = [(v, scenario, replay) for v in vehicles]
-    if n <= 1 or len(jobs) == 1:
-        return [_run_one(j) for j in jobs]
-    if not numba.config.DISABLE_JIT:
-        with ThreadPoolExecutor(min(n, len(jobs))) as pool:
-            return list(pool.map(_run_one, jobs))
-    ctx = mp.get_context("fork" if sys.platform != "win32" else "spawn")
-    with ctx.Pool(n) as pool:
-        return pool.map(_run_one, jobs, chunksize=max(1, len(jobs) // (4 * n)))
+    """Run N vehicle variants on one scenario on ``processes`` cores (default: all, :func:`parallel_map`); results
+    come back in input order and equal the serial runs exactly; a failed variant raises its SimulationError (the
+    first in input order)."""
+    return parallel_map(_run_one, [(v, scenario, replay) for v in vehicles], processes)
 
 
 def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> float | None:

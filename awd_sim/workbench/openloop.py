@@ -29,7 +29,7 @@ import pandas as pd
 
 from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.params import Scenario, Vehicle
-from awd_sim.simulation import SimulationError, simulate
+from awd_sim.simulation import SimulationError, parallel_map, simulate
 from awd_sim.workbench.measurement import Measurement, MeasurementError
 
 STANDSTILL_SPEED = 0.2  # [m/s]
@@ -237,8 +237,8 @@ def simulate_open_loop(
     return out
 
 
-#: below this many steps in all (variants x log rows, ~0.2 s) a batch runs serially: the compiled loop takes about
-#: 5 us per step, so starting a process pool (~60 ms) and pickling the log to it costs more than it saves
+#: below this many steps in all (variants x log rows, ~0.2 s) a batch runs serially: spreading it over cores
+#: costs more than it saves
 POOL_MIN_STEPS = 40_000
 
 
@@ -250,31 +250,25 @@ def open_loop_batch(
     scenario: Scenario | None = None,
     replay: pd.DataFrame | None = None,
 ) -> list[pd.DataFrame | None]:
-    """Open-loop tables of many vehicle variants over ``processes`` worker processes (results in input order,
-    equal to serial runs; serial for small batches, POOL_MIN_STEPS); None for a variant whose run failed
-    (non-finite state, overflow). ``replay``: :func:`replay_table` of ``measured`` for ``scenario`` if the
+    """Open-loop tables of many vehicle variants on ``processes`` cores (awd_sim.simulation.parallel_map; results
+    in input order, equal to serial runs; serial for small batches, POOL_MIN_STEPS); None for a variant whose run
+    failed (non-finite state, overflow). ``replay``: :func:`replay_table` of ``measured`` for ``scenario`` if the
     caller has it already (a fit simulates hundreds of batches of one log)."""
     tab = _table(measured)
     sc = scenario or replay_scenario(tab)
     rep = replay_table(tab, _follow(sc)) if replay is None else replay
     t0 = float(tab["t"].iloc[0])
-    if not vehicles:
-        return []
+    jobs = [(v, sc, rep, t0) for v in vehicles]
     if processes is not None and processes <= 1 or len(vehicles) * len(tab) < POOL_MIN_STEPS:
-        return [_safe_table(v, sc, rep, t0) for v in vehicles]
-    # simulate_batch would re-raise a failed variant's SimulationError in the parent, and that exception does
-    # not unpickle (its __init__ needs 'partial'), which hangs the pool; so each worker catches its own failure.
-    import multiprocessing as mp
-    import os
-    import sys
-
-    n = processes or os.cpu_count() or 1
-    ctx = mp.get_context("fork" if sys.platform != "win32" else "spawn")
-    with ctx.Pool(min(n, len(vehicles))) as pool:
-        return pool.starmap(_safe_table, [(v, sc, rep, t0) for v in vehicles], chunksize=1)
+        return [_safe_table(j) for j in jobs]
+    # each job catches its own failure: a SimulationError does not unpickle (its __init__ needs 'partial'), which
+    # would hang the worker processes of parallel_map under NUMBA_DISABLE_JIT
+    return parallel_map(_safe_table, jobs, processes)
 
 
-def _safe_table(v: Vehicle, sc: Scenario, rep: pd.DataFrame, t0: float) -> pd.DataFrame | None:
+def _safe_table(job: tuple[Vehicle, Scenario, pd.DataFrame, float]) -> pd.DataFrame | None:
+    """The shifted open-loop table of one open_loop_batch job (vehicle, scenario, replay, t0 [s]); None if it failed."""
+    v, sc, rep, t0 = job
     try:
         return _shift(simulate(v, sc, replay=rep).table, t0)
     except _RUN_FAILURES:
