@@ -192,7 +192,7 @@ class Evaluator:
         self._meas_m = np.vstack([obj.meas_lp[c] for c in self.signals]) if k else np.zeros((0, self.n))
         self._floor_matrices()
         self.mass_column: np.ndarray | None = None
-        self._mass_cache: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, float]] = {}
+        self._mass_cache: dict[bool, tuple[np.ndarray, np.ndarray, float]] = {}  # mass -> (column, cm, |cm|^2)
         self._heavier: pd.DataFrame | None = None
         self.vehicle = vehicle
         self.n_sims = obj.n_sims
@@ -368,13 +368,10 @@ class Evaluator:
     def _mass_design(self, mass: bool) -> tuple[np.ndarray, float]:
         """The mass column of the design (zero with ``mass`` False) and its square norm, kept while
         :attr:`mass_column` is the same array (it is replaced, never changed in place)."""
-        key = (id(self.mass_column), mass)
-        hit = self._mass_cache.get(key)
+        hit = self._mass_cache.get(mass)
         if hit is None or hit[0] is not self.mass_column:
             cm = MASS_PRIOR * self.mass_column if mass else np.zeros(self.mass_column.size)
-            hit = (self.mass_column, cm, float(cm @ cm))
-            self._mass_cache = {k: v for k, v in self._mass_cache.items() if v[0] is self.mass_column}
-            self._mass_cache[key] = hit
+            hit = self._mass_cache[mass] = (self.mass_column, cm, float(cm @ cm))
         return hit[1], hit[2]
 
     def best_offset(self, sim: pd.DataFrame, center: float | None = None) -> float:
