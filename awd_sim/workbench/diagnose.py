@@ -513,6 +513,12 @@ def mass_search(
     return min(pts, key=lambda fq: fq[1])
 
 
+def _owns_mass(*hs: Hypothesis) -> bool:
+    """Whether one of the hypotheses fits the mass itself (then it replaces the mass nuisance: the same direction,
+    the two would split one mass change)."""
+    return any(p.path in MASS_PATHS for h in hs for p in h.params)
+
+
 def _mass_scaled(veh: Vehicle, factor: float) -> Vehicle:
     return veh if factor == 1.0 else replace(veh, body=replace(veh.body, mass=veh.body.mass * factor))
 
@@ -616,7 +622,7 @@ def diagnose(
 
     # a hypothesis that fits the mass itself is evaluated without the mass nuisance (the same direction: the two
     # would split one mass change, and the hypothesis would look neither significant nor well determined)
-    own_mass = [any(p.path in MASS_PATHS for p in h.params) for h in hyps]
+    own_mass = [_owns_mass(h) for h in hyps]
     # the mass nuisance's searched part (mass_search): the starting model's factor here, each hypothesis' in u
     base_mass = {"factor": 1.0, "sim": ev.obj.base_table}
 
@@ -902,7 +908,7 @@ def diagnose(
             evaluate_base()
             for i in range(len(hyps)):
                 caches[i] = {}
-                run([(i, u_best[i])])
+            run([(i, u_best[i]) for i in range(len(hyps))])  # re-evaluated from their runs, not re-simulated
             n_eff0 = ev.n_eff(ev.base.r)
     # -- statistics and verdict ------------------------------------------------------------------------------
     stage[0] = "verdict"
@@ -1048,7 +1054,7 @@ def diagnose(
         sim_best = ev.simulate([_mass_scaled(best.vehicle(vehicle), best.mass_factor)])[0]
         if sim_best is not None:
             e = ev.evaluate(
-                sim_best, mass=not any(p.path in MASS_PATHS for p in best.hypothesis.params),
+                sim_best, mass=not _owns_mass(best.hypothesis),
                 mass_offset=best.mass_factor - 1.0,
             )  # fmt: skip
             cmp = compare(meas, sim_best, time_offset=ev.time_offset)
@@ -1115,16 +1121,21 @@ def _pairs(
         if not pa:
             continue
 
-        free_mass = any(p.path in MASS_PATHS for p in (*a.hypothesis.params, *b.hypothesis.params))
+        free_mass = _owns_mass(a.hypothesis, b.hypothesis)
         factor = 1.0 if free_mass else a.mass_factor  # the better one's searched mass nuisance
 
         # anchored: the partner from its start values (its single fit compensated for the first one's absence)
         b_vals = {p.short: p.nominal for p in b.hypothesis.params} if anchored else b.values
 
-        def build(u: np.ndarray, a=a, b=b, owned=owned, factor=factor, b_vals=b_vals) -> Vehicle:
+        def values_at(u: np.ndarray, a=a, owned=owned, b_vals=b_vals) -> list[dict[str, float]]:
+            """Every parameter of a and of b at the pair's primaries ``u`` (normalised)."""
             vals = [dict(a.values), dict(b_vals)]
             for (who, p), x in zip(owned, u, strict=True):
                 vals[who][p.short] = p.to_x(x)
+            return vals
+
+        def build(u: np.ndarray, a=a, b=b, factor=factor, values_at=values_at) -> Vehicle:
+            vals = values_at(u)
             return _mass_scaled(b.vehicle(a.vehicle(vehicle, vals[0]), vals[1]), factor)
 
         u = np.array([p.to_u((a.values, b_vals)[who][p.short]) for who, p in owned])
@@ -1148,9 +1159,7 @@ def _pairs(
             else:
                 radius *= 0.3
         if not best or cur.ssr < best["ssr"]:
-            full = [dict(a.values), dict(b_vals)]
-            for (who, p), x in zip(owned, u, strict=True):
-                full[who][p.short] = p.to_x(x)
+            full = values_at(u)
             best = {
                 "names": [a.name, b.name],
                 "values": {p.path: p.to_x(x) for p, x in zip(pa, u, strict=True)},
