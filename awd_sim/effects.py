@@ -456,8 +456,10 @@ def _load_entry_points() -> None:
 _load_entry_points()
 
 
-def by_marker(marker: str) -> Effect:
-    """The catalogue entry whose parameter record's marker field is ``marker`` (Effect.marker)."""
+def by_marker(dtype: np.dtype) -> Effect:
+    """The catalogue entry whose parameter record has ``dtype``: found by its first field, the marker
+    (Effect.marker), which is how the compiled code binds each effect's functions statically."""
+    marker = next(iter(dtype.fields))
     for eff in CATALOGUE.values():
         if eff.marker == marker:
             return eff

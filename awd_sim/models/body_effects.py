@@ -77,10 +77,10 @@ def apply_wrenches(b, qs, enabled, out) -> None:
 
 
 def _effect_of(dtype):
-    """The catalogue effect whose parameter record has ``dtype`` (found by the record's marker field)."""
+    """The catalogue effect whose parameter record has ``dtype`` (awd_sim.effects.by_marker)."""
     from awd_sim.effects import by_marker  # the catalogue imports this module
 
-    return by_marker(next(iter(dtype.fields)))
+    return by_marker(dtype)
 
 
 @overload(apply_wrenches, inline="always")

@@ -56,7 +56,7 @@ def apply_filters(qs, states, enabled, t: float, dt: float, value: float) -> flo
     t, dt, value). (Python version; compiled code uses the overload below, which binds each filter statically.)"""
     for j, q in enumerate(qs):
         if enabled[j]:
-            value = by_marker(next(iter(q.dtype.fields))).signal_filter(states[j][0], q[0], t, dt, value)
+            value = by_marker(q.dtype).signal_filter(states[j][0], q[0], t, dt, value)
     return value
 
 
@@ -65,7 +65,7 @@ def _apply_filters_compiled(qs, states, enabled, t, dt, value):
     scope = {"__name__": __name__}  # the generated impl belongs to this module (numba's cache re-imports it)
     lines = ["def impl(qs, states, enabled, t, dt, value):", "    out = float(value)"]
     for j, q in enumerate(qs.types):  # static calls: generated lines per effect
-        scope[f"filter_{j}"] = by_marker(next(iter(q.dtype.fields))).signal_filter
+        scope[f"filter_{j}"] = by_marker(q.dtype).signal_filter
         lines += [f"    if enabled[{j}]:", f"        out = float(filter_{j}(states[{j}][0], qs[{j}][0], t, dt, out))"]
     exec("\n".join([*lines, "    return out"]), scope)
     return scope["impl"]
