@@ -59,7 +59,7 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from awd_sim.params import Vehicle, save_vehicle
-from awd_sim.simulation import SimulationError, simulate
+from awd_sim.simulation import SimulationError, parallel_map, simulate
 from awd_sim.workbench.fit import _lowpass, effective_samples
 from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.metrics import signal_metrics
@@ -260,12 +260,7 @@ class _Problem:
             rep["steer"] = rep["steer"] * steer_gain
         jobs = [(_with(self.vehicle, dict(zip(SIM_PARAMS, x, strict=True))), self.scenario, rep, self.t0) for x in xs]
         self.n_sims += len(jobs)
-        if self.processes <= 1 or len(jobs) == 1:
-            return [_run(j) for j in jobs]
-        import multiprocessing as mp
-
-        with mp.get_context("fork").Pool(min(self.processes, len(jobs))) as pool:
-            return pool.map(_run, jobs, chunksize=1)
+        return parallel_map(_run, jobs, max(self.processes, 1))  # 0 or 1: serial
 
     def lowpassed(self, sim: pd.DataFrame | None) -> dict[str, np.ndarray] | None:
         if sim is None:
