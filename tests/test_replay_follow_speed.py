@@ -53,6 +53,15 @@ def test_acceleration_with_released_pedals_selects_speed_following():
     assert longitudinal_mode(pd.DataFrame(base), "inputs")[0] == "inputs"  # an explicit mode wins
 
 
+def test_a_pedal_sampled_slower_than_the_log_is_not_read_as_released():
+    t = np.arange(0.0, 20.0, 0.005)  # a 200 Hz grid; the pedals are a 50 Hz channel (NaN at 3 rows of 4)
+    vx = 10.0 + np.clip(t - 5.0, 0.0, 8.0)
+    every4 = np.where(np.arange(t.size) % 4 == 0, 1.0, np.nan)
+    throttle = np.where((t > 5) & (t < 13), 0.4, 0.0) * every4
+    log = {"t": t, "throttle": throttle, "brake": 0.0 * every4, "steer": np.zeros_like(t), "vx": vx}
+    assert longitudinal_mode(pd.DataFrame(log)) == ("inputs", "throttle and brake logged")
+
+
 def test_explicit_inputs_mode_replays_a_missing_brake_as_zero_with_a_note(ice):
     run = _source_run(ice)
     log = run[["t", "throttle", "steer", "vx", "ay"]]

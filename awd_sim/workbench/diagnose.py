@@ -53,6 +53,7 @@ from awd_sim.workbench.compare import _clean, compare
 from awd_sim.workbench.fit import Objective
 from awd_sim.workbench.hypotheses import BASE_PARAMETERS, Hypothesis, hypotheses
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
+from awd_sim.workbench.openloop import fit_initial_speed
 from awd_sim.workbench.threads import one_blas_thread
 from awd_sim.workbench.time_offset import estimate_time_offset
 
@@ -738,6 +739,11 @@ def diagnose(
                         nxt.append(i)
             active = nxt
 
+    v0_logged = ev.obj.scenario.initial_speed
+    fitted, base0 = fit_initial_speed(meas, vehicle, ev.obj.scenario, ev.obj.replay)  # a nuisance of a rolling start
+    if base0 is not None:
+        ev.set_initial_speed(fitted.initial_speed, base0)
+        base_mass["sim"] = base0
     if time_offset == "auto":  # the offset as a nuisance of the starting model: profiled SSR, not only correlation
         o = ev.best_offset(ev.obj.base_table)
         if abs(o - ev.time_offset) >= OFFSET_MOVE_S:
@@ -1088,7 +1094,10 @@ def diagnose(
             "n_eff": n_eff, "best_ratio": (best.ssr / nv) if best is not None else None,
             "sigma": dict(ev.sigma), "floor_fraction": FLOOR_FRACTION if floor_fraction is None else floor_fraction,
         },
-        baseline_nuisance={"mass_change": ev.base.mass, "bias": ev.base.bias, "scale": ev.base.scale},
+        baseline_nuisance={
+            "mass_change": ev.base.mass, "bias": ev.base.bias, "scale": ev.base.scale,
+            "initial_speed": {"logged_mps": v0_logged, "fitted_mps": ev.obj.scenario.initial_speed},
+        },  # fmt: skip
         pair=pair,
         untestable=untestable,
     )  # fmt: skip

@@ -259,6 +259,19 @@ class Evaluator:
         self.n_sims = self.obj.n_sims
         return out
 
+    def set_initial_speed(self, v0: float, base: pd.DataFrame) -> None:
+        """Replay from the initial speed ``v0`` [m/s] from now on; ``base`` is the starting model's run from it. The
+        mass column is re-simulated there, the discretisation floor widened by the starting model's finer run
+        from ``v0``, and the starting model re-evaluated."""
+        obj = self.obj
+        obj.scenario = dataclasses.replace(obj.scenario, initial_speed=float(v0))
+        obj.base_table = base
+        if self._discretisation_floor and self._widen_by_discretisation(self.vehicle, base):
+            self._floor_matrices()
+        if self._heavier is not None:
+            self._heavier = self.simulate([_with_mass(self.vehicle, self.vehicle.body.mass * (1.0 + MASS_STEP))])[0]
+        self.set_time_offset(self.time_offset)
+
     def set_time_offset(self, offset: float) -> None:
         """Fix the time offset [s]; the mass column and the starting model's evaluation are recomputed."""
         self.obj.set_time_offset(offset)

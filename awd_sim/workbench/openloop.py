@@ -4,8 +4,12 @@ The measured driver inputs (``INPUT_SIGNALS``: throttle, brake, steer, awd_press
 whose time starts at 0; missing samples are bridged by linear interpolation (ends held), an absent
 ``awd_pressure_cmd`` is taken as 0 Pa. The initial speed is the median of the finite measured ``vx`` samples
 in the first ``v0_window_s`` seconds, taken as 0 (standstill) below ``STANDSTILL_SPEED`` (a noisy zero would
-start the wheels slipping). The simulated table is shifted back onto the measured time base, so
-``t`` [s] of the result equals ``t`` of the log.
+start the wheels slipping). That logged ``vx`` carries its sensor's scale error and bias (1.5 % and 0.03 m/s
+are 0.15 m/s at 8 m/s, and a car that starts 2 % slow shifts late all log long), so a rolling start's initial
+speed is then **fitted** (:func:`fit_initial_speed`, ``initial_speed="fit"``, the default): every measured speed
+signal votes over the first :data:`V0_WINDOW_S` with the ratio of its mean to the simulated one, and the replay
+restarts from the logged speed times the median vote. The simulated table is shifted back onto the measured time
+base, so ``t`` [s] of the result equals ``t`` of the log.
 
 Longitudinal mode (``longitudinal=``): ``inputs`` replays throttle and brake; ``follow_speed`` replays steer
 (and the AWD command) while the speed-following driver of :mod:`awd_sim.models.driver` makes throttle and brake
@@ -22,6 +26,7 @@ about 1 GB) is refused before it starts with a :class:`MeasurementError` that sa
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -38,6 +43,15 @@ MAX_REPLAY_STEPS = 600_000  # co-simulation steps of one replay (~1.7 kB each in
 #: pedals below PEDAL_OFF means the logged pedals do not drive the car (a 3 % downhill grade gives ~0.3 m/s^2)
 FREE_ACCEL, FREE_ACCEL_TIME, PEDAL_OFF = 0.5, 2.0, 0.02
 STEP_BYTES = 1700  # [B] memory per simulated step, measured on the ICE SUV (29 columns as Python floats)
+#: [s] after the log's start: the window in which the speed signals vote on the initial speed (fit_initial_speed);
+#: it starts after the sensors' first samples and ends before the physics the model lacks has had time to act
+V0_WINDOW_S = (0.1, 1.5)
+#: the signals that vote (each proportional to the car's speed at a rolling start; each with its own sensor)
+V0_SIGNALS = (
+    "vx", "wheel_speed_fl", "wheel_speed_fr", "wheel_speed_rl", "wheel_speed_rr", "engine_speed",
+    "motor_speed_front", "motor_speed_rear",
+)  # fmt: skip
+V0_MAX_CHANGE = 0.1  # a vote beyond +-10 % of the logged speed is not a sensor error: the logged speed is kept
 
 __all__ = [
     "STANDSTILL_SPEED",
@@ -46,6 +60,7 @@ __all__ = [
     "replay_table",
     "longitudinal_mode",
     "replay_scenario",
+    "fit_initial_speed",
     "initial_speed",
     "simulate_open_loop",
     "open_loop_batch",
@@ -95,8 +110,9 @@ def longitudinal_mode(measured: pd.DataFrame | Measurement, requested: str = "au
     vx = _filled(t, tab["vx"].to_numpy(dtype=float), "vx")
     n = max(1, int(round(1.0 / dt)))
     a = np.convolve(np.gradient(vx, t), np.ones(n) / n, mode="same") if t.size > n else np.gradient(vx, t)
-    thr = np.nan_to_num(tab["throttle"].to_numpy(dtype=float), nan=0.0)
-    brk = np.nan_to_num(tab["brake"].to_numpy(dtype=float), nan=0.0)
+    # a pedal not sampled at a row (a 50 Hz channel on a 200 Hz grid, a dropout) is bridged, as the replay does,
+    # not read as released
+    thr, brk = (_filled(t, tab[c].to_numpy(dtype=float), c) for c in ("throttle", "brake"))
     free = (a > FREE_ACCEL) & (thr <= PEDAL_OFF) & (brk <= PEDAL_OFF)
     t_free = float(free.sum()) * dt
     if t_free >= FREE_ACCEL_TIME:
@@ -167,6 +183,48 @@ def initial_speed(measured: pd.DataFrame | Measurement, v0_window_s: float = 0.1
     return 0.0 if v0 < STANDSTILL_SPEED else min(v0, 60.0)
 
 
+def initial_speed_votes(measured: pd.DataFrame, simulated: pd.DataFrame) -> dict[str, float]:
+    """Per :data:`V0_SIGNALS` signal in both tables: mean measured / mean simulated over :data:`V0_WINDOW_S` after
+    the log's start (``simulated`` on the measured time base, at least 5 finite samples each, simulated mean above
+    0.5 in the signal's unit)."""
+    t0 = float(measured["t"].iloc[0])
+    lo, hi = t0 + V0_WINDOW_S[0], t0 + V0_WINDOW_S[1]
+    tm, ts = measured["t"].to_numpy(dtype=float), simulated["t"].to_numpy(dtype=float)
+    votes = {}
+    for c in V0_SIGNALS:
+        if c not in measured.columns or c not in simulated.columns:
+            continue
+        ym = measured[c].to_numpy(dtype=float)[(tm >= lo) & (tm <= hi)]
+        ys = simulated[c].to_numpy(dtype=float)[(ts >= lo) & (ts <= hi)]
+        ym, ys = ym[np.isfinite(ym)], ys[np.isfinite(ys)]
+        if ym.size >= 5 and ys.size >= 5 and abs(float(ys.mean())) > 0.5:
+            votes[c] = float(ym.mean() / ys.mean())
+    return votes
+
+
+def fit_initial_speed(
+    measured: pd.DataFrame | Measurement, vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame | None = None
+) -> tuple[Scenario, pd.DataFrame | None]:
+    """(``scenario`` with the fitted initial speed [m/s], the simulated table from it or None if unchanged) for a
+    rolling start (module doc): v0 = v_logged * median of :func:`initial_speed_votes` of ``vehicle``'s replay from
+    v_logged. A first-order step: every speed signal scales with v0 at a rolling start. Unchanged at standstill,
+    when the replay follows the logged vx, without votes, or when the median is more than :data:`V0_MAX_CHANGE`
+    off."""
+    tab = _table(measured)
+    v_log = scenario.initial_speed
+    if v_log <= STANDSTILL_SPEED or _follow(scenario):  # following the logged vx, the replay starts on it
+        return scenario, None
+    rep = replay_table(tab, _follow(scenario)) if replay is None else replay
+    t0 = float(tab["t"].iloc[0])
+    first = _safe_table((vehicle, scenario, rep, t0))
+    votes = initial_speed_votes(tab, first) if first is not None else {}
+    q = float(np.median(list(votes.values()))) if votes else 1.0
+    if abs(q - 1.0) > V0_MAX_CHANGE or q == 1.0:
+        return scenario, None
+    fitted = dataclasses.replace(scenario, initial_speed=v_log * q)
+    return fitted, _safe_table((vehicle, fitted, rep, t0))
+
+
 def replay_scenario(
     measured: pd.DataFrame | Measurement,
     *,
@@ -225,15 +283,29 @@ def simulate_open_loop(
     scenario: Scenario | None = None,
     *,
     longitudinal: str = "auto",
+    initial_speed: str = "fit",
 ) -> pd.DataFrame:
     """Simulated table of ``vehicle`` driven by the measured inputs, on the measured time base [s].
 
-    ``longitudinal``: module doc (ignored when ``scenario`` is given); ``attrs["replay_notes"]`` says what ran."""
+    ``longitudinal``: module doc (ignored when ``scenario`` is given); ``initial_speed``: ``"fit"`` (a rolling
+    start's v0 fitted to the speed signals, :func:`fit_initial_speed`) or ``"logged"``; ``attrs["replay_notes"]``
+    says what ran."""
+    if initial_speed not in ("fit", "logged"):
+        raise ValueError(f"initial_speed: expected 'fit' or 'logged', got {initial_speed!r}")
     tab = _table(measured)
     sc = scenario or replay_scenario(tab, longitudinal=longitudinal)
     check_replay_length(sc, measured.source if isinstance(measured, Measurement) else "<measured log>")
-    out = _shift(simulate(vehicle, sc, replay=replay_table(tab, _follow(sc))).table, float(tab["t"].iloc[0]))
-    out.attrs["replay_notes"] = replay_notes(tab, sc)
+    rep = replay_table(tab, _follow(sc))
+    fitted, out = fit_initial_speed(tab, vehicle, sc, rep) if initial_speed == "fit" else (sc, None)
+    if out is None:
+        fitted, out = sc, _shift(simulate(vehicle, sc, replay=rep).table, float(tab["t"].iloc[0]))
+    notes = replay_notes(tab, sc)
+    if fitted is not sc:
+        notes.append(
+            f"initial speed {fitted.initial_speed:.3f} m/s, fitted to the speed signals (logged vx "
+            f"{sc.initial_speed:.3f} m/s)"
+        )
+    out.attrs["replay_notes"] = notes
     return out
 
 
