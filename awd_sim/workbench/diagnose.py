@@ -103,6 +103,10 @@ MASS_ROUNDS = 3
 MASS_MOVE = 0.001  # a searched mass factor that moved less than this is kept
 #: the mass factor is the last coordinate of every hypothesis' normalised vector u: f = low + u (high - low)
 MASS_RANGE = (0.88, 1.12)
+#: a hypothesis on the mass is a finding only beyond +- MASS_CLAIM of the file's mass [-]: within it, it is the
+#: mass nuisance (a car loaded 3 % heavier than its file is not a wrong parameter), and if it alone brings the
+#: starting model within its floor the verdict is consistent (the change is reported as the nuisance's)
+MASS_CLAIM = 0.05
 #: residual-signature regressors: measured signals (mean |.| over all *slip* signals for "slip")
 _REGRESSORS = ("vx", "vx^2", "ax", "ay", "slip", "awd_pressure")
 
@@ -221,7 +225,10 @@ class Diagnosis:
         if best is None:
             return ["verdict: no hypothesis applies to this vehicle"]
         if self.verdict == "consistent":
-            return [f"verdict: CONSISTENT - the model is within its model-form floor ({floor}); nothing is claimed"]
+            dm = self.baseline_nuisance.get("mass_change_within_nuisance")
+            mass = "" if dm is None else f" once its mass may differ by {100 * dm:+.1f} % (within the nuisance's +-"
+            mass += "" if dm is None else f"{100 * MASS_CLAIM:.0f} %)"
+            return [f"verdict: CONSISTENT - the model is within its model-form floor ({floor}){mass}; nothing claimed"]
         if self.verdict == "confident":
             iv = "; ".join(f"{k} 95 % [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in best.interval.items())
             if self.pair.get("applied"):
@@ -491,6 +498,33 @@ def _reestimated_offset(ev: Any, sim: pd.DataFrame) -> float:
     return best[0]
 
 
+def _other_offset_fits_better(ev: Any, caches: list[dict], new_offset: Callable[[float], None]) -> bool:
+    """After the first screening step at the cross-correlation offset: the offset minimising the starting model's
+    profiled SSR over the whole range (``ev.global_offset``), if it is more than OFFSET_SPAN_S away, is tried too;
+    every simulation made so far (all hypotheses, start values and steps) is re-evaluated there, and the offset at
+    which the best of them fits better is kept (``new_offset`` moves to it). Whether it moved.
+
+    Both estimates can be misled by what the starting model lacks: a launch without its converter correlates well
+    and has its SSR minimum 0.5 s early; a kick-down tip-in without the shift's torque phase correlates best 0.33 s
+    late while its SSR minimum is near the truth. The hypotheses tell them apart: one of them fits at the right
+    offset."""
+    from awd_sim.workbench.nuisance import OFFSET_SPAN_S
+
+    here = ev.time_offset
+    alt = ev.global_offset(ev.obj.base_table)
+    if abs(alt - here) <= OFFSET_SPAN_S:
+        return False
+    q_here = min(e.ssr for c in caches for e in c.values())
+    new_offset(alt)
+    q_alt = min(e.ssr for c in caches for e in c.values())
+    if DEBUG:
+        print("other offset", here, q_here, "->", alt, q_alt)
+    if q_alt < q_here:
+        return True
+    new_offset(here)
+    return False
+
+
 def mass_search(
     ssr_at: Callable[[list[float]], list[float]], f0: float, q0: float, steps: Sequence[float] = MASS_SEARCH
 ) -> tuple[float, float]:
@@ -512,6 +546,11 @@ def mass_search(
             if fa < fv < fc and abs(fv - fb) > 1e-4 * fb:
                 pts.append((fv, ssr_at([fv])[0]))
     return min(pts, key=lambda fq: fq[1])
+
+
+def _fitted_mass(r: HypothesisResult, default: float) -> float:
+    """The mass [kg] a hypothesis on the mass fitted (``default`` if it has none)."""
+    return next((r.values[p.short] for p in r.hypothesis.params if p.path in MASS_PATHS), default)
 
 
 def _owns_mass(*hs: Hypothesis) -> bool:
@@ -771,6 +810,14 @@ def diagnose(
     stage[0] = "screening"
     run([(i, u_best[i]) for i in range(len(hyps))])  # switched-on effects at their start values
     gn(list(range(len(hyps))), 1, central=True)
+    if time_offset == "auto" and hyps and _other_offset_fits_better(ev, caches, new_offset):
+        stage[0] = "screening at the other offset"
+        for i, h in enumerate(hyps):  # the screening again, from the start values, at that offset
+            u_best[i] = np.array([p.to_u(p.nominal) for p in h.params] + [u_best[i][-1]])
+            lives[i], radius[i], fdh[i] = ([0] if h.params else []), 0.5, fd_step
+        n_eff0 = ev.n_eff(ev.base.r)
+        run([(i, u_best[i]) for i in range(len(hyps))])
+        gn(list(range(len(hyps))), 1, central=True)
     order = sorted(range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0))
     top = order[:keep_top]
     gn(top, max(screen_iters - 1, 0))
@@ -906,6 +953,9 @@ def diagnose(
         refine(sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))[:refine_top])
     if ev.time_offset != offset_start:
         mass_stage(MASS_ROUNDS - 1)
+    # the starting model is judged against its own floor: widened by a hypothesis' events (below), it would cover
+    # the very shift where the missing effect acts
+    base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
     # -- the discretisation floor also covers the best hypothesis' own events (shifts where it puts them) --------
     if hyps:
         b = min(top or range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0))
@@ -922,7 +972,7 @@ def diagnose(
     ib = min(range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0)) if hyps else None
     n_eff = ev.n_eff(ev_of(ib, u_best[ib]).r) if ib is not None else n_eff0
     _, base_ratio, base_limit = V.floor_test(q0, nv, n_eff0)
-    base_ok, base_worst, base_worst_ratio = V.signals_within(ev.per_signal_floor(ev.base.r))
+    base_ok, base_worst, base_worst_ratio = base_within
     ic0 = V.information_criterion(q0, nv, n_eff, 0)
     results: list[HypothesisResult] = []
     for i, h in enumerate(hyps):
@@ -1010,10 +1060,19 @@ def diagnose(
         return V.signals_within(ev.per_signal_floor(r_vec), V.COMPLETE_FACTOR)[0]
 
     resid = {results[i].name: ev_of(i, u_best[i]).r for i in range(len(hyps))}
-    significant = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT]
+    m0 = vehicle.body.mass
+
+    def nuisance_mass(r: HypothesisResult) -> bool:  # a mass change the nuisance covers is not a finding
+        return _owns_mass(r.hypothesis) and abs(_fitted_mass(r, m0) / m0 - 1.0) <= MASS_CLAIM
+
+    significant = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT and not nuisance_mass(r)]
     explaining = [r for r in significant if reaches(resid[r.name])]
     best = ordered[0] if ordered else None
     pair: dict[str, Any] = {}
+    mass_within = None  # the relative mass change [-] that made the starting model consistent, if one did
+    if not base_ok and best is not None and nuisance_mass(best):
+        if V.signals_within(ev.per_signal_floor(resid[best.name]))[0]:
+            base_ok, mass_within = True, _fitted_mass(best, m0) / m0 - 1.0
     if base_ok:
         verdict, ambiguous = "consistent", []
     elif explaining and explaining[0] is best:
@@ -1097,6 +1156,7 @@ def diagnose(
         baseline_nuisance={
             "mass_change": ev.base.mass, "bias": ev.base.bias, "scale": ev.base.scale,
             "initial_speed": {"logged_mps": v0_logged, "fitted_mps": ev.obj.scenario.initial_speed},
+            "mass_change_within_nuisance": mass_within,
         },  # fmt: skip
         pair=pair,
         untestable=untestable,

@@ -79,6 +79,7 @@ DISCRETISATION_REFINE, DISCRETISATION_WINDOW_S, DISCRETISATION_K = 4, 0.15, 1.5
 #: offset nuisance: profiled SSR (all signals but awd_pressure, which a hydraulic lag would move) minimised over
 #: offsets within +- OFFSET_SPAN_S of the cross-correlation estimate, in steps of OFFSET_GRID_S
 OFFSET_SPAN_S, OFFSET_GRID_S = 0.03, 0.0025
+OFFSET_COARSE_S = 0.01  # [s] the grid of Evaluator.global_offset over the whole search range
 #: samples count where the low-passed measured vx >= MOTION_MIN_SPEED (slips: >= SLIP_MIN_SPEED) [m/s]; a
 #: roll-away's first metres are what tells a grade from a mass error
 MOTION_MIN_SPEED, SLIP_MIN_SPEED = 0.3, 1.0  # relative mass step of the linearised mass column
@@ -393,16 +394,26 @@ class Evaluator:
         through the minimum."""
         return self.profile_offset(sim, center)[0]
 
+    def _offset_ssr(self, sim: pd.DataFrame, offsets: np.ndarray) -> list[float]:
+        """Profiled SSR of ``sim`` at each time offset [s] (all signals but awd_pressure)."""
+        keep = np.concatenate([np.full(self.n, c != "awd_pressure") for c in self.signals] + [np.ones(0, dtype=bool)])
+        return [float(np.sum(self.data_part(self.evaluate(sim, offset=float(o)).r)[keep] ** 2)) for o in offsets]
+
+    def global_offset(self, sim: pd.DataFrame) -> float:
+        """Time offset [s] minimising the profiled SSR of ``sim`` over the whole search range (+- the objective's
+        max_offset_s in steps of OFFSET_COARSE_S), then refined by :meth:`best_offset` there. The cross-correlation
+        estimate can be far off when what the model lacks shapes its transients: a tip-in without the shift's
+        torque phase correlates best 0.33 s late, while the profiled SSR is 12 times lower at 0.05 s."""
+        span = self.obj.max_offset_s
+        grid = np.arange(-span, span + 1e-12, OFFSET_COARSE_S)
+        ssr = self._offset_ssr(sim, grid)
+        return self.best_offset(sim, center=float(grid[int(np.argmin(ssr))]))
+
     def profile_offset(self, sim: pd.DataFrame, center: float | None = None) -> tuple[float, float]:
         """(:meth:`best_offset`, the smallest profiled SSR on its grid)."""
         o0 = self.time_offset if center is None else float(center)
         grid = o0 + np.arange(-OFFSET_SPAN_S, OFFSET_SPAN_S + 1e-12, OFFSET_GRID_S)
-        keep = np.concatenate([np.full(self.n, c != "awd_pressure") for c in self.signals] + [np.ones(0, dtype=bool)])
-        ssr = []
-        for o in grid:
-            e = self.evaluate(sim, offset=float(o))
-            d = self.data_part(e.r)
-            ssr.append(float(np.sum(d[keep] ** 2)))
+        ssr = self._offset_ssr(sim, grid)
         k = int(np.argmin(ssr))
         if 0 < k < len(grid) - 1:
             a, b, c = ssr[k - 1], ssr[k], ssr[k + 1]
