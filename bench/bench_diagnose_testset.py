@@ -2,10 +2,14 @@
 
     .venv/bin/python bench/bench_diagnose_testset.py [--short] [--cases NAME,...] [--json OUT]
 
-Columns: case | verdict(s) per round | hypothesis named | right | fitted value [95 % interval] vs truth |
-NRMSE before/after/true model of the applied hypothesis' observables against the noise-free truth | wall [s].
-Two-effect cases run up to 3 rounds of diagnose/apply (what ``awd-sim loop`` does). Summary lines: missing-effect
-cases right and confident, parameter cases within 15 %, interval coverage, NRMSE reduction, r of the motion signals.
+Columns: case | signature (testset.signature, an oracle that knows the change: does the log carry it, and the
+criterion gain of the true model over the starting one) | verdict(s) per round | hypothesis named | right |
+fitted value [95 % interval] vs truth | NRMSE before/after/true model of the applied hypothesis' observables
+against the noise-free truth | wall [s]. Two-effect cases run up to 3 rounds of diagnose/apply (what
+``awd-sim loop`` does). Summary lines: missing-effect and parameter cases split by what the log can show (a
+signature and nothing alike: right means confident on the truth; alike another by physics: ambiguous naming both
+is right too; no signature: right means nothing claimed), parameter cases within 15 %, interval coverage, NRMSE
+reduction, r of the motion signals.
 """
 
 from __future__ import annotations
@@ -20,6 +24,29 @@ import numpy as np
 
 from awd_sim.workbench.testset import cases, make_case, score
 
+_CASES = {c.name: c for c in cases()}
+
+
+def _confident_on_truth(s) -> bool:
+    return bool(s.named) and s.verdicts[0] == "confident" and s.named[0] == _CASES[s.name].expected[0].name
+
+
+def _split_summary(label: str, sel: list) -> None:
+    """The summary lines of one category, split by what the log can show (module doc)."""
+    plain = [s for s in sel if s.detectable and not _CASES[s.name].alike]
+    alike = [s for s in sel if s.detectable and _CASES[s.name].alike]
+    hidden = [s for s in sel if not s.detectable]
+    n_ok = sum(_confident_on_truth(s) for s in plain)
+    print(f"{label}, signature in the log, nothing alike: right and confident {n_ok} of {len(plain)}")
+    n_conf = sum(_confident_on_truth(s) for s in alike)
+    print(
+        f"{label}, alike another by physics: right (confident, or ambiguous naming both) "
+        f"{sum(s.right for s in alike)} of {len(alike)}, confident on the truth {n_conf}"
+    )
+    print(f"{label}, no signature in the log: nothing claimed in {sum(s.right for s in hidden)} of {len(hidden)}")
+    n_all = sum(_confident_on_truth(s) for s in sel)
+    print(f"{label}, all: right {sum(s.right for s in sel)} of {len(sel)}, confident on the truth {n_all}")
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -30,8 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     want = set(args.cases.split(",")) if args.cases else None
     warnings.simplefilter("ignore")
     rows = []
-    print("| case | verdict | named | right | fitted [95 %] vs true | NRMSE before/after/true | wall s |")
-    print("|---|---|---|---|---|---|---|")
+    print("| case | signature | verdict | named | right | fitted [95 %] vs true | NRMSE before/after/true | wall s |")
+    print("|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
     for c in cases(short=args.short):
         if want and c.name not in want:
@@ -54,8 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     red = [b / a if a > 0 else np.inf for s in rows for (b, a, _) in [(x[0], x[1], x[2]) for x in s.nrmse.values()]]
     vs_true = [a / t if t > 0 else np.inf for s in rows for (_, a, t) in s.nrmse.values()]
     rs = [r for s in rows for r in s.r_after.values()]
-    print(f"missing effects right and confident: {sum(s.right for s in miss)} of {len(miss)}")
-    print(f"parameter errors named, within 15 %: {sum(s.right for s in par)} of {len(par)} named, {sum(w15)} within")
+    for label, sel in (("missing effects", miss), ("parameter errors", par)):
+        _split_summary(label, sel)
+    print(f"parameter errors within 15 %: {sum(w15)} of {len(w15)}")
     for cat in ("two", "foreign", "control"):
         sel = [s for s in rows if s.category == cat]
         print(f"{cat}: {sum(s.right for s in sel)} of {len(sel)} right")

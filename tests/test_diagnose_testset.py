@@ -1,7 +1,9 @@
 """The diagnosis on data it was not made from (awd_sim.workbench.testset, short CI logs): the truth runs at 10x finer
 steps with a tyre/body variant no hypothesis covers, a mass off by up to 3 %, sensor scale errors, biases, a time
 offset and dropouts. A representative subset of the bench (bench/bench_diagnose_testset.py has the whole set and
-the figures): a missing effect, a wrong base parameter, a change outside every hypothesis, and a control."""
+the figures): a missing effect, a wrong base parameter, a change outside every hypothesis, a control, a change the
+log does not carry, physics the log cannot separate, a mass change within the nuisance, and a kick-down whose log
+correlates best far from its true time offset."""
 
 from __future__ import annotations
 
@@ -55,3 +57,32 @@ def test_the_control_claims_nothing_and_the_nuisance_terms_are_reported():
     assert {"bias", "scale", "mass_change"} <= set(j["baseline_nuisance"])
     assert j["floor"]["worst_signal_ratio"] <= 1.0
     assert d.time_offset == pytest.approx(m.generated.sensors.time_offset, abs=0.01)
+
+
+def test_a_kickdown_tip_in_without_shift_dynamics_is_named_though_its_log_correlates_best_far_off():
+    # the starting model correlates best 0.3 s late (its instant kick-down); the offset that fits the hypotheses wins
+    s = _score("shift_dynamics/tip-in")
+    assert s.detectable and s.verdicts == ["confident"] and s.named == ["shift_dynamics"], (s.verdicts, s.named)
+    assert all(s.within15.values()) and all(s.covered.values()), s.values
+
+
+def test_an_effect_the_log_does_not_carry_is_not_claimed():
+    # the half-shaft compliance behind an open converter: the true model fits the log no better than the starting
+    # one (the oracle), and the diagnosis claims nothing (it read a 2.2 % shift-schedule error before the initial
+    # speed was fitted)
+    s = _score("driveline_compliance/tip-in")
+    assert s.detectable is False and "confident" not in s.verdicts, (s.verdicts, s.named, s.signature_gain)
+
+
+def test_a_mass_change_within_the_nuisance_is_not_reported_as_a_wrong_mass():
+    m = _made("load_transfer/accel-4wd")
+    assert abs(m.variant["mass_factor"] - 1.0) > 0.02  # the truth is 2.4 % lighter than the file
+    s = _score("load_transfer/accel-4wd")
+    assert "body.mass" not in s.named and "confident" not in s.verdicts, (s.verdicts, s.named)
+
+
+def test_physics_the_log_cannot_separate_is_named_as_a_set_with_the_manoeuvre_that_separates_it():
+    m = _made("rolling_resistance/coast")
+    d = diagnose(m.measurement, m.case.model)
+    assert d.verdict == "ambiguous" and {"rolling_resistance", "road_grade"} <= set(d.ambiguous), d.verdict_lines()
+    assert "both directions" in d.separating or "roll-away" in d.separating, d.separating

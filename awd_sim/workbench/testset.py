@@ -20,6 +20,11 @@ Manoeuvres: acceleration (4WD, 2WD), roll-away (throttle step after 3 s released
 low-speed), AWD pressure steps (2WD run, bench command sequence), and replays of generated input tables:
 tip-in at a rolling start, step steer at 20 m/s, coast-down from 30 m/s.
 
+Which cases can be found at all is decided by an oracle that knows the change (:func:`signature`: the true model
+fits the log significantly better than the starting model); a case whose change the log does not carry is right
+when nothing is claimed. Physics that one log cannot separate (``Case.alike``, with the reason) makes an ambiguous
+verdict naming both right as well.
+
 :func:`cases` lists the cases (``short=True``: shorter logs for CI); :func:`make_case` generates one
 (truth table, measurement, generator record). Expected answers are in :class:`Expected` (hypothesis name as
 in :mod:`awd_sim.workbench.hypotheses`, the fitted parameter's path, the true value in SI).
@@ -71,6 +76,10 @@ class Case:
     expected: tuple[Expected, ...] = ()
     inputs: pd.DataFrame | None = field(default=None, compare=False)
     gen_kwargs: dict = field(default_factory=dict, compare=False)
+    #: hypotheses this log cannot separate from the hidden change, by physics (``alike_why``): an ambiguous verdict
+    #: that names the expected one and one of these is right
+    alike: tuple[str, ...] = ()
+    alike_why: str = ""
 
 
 def _tire_body(veh: Vehicle, **changes: float) -> Vehicle:
@@ -195,9 +204,9 @@ def cases(short: bool = False) -> list[Case]:
 
     out: list[Case] = []
 
-    def add(name, cat, text, model, truth, sc, exp=(), inputs=None, kw=None):
+    def add(name, cat, text, model, truth, sc, exp=(), inputs=None, kw=None, alike=(), why=""):
         seed = 100 + len(out)
-        out.append(Case(name, cat, text, model, truth, sc, seed, tuple(exp), inputs, dict(kw or {})))
+        out.append(Case(name, cat, text, model, truth, sc, seed, tuple(exp), inputs, dict(kw or {}), alike, why))
 
     cd = ice.value("aero_drag", "drag_coefficient")
     # missing effects: off in the model, on (at the reference file's or a stated value) in the truth
@@ -229,6 +238,8 @@ def cases(short: bool = False) -> list[Case]:
         cd_sc,
         [eff("rolling_resistance", "coefficient", 0.012)],
         cd_in,
+        alike=("road_grade",),
+        why="on a flat coast-down that never stops both are a constant force proportional to the mass",
     )
     add(
         "road_grade/roll-away",
@@ -313,6 +324,8 @@ def cases(short: bool = False) -> list[Case]:
         ice,
         acc2,
         [E("load_transfer", "", float("nan"))],
+        alike=("tire.peak_friction",),
+        why="a traction-limited front-drive launch transmits F = mu F_z0 / (1 + mu h / L) either way",
     )
     add(
         "tire_slip/accel-2wd",
@@ -357,6 +370,8 @@ def cases(short: bool = False) -> list[Case]:
         ice,
         acc2,
         [E("body.cg_height", "body.cg_height", h)],
+        alike=("tire.peak_friction",),
+        why="a traction-limited front-drive launch transmits F = mu F_z0 / (1 + mu h / L): h and mu trade",
     )
     add(
         "mass+8%/accel",
@@ -405,6 +420,117 @@ def cases(short: bool = False) -> list[Case]:
     # nothing wrong
     add("control/accel", "control", "nothing wrong (truth variant, finer steps, sensors only)", ice, ice, acc4)
     add("control/slalom", "control", "nothing wrong (truth variant, finer steps, sensors only)", ice, ice, slalom)
+    # added 2026-12-16 (after the cases above, whose seeds stay): the catalogue on more manoeuvres; every case
+    # tried is kept, found or not
+    ss6_sc, ss6_in = step_steer(duration=round(10.0 * f, 1), delta=0.06)
+    kd_sc, kd_in = tip_in(duration=round(10.0 * f, 1), v0=16.0)  # a kickdown, the lock-up closes again
+    add(
+        "torque_converter/tip-in",
+        "missing",
+        "torque converter (capacity 1.0), model rigidly coupled",
+        _off(ice, "torque_converter"),
+        ice,
+        ti_sc,
+        [eff("torque_converter", "capacity_scale", 1.0)],
+        ti_in,
+    )
+    add(
+        "tire_lateral_saturation/step-steer",
+        "missing",
+        "lateral friction limit (scale 1.0), model linear",
+        _off(ice, "tire_lateral_saturation"),
+        ice,
+        ss6_sc,
+        [eff("tire_lateral_saturation", "lateral_friction_scale", 1.0)],
+        ss6_in,
+    )
+    add(
+        "tire_relaxation/step-steer",
+        "missing",
+        "lateral relaxation length 0.8 m",
+        _off(ice, "tire_relaxation"),
+        with_effect(ice, "tire_relaxation", True, relaxation_length_long=0.25, relaxation_length_lat=0.8),
+        ss_sc,
+        [eff("tire_relaxation", "relaxation_length_lat", 0.8)],
+        ss_in,
+    )
+    add(
+        "hydraulic_lag/accel-4wd",
+        "missing",
+        "coupling lag tau 0.12 s, dead time 0.03 s",
+        _off(ice, "hydraulic_lag"),
+        with_effect(ice, "hydraulic_lag", True, time_constant=0.12, dead_time=0.03),
+        acc4,
+        [eff("hydraulic_lag", "time_constant", 0.12)],
+    )
+    add(
+        "shift_dynamics/tip-in",
+        "missing",
+        "shifts of 0.5 s with 60 % torque dip",
+        _off(ice, "shift_dynamics"),
+        with_effect(ice, "shift_dynamics", True, shift_time=0.5, torque_dip=0.6),
+        kd_sc,
+        [eff("shift_dynamics", "shift_time", 0.5)],
+        kd_in,
+    )
+    add(
+        "aero_drag/step-steer",
+        "missing",
+        "aero drag Cd 0.36, model has none",
+        _off(ice, "aero_drag"),
+        ice,
+        ss_sc,
+        [eff("aero_drag", "drag_coefficient", cd)],
+        ss_in,
+        alike=("rolling_resistance",),
+        why="at a nearly constant speed drag is a constant force, as rolling resistance is",
+    )
+    add(
+        "driveline_compliance/tip-in-kickdown",
+        "missing",
+        "half-shaft stiffness 8000 N m/rad, damping 60",
+        ice,
+        with_effect(ice, "driveline_compliance", True, stiffness=8000.0, damping=60.0),
+        kd_sc,
+        [eff("driveline_compliance", "stiffness", 8000.0)],
+        kd_in,
+    )
+    add(
+        "load_transfer/accel-4wd",
+        "missing",
+        "dynamic axle loads, model static",
+        _off(ice, "load_transfer"),
+        ice,
+        acc4,
+        [E("load_transfer", "", float("nan"))],
+    )
+    add(
+        "tire_slip/accel-4wd",
+        "missing",
+        "nonlinear slip curve with the friction limit, model linear",
+        _off(ice, "tire_slip"),
+        ice,
+        acc4,
+        [E("tire_slip", "", float("nan"))],
+    )
+    add(
+        "clutch_return_spring/accel-4wd",
+        "missing",
+        "return spring 3000 N",
+        _off(ice, "clutch_return_spring"),
+        with_effect(ice, "clutch_return_spring", True, preload_force=3000.0),
+        acc4,
+        [eff("clutch_return_spring", "preload_force", 3000.0)],
+    )
+    add(
+        "cg_height+20%/accel-4wd",
+        "parameter",
+        "model CG height 20 % too high",
+        _set(ice, "body.cg_height", 1.2 * h),
+        ice,
+        acc4,
+        [E("body.cg_height", "body.cg_height", h)],
+    )
     return out  # fmt: skip
 
 
@@ -483,6 +609,12 @@ class Score:
     n_sims: int
     #: parameter -> the interval's parts (diagnose.HypothesisResult.interval_parts)
     interval_parts: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: missing/parameter cases: whether the log carries the hidden change's signature, and the criterion gain of
+    #: the true model over the starting one (:func:`signature`)
+    detectable: bool | None = None
+    signature_gain: float = float("nan")
+    #: the first round's ambiguous set (empty unless that verdict was ambiguous)
+    ambiguous: list[str] = field(default_factory=list)
 
     def coverage(self, kind: str = "total") -> dict[str, tuple[bool, float]]:
         """Per parameter with a known truth: (the truth inside the 95 % interval, relative half-width |half / true|).
@@ -508,16 +640,41 @@ class Score:
             f"{k.split('.')[-1]} {v[0]:.4g} [{v[1]:.4g}, {v[2]:.4g}] true {v[3]:.4g}" for k, v in self.values.items()
         )
         nr = "; ".join(f"{s} {a:.4f}/{b:.4f}/{c:.4f}" for s, (a, b, c) in list(self.nrmse.items())[:3])
+        sig = "-" if self.detectable is None else f"{'yes' if self.detectable else 'no'} ({self.signature_gain:.0f})"
         return (
-            f"| {self.name} | {'/'.join(self.verdicts)} | {', '.join(self.named) or '-'} | "
+            f"| {self.name} | {sig} | {'/'.join(self.verdicts)} | {', '.join(self.named) or '-'} | "
             f"{'yes' if self.right else 'NO'} | {vals or '-'} | {nr or '-'} | {self.wall_s:.0f} |"
         )
+
+
+def _names_any(names: list[str], wanted) -> bool:
+    """Whether ``names`` (hypothesis names) contain one of ``wanted`` or a parameter of it ("rolling_resistance"
+    is named by "rolling_resistance.coefficient" when the model has the effect on)."""
+    return any(n == w or n.startswith(w + ".") for n in names for w in wanted)
+
+
+def signature(made: MadeCase, processes: int | None = 2) -> tuple[bool, float]:
+    """Whether the log carries the hidden change's signature, judged by an oracle that knows the change: the
+    starting model is not consistent with the log, and the true model (:func:`true_model`) fits it better by at
+    least ``verdict.DELTA_SIGNIFICANT`` in the information criterion, N_eff ln(Q_start / Q_true) (Q the mean squared
+    residual in floor units, both with the diagnosis' nuisance terms: ``diagnose`` without hypotheses). Returns
+    (detectable, the criterion gain). A change the log does not carry cannot be found; claiming nothing is right."""
+    from awd_sim.workbench import verdict as V
+    from awd_sim.workbench.diagnose import diagnose
+
+    start = diagnose(made.measurement, made.case.model, effects=[], processes=processes)
+    true = diagnose(made.measurement, true_model(made), effects=[], processes=processes)
+    q0, q1 = start.floor["baseline_ratio"], true.floor["baseline_ratio"]
+    gain = float(start.floor["n_eff_baseline"] * np.log(q0 / q1)) if q0 > 0 and q1 > 0 else float("nan")
+    return start.verdict != "consistent" and gain >= V.DELTA_SIGNIFICANT, gain
 
 
 def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
     """Diagnose ``made`` (and apply/re-diagnose up to ``rounds`` times while the verdict is confident), judge it.
 
-    Right: missing/parameter -> confident on the expected hypothesis; two -> every expected hypothesis named
+    Right: missing/parameter -> confident on the expected hypothesis; where the log does not carry the change
+    (:func:`signature`) also claiming nothing, and for a case with ``alike`` hypotheses also an ambiguous verdict
+    that names the expected one and one of those; two -> every expected hypothesis named
     confidently within ``rounds``; foreign -> unexplained (or ambiguous, never confident); control -> consistent.
     NRMSE of the applied hypotheses' observables (present, excited) against the noise-free truth table: model,
     after the last applied round, and the true model (:func:`true_model`)."""
@@ -531,12 +688,14 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
     veh = case.model
     verdicts, named, statements, values, obs, parts = [], [], [], {}, [], {}
     n_sims, t0 = 0, time.perf_counter()
-    for _ in range(rounds):
+    ambiguous: list[str] = []
+    for k in range(rounds):
         d = diagnose(meas, veh, processes=processes)
         n_sims += d.n_simulations
         verdicts.append(d.verdict)
         if d.verdict == "ambiguous":
             named.append("{" + ",".join(d.ambiguous) + "}")
+            ambiguous = list(d.ambiguous) if k == 0 else ambiguous
         if d.verdict != "confident":
             break
         b = d.best
@@ -558,8 +717,15 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
     covered = {k: bool(v[1] <= v[3] <= v[2]) for k, v in values.items() if np.isfinite(v[3])}
     within = {k: bool(abs(v[0] - v[3]) <= 0.15 * abs(v[3])) for k, v in values.items() if np.isfinite(v[3])}
     cat = case.category
+    detectable, gain = signature(made, processes) if cat in ("missing", "parameter") else (None, float("nan"))
     if cat in ("missing", "parameter"):
-        right = bool(named) and verdicts[0] == "confident" and named[0] in exp
+        found = bool(named) and verdicts[0] == "confident" and named[0] in exp
+        if not detectable:  # the log does not carry it: right is not to claim anything else
+            right = found or "confident" not in verdicts
+        elif case.alike:  # physics the log cannot separate from something else: naming the set is right too
+            right = found or (_names_any(ambiguous, exp) and _names_any(ambiguous, case.alike))
+        else:
+            right = found
     elif cat == "two":
         right = set(exp) <= set(named)
     elif cat == "foreign":
@@ -580,4 +746,4 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
         am = compare(meas, after_sim, time_offset="auto")
         r_after = {s: am.signals[s].metrics.r for s in MOTION if s in am.signals and excited(truth, s)}
     return Score(case.name, cat, verdicts, named, statements, right, values, covered, within, nrmse, r_after, wall,
-                 n_sims, parts)  # fmt: skip
+                 n_sims, parts, detectable, gain, ambiguous)  # fmt: skip

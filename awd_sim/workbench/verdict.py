@@ -171,6 +171,11 @@ _SEPARATE: list[tuple[set[str], str]] = [
         "step steers at two speeds (e.g. 12 and 25 m/s): the understeer gradient grows with v^2 and separates the "
         "axle cornering stiffnesses from the CG position; the yaw-rate rise time separates the yaw inertia",
     ),
+    (
+        {"load_transfer", "tire"},
+        "a 4WD launch: load transfer moves load to the rear axle and the total traction stays, a lower road "
+        "friction lowers it",
+    ),
     ({"tire"}, "step steers at two speeds (the front/rear stiffness ratio sets the understeer gradient)"),
     (
         {"hydraulic_lag", "clutch_return_spring"},
