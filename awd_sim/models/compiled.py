@@ -66,7 +66,11 @@ numba.config.CACHE_DIR = str(CACHE_DIR)
 #: allocate or return new ones, and without NRT a call does not incref/decref (atomically) every array argument,
 #: which cost about a third of the loop (4.45 -> 2.95 ms for the ICE AWD slalom). Effect plug-ins are compiled
 #: with it too, so a plug-in's wrench or filter may use arithmetic, math and its records, not new arrays.
-kernel = numba.njit(cache=True, nogil=True, _nrt=False)
+#: error_model="numpy": a float division by zero gives inf/NaN (IEEE) instead of raising ZeroDivisionError,
+#: which removes a test and branch from every division (results are bitwise those of the "python" model
+#: otherwise; 2.73 -> 2.63 ms CPU for the ICE AWD slalom loop); a non-finite state still ends the run through
+#: chassis_kernels.state_status.
+kernel = numba.njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
 #: the decorator of compiled helpers outside the physics loop that allocate their results (the workbench's
 #: zero-phase filter and the ISO 18571 DTW): numba's reference counting on, otherwise as ``kernel``
 array_kernel = numba.njit(cache=True, nogil=True)
