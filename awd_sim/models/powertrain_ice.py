@@ -249,6 +249,14 @@ def _downshift_speed(p, gear, throttle):
 
 
 @kernel
+def _schedule_speed(p_arr, gear, throttle, up):
+    """_upshift_speed (``up``) or _downshift_speed [m/s] on the one-element ICE_PARAMS array ``p_arr``, for the
+    Python faces (Python passes arrays to numba fast, records slowly: 0.5 instead of 6.7 us a call)."""
+    p = p_arr[0]
+    return _upshift_speed(p, gear, throttle) if up else _downshift_speed(p, gear, throttle)
+
+
+@kernel
 def _reduction(p, s, elapsed):
     """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi t / shift_time)."""
     if not (s.shifting and p.shift_dyn):
@@ -620,11 +628,11 @@ class IcePowertrainModel:
 
     def _upshift_speed(self, gear: int, throttle: float) -> float:
         """Vehicle speed [m/s] above which the schedule shifts up from ``gear`` at ``throttle`` [0-1]."""
-        return float(_upshift_speed(self._pr, int(gear), float(throttle)))
+        return float(_schedule_speed(self._p, int(gear), float(throttle), True))
 
     def _downshift_speed(self, gear: int, throttle: float) -> float:
         """Vehicle speed [m/s] below which the schedule shifts down from ``gear + 1`` into ``gear``."""
-        return float(_downshift_speed(self._pr, int(gear), float(throttle)))
+        return float(_schedule_speed(self._p, int(gear), float(throttle), False))
 
     def _ratio(self, gear: int) -> float:
         return self.tr.gear_ratios[gear - 1]
