@@ -727,7 +727,7 @@ def _worst_exchange_growth(vehicle: Vehicle, cosim_step: float, internal_step: f
     it depends on (a batch or a diagnosis builds many vehicles that differ elsewhere)."""
     # exactly what exchange_spectral_radius reads: a yaw-inertia or cornering-stiffness variant hits the cache
     t, b, w, d = vehicle.tire, vehicle.body, vehicle.wheels, vehicle.driveline
-    key = (repr(vehicle.ice), t.peak_friction, t.shape_factor, t.slip_at_peak, b.mass, b.wheelbase,
+    key = (_ice_repr(vehicle.ice), t.peak_friction, t.shape_factor, t.slip_at_peak, b.mass, b.wheelbase,
            b.cg_to_front_axle, w.inertia, w.radius, d.diff_inertia_front, d.final_drive_ratio,
            vehicle.value("torque_converter", "capacity_scale"), cosim_step, internal_step)  # fmt: skip
     if key not in _GROWTH:
@@ -746,6 +746,17 @@ def _worst_exchange_growth(vehicle: Vehicle, cosim_step: float, internal_step: f
 
 
 _GROWTH: dict[tuple, tuple[float, str]] = {}
+_LAST_ICE: tuple = (None, "")  # the last IcePowertrain keyed and its repr (a batch's variants share one object)
+
+
+def _ice_repr(ice) -> str:
+    """repr(ice) (the cache key's powertrain part; 20 us), remembered for the last ``ice`` object (the parameter
+    dataclasses are frozen)."""
+    global _LAST_ICE
+    last = _LAST_ICE  # one read: another thread may replace it
+    if last[0] is not ice:
+        last = _LAST_ICE = (ice, repr(ice))
+    return last[1]
 
 
 def check_cosim_stability(
