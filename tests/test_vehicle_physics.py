@@ -39,6 +39,41 @@ def test_batch_of_mixed_vehicles_equals_serial_runs_tables_and_energy(ice, vf8):
         assert s.energy == b.energy
 
 
+def test_batch_of_variants_differing_in_structure_equals_serial_runs_bitwise(ice, vf8):
+    sc = scenario("ice_slalom_4wd", duration=1.5)
+    variants = [
+        with_effect(ice, "driveline_compliance", True, stiffness=15000.0),  # another chassis kernel branch
+        with_effect(ice, "torque_converter", False),
+        with_effect(ice, "road_grade", True, grade_angle=0.05),  # another body wrench
+        with_effect(ice, "tire_relaxation", False),
+        with_effect(ice, "load_transfer", False),
+        with_effect(ice, "hydraulic_lag", True, time_constant=0.1),
+        with_effect(vf8, "tire_lateral_saturation", False),  # another tyre law, another powertrain
+        with_effect(vf8, "aero_drag", True, drag_coefficient=0.4),
+        ice,
+    ]
+    serial = [simulate(v, sc) for v in variants]
+    batch = simulate_batch(variants, sc, processes=2)
+    assert len({float(s.table["vx"].iloc[-1]) for s in serial}) >= 7  # the variants do differ
+    for s, b in zip(serial, batch, strict=True):
+        assert list(b.table.columns) == list(s.table.columns)
+        assert np.array_equal(s.table.to_numpy(), b.table.to_numpy(), equal_nan=True)  # bit for bit, NaN too
+        assert s.energy == b.energy and b.vehicle == s.vehicle
+
+
+def test_a_batch_raises_the_first_failing_variant_in_input_order_with_its_partial_table(ice):
+    sc = scenario("ice_slalom_2wd", duration=1.0)
+    body = dataclasses.replace(ice.body, yaw_inertia=float("nan"))
+    first = dataclasses.replace(ice, name="first_broken", body=body)
+    second = dataclasses.replace(ice, name="second_broken", body=dataclasses.replace(ice.body, mass=float("nan")))
+    with pytest.raises(SimulationError) as serial:
+        simulate(first, sc)
+    with pytest.raises(SimulationError, match="^first_broken /") as batch:
+        simulate_batch([ice, first, ice, second, ice], sc, processes=2)
+    assert str(batch.value) == str(serial.value)
+    assert np.array_equal(batch.value.partial.to_numpy(), serial.value.partial.to_numpy(), equal_nan=True)
+
+
 def test_standstill_launch_is_finite_smooth_and_step_independent(vf8):
     sc = scenario("vf8_0_100_50_50", duration=3.0)
     coarse = simulate(vf8, sc).table
