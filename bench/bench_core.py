@@ -4,7 +4,8 @@
   cache), each in a child process, for the ICE AWD slalom;
 * real-time factor of every shipped scenario at its default steps (best of ``--repeat``), in-process;
 * batch mode: N parameter variants of the ICE AWD slalom (``simulate_batch``), vehicle-seconds simulated per
-  wall second, for each N of ``--ns``.
+  wall second, for each N of ``--ns``; beside it the CPU time per run (all threads of this process) and the cores
+  the batch got (CPU / wall time), which tell a slower batch from a busy machine.
 
     python bench/bench_core.py [--ns 64,256,1024] [--repeat 3] [--no-start]
 """
@@ -62,17 +63,19 @@ def rtf(vehicle: str, scenario: str, repeat: int) -> tuple[float, float]:
     return sc.duration, min(walls)
 
 
-def batch(n: int) -> float:
-    """Vehicle-seconds per wall second of N drag variants of the ICE AWD slalom through simulate_batch."""
+def batch(n: int) -> tuple[float, float, float]:
+    """(vehicle-seconds per wall second, CPU time per run [s], cores used) of N drag variants of the ICE AWD
+    slalom through simulate_batch."""
     veh = load_vehicle(ROOT / "params/ice_suv.yaml")
     sc = load_scenario(ROOT / "params/scenarios/ice_slalom_4wd.yaml")
     variants = [
         with_effect(veh, "aero_drag", True, drag_coefficient=0.30 + 0.1 * i / n, frontal_area=2.75, air_density=1.2)
         for i in range(n)
     ]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     simulate_batch(variants, sc)
-    return n * sc.duration / (time.perf_counter() - t0)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return n * sc.duration / wall, cpu / n, cpu / wall
 
 
 def main() -> int:
@@ -96,8 +99,10 @@ def main() -> int:
                   f"{duration / wall:6.0f}x real time")  # fmt: skip
     print(f"ICE AWD slalom (ice_slalom_4wd): {figures['ice_slalom_4wd']:.0f}x real time (target >= 1000x)")
     for n in (int(x) for x in args.ns.split(",")):
-        print(f"batch: N = {n:5d} on {os.cpu_count()} cores: {batch(n):8.0f} vehicle-seconds per wall second "
-              f"(target >= 1e4 at N = 256)")  # fmt: skip
+        rate, cpu, cores = batch(n)
+        print(f"batch: N = {n:5d} on {os.cpu_count()} cores: {rate:8.0f} vehicle-seconds per wall second "
+              f"(target >= 1e4 at N = 256); {cpu * 1e3:.2f} ms CPU per run, {cores:.2f} cores used, "
+              f"load average {os.getloadavg()[0]:.1f}")  # fmt: skip
     print(json.dumps({"rtf": figures}))
     return 0
 
