@@ -84,12 +84,13 @@ def make_dtype(fields: list[tuple]) -> np.dtype:
 def records(n: int, dtype: np.dtype, fill: float = 0.0) -> np.ndarray:
     """``n`` records of ``dtype`` filled with ``fill``: a plain structured array, which numba takes fastest, or
     a ``np.recarray`` under NUMBA_DISABLE_JIT, where the kernels run as Python and need attribute access."""
-    arr = np.zeros(n, dtype=dtype)  # zeroed, padding included (records compare and copy as bytes)
     if fill != 0.0 and dtype.itemsize == 8 * len(dtype.names) and all(dtype[k] == np.float64 for k in dtype.names):
-        arr.view(np.float64).fill(fill)  # plain f8 fields without padding: one fill
-    elif fill != 0.0:
-        for name in dtype.names:
-            arr[name] = fill
+        arr = np.full((n, len(dtype.names)), fill).view(dtype).reshape(n)  # plain f8 fields, no padding: one pass
+    else:
+        arr = np.zeros(n, dtype=dtype)  # zeroed, padding included (records compare and copy as bytes)
+        if fill != 0.0:
+            for name in dtype.names:
+                arr[name] = fill
     return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr
 
 
