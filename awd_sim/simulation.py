@@ -208,9 +208,10 @@ _COLUMNS = pd.Index(TABLE_COLUMNS)  # immutable, shared by every table
 
 
 def _frame(table: np.ndarray) -> pd.DataFrame:
-    """The canonical table (TABLE_COLUMNS) of loop records (a copy: the rows viewed as a float matrix)."""
+    """The canonical table (TABLE_COLUMNS) of loop records: the rows viewed as a float matrix, not copied (the
+    caller hands ``table`` over and writes it no more)."""
     values = np.asarray(table).view(np.float64).reshape(len(table), len(TABLE_COLUMNS))
-    return pd.DataFrame(values.copy(), columns=_COLUMNS, copy=False)
+    return pd.DataFrame(values, columns=_COLUMNS, copy=False)
 
 
 def compile_kernels(vehicle: Vehicle, scenario: Scenario) -> float:
