@@ -66,7 +66,11 @@ numba.config.CACHE_DIR = str(CACHE_DIR)
 #: allocate or return new ones, and without NRT a call does not incref/decref (atomically) every array argument,
 #: which cost about a third of the loop (4.45 -> 2.95 ms for the ICE AWD slalom). Effect plug-ins are compiled
 #: with it too, so a plug-in's wrench or filter may use arithmetic, math and its records, not new arrays.
-kernel = numba.njit(cache=True, nogil=True, _nrt=False)
+#: error_model="numpy": a float division by zero gives inf/NaN (IEEE) instead of raising ZeroDivisionError,
+#: which removes a test and branch from every division (results are bitwise those of the "python" model
+#: otherwise; 2.73 -> 2.63 ms CPU for the ICE AWD slalom loop); a non-finite state still ends the run through
+#: chassis_kernels.state_status.
+kernel = numba.njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
 #: the decorator of compiled helpers outside the physics loop that allocate their results (the workbench's
 #: zero-phase filter and the ISO 18571 DTW): numba's reference counting on, otherwise as ``kernel``
 array_kernel = numba.njit(cache=True, nogil=True)
@@ -80,20 +84,23 @@ def make_dtype(fields: list[tuple]) -> np.dtype:
 def records(n: int, dtype: np.dtype, fill: float = 0.0) -> np.ndarray:
     """``n`` records of ``dtype`` filled with ``fill``: a plain structured array, which numba takes fastest, or
     a ``np.recarray`` under NUMBA_DISABLE_JIT, where the kernels run as Python and need attribute access."""
-    arr = np.zeros(n, dtype=dtype)  # zeroed, padding included (records compare and copy as bytes)
     if fill != 0.0 and dtype.itemsize == 8 * len(dtype.names) and all(dtype[k] == np.float64 for k in dtype.names):
-        arr.view(np.float64).fill(fill)  # plain f8 fields without padding: one fill
-    elif fill != 0.0:
-        for name in dtype.names:
-            arr[name] = fill
+        arr = np.full((n, len(dtype.names)), fill).view(dtype).reshape(n)  # plain f8 fields, no padding: one pass
+    else:
+        arr = np.zeros(n, dtype=dtype)  # zeroed, padding included (records compare and copy as bytes)
+        if fill != 0.0:
+            for name in dtype.names:
+                arr[name] = fill
     return arr.view(np.recarray) if numba.config.DISABLE_JIT else arr
 
 
 def record(dtype: np.dtype, **values) -> np.ndarray:
     """A zeroed one-element record array (``records``) of ``dtype`` with the named fields set from ``values``."""
     arr = records(1, dtype)
-    for name, value in values.items():
-        arr[0][name] = value
+    if values:
+        if unknown := values.keys() - set(dtype.names):
+            raise ValueError(f"no field of name {sorted(unknown)[0]}")
+        arr[0] = tuple(values.get(name, 0) for name in dtype.names)  # one assignment: 3x faster than per field
     return arr
 
 

@@ -249,6 +249,14 @@ def _downshift_speed(p, gear, throttle):
 
 
 @kernel
+def _schedule_speed(p_arr, gear, throttle, up):
+    """_upshift_speed (``up``) or _downshift_speed [m/s] on the one-element ICE_PARAMS array ``p_arr``, for the
+    Python faces (Python passes arrays to numba fast, records slowly: 0.5 instead of 6.7 us a call)."""
+    p = p_arr[0]
+    return _upshift_speed(p, gear, throttle) if up else _downshift_speed(p, gear, throttle)
+
+
+@kernel
 def _reduction(p, s, elapsed):
     """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi t / shift_time)."""
     if not (s.shifting and p.shift_dyn):
@@ -620,11 +628,11 @@ class IcePowertrainModel:
 
     def _upshift_speed(self, gear: int, throttle: float) -> float:
         """Vehicle speed [m/s] above which the schedule shifts up from ``gear`` at ``throttle`` [0-1]."""
-        return float(_upshift_speed(self._pr, int(gear), float(throttle)))
+        return float(_schedule_speed(self._p, int(gear), float(throttle), True))
 
     def _downshift_speed(self, gear: int, throttle: float) -> float:
         """Vehicle speed [m/s] below which the schedule shifts down from ``gear + 1`` into ``gear``."""
-        return float(_downshift_speed(self._pr, int(gear), float(throttle)))
+        return float(_schedule_speed(self._p, int(gear), float(throttle), False))
 
     def _ratio(self, gear: int) -> float:
         return self.tr.gear_ratios[gear - 1]
@@ -719,7 +727,7 @@ def _worst_exchange_growth(vehicle: Vehicle, cosim_step: float, internal_step: f
     it depends on (a batch or a diagnosis builds many vehicles that differ elsewhere)."""
     # exactly what exchange_spectral_radius reads: a yaw-inertia or cornering-stiffness variant hits the cache
     t, b, w, d = vehicle.tire, vehicle.body, vehicle.wheels, vehicle.driveline
-    key = (repr(vehicle.ice), t.peak_friction, t.shape_factor, t.slip_at_peak, b.mass, b.wheelbase,
+    key = (_ice_repr(vehicle.ice), t.peak_friction, t.shape_factor, t.slip_at_peak, b.mass, b.wheelbase,
            b.cg_to_front_axle, w.inertia, w.radius, d.diff_inertia_front, d.final_drive_ratio,
            vehicle.value("torque_converter", "capacity_scale"), cosim_step, internal_step)  # fmt: skip
     if key not in _GROWTH:
@@ -738,6 +746,17 @@ def _worst_exchange_growth(vehicle: Vehicle, cosim_step: float, internal_step: f
 
 
 _GROWTH: dict[tuple, tuple[float, str]] = {}
+_LAST_ICE: tuple = (None, "")  # the last IcePowertrain keyed and its repr (a batch's variants share one object)
+
+
+def _ice_repr(ice) -> str:
+    """repr(ice) (the cache key's powertrain part; 20 us), remembered for the last ``ice`` object (the parameter
+    dataclasses are frozen)."""
+    global _LAST_ICE
+    last = _LAST_ICE  # one read: another thread may replace it
+    if last[0] is not ice:
+        last = _LAST_ICE = (ice, repr(ice))
+    return last[1]
 
 
 def check_cosim_stability(
