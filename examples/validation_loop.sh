@@ -11,10 +11,11 @@ rm -rf "$OUT/measured_bag"  # the bag writer never overwrites a bag: start this 
 $PY examples/make_testset_case.py "$CASE" "$OUT" ${SHORT:+--short} || exit 2
 $PY -m awd_sim.cli calibrate "$OUT/reference.csv" --vehicle "$OUT/model.yaml" --params body.mass \
     --json "$OUT/calibration.json" --out "$OUT/model_calibrated.yaml" || exit 2
-$PY -m awd_sim.cli compare "$OUT/measured.csv" --vehicle "$OUT/model_calibrated.yaml" \
+$PY -m awd_sim.cli compare "$OUT/measured.csv" --vehicle "$OUT/model_calibrated.yaml" --fit-initial-speed \
     --json "$OUT/before.json" --report "$OUT/before"
 echo "compare (before) exit code: $?"
 $PY -m awd_sim.cli diagnose "$OUT/measured.csv" --vehicle "$OUT/model_calibrated.yaml" \
     --json "$OUT/diagnosis.json" --report "$OUT/diagnosis" --apply "$OUT/model_fixed.yaml" || exit 1
-$PY -m awd_sim.cli compare "$OUT/measured_bag" --vehicle "$OUT/model_fixed.yaml" --json "$OUT/after.json"
+$PY -m awd_sim.cli compare "$OUT/measured_bag" --vehicle "$OUT/model_fixed.yaml" --fit-initial-speed \
+    --json "$OUT/after.json"
 echo "compare (after) exit code: $?"

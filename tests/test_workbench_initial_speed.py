@@ -35,13 +35,14 @@ def test_a_vx_sensor_3_percent_high_does_not_start_the_replay_3_percent_fast():
     assert sc.initial_speed == pytest.approx(v_true * (1.0 + VX_SCALE_ERROR), rel=0.005)  # what the log says
     fitted, table = fit_initial_speed(meas, veh, sc)
     assert table is not None
-    assert abs(fitted.initial_speed / v_true - 1.0) < 0.005, (fitted.initial_speed, v_true)
+    # six sensors vote (vx, four wheel speeds, engine speed); the one wrong by 3 % moves their mean by a sixth of it
+    assert abs(fitted.initial_speed / v_true - 1.0) < 0.3 * VX_SCALE_ERROR, (fitted.initial_speed, v_true)
 
 
 def test_the_fitted_start_removes_the_speed_error_that_the_logged_start_carries_through_the_log():
     veh, meas, _ = _tip_in_log()
     logged = simulate_open_loop(meas, veh, initial_speed="logged")
-    fitted = simulate_open_loop(meas, veh)
+    fitted = simulate_open_loop(meas, veh, initial_speed="fit")
     t = meas["t"].to_numpy()
     late = (t > 1.0) & np.isfinite(meas["wheel_speed_rl"].to_numpy())
     ref = meas["wheel_speed_rl"].to_numpy()[late]  # an exact sensor
@@ -65,3 +66,16 @@ def test_an_unknown_initial_speed_mode_is_refused():
     veh, meas, _ = _tip_in_log()
     with pytest.raises(ValueError, match="initial_speed"):
         simulate_open_loop(meas, veh, initial_speed="guess")
+
+
+def test_compare_keeps_the_logged_start_unless_asked_to_fit_it(tmp_path, capsys):
+    from awd_sim.cli import main
+
+    veh, meas, v_true = _tip_in_log()
+    csv = tmp_path / "tip_in.csv"
+    meas.to_csv(csv, index=False)
+    main(["compare", str(csv), "--vehicle", str(ROOT / "params" / "ice_suv.yaml"), "--quiet"])
+    assert "fitted to the speed signals" not in capsys.readouterr().out
+    main(["compare", str(csv), "--vehicle", str(ROOT / "params" / "ice_suv.yaml"), "--quiet", "--fit-initial-speed"])
+    out = capsys.readouterr().out
+    assert "fitted to the speed signals" in out, out[-1500:]

@@ -95,13 +95,15 @@ def load_any_measurement(path: str | Path) -> Measurement:
     return load_measurement(p, required_inputs=LOADER_REQUIRED_INPUTS)
 
 
-def _open_loop(meas: Measurement, vehicle: Vehicle, longitudinal: str = "auto") -> pd.DataFrame:
+def _open_loop(
+    meas: Measurement, vehicle: Vehicle, longitudinal: str = "auto", initial_speed: str = "logged"
+) -> pd.DataFrame:
     try:
         from awd_sim.workbench.openloop import simulate_open_loop
     except ImportError as e:  # pragma: no cover - only while the module is missing
         raise InputError(f"open-loop simulation not available (awd_sim.workbench.openloop: {e})") from e
     try:
-        return simulate_open_loop(meas, vehicle, longitudinal=longitudinal)
+        return simulate_open_loop(meas, vehicle, longitudinal=longitudinal, initial_speed=initial_speed)
     except KeyError as e:  # a missing input signal; the message names it
         raise MeasurementError(f"{meas.source}: {e.args[0]}") from e
 
@@ -136,6 +138,7 @@ def compare_log(
     *,
     time_offset: float | str | None = "auto",
     longitudinal: str = "auto",
+    initial_speed: str = "logged",
     progress: Callable[[str], None] | None = None,
 ) -> LogComparison:
     """Load ``meas_path``, run ``vehicle`` open loop with its inputs, compare (the ``compare`` command's work);
@@ -152,7 +155,7 @@ def compare_log(
     t1 = time.perf_counter()
     timings["load"] = t1 - t0
     step("simulating the model open loop")
-    sim = _open_loop(meas, veh, longitudinal)
+    sim = _open_loop(meas, veh, longitudinal, initial_speed)
     msgs += sim.attrs.get("replay_notes", [])
     t2 = time.perf_counter()
     timings["simulate"] = t2 - t1
@@ -290,6 +293,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         lc = compare_log(
             args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
             longitudinal="follow_speed" if args.follow_speed else "auto", progress=bar,
+            initial_speed="fit" if args.fit_initial_speed else "logged",
         )  # fmt: skip
     finally:
         bar.close()
@@ -639,6 +643,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "--follow-speed", action="store_true",
         help="drive the model along the measured vx (speed-following driver) instead of replaying throttle/brake; "
         "default: automatic when the log's longitudinal inputs are missing or do not explain its speed",
+    )  # fmt: skip
+    p.add_argument(
+        "--fit-initial-speed", action="store_true",
+        help="start a rolling log's replay from the speed its speed signals agree on (vx, wheel and engine speeds: "
+        "each sensor votes) instead of its first vx sample, which carries the vx sensor's scale error and bias; "
+        "the diagnosis always does",
     )  # fmt: skip
     p.set_defaults(func=cmd_compare)
     p = sub.add_parser(

@@ -6,10 +6,11 @@ whose time starts at 0; missing samples are bridged by linear interpolation (end
 in the first ``v0_window_s`` seconds, taken as 0 (standstill) below ``STANDSTILL_SPEED`` (a noisy zero would
 start the wheels slipping). That logged ``vx`` carries its sensor's scale error and bias (1.5 % and 0.03 m/s
 are 0.15 m/s at 8 m/s, and a car that starts 2 % slow shifts late all log long), so a rolling start's initial
-speed is then **fitted** (:func:`fit_initial_speed`, ``initial_speed="fit"``, the default): every measured speed
+speed can be **fitted** (:func:`fit_initial_speed`, ``initial_speed="fit"``; the diagnosis always does, where each
+sensor's scale and bias are nuisance terms; compare keeps the logged one unless asked): every measured speed
 signal votes over the first :data:`V0_WINDOW_S` with the ratio of its mean to the simulated one, and the replay
-restarts from the logged speed times the median vote. The simulated table is shifted back onto the measured time
-base, so ``t`` [s] of the result equals ``t`` of the log.
+restarts from the logged speed times the mean vote (votes far from the median left out). The simulated table is
+shifted back onto the measured time base, so ``t`` [s] of the result equals ``t`` of the log.
 
 Longitudinal mode (``longitudinal=``): ``inputs`` replays throttle and brake; ``follow_speed`` replays steer
 (and the AWD command) while the speed-following driver of :mod:`awd_sim.models.driver` makes throttle and brake
@@ -52,6 +53,7 @@ V0_SIGNALS = (
     "motor_speed_front", "motor_speed_rear",
 )  # fmt: skip
 V0_MAX_CHANGE = 0.1  # a vote beyond +-10 % of the logged speed is not a sensor error: the logged speed is kept
+V0_OUTLIER = 0.05  # a vote more than 5 % from the votes' median (a wheel spinning, a dead sensor) is left out
 
 __all__ = [
     "STANDSTILL_SPEED",
@@ -206,8 +208,9 @@ def fit_initial_speed(
     measured: pd.DataFrame | Measurement, vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame | None = None
 ) -> tuple[Scenario, pd.DataFrame | None]:
     """(``scenario`` with the fitted initial speed [m/s], the simulated table from it or None if unchanged) for a
-    rolling start (module doc): v0 = v_logged * median of :func:`initial_speed_votes` of ``vehicle``'s replay from
-    v_logged. A first-order step: every speed signal scales with v0 at a rolling start. Unchanged at standstill,
+    rolling start (module doc): v0 = v_logged * the mean of :func:`initial_speed_votes` of ``vehicle``'s replay from
+    v_logged, over the votes within :data:`V0_OUTLIER` of their median (each sensor's scale error averages out).
+    A first-order step: every speed signal scales with v0 at a rolling start. Unchanged at standstill,
     when the replay follows the logged vx, without votes, or when the median is more than :data:`V0_MAX_CHANGE`
     off."""
     tab = _table(measured)
@@ -217,8 +220,11 @@ def fit_initial_speed(
     rep = replay_table(tab, _follow(scenario)) if replay is None else replay
     t0 = float(tab["t"].iloc[0])
     first = _safe_table((vehicle, scenario, rep, t0))
-    votes = initial_speed_votes(tab, first) if first is not None else {}
-    q = float(np.median(list(votes.values()))) if votes else 1.0
+    votes = np.array(list((initial_speed_votes(tab, first) if first is not None else {}).values()))
+    q = 1.0
+    if votes.size:  # the mean of the votes near their median: a wheel spinning at the start does not pull it
+        near = votes[np.abs(votes - np.median(votes)) <= V0_OUTLIER]
+        q = float(near.mean())
     if abs(q - 1.0) > V0_MAX_CHANGE or q == 1.0:
         return scenario, None
     fitted = dataclasses.replace(scenario, initial_speed=v_log * q)
@@ -283,13 +289,13 @@ def simulate_open_loop(
     scenario: Scenario | None = None,
     *,
     longitudinal: str = "auto",
-    initial_speed: str = "fit",
+    initial_speed: str = "logged",
 ) -> pd.DataFrame:
     """Simulated table of ``vehicle`` driven by the measured inputs, on the measured time base [s].
 
-    ``longitudinal``: module doc (ignored when ``scenario`` is given); ``initial_speed``: ``"fit"`` (a rolling
-    start's v0 fitted to the speed signals, :func:`fit_initial_speed`) or ``"logged"``; ``attrs["replay_notes"]``
-    says what ran."""
+    ``longitudinal``: module doc (ignored when ``scenario`` is given); ``initial_speed``: ``"logged"`` (the first vx
+    samples, module doc) or ``"fit"`` (a rolling start's v0 fitted to the speed signals, :func:`fit_initial_speed`;
+    what the diagnosis does); ``attrs["replay_notes"]`` says what ran."""
     if initial_speed not in ("fit", "logged"):
         raise ValueError(f"initial_speed: expected 'fit' or 'logged', got {initial_speed!r}")
     tab = _table(measured)
