@@ -86,3 +86,11 @@ def test_physics_the_log_cannot_separate_is_named_as_a_set_with_the_manoeuvre_th
     d = diagnose(m.measurement, m.case.model)
     assert d.verdict == "ambiguous" and {"rolling_resistance", "road_grade"} <= set(d.ambiguous), d.verdict_lines()
     assert "both directions" in d.separating or "roll-away" in d.separating, d.separating
+
+
+def test_a_fit_pinned_at_its_bound_does_not_lead_a_pair():
+    # alone, a car 25 % heavier (the mass at its bound) stands in for tyres that saturate; paired, the saturation
+    # is named and the mass is not claimed
+    s = _score("tire_lateral_saturation/step-steer")
+    assert s.verdicts == ["confident"] and s.named[0] == "tire_lateral_saturation", (s.verdicts, s.named)
+    assert "body.mass" not in s.named

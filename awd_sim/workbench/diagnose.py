@@ -107,6 +107,7 @@ MASS_RANGE = (0.88, 1.12)
 #: mass nuisance (a car loaded 3 % heavier than its file is not a wrong parameter), and if it alone brings the
 #: starting model within its floor the verdict is consistent (the change is reported as the nuisance's)
 MASS_CLAIM = 0.05
+BOUND_MARGIN = 1e-3  # a normalised parameter this close to 0 or 1 is at its bound (_at_bound)
 #: residual-signature regressors: measured signals (mean |.| over all *slip* signals for "slip")
 _REGRESSORS = ("vx", "vx^2", "ax", "ay", "slip", "awd_pressure")
 
@@ -546,6 +547,16 @@ def mass_search(
             if fa < fv < fc and abs(fv - fb) > 1e-4 * fb:
                 pts.append((fv, ssr_at([fv])[0]))
     return min(pts, key=lambda fq: fq[1])
+
+
+def _at_bound(r: HypothesisResult) -> bool:
+    """Whether the hypothesis' primary parameter was fitted at (within :data:`BOUND_MARGIN` of the range of) one
+    of its bounds."""
+    if not r.hypothesis.params:
+        return False
+    p = r.hypothesis.params[0]
+    u = p.to_u(r.values[p.short])
+    return not BOUND_MARGIN < u < 1.0 - BOUND_MARGIN
 
 
 def _fitted_mass(r: HypothesisResult, default: float) -> float:
@@ -1082,9 +1093,11 @@ def diagnose(
         # no single hypothesis reaches the floor: do two together? (then the better one is confident, loop on)
         stage[0] = "pairs"
         pair = _pairs(ev, vehicle, significant[:PAIR_TOP], run_pairs=True, fd_step=fd_step, tick=tick)
-        if pair and reaches(pair.pop("r")):
-            names_pair = pair["names"]
-            lead_r = next(r for r in ordered if r.name in names_pair)
+        # a member whose fit alone is pinned at a bound (a car 25 % heavier standing in for tyres that saturate)
+        # does not lead the pair: it compensates for what the other one explains
+        leads = [r for r in ordered if pair and r.name in pair["names"] and not _at_bound(r)]
+        if pair and reaches(pair.pop("r")) and leads:
+            lead_r = leads[0]
             if lead_r is not best:
                 ordered.remove(lead_r)
                 ordered.insert(0, lead_r)
