@@ -85,6 +85,7 @@ class CollisionError(GraphError):
     """A foreign participant (another run or graph on the same ROS domain) publishes or reads this run's topics."""
 
 
+RECORDER_NAME = "recorder"  # the recorder node's name (awd_sim.nodes.recorder), looked for by Lockstep.finish
 _UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint whose participant info has not arrived
 
 
@@ -553,6 +554,16 @@ class Lockstep:
             "steps": self.n_steps + 1,
         }
 
+    def _recorder_reads(self, topics: Iterable[str]) -> bool:
+        """Whether a node named ``recorder`` still reads one of ``topics`` (a reader whose node DDS does not know
+        yet counts as one: graph information lags). By name in any namespace: an external node (started outside
+        the run, outside its namespace) feeds the run's recorder too."""
+        return any(
+            info.node_name in (RECORDER_NAME, _UNKNOWN_NAME)
+            for t in topics
+            for info in self.node.get_subscriptions_info_by_topic(t)
+        )
+
     def finish(self) -> None:
         """Keep the publishers alive until their data is delivered, log stats, shut down.
 
@@ -560,6 +571,9 @@ class Lockstep:
         the graph (it leaves only after it has the final step of every lockstep topic, and every node
         published its final step only after taking the inputs it needed). The second condition avoids
         waiting for Fast DDS's periodic heartbeat (up to 3 s) that triggers the last acknowledgements.
+        It asks for the recorder by name: a peer that closed first lowers a topic's reader count too, and
+        taking that for the recorder's departure let a node close with messages the recorder had not yet
+        received (lost for good: a bag with the driver's last rows missing from a run whose nodes all exited 0).
         """
         from rclpy.duration import Duration
 
@@ -576,9 +590,7 @@ class Lockstep:
             pending = [t for t, pub in self.pubs.items() if not pub.wait_for_all_acked(now)]
             if not pending:
                 break
-            if self.with_recorder and any(
-                pub.get_subscription_count() < len(graph.expected_subscribers(t)) for t, pub in self.pubs.items()
-            ):
+            if self.with_recorder and not self._recorder_reads(pending):
                 break
             if time.monotonic() > deadline:
                 raise GraphError(

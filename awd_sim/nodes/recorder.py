@@ -36,6 +36,7 @@ from pathlib import Path
 
 from awd_sim.conventions import conventions
 from awd_sim.nodes.lockstep import (
+    RECORDER_NAME,
     GraphError,
     PublisherGuard,
     Taker,
@@ -46,7 +47,7 @@ from awd_sim.nodes.lockstep import (
     string_list,
 )
 
-NAME = "recorder"
+NAME = RECORDER_NAME
 NICE = 5
 _LE, _BE = struct.Struct("<iI"), struct.Struct(">iI")
 
