@@ -5,10 +5,12 @@
 1. Open-loop replay of ``vehicle`` with the measured inputs; residual, nuisance terms and model-form floor as in
    :class:`awd_sim.workbench.nuisance.Evaluator` (every output signal that is not discrete or a torque, including
    x, y, yaw and signals with a small range; per-signal sensor bias and scale and a small mass change profiled out
-   with their priors; normalised by noise and the floor). The log's time offset (``time_offset="auto"``) is
-   estimated by cross-correlation of the motion signals on the starting model, kept FIXED while the hypotheses are
-   fitted (a per-variant offset would absorb lag-type effects) and re-estimated on the best model (at most
-   ``OFFSET_ROUNDS`` times; every kept hypothesis is then re-fitted).
+   with their priors; normalised by noise and the floor). A rolling start's initial speed is fitted to the speed
+   sensors (:func:`awd_sim.workbench.openloop.fit_initial_speed`). The log's time offset (``time_offset="auto"``)
+   is estimated by cross-correlation of the motion signals on the starting model (and the profiled SSR's minimum
+   over the whole range tried after the first screening step, kept if the hypotheses fit better there), kept
+   FIXED while the hypotheses are fitted (a per-variant offset would absorb lag-type effects) and re-estimated on
+   the best model (at most ``OFFSET_ROUNDS`` times; every kept hypothesis is then re-fitted).
 2. Hypotheses: :func:`awd_sim.workbench.hypotheses.hypotheses` -- every missing (OFF) effect switched on, every
    parameter of an ON effect, and the base vehicle parameters nobody knows exactly (mass, yaw inertia, CG position
    and height, cornering stiffnesses, rolling radius, road friction, engine and rear driveline inertia, shift
@@ -21,9 +23,11 @@
    ``verdict.DELTA_SIGNIFICANT`` (else the others stay at the file's values: a straight run pins a side force's
    moment, not the force and its lever arm apart).
 4. Statistics and verdict: :mod:`awd_sim.workbench.verdict` (effective sample size from the residual's
-   autocorrelation; consistent / confident / ambiguous / unexplained; 95 % intervals = a statistical part
-   inflated by N / N_eff, never narrower than the floor, with the time offset profiled, plus the largest shift a
-   model-form error at the floor can cause). ``explained_fraction`` = 1 - SSR_h / SSR_0 is reported, not decided on.
+   autocorrelation; consistent / confident / ambiguous / unexplained, the starting model judged against its own
+   floor, a mass change within :data:`MASS_CLAIM` kept as the nuisance, a fit pinned at a bound never leading a
+   pair; 95 % intervals = a statistical part inflated by N / N_eff, never narrower than the floor, with the time
+   offset profiled, plus the largest shift a model-form error at the floor can cause). ``explained_fraction`` =
+   1 - SSR_h / SSR_0 is reported, not decided on.
 5. ``unexplained`` (kept for the CLI's exit code) is true unless the verdict is ``confident``; the residual's
    signature (correlation of each signal's residual with vx, vx^2, ax, ay, |slip|, awd_pressure; a per-signal lag
    test, reported only if the lag is at least two samples and removes at least :data:`LAG_MIN_GAIN` of that
