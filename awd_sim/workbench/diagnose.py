@@ -794,7 +794,9 @@ def diagnose(
             active = nxt
 
     v0_logged = ev.obj.scenario.initial_speed
-    fitted, base0 = fit_initial_speed(meas, vehicle, ev.obj.scenario, ev.obj.replay)  # a nuisance of a rolling start
+    fitted, base0 = fit_initial_speed(  # a nuisance of a rolling start
+        meas, vehicle, ev.obj.scenario, ev.obj.replay, first=ev.obj.base_table
+    )
     if base0 is not None:
         ev.set_initial_speed(fitted.initial_speed, base0)
         base_mass["sim"] = base0

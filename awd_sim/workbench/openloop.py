@@ -205,21 +205,27 @@ def initial_speed_votes(measured: pd.DataFrame, simulated: pd.DataFrame) -> dict
 
 
 def fit_initial_speed(
-    measured: pd.DataFrame | Measurement, vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame | None = None
+    measured: pd.DataFrame | Measurement,
+    vehicle: Vehicle,
+    scenario: Scenario,
+    replay: pd.DataFrame | None = None,
+    first: pd.DataFrame | None = None,
 ) -> tuple[Scenario, pd.DataFrame | None]:
     """(``scenario`` with the fitted initial speed [m/s], the simulated table from it or None if unchanged) for a
     rolling start (module doc): v0 = v_logged * the mean of :func:`initial_speed_votes` of ``vehicle``'s replay from
     v_logged, over the votes within :data:`V0_OUTLIER` of their median (each sensor's scale error averages out).
     A first-order step: every speed signal scales with v0 at a rolling start. Unchanged at standstill,
-    when the replay follows the logged vx, without votes, or when the median is more than :data:`V0_MAX_CHANGE`
-    off."""
+    when the replay follows the logged vx, without votes, or when the mean vote is more than
+    :data:`V0_MAX_CHANGE` off. ``first``: that replay from v_logged (on the measured time base) if the caller has
+    run it already; else it is run here."""
     tab = _table(measured)
     v_log = scenario.initial_speed
     if v_log <= STANDSTILL_SPEED or _follow(scenario):  # following the logged vx, the replay starts on it
         return scenario, None
     rep = replay_table(tab, _follow(scenario)) if replay is None else replay
     t0 = float(tab["t"].iloc[0])
-    first = _safe_table((vehicle, scenario, rep, t0))
+    if first is None:
+        first = _safe_table((vehicle, scenario, rep, t0))
     votes = np.array(list((initial_speed_votes(tab, first) if first is not None else {}).values()))
     q = 1.0
     if votes.size:  # the mean of the votes near their median: a wheel spinning at the start does not pull it
@@ -302,11 +308,12 @@ def simulate_open_loop(
     sc = scenario or replay_scenario(tab, longitudinal=longitudinal)
     check_replay_length(sc, measured.source if isinstance(measured, Measurement) else "<measured log>")
     rep = replay_table(tab, _follow(sc))
-    fitted, out = fit_initial_speed(tab, vehicle, sc, rep) if initial_speed == "fit" else (sc, None)
-    if out is None:
-        fitted, out = sc, _shift(simulate(vehicle, sc, replay=rep).table, float(tab["t"].iloc[0]))
+    out = _shift(simulate(vehicle, sc, replay=rep).table, float(tab["t"].iloc[0]))
+    fitted, refit = fit_initial_speed(tab, vehicle, sc, rep, first=out) if initial_speed == "fit" else (sc, None)
+    if refit is not None:
+        out = refit
     notes = replay_notes(tab, sc)
-    if fitted is not sc:
+    if refit is not None:
         notes.append(
             f"initial speed {fitted.initial_speed:.3f} m/s, fitted to the speed signals (logged vx "
             f"{sc.initial_speed:.3f} m/s)"
