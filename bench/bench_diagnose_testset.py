@@ -24,27 +24,21 @@ import numpy as np
 
 from awd_sim.workbench.testset import cases, make_case, score
 
-_CASES = {c.name: c for c in cases()}
-
-
-def _confident_on_truth(s) -> bool:
-    return bool(s.named) and s.verdicts[0] == "confident" and s.named[0] == _CASES[s.name].expected[0].name
-
 
 def _split_summary(label: str, sel: list) -> None:
     """The summary lines of one category, split by what the log can show (module doc)."""
-    plain = [s for s in sel if s.detectable and not _CASES[s.name].alike]
-    alike = [s for s in sel if s.detectable and _CASES[s.name].alike]
+    plain = [s for s in sel if s.detectable and not s.alike]
+    alike = [s for s in sel if s.detectable and s.alike]
     hidden = [s for s in sel if not s.detectable]
-    n_ok = sum(_confident_on_truth(s) for s in plain)
+    n_ok = sum(s.found for s in plain)
     print(f"{label}, signature in the log, nothing alike: right and confident {n_ok} of {len(plain)}")
-    n_conf = sum(_confident_on_truth(s) for s in alike)
+    n_conf = sum(s.found for s in alike)
     print(
         f"{label}, alike another by physics: right (confident, or ambiguous naming both) "
         f"{sum(s.right for s in alike)} of {len(alike)}, confident on the truth {n_conf}"
     )
     print(f"{label}, no signature in the log: nothing claimed in {sum(s.right for s in hidden)} of {len(hidden)}")
-    n_all = sum(_confident_on_truth(s) for s in sel)
+    n_all = sum(s.found for s in sel)
     print(f"{label}, all: right {sum(s.right for s in sel)} of {len(sel)}, confident on the truth {n_all}")
 
 

@@ -615,6 +615,10 @@ class Score:
     signature_gain: float = float("nan")
     #: the first round's ambiguous set (empty unless that verdict was ambiguous)
     ambiguous: list[str] = field(default_factory=list)
+    #: missing/parameter cases: the first round confident on an expected hypothesis
+    found: bool = False
+    #: the case's hypotheses alike by physics (:attr:`Case.alike`)
+    alike: tuple[str, ...] = ()
 
     def coverage(self, kind: str = "total") -> dict[str, tuple[bool, float]]:
         """Per parameter with a known truth: (the truth inside the 95 % interval, relative half-width |half / true|).
@@ -718,8 +722,8 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
     within = {k: bool(abs(v[0] - v[3]) <= 0.15 * abs(v[3])) for k, v in values.items() if np.isfinite(v[3])}
     cat = case.category
     detectable, gain = signature(made, processes) if cat in ("missing", "parameter") else (None, float("nan"))
+    found = cat in ("missing", "parameter") and bool(named) and verdicts[0] == "confident" and named[0] in exp
     if cat in ("missing", "parameter"):
-        found = bool(named) and verdicts[0] == "confident" and named[0] in exp
         if not detectable:  # the log does not carry it: right is not to claim anything else
             right = found or "confident" not in verdicts
         elif case.alike:  # physics the log cannot separate from something else: naming the set is right too
@@ -746,4 +750,4 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
         am = compare(meas, after_sim, time_offset="auto")
         r_after = {s: am.signals[s].metrics.r for s in MOTION if s in am.signals and excited(truth, s)}
     return Score(case.name, cat, verdicts, named, statements, right, values, covered, within, nrmse, r_after, wall,
-                 n_sims, parts, detectable, gain, ambiguous)  # fmt: skip
+                 n_sims, parts, detectable, gain, ambiguous, found, case.alike)  # fmt: skip
