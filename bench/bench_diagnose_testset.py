@@ -75,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     red = [b / a if a > 0 else np.inf for s in rows for (b, a, _) in [(x[0], x[1], x[2]) for x in s.nrmse.values()]]
     vs_true = [a / t if t > 0 else np.inf for s in rows for (_, a, t) in s.nrmse.values()]
     rs = [r for s in rows for r in s.r_after.values()]
+    r_pairs = [(r, s.r_true.get(k, np.nan)) for s in rows for k, r in s.r_after.items()]
     for label, sel in (("missing effects", miss), ("parameter errors", par)):
         _split_summary(label, sel)
     print(f"parameter errors within 15 %: {sum(w15)} of {len(w15)}")
@@ -112,8 +113,13 @@ def main(argv: list[str] | None = None) -> int:
     if rs:
         print(
             f"r after (excited vx, ax, ay, yaw_rate): min {min(rs):.4f}; >= 0.99 in {sum(r >= 0.99 for r in rs)}"
-            f" of {len(rs)}"
+            f" of {len(rs)}; where the true model reaches 0.99: {sum(r >= 0.99 for r, t in r_pairs if t >= 0.99)} of "
+            f"{sum(t >= 0.99 for _, t in r_pairs)}"
         )
+        for s in rows:
+            for k, r in s.r_after.items():
+                if r < 0.99:
+                    print(f"    r {s.name} {k}: {r:.4f} (true model {s.r_true.get(k, np.nan):.4f})")
     print(
         f"wall time per diagnosed case: median {np.median([s.wall_s for s in rows]):.0f} s; "
         f"total {time.perf_counter() - t0:.0f} s",

@@ -94,3 +94,18 @@ def test_a_fit_pinned_at_its_bound_does_not_lead_a_pair():
     s = _score("tire_lateral_saturation/step-steer")
     assert s.verdicts == ["confident"] and s.named[0] == "tire_lateral_saturation", (s.verdicts, s.named)
     assert "body.mass" not in s.named
+
+
+def test_a_wrong_cg_height_is_named_on_a_drive_then_brake_run_and_not_taken_for_the_cg_position():
+    # braking moves m a h / L to the front, and so does a CG further forward (m g dl / L); driving moves the
+    # height's share back while the position's stays: the two are told apart, and the fit lands within 15 %
+    from awd_sim.workbench import verdict as V
+
+    s = _score("cg_height+20%/accel-brake")
+    assert s.detectable and s.verdicts == ["confident"] and s.named == ["body.cg_height"], (s.verdicts, s.named)
+    assert "too high" in s.statements[0]
+    assert all(s.within15.values()) and all(s.covered.values()), s.values
+    m = _made("cg_height+20%/accel-brake")
+    d = diagnose(m.measurement, m.case.model, effects=["body.cg_height", "body.cg_to_front_axle"])
+    ic = {r.name: r.bic for r in d.effects}
+    assert ic["body.cg_to_front_axle"] - ic["body.cg_height"] >= V.DELTA_AMBIGUOUS, ic

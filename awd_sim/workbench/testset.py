@@ -18,7 +18,8 @@ Every case has a *model* (what the user has: a reference vehicle with something 
 
 Manoeuvres: acceleration (4WD, 2WD), roll-away (throttle step after 3 s released), slalom (normal, limit,
 low-speed), AWD pressure steps (2WD run, bench command sequence), and replays of generated input tables:
-tip-in at a rolling start, step steer at 20 m/s, coast-down from 30 m/s.
+tip-in at a rolling start, step steer at 20 m/s, coast-down from 30 m/s, and a front-drive run that brakes, drives
+and brakes again (the CG height's manoeuvre).
 
 Which cases can be found at all is decided by an oracle that knows the change (:func:`signature`: the true model
 fits the log significantly better than the starting model); a case whose change the log does not carry is right
@@ -45,7 +46,18 @@ from awd_sim.params import Scenario, Vehicle, load_scenario, load_vehicle, with_
 from awd_sim.workbench.generator import DEFAULT_NOISE_BY_UNIT, Generated, SensorModel, generate
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
 
-__all__ = ["REFINE", "Expected", "Case", "cases", "make_case", "truth_variant", "step_steer", "tip_in", "coast_down"]
+__all__ = [
+    "REFINE",
+    "Expected",
+    "Case",
+    "cases",
+    "make_case",
+    "truth_variant",
+    "step_steer",
+    "tip_in",
+    "coast_down",
+    "accelerate_brake",
+]
 
 REFINE = 10
 #: absolute sensor bias standard deviation per unit (on top of the generator's noise-ratio bias)
@@ -154,6 +166,29 @@ def coast_down(duration: float = 20.0, v0: float = 30.0):
     return _replay("coast_down", duration, v0, throttle0=0.0), _table(t, np.zeros_like(t), np.zeros_like(t))
 
 
+def _pulses(t: np.ndarray, pulses: tuple[tuple[float, float, float], ...], ramp_s: float = 0.2) -> np.ndarray:
+    """A pedal of ``(t_on, t_off, level)`` pulses with ``ramp_s`` ramps [0-1]."""
+    out = np.zeros_like(t)
+    for t_on, t_off, level in pulses:
+        out += level * (np.clip((t - t_on) / ramp_s, 0.0, 1.0) - np.clip((t - t_off) / ramp_s, 0.0, 1.0))
+    return out
+
+
+def accelerate_brake(
+    duration: float = 8.5,
+    v0: float = 12.0,
+    throttle: tuple = ((2.0, 5.5, 1.0),),
+    brake: tuple = ((0.5, 1.5, 0.52), (6.0, 8.0, 0.52)),
+):
+    """Front-drive (2WD) rolling start at ``v0``: brake pulses (about -0.6 g) around a full-throttle pulse (about
+    +0.3 g), each ``(t_on, t_off, level)`` with 0.2 s ramps. The front axle carries m (g l_r -+ a h) / L: the
+    height's share changes sign between driving and braking while the static split's does not, and the open
+    coupling lets each braked axle slip as its own load says."""
+    t = np.arange(0.0, duration + 1e-9, 0.01)
+    thr, brk = _pulses(t, throttle), _pulses(t, brake)
+    return _replay("accelerate_brake", duration, v0, awd="2wd", throttle0=0.0), _table(t, thr, np.zeros_like(t), brk)
+
+
 def pressure_steps(t: np.ndarray) -> np.ndarray:
     """A test-bench AWD pressure command sequence [Pa] (2WD run: the coupling slips at every step)."""
     return np.select([t < 1.5, t < 3.0, t < 4.5, t < 6.0], [0.0, 2e6, 0.6e6, 3e6], 1e6)
@@ -194,6 +229,7 @@ def cases(short: bool = False) -> list[Case]:
     ss_sc, ss_in = step_steer(duration=round(10.0 * f, 1))
     ti_sc, ti_in = tip_in(duration=round(10.0 * f, 1))
     cd_sc, cd_in = coast_down(duration=round(20.0 * f, 1))
+    ab_sc, ab_in = accelerate_brake()
     ps = {"pressure_profile": pressure_steps}
 
     def E(name: str, parameter: str, value: float) -> Expected:
@@ -531,6 +567,16 @@ def cases(short: bool = False) -> list[Case]:
         acc4,
         [E("body.cg_height", "body.cg_height", h)],
     )
+    add(
+        "cg_height+20%/accel-brake",
+        "parameter",
+        "model CG height 20 % too high",
+        _set(ice, "body.cg_height", 1.2 * h),
+        ice,
+        ab_sc,
+        [E("body.cg_height", "body.cg_height", h)],
+        ab_in,
+    )
     return out  # fmt: skip
 
 
@@ -619,6 +665,8 @@ class Score:
     found: bool = False
     #: the case's hypotheses alike by physics (:attr:`Case.alike`)
     alike: tuple[str, ...] = ()
+    #: r of the same signals as ``r_after`` for the true model (:func:`true_model`) against the log
+    r_true: dict[str, float] = field(default_factory=dict)
 
     def coverage(self, kind: str = "total") -> dict[str, tuple[bool, float]]:
         """Per parameter with a known truth: (the truth inside the 95 % interval, relative half-width |half / true|).
@@ -738,16 +786,20 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
         right = verdicts[0] == "consistent"
     nrmse: dict[str, tuple[float, float, float]] = {}
     r_after: dict[str, float] = {}
+    r_true: dict[str, float] = {}
     if named and veh is not case.model:
         sigs = [s for s in obs if s in truth.columns and s in meas.table.columns and excited(truth, s)]
         before = compare(truth, simulate_open_loop(meas, case.model))
         after_sim = simulate_open_loop(meas, veh)
         after = compare(truth, after_sim)
-        true = compare(truth, simulate_open_loop(meas, true_model(made)))
+        true_sim = simulate_open_loop(meas, true_model(made))
+        true = compare(truth, true_sim)
         for s in sigs:
             if s in before.signals and s in after.signals and s in true.signals:
                 nrmse[s] = tuple(x.signals[s].metrics.nrmse for x in (before, after, true))  # type: ignore[assignment]
         am = compare(meas, after_sim, time_offset="auto")
         r_after = {s: am.signals[s].metrics.r for s in MOTION if s in am.signals and excited(truth, s)}
+        tm = compare(meas, true_sim, time_offset="auto")
+        r_true = {s: tm.signals[s].metrics.r for s in r_after if s in tm.signals}
     return Score(case.name, cat, verdicts, named, statements, right, values, covered, within, nrmse, r_after, wall,
-                 n_sims, parts, detectable, gain, ambiguous, found, case.alike)  # fmt: skip
+                 n_sims, parts, detectable, gain, ambiguous, found, case.alike, r_true)  # fmt: skip
