@@ -72,6 +72,8 @@ def test_verdict_statistics():
     assert c10[0, 0] == pytest.approx(10 * c1[0, 0])
     assert "roll-away" in separating(["rolling_resistance.coefficient", "road_grade"])
     assert "step steer" in separating(["tire.cornering_stiffness_rear", "body.cg_to_front_axle"])
+    assert "brakes" in separating(["body.cg_height", "tire.peak_friction"])
+    assert "brakes" in separating(["body.cg_to_front_axle", "body.cg_height"])
 
 
 def test_the_model_form_bound_is_the_largest_shift_an_error_at_the_floor_can_cause():

@@ -154,6 +154,12 @@ def interval_covariance(r: np.ndarray, jac: np.ndarray, n: int, n_eff: float) ->
 _LONGITUDINAL_CONSTANT = {"rolling_resistance", "road_grade"}
 _SEPARATE: list[tuple[set[str], str]] = [
     (
+        {"cg_height"},
+        "a front-drive run with the coupling open that brakes at about 0.6 g, drives at full throttle and brakes "
+        "again (testset.accelerate_brake): braking moves m a h / L to the front axle and driving moves it back, "
+        "while a CG position, a road friction or a resistance error moves the axle slips the same way in both",
+    ),
+    (
         {"rolling_resistance", "road_grade"},
         "a roll-away on the same slope with the brakes released, or the run driven in both directions: a grade "
         "acts at standstill and changes sign with the direction, rolling resistance does neither",
@@ -199,8 +205,8 @@ _SEPARATE: list[tuple[set[str], str]] = [
 
 
 def _family(name: str) -> str:
-    head = name.split(".")[0]
-    return head
+    """The rule key of a hypothesis: its effect or parameter group; the CG height has its own manoeuvre."""
+    return "cg_height" if name == "body.cg_height" else name.split(".")[0]
 
 
 def separating(names: Sequence[str]) -> str:
