@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -53,10 +54,12 @@ from scipy.optimize import lsq_linear
 from awd_sim.conventions import OUTPUT_SIGNALS
 from awd_sim.effects import CATALOGUE, Effect, EffectParam
 from awd_sim.params import Vehicle, save_vehicle, with_effect
+from awd_sim.workbench import verdict as V
 from awd_sim.workbench.compare import _clean, compare
 from awd_sim.workbench.fit import Objective
 from awd_sim.workbench.hypotheses import BASE_PARAMETERS, Hypothesis, hypotheses
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
+from awd_sim.workbench.nuisance import FLOOR_FRACTION, MASS_STEP, OFFSET_SPAN_S, Evaluator
 from awd_sim.workbench.openloop import fit_initial_speed
 from awd_sim.workbench.threads import one_blas_thread
 from awd_sim.workbench.time_offset import estimate_time_offset
@@ -602,6 +605,638 @@ def _fd(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, floa
     return pts
 
 
+def _testable_on(ev: Evaluator, meas: Measurement) -> Callable[[Hypothesis], bool]:
+    """Whether a hypothesis is testable on this log: it has an observable in the log; a lateral-only one needs
+    steering."""
+    steer = meas.table["steer"].to_numpy(dtype=float) if "steer" in meas.table.columns else np.zeros(1)
+    steered = bool(np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD) if np.isfinite(steer).any() else False
+    # lateral motion the starting model misses counts as excitation too: a side force on a straight run moves
+    # ay, yaw_rate, vy, y and yaw without any steering, and a lateral-only hypothesis is what can explain it
+    lateral_floor = {c: v for c, v in ev.per_signal_floor(ev.base.r).items() if c in LATERAL_SIGNALS}
+    steered = steered or not V.signals_within(lateral_floor)[0]
+
+    def testable(h: Hypothesis) -> bool:
+        obs = set(h.observables) & set(ev.signals)
+        if h.observables and not obs:
+            return False
+        return steered or not obs or not obs <= LATERAL_SIGNALS
+
+    return testable
+
+
+@dataclass(eq=False)
+class _Fit:
+    """One hypothesis' search state. u: its parameters normalised to their bounds, then the mass nuisance's
+    searched factor (_mass_u)."""
+
+    h: Hypothesis
+    u: np.ndarray  # the best point so far
+    live: list[int]  # the indices of u being fitted
+    fdh: float  # the finite-difference step, adapted to the last step (gn)
+    #: a hypothesis that fits the mass itself is evaluated without the mass nuisance (the same direction: the two
+    #: would split one mass change, and the hypothesis would look neither significant nor well determined)
+    own_mass: bool
+    radius: float = 0.5  # the trust radius
+    cache: dict[tuple, Any] = field(default_factory=dict)  # evaluations by _key(u)
+    sims: dict[tuple, Any] = field(default_factory=dict)  # simulated tables, re-evaluated when the offset moves
+
+
+class _HypothesisSearch:
+    """The fits of every testable hypothesis on one log, stage by stage (module doc, steps 1-3): each one's
+    :class:`_Fit`, the starting model's searched mass (``base_factor``, its run ``base_sim``), the stage reported
+    to ``progress`` and the starting model's N_eff (``n_eff0``, the information criterion's while searching)."""
+
+    def __init__(
+        self,
+        ev: Evaluator,
+        meas: Measurement,
+        vehicle: Vehicle,
+        effects: Sequence[str] | None,
+        *,
+        fd_step: float,
+        auto_offset: bool,
+        progress: Callable[[str, int], None] | None,
+    ) -> None:
+        self.ev, self.vehicle, self.fd_step = ev, vehicle, fd_step
+        self.auto_offset, self.progress = auto_offset, progress
+        self.stage = "starting model"
+        all_hyps = hypotheses(vehicle, effects)
+        testable = _testable_on(ev, meas)
+        self.hyps = [h for h in all_hyps if testable(h)]
+        self.untestable = [h.name for h in all_hyps if h not in self.hyps]
+        self.fits = [
+            _Fit(h, np.array([p.to_u(p.nominal) for p in h.params] + [_mass_u(1.0)]), [0] if h.params else [],
+                 fd_step, _owns_mass(h))
+            for h in self.hyps
+        ]  # fmt: skip
+        # the mass nuisance's searched part (mass_search): the starting model's factor here, each hypothesis' in u
+        self.base_factor, self.base_sim = 1.0, ev.obj.base_table
+        self.nv = ev.n_valid
+        self.n_eff0 = ev.n_eff(ev.base.r)
+        self.refined: set[int] = set()
+        self.top: list[int] = []
+
+    # -- simulations and their evaluations ------------------------------------------------------------------------
+    def tick(self) -> None:
+        if self.progress is not None:
+            self.progress(self.stage, self.ev.n_sims)
+
+    def evl(self, i: int, sim: pd.DataFrame | None, u: np.ndarray | tuple, offset: float | None = None):
+        return self.ev.evaluate(sim, offset=offset, mass=not self.fits[i].own_mass, mass_offset=_mass_factor(u) - 1.0)
+
+    def build(self, i: int, u: np.ndarray) -> Vehicle:
+        h = self.hyps[i]
+        v = h.vehicle(self.vehicle, [p.to_x(x) for p, x in zip(h.params, u[:-1], strict=True)])
+        return _mass_scaled(v, _mass_factor(u))
+
+    def evaluate_base(self) -> None:
+        self.ev.base = self.ev.evaluate(self.base_sim, mass_offset=self.base_factor - 1.0)
+
+    def seed_cache(self) -> None:
+        for i, f in enumerate(self.fits):
+            if f.h.switch_on is None:  # at the vehicle's values and mass: the starting model's run
+                sim = self.base_sim if f.own_mass else self.ev.obj.base_table  # the mass one starts at the search's
+                f.cache[_key(f.u)] = self.evl(i, sim, f.u)
+                f.sims[_key(f.u)] = sim
+
+    def new_offset(self, offset: float) -> None:
+        self.ev.set_time_offset(offset)
+        self.evaluate_base()
+        for i, f in enumerate(self.fits):
+            for k, sim in f.sims.items():
+                f.cache[k] = self.evl(i, sim, k)
+
+    def run(self, jobs: list[tuple[int, np.ndarray]]) -> None:
+        uniq: dict[tuple, tuple[int, np.ndarray]] = {}
+        for i, u in jobs:
+            f = self.fits[i]
+            if _key(u) not in f.cache and _key(u) in f.sims:  # simulated, its evaluation dropped (widen_floor)
+                f.cache[_key(u)] = self.evl(i, f.sims[_key(u)], u)
+            if _key(u) not in f.cache:
+                uniq.setdefault((i, _key(u)), (i, u))
+        items = list(uniq.values())
+        if not items:
+            return
+        vehs = [self.build(i, u) for i, u in items]
+        for (i, u), sim in zip(items, self.ev.simulate(vehs), strict=True):
+            self.fits[i].cache[_key(u)] = self.evl(i, sim, u)
+            self.fits[i].sims[_key(u)] = sim
+        self.tick()
+
+    def ev_of(self, i: int, u: np.ndarray):
+        return self.fits[i].cache[_key(u)]
+
+    def ic(self, i: int) -> float:
+        """Hypothesis i's information criterion at its best point, with the starting model's N_eff."""
+        f = self.fits[i]
+        return V.information_criterion(self.ev_of(i, f.u).ssr, self.nv, self.n_eff0, len(f.live) + f.h.k_structure)
+
+    # -- Gauss-Newton ---------------------------------------------------------------------------------------------
+    def gn(self, idx: list[int], iters: int, central: bool = False) -> None:
+        """Bounded Gauss-Newton steps (forward-difference Jacobian, trust radius) on the live parameters.
+
+        ``central``: the first step of a one-parameter hypothesis uses both neighbours u +- h (central
+        difference; the better neighbour is a candidate too): a grade or a clutch threshold makes the residual
+        one-sided, where a forward difference points the wrong way."""
+        fits = self.fits
+        active = [i for i in idx if fits[i].live]
+        for it in range(iters):
+            if not active:
+                return
+            fds = {i: _fd(fits[i].u, fits[i].live, fits[i].fdh) for i in active}
+            back = self._backward_points(active, fds) if central and it == 0 else {}
+            self.run(
+                [(i, fits[i].u) for i in active] + [(i, v) for i in active for _, _, v in fds[i]] + list(back.items())
+            )
+            steps = {}
+            for i in active:
+                u1 = self._gn_step(i, fds[i], back.get(i))
+                if u1 is not None:
+                    steps[i] = u1
+            self.run(list(steps.items()))
+            active = self._accept(steps)
+
+    def _backward_points(self, active: list[int], fds: dict[int, list]) -> dict[int, np.ndarray]:
+        """u - h of every active one-parameter hypothesis (inside the bounds): the central difference's other end."""
+        back: dict[int, np.ndarray] = {}
+        for i in active:
+            f = self.fits[i]
+            if len(f.live) == 1:
+                ((j, h, _),) = fds[i]
+                if 0.0 <= f.u[j] - h <= 1.0:
+                    b = f.u.copy()
+                    b[j] -= h
+                    back[i] = b
+        return back
+
+    def _gn_step(self, i: int, fd: list, back: np.ndarray | None) -> np.ndarray | None:
+        """Hypothesis i's Gauss-Newton step from its simulated difference points; None when it does not move."""
+        f = self.fits[i]
+        r0 = self.ev_of(i, f.u).r
+        if back is not None:
+            ((_, h, v),) = fd
+            jac = ((self.ev_of(i, v).r - self.ev_of(i, back).r) / (2.0 * h))[:, None]
+            for cand in (v, back):  # a neighbour that is better is taken before the step
+                if self.ev_of(i, cand).ssr < self.ev_of(i, f.u).ssr:
+                    f.u = cand.copy()
+            r0 = self.ev_of(i, f.u).r
+        else:
+            jac = np.column_stack([(self.ev_of(i, v).r - r0) / h for _, h, v in fd])
+        if not np.any(jac):
+            return None
+        ui = f.u[f.live]
+        lo = np.maximum(-ui, -f.radius)
+        hi = np.minimum(1.0 - ui, f.radius)
+        step = lsq_linear(jac, -r0, bounds=(lo - 1e-12, hi + 1e-12)).x
+        # the next difference step follows the step length: a parameter the log pins down to a small part
+        # of its range (a force of +-3000 N known to some 10 N) has a residual that the profiled nuisance
+        # terms make sub-quadratic over fd_step, and a secant that long mis-states its slope near the fit
+        f.fdh = float(np.clip(2.0 * np.max(np.abs(step)), FD_MIN, self.fd_step))
+        if np.max(np.abs(step)) < 2e-4:
+            return None
+        u1 = f.u.copy()
+        u1[f.live] = np.clip(ui + step, 0.0, 1.0)
+        return u1
+
+    def _accept(self, steps: dict[int, np.ndarray]) -> list[int]:
+        """The steps that lower the SSR are taken, the others shrink the trust radius; those to step again."""
+        nxt = []
+        for i, u1 in steps.items():
+            f = self.fits[i]
+            s0, s1 = self.ev_of(i, f.u).ssr, self.ev_of(i, u1).ssr
+            if s1 < s0:
+                f.u = u1
+                if s0 - s1 > 1e-3 * s0:
+                    nxt.append(i)
+            else:
+                f.radius = 0.25 * float(np.max(np.abs(u1 - f.u)))
+                if f.radius > 1e-3:
+                    nxt.append(i)
+        return nxt
+
+    # -- the stages -----------------------------------------------------------------------------------------------
+    def fit_start(self, meas: Measurement) -> None:
+        """The starting model's nuisance terms: a rolling start's initial speed, the time offset and the mass."""
+        ev = self.ev
+        fitted, base0 = fit_initial_speed(  # a nuisance of a rolling start
+            meas, self.vehicle, ev.obj.scenario, ev.obj.replay, first=ev.obj.base_table
+        )
+        if base0 is not None:
+            ev.set_initial_speed(fitted.initial_speed, base0)
+            self.base_sim = base0
+        if self.auto_offset:  # the offset as a nuisance of the starting model: profiled SSR, not only correlation
+            o = ev.best_offset(ev.obj.base_table)
+            if abs(o - ev.time_offset) >= OFFSET_MOVE_S:
+                self.new_offset(o)
+        if ev.mass_column is not None:  # the starting model's mass nuisance, searched (the hypotheses' are later)
+            self.stage = "mass"
+            self._search_base_mass()
+            self.tick()
+        self.seed_cache()
+        self.n_eff0 = ev.n_eff(ev.base.r)
+
+    def _search_base_mass(self) -> None:
+        """mass_search for the starting model; a hypothesis on the mass then starts where the search ended."""
+        ev = self.ev
+        base_runs: dict[float, pd.DataFrame | None] = {}
+
+        def base_ssr(fs: list[float]) -> list[float]:
+            runs = ev.simulate([_mass_scaled(self.vehicle, f) for f in fs])
+            base_runs.update(zip(fs, runs, strict=True))
+            return [ev.evaluate(r, mass_offset=f - 1.0).ssr for f, r in zip(fs, runs, strict=True)]
+
+        f_base, _ = mass_search(base_ssr, 1.0, ev.base.ssr, MASS_SEARCH_OWN)
+        if f_base != 1.0 and base_runs.get(f_base) is not None:
+            self.base_factor, self.base_sim = f_base, base_runs[f_base]
+            self.evaluate_base()
+            for fit in (fit for fit in self.fits if fit.own_mass and fit.h.switch_on is None):
+                for j, par in enumerate(fit.h.params):  # a hypothesis on the mass starts where the search ended
+                    if par.path in MASS_PATHS:
+                        fit.u[j] = np.clip(par.to_u(par.nominal * f_base), 0.0, 1.0)
+
+    def screen(self, keep_top: int, screen_iters: int) -> None:
+        """Screening (module doc, step 3), at the other offset again if the hypotheses fit better there; ``top``:
+        the ``keep_top`` best, stepped further."""
+        self.stage = "screening"
+        every = list(range(len(self.hyps)))
+        self.run([(i, self.fits[i].u) for i in every])  # switched-on effects at their start values
+        self.gn(every, 1, central=True)
+        caches = [f.cache for f in self.fits]
+        if self.auto_offset and self.hyps and _other_offset_fits_better(self.ev, caches, self.new_offset):
+            self.stage = "screening at the other offset"
+            for f in self.fits:  # the screening again, from the start values, at that offset
+                f.u = np.array([p.to_u(p.nominal) for p in f.h.params] + [f.u[-1]])
+                f.live, f.radius, f.fdh = ([0] if f.h.params else []), 0.5, self.fd_step
+            self.n_eff0 = self.ev.n_eff(self.ev.base.r)
+            self.run([(i, self.fits[i].u) for i in every])
+            self.gn(every, 1, central=True)
+        self.top = sorted(every, key=self.ic)[:keep_top]
+        self.gn(self.top, max(screen_iters - 1, 0))
+
+    def refine(self, idx: list[int]) -> None:
+        """All parameters of a hypothesis together, from its primary-only fit and from REFINE_STARTS of every
+        other parameter (the primary re-fitted there first): the primary fitted with the others held at their
+        start can be a compensation (a side force at lever arm 0 standing in for the force and its moment), and a
+        joint Gauss-Newton step from there cannot reach a basin the others have to move far for."""
+        for i in idx:
+            f = self.fits[i]
+            n_par = len(f.h.params)
+            if n_par < 2 or len(f.live) == n_par:
+                continue
+            saved = (f.u.copy(), list(f.live), f.radius)
+            before = self.ic(i)
+            prim = list(f.live)
+            best: tuple[float, np.ndarray] | None = None
+            for k, start in enumerate(_refine_starts(saved[0], prim, n_par)):
+                f.u = start.copy()
+                f.live, f.radius = prim, 0.5 if k > 0 else 0.3  # the primary converged at this start first
+                f.fdh = self.fd_step if k > 0 else f.fdh
+                self.run([(i, f.u)])
+                self.gn([i], REFINE_ITERS // 2, central=k > 0)
+                if k == 0 and self.ic(i) < before:  # the primary alone, converged: the reference
+                    saved, before = (f.u.copy(), list(prim), f.radius), self.ic(i)
+                f.live = list(range(n_par))
+                f.radius = 0.3
+                self.gn([i], REFINE_ITERS)
+                q = self.ic(i)
+                if DEBUG:
+                    print("refine", f.h.name, k, start, f.u, q, self.ev_of(i, f.u).ssr)
+                if best is None or q < best[0]:
+                    best = (q, f.u.copy())
+            if best is None or before - best[0] < V.DELTA_SIGNIFICANT:  # the others freed only on strong evidence
+                f.u, f.live, f.radius = saved
+            else:
+                f.u, f.live, f.radius = best[1], list(range(n_par)), 0.3
+            self.refined.add(i)
+
+    def search_mass(self, i: int) -> bool:
+        """mass_search for hypothesis i at its fit (the last coordinate of u; for a hypothesis on the mass, its
+        mass parameter scaled); whether it moved."""
+        f = self.fits[i]
+        j = next((j for j, p in enumerate(f.h.params) if p.path in MASS_PATHS), None)
+        u0 = f.u
+
+        def at(factor: float) -> np.ndarray:
+            u = u0.copy()
+            if j is None:
+                u[-1] = np.clip(_mass_u(_mass_factor(u0) * factor), 0.0, 1.0)
+            else:
+                par = f.h.params[j]
+                u[j] = np.clip(par.to_u(par.to_x(u0[j]) * factor), 0.0, 1.0)
+            return u
+
+        def ssr_at(fs: list[float]) -> list[float]:
+            self.run([(i, at(factor)) for factor in fs])
+            return [self.ev_of(i, at(factor)).ssr for factor in fs]
+
+        factor, _ = mass_search(ssr_at, 1.0, self.ev_of(i, u0).ssr, MASS_SEARCH if j is None else MASS_SEARCH_OWN)
+        if abs(factor - 1.0) < MASS_MOVE:
+            return False
+        f.u = at(factor)
+        return True
+
+    def mass_stage(self, rounds: int) -> None:
+        """search_mass for the MASS_TOP best hypotheses; each that moved is re-fitted with its mass factor free
+        (two joint Gauss-Newton steps: mass, drag and the like trade along a valley that a search in one of them
+        at a time does not follow)."""
+        self.stage = "mass"
+        fits = self.fits
+        for k in range(rounds if self.ev.mass_column is not None else 0):
+            lead_m = sorted(self.top, key=self.ic)[:MASS_TOP]
+            lead_m += [i for i in self.top if fits[i].own_mass and i not in lead_m]  # the mass hypothesis always
+            before = {i: self.ev_of(i, fits[i].u).ssr for i in lead_m}
+            for i in lead_m:
+                if k == 0 or fits[i].own_mass:
+                    self.search_mass(i)
+            saved = {i: list(fits[i].live) for i in lead_m}
+            for i in lead_m:
+                if not fits[i].own_mass:
+                    fits[i].live = [*fits[i].live, len(fits[i].h.params)]
+                fits[i].radius = max(fits[i].radius, 0.2)
+            self.gn(lead_m, 3)
+            for i in lead_m:
+                fits[i].live = saved[i]
+            if DEBUG:
+                for i in lead_m:
+                    f = fits[i]
+                    print("mass", f.h.name, before[i], self.ev_of(i, f.u).ssr, _mass_factor(f.u), f.u)
+            if all(self.ev_of(i, fits[i].u).ssr > (1.0 - 1e-3) * before[i] for i in lead_m):
+                return
+
+    def reestimate_offset(self, screen_iters: int, refine_top: int) -> None:
+        """The time offset re-estimated on the best model (motion signals), every kept hypothesis re-fitted."""
+        self.stage = "time offset"
+        ev = self.ev
+        offset_start = ev.time_offset
+        for _ in range(OFFSET_ROUNDS if self.auto_offset and self.top else 0):
+            b = min(self.top, key=self.ic)
+            fb = self.fits[b]
+            sim_b = fb.sims.get(_key(fb.u))
+            if sim_b is None:
+                break
+            o = _reestimated_offset(ev, sim_b)
+            if DEBUG:
+                print("offset", ev.time_offset, "->", o, "on", fb.h.name, fb.u)
+            if abs(o - ev.time_offset) < OFFSET_MOVE_S:
+                break
+            self.new_offset(o)
+            self.n_eff0 = ev.n_eff(ev.base.r)
+            self.gn(self.top, 1)
+        if abs(ev.time_offset - offset_start) > OFFSET_SPAN_S:
+            self._refit(screen_iters, refine_top)
+        if ev.time_offset != offset_start:
+            self.mass_stage(MASS_ROUNDS - 1)
+
+    def _refit(self, screen_iters: int, refine_top: int) -> None:
+        """The starting model's offset was far off (its residual, not the lag, set it): the fits made there are
+        re-done at the new offset, the refined ones from their start again (primary first)."""
+        self.stage = "re-fitting"
+        for i in self.refined:
+            f = self.fits[i]
+            f.u = np.array([p.to_u(p.nominal) for p in f.h.params] + [f.u[-1]])
+            f.live, f.radius, f.fdh = [0], 0.5, self.fd_step
+        self.run([(i, self.fits[i].u) for i in self.refined])
+        self.gn(sorted(self.refined), 1, central=True)
+        self.gn(self.top, max(screen_iters - 1, 1))
+        self.refine(sorted(self.top, key=self.ic)[:refine_top])
+
+    def widen_floor(self) -> None:
+        """The discretisation floor also covers the best hypothesis' own events (shifts where it puts them); every
+        hypothesis is then re-evaluated from its runs (not re-simulated)."""
+        if not self.hyps:
+            return
+        b = min(self.top or range(len(self.hyps)), key=self.ic)
+        fb = self.fits[b]
+        sim_b = fb.sims.get(_key(fb.u))
+        if sim_b is not None and self.ev.widen_floor(self.build(b, fb.u), sim_b):
+            self.evaluate_base()
+            for f in self.fits:
+                f.cache = {}
+            self.run([(i, f.u) for i, f in enumerate(self.fits)])  # re-evaluated from their runs, not re-simulated
+            self.n_eff0 = self.ev.n_eff(self.ev.base.r)
+
+    # -- results --------------------------------------------------------------------------------------------------
+    def results(self, q0: float, n_eff: float) -> list[HypothesisResult]:
+        """Every hypothesis at its fit: values, SSR, criterion (with ``n_eff``), the share of the starting model's
+        SSR ``q0`` it explains and its nuisance terms."""
+        nv, out = self.nv, []
+        for i, f in enumerate(self.fits):
+            h = f.h
+            e = self.ev_of(i, f.u)
+            res = HypothesisResult(h, n_params=len(h.params))
+            res.values = {p.short: p.to_x(x) for p, x in zip(h.params, f.u[:-1], strict=True)}
+            res.fitted = tuple(h.params[j].short for j in f.live)
+            res.ssr = e.ssr
+            res.bic = V.information_criterion(e.ssr, nv, n_eff, len(f.live) + h.k_structure)
+            res.explained_fraction = 1.0 - e.ssr / q0 if q0 > 0 else 0.0
+            res.excess_removed = (q0 - e.ssr) / (q0 - nv) if q0 > nv else 0.0
+            res.nuisance = {"time_offset": self.ev.time_offset, "mass_change": e.mass, "bias": e.bias, "scale": e.scale}
+            res.mass_factor = _mass_factor(f.u)
+            res.refined = i in self.refined
+            out.append(res)
+        return out
+
+    def intervals(self, results: list[HypothesisResult], lead: list[int]) -> None:
+        """95 % intervals of the ``lead`` hypotheses: Jacobian of the profiled residual at the fit."""
+        self.stage = "intervals"
+        pts = {i: _fd(self.fits[i].u, self.fits[i].live, self.fits[i].fdh) for i in lead if self.fits[i].live}
+        self.run([(i, v) for i, p in pts.items() for _, _, v in p])
+        heavy = self._mass_columns(list(pts))
+        for i, p in pts.items():
+            r0, jac, jo, n_eff_i = self._interval_jacobians(i, p, heavy.get(i))
+            self._set_interval(results[i], self.fits[i], r0, jac, jo, n_eff_i)
+
+    def _mass_columns(self, idx: list[int]) -> dict[int, np.ndarray]:
+        """The mass nuisance is linearised at the fitted hypothesis, not at the starting model (a coast-down's mass
+        sensitivity depends on the drag that is being fitted): one heavier run per leading hypothesis."""
+        heavy = {}
+        if self.ev.mass_column is not None and idx:
+            vehs = [_mass_scaled(self.build(i, self.fits[i].u), 1.0 + MASS_STEP) for i in idx]
+            for i, sim in zip(idx, self.ev.simulate(vehs), strict=True):
+                sims = self.fits[i].sims
+                if sim is not None and sims.get(_key(self.fits[i].u)) is not None:
+                    heavy[i] = (self.ev.raw(sim) - self.ev.raw(sims[_key(self.fits[i].u)])) / MASS_STEP
+            self.tick()
+        return heavy
+
+    def _interval_jacobians(self, i: int, p: list, mass_column: np.ndarray | None) -> tuple:
+        """(r0, Jacobian, the time offset's column, N_eff) of hypothesis i at its fit, from its difference points
+        ``p``, with its own mass column and the priors weighed as the interval counts the data."""
+        ev, f = self.ev, self.fits[i]
+        # priors weighed against the data as the interval counts the data: by N / N_eff of this fit's residual
+        saved = (ev.mass_column, ev.prior_weight)
+        n_eff_i = ev.n_eff(self.ev_of(i, f.u).r)
+        ev.prior_weight = float(np.clip(math.sqrt(self.nv / n_eff_i), 1.0, 30.0))
+        if mass_column is not None:
+            ev.mass_column = mass_column
+        sim0 = f.sims.get(_key(f.u))
+        if sim0 is not None and all(f.sims.get(_key(v)) is not None for _, _, v in p):
+            r0 = self.evl(i, sim0, f.u).r
+            jac = np.column_stack([(self.evl(i, f.sims[_key(v)], v).r - r0) / h for _, h, v in p])
+        else:
+            r0 = self.ev_of(i, f.u).r
+            jac = np.column_stack([(self.ev_of(i, v).r - r0) / h for _, h, v in p])
+        # the log's time offset was estimated from this log: its direction is profiled out of the Jacobian
+        jo = np.zeros((r0.size, 0))
+        if self.auto_offset and sim0 is not None:
+            o, ho = ev.time_offset, INTERVAL_OFFSET_STEP_S
+            r_plus, r_minus = self.evl(i, sim0, f.u, offset=o + ho).r, self.evl(i, sim0, f.u, offset=o - ho).r
+            jo = ((r_plus - r_minus) / (2.0 * ho))[:, None]
+        ev.mass_column, ev.prior_weight = saved
+        return r0, jac, jo, n_eff_i
+
+    def _set_interval(
+        self, res: HypothesisResult, f: _Fit, r0: np.ndarray, jac: np.ndarray, jo: np.ndarray, n_eff_i: float
+    ) -> None:
+        """``res``' uncertainty, interval and its parts, per-signal RMS and windows from the Jacobians at its fit."""
+        ev, nv = self.ev, self.nv
+        nd = ev.n * len(ev.signals)
+        jp = V.project_out(jac, jo)
+        cov_fixed = V.interval_covariance(r0, jac, nv, n_eff_i)  # the offset held fixed (before 2026-12)
+        cov = V.interval_covariance(r0, jp, nv, n_eff_i)
+        jk = V.block_jackknife_sd(r0, jp, ev.n, nd)
+        jk_fixed = V.block_jackknife_sd(r0, jac, ev.n, nd)
+        # the model-form error near each sample: the floor, or what this fit leaves there if more (its envelope)
+        win = max(1, int(round(MODEL_FORM_WINDOW_S / ev.dt)))
+        left = np.abs(ev.data_part(r0)).reshape(len(ev.signals), ev.n)
+        level = np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel()
+        mf = V.model_form_bound(jp, level, nd)
+        for a, j in enumerate(f.live):
+            par = f.h.params[j]
+            span = par.high - par.low
+            su = max(float(math.sqrt(cov[a, a])), float(jk[a])) if np.isfinite(cov[a, a]) else math.inf
+            sd = su * span
+            half = 1.96 * sd + float(mf[a]) * span
+            x = res.values[par.short]
+            res.uncertainty[par.short] = half / 1.96
+            res.interval[par.short] = (max(par.low, x - half), min(par.high, x + half))
+            fixed = max(math.sqrt(cov_fixed[a, a]), float(jk_fixed[a])) if np.isfinite(cov_fixed[a, a]) else math.inf
+            sd_fixed = fixed * span
+            res.interval_parts[par.short] = {
+                "statistical_sd": sd, "model_form_bound": float(mf[a]) * span, "statistical_sd_offset_fixed": sd_fixed,
+            }  # fmt: skip
+        res.rms = ev.per_signal_rms(r0)
+        res.windows = _windows(ev.obj, ev.data_part(ev.base.r), ev.data_part(r0))
+
+
+def _refine_starts(u0: np.ndarray, prim: list[int], n_par: int) -> list[np.ndarray]:
+    """The joint refinement's starts: the primary-only fit ``u0``, then REFINE_STARTS of each other parameter."""
+    starts = [u0.copy()]
+    for j in range(n_par):
+        if j in prim:
+            continue
+        for uj in REFINE_STARTS:
+            if abs(uj - u0[j]) > 0.05:
+                v = u0.copy()
+                v[j] = uj
+                starts.append(v)
+    return starts
+
+
+@dataclass
+class _Verdict:
+    """The verdict on the fitted hypotheses (module doc, step 4); ``ordered`` best first."""
+
+    ordered: list[HypothesisResult]
+    best: HypothesisResult | None
+    verdict: str
+    ambiguous: list[HypothesisResult]
+    pair: dict[str, Any]
+    complete: bool
+    mass_within: float | None  # the relative mass change [-] that made the starting model consistent, if one did
+
+
+def _judge(
+    s: _HypothesisSearch, results: list[HypothesisResult], ordered: list[HypothesisResult], ic0: float, n_eff: float,
+    base_ok: bool,
+) -> _Verdict:  # fmt: skip
+    """consistent / confident / ambiguous / unexplained from the single fits (``ordered``, re-ordered when a pair's
+    lead is not the best alone) and, when no single one reaches the floor, from pairs."""
+    ev = s.ev
+
+    def reaches(r_vec: np.ndarray) -> bool:
+        return V.signals_within(ev.per_signal_floor(r_vec), V.COMPLETE_FACTOR)[0]
+
+    resid = {results[i].name: s.ev_of(i, s.fits[i].u).r for i in range(len(s.hyps))}
+    m0 = s.vehicle.body.mass
+
+    def nuisance_mass(r: HypothesisResult) -> bool:  # a mass change the nuisance covers is not a finding
+        return _owns_mass(r.hypothesis) and abs(_fitted_mass(r, m0) / m0 - 1.0) <= MASS_CLAIM
+
+    significant = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT and not nuisance_mass(r)]
+    explaining = [r for r in significant if reaches(resid[r.name])]
+    best = ordered[0] if ordered else None
+    pair: dict[str, Any] = {}
+    mass_within = None
+    if not base_ok and best is not None and nuisance_mass(best):
+        if V.signals_within(ev.per_signal_floor(resid[best.name]))[0]:
+            base_ok, mass_within = True, _fitted_mass(best, m0) / m0 - 1.0
+    if base_ok:
+        verdict, ambiguous = "consistent", []
+    elif explaining and explaining[0] is best:
+        ambiguous = [r for r in explaining if r.bic - best.bic < V.DELTA_AMBIGUOUS]
+        verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
+    else:
+        # no single hypothesis reaches the floor: do two together? (then the better one is confident, loop on)
+        s.stage = "pairs"
+        pair = _pairs(ev, s.vehicle, significant[:PAIR_TOP], run_pairs=True, fd_step=s.fd_step, tick=s.tick)
+        # a member whose fit alone is pinned at a bound (a car 25 % heavier standing in for tyres that saturate)
+        # does not lead the pair: it compensates for what the other one explains
+        leads = [r for r in ordered if pair and r.name in pair["names"] and not _at_bound(r)]
+        if pair and reaches(pair.pop("r")) and leads:
+            lead_r = leads[0]
+            if lead_r is not best:
+                ordered.remove(lead_r)
+                ordered.insert(0, lead_r)
+            best = lead_r
+            verdict, ambiguous = "confident", []
+        else:
+            verdict, ambiguous = "unexplained", []
+    pair.pop("r", None)
+    complete = False
+    if best is not None:
+        complete = V.signals_within(ev.per_signal_floor(resid[best.name]))[0]
+    if verdict == "confident" and not complete and not pair:
+        pair = _anchored_pair(s, best, [r for r in significant if r is not best], results, n_eff, reaches)
+    return _Verdict(ordered, best, verdict, ambiguous, pair, complete, mass_within)
+
+
+def _anchored_pair(
+    s: _HypothesisSearch, best: HypothesisResult, others: list[HypothesisResult], results: list[HypothesisResult],
+    n_eff: float, reaches: Callable[[np.ndarray], bool],
+) -> dict[str, Any]:  # fmt: skip
+    """A second effect at once? the best with each other significant one: a pair that reaches the floor and beats
+    the best alone by DELTA_SIGNIFICANT is applied whole (the best alone, fitted without the other, compensates for
+    it: a return spring too strong for a missing lag). The applied pair, or {}."""
+    s.stage = "pairs"
+    found = _pairs(s.ev, s.vehicle, [best, *others[: PAIR_TOP - 1]], run_pairs=True, fd_step=s.fd_step, tick=s.tick,
+                   anchored=True)  # fmt: skip
+    if found:
+        partner = next(r for r in results if r.name == found["names"][1])
+        k_pair = 2 + best.hypothesis.k_structure + partner.hypothesis.k_structure
+        ic_pair = V.information_criterion(found["ssr"], s.nv, n_eff, k_pair)
+        if DEBUG:
+            print("anchored pair", found["names"], found["values"], best.bic, ic_pair, reaches(found["r"]))
+        if best.bic - ic_pair >= V.DELTA_SIGNIFICANT and reaches(found.pop("r")):
+            return {**found, "applied": True, "criterion_gain": best.bic - ic_pair}
+    return {}
+
+
+def _confirmed(ev: Evaluator, meas: Measurement, vehicle: Vehicle, best: HypothesisResult, q0: float) -> dict:
+    """The confident hypothesis re-simulated at its values: its explained fraction and per-signal comparison."""
+    sim_best = ev.simulate([_mass_scaled(best.vehicle(vehicle), best.mass_factor)])[0]
+    if sim_best is None:
+        return {}
+    e = ev.evaluate(sim_best, mass=not _owns_mass(best.hypothesis), mass_offset=best.mass_factor - 1.0)
+    cmp = compare(meas, sim_best, time_offset=ev.time_offset)
+    return {
+        "effect": best.name,
+        "time_offset": ev.time_offset,
+        "explained_fraction": 1.0 - e.ssr / q0 if q0 > 0 else 0.0,
+        "signals": cmp.to_dict()["signals"],
+    }
+
+
 @one_blas_thread
 def diagnose(
     measured: pd.DataFrame | Measurement,
@@ -627,534 +1262,66 @@ def diagnose(
     ``floor``: ``"model-form"`` (default, :mod:`awd_sim.workbench.nuisance`) or ``"noise"`` (no model-form floor:
     only for a self-consistency check, where the log was made by this very model at these steps).
     ``progress(stage, n_simulations)`` is called after every batch of simulations."""
-    import time
-
-    from awd_sim.workbench import verdict as V
-    from awd_sim.workbench.nuisance import FLOOR_FRACTION, MASS_STEP, OFFSET_SPAN_S, Evaluator
-
     t_start = time.perf_counter()
-    stage = ["starting model"]
     meas = measured if isinstance(measured, Measurement) else measurement_from_table(measured)
     if effects is not None:
         unknown = [n for n in effects if n.split(".")[0] not in CATALOGUE and n not in BASE_PARAMETERS]
         if unknown:
             raise KeyError(f"unknown effects {unknown}; the catalogue has {sorted(CATALOGUE)}")
+    ff = FLOOR_FRACTION if floor_fraction is None else floor_fraction
     ev = Evaluator(
-        meas, vehicle, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes,
-        floor_fraction=FLOOR_FRACTION if floor_fraction is None else floor_fraction, noise_only=floor == "noise",
+        meas, vehicle, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes, floor_fraction=ff,
+        noise_only=floor == "noise",
     )  # fmt: skip
-
-    def tick() -> None:
-        if progress is not None:
-            progress(stage[0], ev.n_sims)
-
-    # testable on this log: a hypothesis with an observable in the log; a lateral-only one needs steering
-    all_hyps = hypotheses(vehicle, effects)
-    steer = meas.table["steer"].to_numpy(dtype=float) if "steer" in meas.table.columns else np.zeros(1)
-    steered = bool(np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD) if np.isfinite(steer).any() else False
-    # lateral motion the starting model misses counts as excitation too: a side force on a straight run moves
-    # ay, yaw_rate, vy, y and yaw without any steering, and a lateral-only hypothesis is what can explain it
-    lateral_floor = {c: v for c, v in ev.per_signal_floor(ev.base.r).items() if c in LATERAL_SIGNALS}
-    steered = steered or not V.signals_within(lateral_floor)[0]
-
-    def testable(h: Hypothesis) -> bool:
-        obs = set(h.observables) & set(ev.signals)
-        if h.observables and not obs:
-            return False
-        return steered or not obs or not obs <= LATERAL_SIGNALS
-
-    hyps = [h for h in all_hyps if testable(h)]
-    untestable = [h.name for h in all_hyps if h not in hyps]
-    caches: list[dict[tuple, Any]] = [{} for _ in hyps]
-    # u: the parameters normalised to their bounds, then the mass nuisance's searched factor (_mass_u)
-    u_best = [np.array([p.to_u(p.nominal) for p in h.params] + [_mass_u(1.0)]) for h in hyps]
-    lives: list[list[int]] = [[0] if h.params else [] for h in hyps]
-    radius = [0.5] * len(hyps)
-    fdh = [fd_step] * len(hyps)  # per hypothesis: the finite-difference step, adapted to the last step (gn)
-    jacs: list[np.ndarray] = [np.zeros((0, 0)) for _ in hyps]
-
-    sims: list[dict[tuple, Any]] = [{} for _ in hyps]  # simulated tables, re-evaluated when the offset moves
-
-    # a hypothesis that fits the mass itself is evaluated without the mass nuisance (the same direction: the two
-    # would split one mass change, and the hypothesis would look neither significant nor well determined)
-    own_mass = [_owns_mass(h) for h in hyps]
-    # the mass nuisance's searched part (mass_search): the starting model's factor here, each hypothesis' in u
-    base_mass = {"factor": 1.0, "sim": ev.obj.base_table}
-
-    def evl(i: int, sim: pd.DataFrame | None, u: np.ndarray | tuple, offset: float | None = None):
-        return ev.evaluate(sim, offset=offset, mass=not own_mass[i], mass_offset=_mass_factor(u) - 1.0)
-
-    def build(i: int, u: np.ndarray) -> Vehicle:
-        v = hyps[i].vehicle(vehicle, [p.to_x(x) for p, x in zip(hyps[i].params, u[:-1], strict=True)])
-        return _mass_scaled(v, _mass_factor(u))
-
-    def evaluate_base() -> None:
-        ev.base = ev.evaluate(base_mass["sim"], mass_offset=base_mass["factor"] - 1.0)
-
-    def seed_cache() -> None:
-        for i, h in enumerate(hyps):
-            if h.switch_on is None:  # at the vehicle's values and mass: the starting model's run
-                sim = base_mass["sim"] if own_mass[i] else ev.obj.base_table  # the mass one starts at the search's
-                caches[i][_key(u_best[i])] = evl(i, sim, u_best[i])
-                sims[i][_key(u_best[i])] = sim
-
-    def new_offset(offset: float) -> None:
-        ev.set_time_offset(offset)
-        evaluate_base()
-        for i in range(len(hyps)):
-            for k, sim in sims[i].items():
-                caches[i][k] = evl(i, sim, k)
-
-    def run(jobs: list[tuple[int, np.ndarray]]) -> None:
-        uniq: dict[tuple, tuple[int, np.ndarray]] = {}
-        for i, u in jobs:
-            if _key(u) not in caches[i] and _key(u) in sims[i]:  # simulated, its evaluation dropped (widen_floor)
-                caches[i][_key(u)] = evl(i, sims[i][_key(u)], u)
-            if _key(u) not in caches[i]:
-                uniq.setdefault((i, _key(u)), (i, u))
-        items = list(uniq.values())
-        if not items:
-            return
-        vehs = [build(i, u) for i, u in items]
-        for (i, u), sim in zip(items, ev.simulate(vehs), strict=True):
-            caches[i][_key(u)] = evl(i, sim, u)
-            sims[i][_key(u)] = sim
-        tick()
-
-    def ev_of(i: int, u: np.ndarray):
-        return caches[i][_key(u)]
-
-    nv = ev.n_valid
-    n_eff0 = ev.n_eff(ev.base.r)
-
-    def ic(i: int, u: np.ndarray, n_eff: float) -> float:
-        return V.information_criterion(ev_of(i, u).ssr, nv, n_eff, len(lives[i]) + hyps[i].k_structure)
-
-    def gn(idx: list[int], iters: int, central: bool = False) -> None:
-        """Bounded Gauss-Newton steps (forward-difference Jacobian, trust radius) on the live parameters.
-
-        ``central``: the first step of a one-parameter hypothesis uses both neighbours u +- h (central
-        difference; the better neighbour is a candidate too): a grade or a clutch threshold makes the residual
-        one-sided, where a forward difference points the wrong way."""
-        active = [i for i in idx if lives[i]]
-        for it in range(iters):
-            if not active:
-                return
-            fds = {i: _fd(u_best[i], lives[i], fdh[i]) for i in active}
-            back: dict[int, np.ndarray] = {}
-            if central and it == 0:
-                for i in active:
-                    if len(lives[i]) == 1:
-                        ((j, h, _),) = fds[i]
-                        if 0.0 <= u_best[i][j] - h <= 1.0:
-                            b = u_best[i].copy()
-                            b[j] -= h
-                            back[i] = b
-            run([(i, u_best[i]) for i in active] + [(i, v) for i in active for _, _, v in fds[i]] + list(back.items()))
-            steps = {}
-            for i in active:
-                r0 = ev_of(i, u_best[i]).r
-                if i in back:
-                    ((_, h, v),) = fds[i]
-                    jac = ((ev_of(i, v).r - ev_of(i, back[i]).r) / (2.0 * h))[:, None]
-                    for cand in (v, back[i]):  # a neighbour that is better is taken before the step
-                        if ev_of(i, cand).ssr < ev_of(i, u_best[i]).ssr:
-                            u_best[i] = cand.copy()
-                    r0 = ev_of(i, u_best[i]).r
-                else:
-                    jac = np.column_stack([(ev_of(i, v).r - r0) / h for _, h, v in fds[i]])
-                jacs[i] = jac
-                if not np.any(jac):
-                    continue
-                ui = u_best[i][lives[i]]
-                lo = np.maximum(-ui, -radius[i])
-                hi = np.minimum(1.0 - ui, radius[i])
-                step = lsq_linear(jac, -r0, bounds=(lo - 1e-12, hi + 1e-12)).x
-                # the next difference step follows the step length: a parameter the log pins down to a small part
-                # of its range (a force of +-3000 N known to some 10 N) has a residual that the profiled nuisance
-                # terms make sub-quadratic over fd_step, and a secant that long mis-states its slope near the fit
-                fdh[i] = float(np.clip(2.0 * np.max(np.abs(step)), FD_MIN, fd_step))
-                if np.max(np.abs(step)) < 2e-4:
-                    continue
-                u1 = u_best[i].copy()
-                u1[lives[i]] = np.clip(ui + step, 0.0, 1.0)
-                steps[i] = u1
-            run(list(steps.items()))
-            nxt = []
-            for i, u1 in steps.items():
-                s0, s1 = ev_of(i, u_best[i]).ssr, ev_of(i, u1).ssr
-                if s1 < s0:
-                    u_best[i] = u1
-                    if s0 - s1 > 1e-3 * s0:
-                        nxt.append(i)
-                else:
-                    radius[i] = 0.25 * float(np.max(np.abs(u1 - u_best[i])))
-                    if radius[i] > 1e-3:
-                        nxt.append(i)
-            active = nxt
-
-    v0_logged = ev.obj.scenario.initial_speed
-    fitted, base0 = fit_initial_speed(  # a nuisance of a rolling start
-        meas, vehicle, ev.obj.scenario, ev.obj.replay, first=ev.obj.base_table
+    s = _HypothesisSearch(
+        ev, meas, vehicle, effects, fd_step=fd_step, auto_offset=time_offset == "auto", progress=progress
     )
-    if base0 is not None:
-        ev.set_initial_speed(fitted.initial_speed, base0)
-        base_mass["sim"] = base0
-    if time_offset == "auto":  # the offset as a nuisance of the starting model: profiled SSR, not only correlation
-        o = ev.best_offset(ev.obj.base_table)
-        if abs(o - ev.time_offset) >= OFFSET_MOVE_S:
-            new_offset(o)
-    if ev.mass_column is not None:  # the starting model's mass nuisance, searched (the hypotheses' are later)
-        stage[0] = "mass"
-
-        def base_ssr(fs: list[float]) -> list[float]:
-            runs = ev.simulate([_mass_scaled(vehicle, f) for f in fs])
-            base_runs.update(zip(fs, runs, strict=True))
-            return [ev.evaluate(r, mass_offset=f - 1.0).ssr for f, r in zip(fs, runs, strict=True)]
-
-        base_runs: dict[float, pd.DataFrame | None] = {}
-        f_base, _ = mass_search(base_ssr, 1.0, ev.base.ssr, MASS_SEARCH_OWN)
-        if f_base != 1.0 and base_runs.get(f_base) is not None:
-            base_mass.update(factor=f_base, sim=base_runs[f_base])
-            evaluate_base()
-            for i in (i for i in range(len(hyps)) if own_mass[i] and hyps[i].switch_on is None):
-                for j, par in enumerate(hyps[i].params):  # a hypothesis on the mass starts where the search ended
-                    if par.path in MASS_PATHS:
-                        u_best[i][j] = np.clip(par.to_u(par.nominal * f_base), 0.0, 1.0)
-        tick()
-    seed_cache()
-    n_eff0 = ev.n_eff(ev.base.r)
-    stage[0] = "screening"
-    run([(i, u_best[i]) for i in range(len(hyps))])  # switched-on effects at their start values
-    gn(list(range(len(hyps))), 1, central=True)
-    if time_offset == "auto" and hyps and _other_offset_fits_better(ev, caches, new_offset):
-        stage[0] = "screening at the other offset"
-        for i, h in enumerate(hyps):  # the screening again, from the start values, at that offset
-            u_best[i] = np.array([p.to_u(p.nominal) for p in h.params] + [u_best[i][-1]])
-            lives[i], radius[i], fdh[i] = ([0] if h.params else []), 0.5, fd_step
-        n_eff0 = ev.n_eff(ev.base.r)
-        run([(i, u_best[i]) for i in range(len(hyps))])
-        gn(list(range(len(hyps))), 1, central=True)
-    order = sorted(range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0))
-    top = order[:keep_top]
-    gn(top, max(screen_iters - 1, 0))
-
-    def refine(idx: list[int]) -> None:
-        """All parameters of a hypothesis together, from its primary-only fit and from REFINE_STARTS of every
-        other parameter (the primary re-fitted there first): the primary fitted with the others held at their
-        start can be a compensation (a side force at lever arm 0 standing in for the force and its moment), and a
-        joint Gauss-Newton step from there cannot reach a basin the others have to move far for."""
-        for i in idx:
-            h = hyps[i]
-            if len(h.params) < 2 or len(lives[i]) == len(h.params):
-                continue
-            saved = (u_best[i].copy(), list(lives[i]), radius[i])
-            before = ic(i, u_best[i], n_eff0)
-            prim = list(lives[i])
-            starts = [saved[0].copy()]
-            for j in range(len(h.params)):
-                if j in prim:
-                    continue
-                for uj in REFINE_STARTS:
-                    if abs(uj - saved[0][j]) > 0.05:
-                        v = saved[0].copy()
-                        v[j] = uj
-                        starts.append(v)
-            best: tuple[float, np.ndarray] | None = None
-            for k, start in enumerate(starts):
-                u_best[i] = start.copy()
-                lives[i], radius[i] = prim, 0.5 if k > 0 else 0.3  # the primary converged at this start first
-                fdh[i] = fd_step if k > 0 else fdh[i]
-                run([(i, u_best[i])])
-                gn([i], REFINE_ITERS // 2, central=k > 0)
-                if k == 0 and ic(i, u_best[i], n_eff0) < before:  # the primary alone, converged: the reference
-                    saved, before = (u_best[i].copy(), list(prim), radius[i]), ic(i, u_best[i], n_eff0)
-                lives[i] = list(range(len(h.params)))
-                radius[i] = 0.3
-                gn([i], REFINE_ITERS)
-                q = ic(i, u_best[i], n_eff0)
-                if DEBUG:
-                    print("refine", h.name, k, start, u_best[i], q, ev_of(i, u_best[i]).ssr)
-                if best is None or q < best[0]:
-                    best = (q, u_best[i].copy())
-            if best is None or before - best[0] < V.DELTA_SIGNIFICANT:  # the others freed only on strong evidence
-                u_best[i], lives[i], radius[i] = saved
-            else:
-                u_best[i], lives[i], radius[i] = best[1], list(range(len(h.params))), 0.3
-            hyps_refined.add(i)
-
-    def search_mass(i: int) -> bool:
-        """mass_search for hypothesis i at its fit (the last coordinate of u; for a hypothesis on the mass, its
-        mass parameter scaled); whether it moved."""
-        j = next((j for j, p in enumerate(hyps[i].params) if p.path in MASS_PATHS), None)
-        u0 = u_best[i]
-
-        def at(f: float) -> np.ndarray:
-            u = u0.copy()
-            if j is None:
-                u[-1] = np.clip(_mass_u(_mass_factor(u0) * f), 0.0, 1.0)
-            else:
-                par = hyps[i].params[j]
-                u[j] = np.clip(par.to_u(par.to_x(u0[j]) * f), 0.0, 1.0)
-            return u
-
-        def ssr_at(fs: list[float]) -> list[float]:
-            run([(i, at(f)) for f in fs])
-            return [ev_of(i, at(f)).ssr for f in fs]
-
-        f, _ = mass_search(ssr_at, 1.0, ev_of(i, u0).ssr, MASS_SEARCH if j is None else MASS_SEARCH_OWN)
-        if abs(f - 1.0) < MASS_MOVE:
-            return False
-        u_best[i] = at(f)
-        return True
-
-    def mass_stage(rounds: int) -> None:
-        """search_mass for the MASS_TOP best hypotheses; each that moved is re-fitted with its mass factor free
-        (two joint Gauss-Newton steps: mass, drag and the like trade along a valley that a search in one of them
-        at a time does not follow)."""
-        stage[0] = "mass"
-        for k in range(rounds if ev.mass_column is not None else 0):
-            lead_m = sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))[:MASS_TOP]
-            lead_m += [i for i in top if own_mass[i] and i not in lead_m]  # the mass hypothesis always
-            before = {i: ev_of(i, u_best[i]).ssr for i in lead_m}
-            for i in lead_m:
-                if k == 0 or own_mass[i]:
-                    search_mass(i)
-            saved = {i: list(lives[i]) for i in lead_m}
-            for i in lead_m:
-                if not own_mass[i]:
-                    lives[i] = [*lives[i], len(hyps[i].params)]
-                radius[i] = max(radius[i], 0.2)
-            gn(lead_m, 3)
-            for i in lead_m:
-                lives[i] = saved[i]
-            if DEBUG:
-                for i in lead_m:
-                    print("mass", hyps[i].name, before[i], ev_of(i, u_best[i]).ssr, _mass_factor(u_best[i]), u_best[i])
-            if all(ev_of(i, u_best[i]).ssr > (1.0 - 1e-3) * before[i] for i in lead_m):
-                return
-
-    hyps_refined: set[int] = set()
-    stage[0] = "refining"
-    order = sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))
-    refine(order[:refine_top])
+    v0_logged = ev.obj.scenario.initial_speed
+    s.fit_start(meas)  # initial speed, time offset and mass of the starting model
+    s.screen(keep_top, screen_iters)
+    s.stage = "refining"
+    s.refine(sorted(s.top, key=s.ic)[:refine_top])
     # -- the mass nuisance of the leading hypotheses, searched by simulation (each re-fitted at its mass), before
     # the time offset is re-estimated on the best of them: a shift that a wrong mass puts 0.1 s late biases it
-    mass_stage(MASS_ROUNDS)
-    # -- time offset: re-estimated on the best model (motion signals), every kept hypothesis re-fitted ----------
-    stage[0] = "time offset"
-    offset_start = ev.time_offset
-    for _ in range(OFFSET_ROUNDS if time_offset == "auto" and top else 0):
-        b = min(top, key=lambda i: ic(i, u_best[i], n_eff0))
-        sim_b = sims[b].get(_key(u_best[b]))
-        if sim_b is None:
-            break
-        o = _reestimated_offset(ev, sim_b)
-        if DEBUG:
-            print("offset", ev.time_offset, "->", o, "on", hyps[b].name, u_best[b])
-        if abs(o - ev.time_offset) < OFFSET_MOVE_S:
-            break
-        new_offset(o)
-        n_eff0 = ev.n_eff(ev.base.r)
-        gn(top, 1)
-    if abs(ev.time_offset - offset_start) > OFFSET_SPAN_S:
-        # the starting model's offset was far off (its residual, not the lag, set it): the fits made there are
-        # re-done at the new offset, the refined ones from their start again (primary first)
-        stage[0] = "re-fitting"
-        for i in hyps_refined:
-            u_best[i] = np.array([p.to_u(p.nominal) for p in hyps[i].params] + [u_best[i][-1]])
-            lives[i], radius[i], fdh[i] = [0], 0.5, fd_step
-        run([(i, u_best[i]) for i in hyps_refined])
-        gn(sorted(hyps_refined), 1, central=True)
-        gn(top, max(screen_iters - 1, 1))
-        refine(sorted(top, key=lambda i: ic(i, u_best[i], n_eff0))[:refine_top])
-    if ev.time_offset != offset_start:
-        mass_stage(MASS_ROUNDS - 1)
-    # the starting model is judged against its own floor: widened by a hypothesis' events (below), it would cover
-    # the very shift where the missing effect acts
+    s.mass_stage(MASS_ROUNDS)
+    s.reestimate_offset(screen_iters, refine_top)
+    # the starting model is judged against its own floor: widened by a hypothesis' events (widen_floor), it would
+    # cover the very shift where the missing effect acts
     base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
-    # -- the discretisation floor also covers the best hypothesis' own events (shifts where it puts them) --------
-    if hyps:
-        b = min(top or range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0))
-        sim_b = sims[b].get(_key(u_best[b]))
-        if sim_b is not None and ev.widen_floor(build(b, u_best[b]), sim_b):
-            evaluate_base()
-            for i in range(len(hyps)):
-                caches[i] = {}
-            run([(i, u_best[i]) for i in range(len(hyps))])  # re-evaluated from their runs, not re-simulated
-            n_eff0 = ev.n_eff(ev.base.r)
-    # -- statistics and verdict ------------------------------------------------------------------------------
-    stage[0] = "verdict"
+    s.widen_floor()
+    return _diagnosis(s, meas, base_within, threshold=threshold, refine_top=refine_top, floor_fraction=ff,
+                      v0_logged=v0_logged, t_start=t_start)  # fmt: skip
+
+
+def _diagnosis(
+    s: _HypothesisSearch, meas: Measurement, base_within: tuple, *, threshold: float, refine_top: int,
+    floor_fraction: float, v0_logged: float, t_start: float,
+) -> Diagnosis:  # fmt: skip
+    """Statistics, intervals, verdict and confirmation of the finished search: the Diagnosis."""
+    ev, nv = s.ev, s.nv
+    s.stage = "verdict"
     q0 = ev.base.ssr
-    ib = min(range(len(hyps)), key=lambda i: ic(i, u_best[i], n_eff0)) if hyps else None
-    n_eff = ev.n_eff(ev_of(ib, u_best[ib]).r) if ib is not None else n_eff0
-    _, base_ratio, base_limit = V.floor_test(q0, nv, n_eff0)
+    ib = min(range(len(s.hyps)), key=s.ic) if s.hyps else None
+    n_eff = ev.n_eff(s.ev_of(ib, s.fits[ib].u).r) if ib is not None else s.n_eff0
+    _, base_ratio, base_limit = V.floor_test(q0, nv, s.n_eff0)
     base_ok, base_worst, base_worst_ratio = base_within
     ic0 = V.information_criterion(q0, nv, n_eff, 0)
-    results: list[HypothesisResult] = []
-    for i, h in enumerate(hyps):
-        e = ev_of(i, u_best[i])
-        res = HypothesisResult(h, n_params=len(h.params))
-        res.values = {p.short: p.to_x(x) for p, x in zip(h.params, u_best[i][:-1], strict=True)}
-        res.fitted = tuple(h.params[j].short for j in lives[i])
-        res.ssr = e.ssr
-        res.bic = V.information_criterion(e.ssr, nv, n_eff, len(lives[i]) + h.k_structure)
-        res.explained_fraction = 1.0 - e.ssr / q0 if q0 > 0 else 0.0
-        res.excess_removed = (q0 - e.ssr) / (q0 - nv) if q0 > nv else 0.0
-        res.nuisance = {"time_offset": ev.time_offset, "mass_change": e.mass, "bias": e.bias, "scale": e.scale}
-        res.mass_factor = _mass_factor(u_best[i])
-        res.refined = i in hyps_refined
-        results.append(res)
-    rank = sorted(range(len(hyps)), key=lambda i: (results[i].bic, -results[i].explained_fraction))
-    # intervals of the leading hypotheses: Jacobian of the profiled residual at the fit
-    stage[0] = "intervals"
-    lead = rank[: max(refine_top, 3)]
-    pts = {i: _fd(u_best[i], lives[i], fdh[i]) for i in lead if lives[i]}
-    run([(i, v) for i, p in pts.items() for _, _, v in p])
-    # the mass nuisance is linearised at the fitted hypothesis, not at the starting model (a coast-down's mass
-    # sensitivity depends on the drag that is being fitted): one heavier run per leading hypothesis
-    heavy = {}
-    if ev.mass_column is not None and pts:
-        idx = list(pts)
-        vehs = [_mass_scaled(build(i, u_best[i]), 1.0 + MASS_STEP) for i in idx]
-        for i, sim in zip(idx, ev.simulate(vehs), strict=True):
-            if sim is not None and sims[i].get(_key(u_best[i])) is not None:
-                heavy[i] = (ev.raw(sim) - ev.raw(sims[i][_key(u_best[i])])) / MASS_STEP
-        tick()
-    for i, p in pts.items():
-        # priors weighed against the data as the interval counts the data: by N / N_eff of this fit's residual
-        saved = (ev.mass_column, ev.prior_weight)
-        n_eff_i = ev.n_eff(ev_of(i, u_best[i]).r)
-        ev.prior_weight = float(np.clip(math.sqrt(nv / n_eff_i), 1.0, 30.0))
-        if i in heavy:
-            ev.mass_column = heavy[i]
-        sim0 = sims[i].get(_key(u_best[i]))
-        if sim0 is not None and all(sims[i].get(_key(v)) is not None for _, _, v in p):
-            r0 = evl(i, sim0, u_best[i]).r
-            jac = np.column_stack([(evl(i, sims[i][_key(v)], v).r - r0) / h for _, h, v in p])
-        else:
-            r0 = ev_of(i, u_best[i]).r
-            jac = np.column_stack([(ev_of(i, v).r - r0) / h for _, h, v in p])
-        # the log's time offset was estimated from this log: its direction is profiled out of the Jacobian
-        jo = np.zeros((r0.size, 0))
-        if time_offset == "auto" and sim0 is not None:
-            o, ho = ev.time_offset, INTERVAL_OFFSET_STEP_S
-            r_plus, r_minus = evl(i, sim0, u_best[i], offset=o + ho).r, evl(i, sim0, u_best[i], offset=o - ho).r
-            jo = ((r_plus - r_minus) / (2.0 * ho))[:, None]
-        ev.mass_column, ev.prior_weight = saved
-        nd = ev.n * len(ev.signals)
-        jp = V.project_out(jac, jo)
-        cov_fixed = V.interval_covariance(r0, jac, nv, n_eff_i)  # the offset held fixed (before 2026-12)
-        cov = V.interval_covariance(r0, jp, nv, n_eff_i)
-        jk = V.block_jackknife_sd(r0, jp, ev.n, nd)
-        jk_fixed = V.block_jackknife_sd(r0, jac, ev.n, nd)
-        # the model-form error near each sample: the floor, or what this fit leaves there if more (its envelope)
-        win = max(1, int(round(MODEL_FORM_WINDOW_S / ev.dt)))
-        left = np.abs(ev.data_part(r0)).reshape(len(ev.signals), ev.n)
-        level = np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel()
-        mf = V.model_form_bound(jp, level, nd)
-        res = results[i]
-        for a, j in enumerate(lives[i]):
-            par = hyps[i].params[j]
-            span = par.high - par.low
-            su = max(float(math.sqrt(cov[a, a])), float(jk[a])) if np.isfinite(cov[a, a]) else math.inf
-            sd = su * span
-            half = 1.96 * sd + float(mf[a]) * span
-            x = res.values[par.short]
-            res.uncertainty[par.short] = half / 1.96
-            res.interval[par.short] = (max(par.low, x - half), min(par.high, x + half))
-            fixed = max(math.sqrt(cov_fixed[a, a]), float(jk_fixed[a])) if np.isfinite(cov_fixed[a, a]) else math.inf
-            sd_fixed = fixed * span
-            res.interval_parts[par.short] = {
-                "statistical_sd": sd, "model_form_bound": float(mf[a]) * span, "statistical_sd_offset_fixed": sd_fixed,
-            }  # fmt: skip
-        res.rms = ev.per_signal_rms(r0)
-        res.windows = _windows(ev.obj, ev.data_part(ev.base.r), ev.data_part(r0))
-    ordered = [results[i] for i in rank]
-    _, _, limit = V.floor_test(0.0, nv, n_eff)
-
-    def reaches(r_vec: np.ndarray) -> bool:
-        return V.signals_within(ev.per_signal_floor(r_vec), V.COMPLETE_FACTOR)[0]
-
-    resid = {results[i].name: ev_of(i, u_best[i]).r for i in range(len(hyps))}
-    m0 = vehicle.body.mass
-
-    def nuisance_mass(r: HypothesisResult) -> bool:  # a mass change the nuisance covers is not a finding
-        return _owns_mass(r.hypothesis) and abs(_fitted_mass(r, m0) / m0 - 1.0) <= MASS_CLAIM
-
-    significant = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT and not nuisance_mass(r)]
-    explaining = [r for r in significant if reaches(resid[r.name])]
-    best = ordered[0] if ordered else None
-    pair: dict[str, Any] = {}
-    mass_within = None  # the relative mass change [-] that made the starting model consistent, if one did
-    if not base_ok and best is not None and nuisance_mass(best):
-        if V.signals_within(ev.per_signal_floor(resid[best.name]))[0]:
-            base_ok, mass_within = True, _fitted_mass(best, m0) / m0 - 1.0
-    if base_ok:
-        verdict, ambiguous = "consistent", []
-    elif explaining and explaining[0] is best:
-        ambiguous = [r for r in explaining if r.bic - best.bic < V.DELTA_AMBIGUOUS]
-        verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
-    else:
-        # no single hypothesis reaches the floor: do two together? (then the better one is confident, loop on)
-        stage[0] = "pairs"
-        pair = _pairs(ev, vehicle, significant[:PAIR_TOP], run_pairs=True, fd_step=fd_step, tick=tick)
-        # a member whose fit alone is pinned at a bound (a car 25 % heavier standing in for tyres that saturate)
-        # does not lead the pair: it compensates for what the other one explains
-        leads = [r for r in ordered if pair and r.name in pair["names"] and not _at_bound(r)]
-        if pair and reaches(pair.pop("r")) and leads:
-            lead_r = leads[0]
-            if lead_r is not best:
-                ordered.remove(lead_r)
-                ordered.insert(0, lead_r)
-            best = lead_r
-            verdict, ambiguous = "confident", []
-        else:
-            verdict, ambiguous = "unexplained", []
-    pair.pop("r", None)
-    complete = False
-    if best is not None:
-        complete = V.signals_within(ev.per_signal_floor(resid[best.name]))[0]
-    if verdict == "confident" and not complete and not pair:
-        # a second effect at once? the best with each other significant one: a pair that reaches the floor and
-        # beats the best alone by DELTA_SIGNIFICANT is applied whole (the best alone, fitted without the other,
-        # compensates for it: a return spring too strong for a missing lag)
-        stage[0] = "pairs"
-        others = [r for r in significant if r is not best][: PAIR_TOP - 1]
-        found = _pairs(ev, vehicle, [best, *others], run_pairs=True, fd_step=fd_step, tick=tick, anchored=True)
-        if found:
-            partner = next(r for r in results if r.name == found["names"][1])
-            k_pair = 2 + best.hypothesis.k_structure + partner.hypothesis.k_structure
-            ic_pair = V.information_criterion(found["ssr"], nv, n_eff, k_pair)
-            if DEBUG:
-                print("anchored pair", found["names"], found["values"], best.bic, ic_pair, reaches(found["r"]))
-            if best.bic - ic_pair >= V.DELTA_SIGNIFICANT and reaches(found.pop("r")):
-                pair = {**found, "applied": True, "criterion_gain": best.bic - ic_pair}
-    stage[0] = "confirming"
-    tick()
+    results = s.results(q0, n_eff)
+    rank = sorted(range(len(s.hyps)), key=lambda i: (results[i].bic, -results[i].explained_fraction))
+    s.intervals(results, rank[: max(refine_top, 3)])
+    out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok)
+    best = out.best
+    s.stage = "confirming"
+    s.tick()
     base_cmp = compare(meas, ev.obj.base_table, time_offset=ev.time_offset)
-    confirmed: dict[str, Any] = {}
-    if best is not None and verdict == "confident":
-        sim_best = ev.simulate([_mass_scaled(best.vehicle(vehicle), best.mass_factor)])[0]
-        if sim_best is not None:
-            e = ev.evaluate(
-                sim_best, mass=not _owns_mass(best.hypothesis),
-                mass_offset=best.mass_factor - 1.0,
-            )  # fmt: skip
-            cmp = compare(meas, sim_best, time_offset=ev.time_offset)
-            confirmed = {
-                "effect": best.name,
-                "time_offset": ev.time_offset,
-                "explained_fraction": 1.0 - e.ssr / q0 if q0 > 0 else 0.0,
-                "signals": cmp.to_dict()["signals"],
-            }
+    confirmed = _confirmed(ev, meas, s.vehicle, best, q0) if best is not None and out.verdict == "confident" else {}
     signature = residual_signature(ev.obj, ev.obj.base_table, meas.table)
-    names = [r.name for r in ambiguous]
+    names = [r.name for r in out.ambiguous]
     return Diagnosis(
         signals=base_cmp.to_dict()["signals"],
         time_offset=ev.time_offset,
-        effects=ordered,
-        unexplained=verdict != "confident",
+        effects=out.ordered,
+        unexplained=out.verdict != "confident",
         threshold=threshold,
         baseline_ssr=q0,
         used_signals=list(ev.signals),
@@ -1162,23 +1329,23 @@ def diagnose(
         confirmed=confirmed,
         n_simulations=ev.n_sims,
         wall_time_s=time.perf_counter() - t_start,
-        verdict=verdict,
+        verdict=out.verdict,
         ambiguous=names,
         separating=V.separating(names) if len(names) > 1 else "",
-        complete=complete,
+        complete=out.complete,
         floor={
             "baseline_ratio": base_ratio, "limit": base_limit, "worst_signal": base_worst,
-            "worst_signal_ratio": base_worst_ratio, "n_valid": nv, "n_eff_baseline": n_eff0,
+            "worst_signal_ratio": base_worst_ratio, "n_valid": nv, "n_eff_baseline": s.n_eff0,
             "n_eff": n_eff, "best_ratio": (best.ssr / nv) if best is not None else None,
-            "sigma": dict(ev.sigma), "floor_fraction": FLOOR_FRACTION if floor_fraction is None else floor_fraction,
+            "sigma": dict(ev.sigma), "floor_fraction": floor_fraction,
         },
         baseline_nuisance={
             "mass_change": ev.base.mass, "bias": ev.base.bias, "scale": ev.base.scale,
             "initial_speed": {"logged_mps": v0_logged, "fitted_mps": ev.obj.scenario.initial_speed},
-            "mass_change_within_nuisance": mass_within,
+            "mass_change_within_nuisance": out.mass_within,
         },  # fmt: skip
-        pair=pair,
-        untestable=untestable,
+        pair=out.pair,
+        untestable=s.untestable,
     )  # fmt: skip
 
 
