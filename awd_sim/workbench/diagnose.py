@@ -1174,7 +1174,10 @@ def _judge(
     if base_ok:
         verdict, ambiguous = "consistent", []
     elif explaining and explaining[0] is best:
-        ambiguous = [r for r in explaining if r.bic - best.bic < V.DELTA_AMBIGUOUS]
+        # a best fit pinned at its bound wants a value outside its range: it may stand in for another effect, so
+        # the ambiguous set is counted from the best fit inside its range
+        ref = next((r for r in explaining if not _at_bound(r)), best) if _at_bound(best) else best
+        ambiguous = [r for r in explaining if r is best or r.bic - ref.bic < V.DELTA_AMBIGUOUS]
         verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
     else:
         # no single hypothesis reaches the floor: do two together? (then the better one is confident, loop on)
