@@ -120,3 +120,14 @@ def test_a_best_fit_pinned_at_its_bound_is_not_told_apart_from_the_fits_inside_t
     d = diagnose(m.measurement, m.case.model)
     assert d.effects[0].name == "rolling_resistance.coefficient" and _at_bound(d.effects[0]), d.effects[0].values
     assert d.verdict == "ambiguous" and "body.cg_height" in d.ambiguous, (d.verdict, d.ambiguous)
+
+
+def test_the_best_hypothesis_and_the_time_offset_are_fitted_together_not_in_turns():
+    # fitted in turns, a return spring 9 % weak (2735 N for 3000) and an offset 10 ms late fit each other: each is
+    # the other's best answer while the joint fit of every signal, the pressure included, lies elsewhere
+    s = _score("clutch_return_spring/pressure-steps")
+    assert s.verdicts == ["confident"] and s.named == ["clutch_return_spring"], (s.verdicts, s.named)
+    ((x, _lo, _hi, true),) = s.values.values()
+    assert abs(x / true - 1.0) < 0.06, s.values
+    b, a, t = s.nrmse["awd_torque"]
+    assert b >= 3.0 * a and a <= 1.5 * t, s.nrmse

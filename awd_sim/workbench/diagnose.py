@@ -88,6 +88,7 @@ REFINE_ITERS = 8
 FD_MIN = 0.01
 OFFSET_ROUNDS = 2
 OFFSET_MOVE_S = 0.0015  # [s] a re-estimated offset that moved less than this is kept
+JOINT_OFFSET_ITERS = 6  # Gauss-Newton steps of _HypothesisSearch.joint_offset
 STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lateral-only hypothesis, unless the
 #: starting model misses its lateral signals (ay, yaw_rate, vy, y, yaw) by more than their floor (a side wind)
 LATERAL_SIGNALS = frozenset({"ay", "yaw_rate", "vy", "yaw", "y"})
@@ -984,8 +985,54 @@ class _HypothesisSearch:
             self.gn(self.top, 1)
         if abs(ev.time_offset - offset_start) > OFFSET_SPAN_S:
             self._refit(screen_iters, refine_top)
+        self.joint_offset()
         if ev.time_offset != offset_start:
             self.mass_stage(MASS_ROUNDS - 1)
+
+    def joint_offset(self) -> None:
+        """The best hypothesis' parameters and the offset in one bounded Gauss-Newton fit of every signal's residual,
+        the AWD pressure included. The re-estimate above leaves the pressure out (a missing lag would move the
+        offset), and alternating an offset and a parameter fit stops in a diagonal valley: a return spring 9 % weak
+        and an offset 10 ms late fitted each other. The offset's column costs no simulation (the run re-evaluated
+        at o +- h); a step is taken when its run, evaluated at the new offset, lowers the SSR."""
+        ev = self.ev
+        if not (self.auto_offset and self.top):
+            return
+        i = min(self.top, key=self.ic)
+        f = self.fits[i]
+        radius, ho = 0.3, INTERVAL_OFFSET_STEP_S
+        for _ in range(JOINT_OFFSET_ITERS if f.live else 0):
+            fd = _fd(f.u, f.live, f.fdh)
+            self.run([(i, f.u)] + [(i, v) for _, _, v in fd])
+            sim0 = f.sims.get(_key(f.u))
+            if sim0 is None:
+                return
+            e0, o = self.ev_of(i, f.u), ev.time_offset
+            jo = (self.evl(i, sim0, f.u, offset=o + ho).r - self.evl(i, sim0, f.u, offset=o - ho).r) / (2.0 * ho)
+            jac = np.column_stack([(self.ev_of(i, v).r - e0.r) / h for _, h, v in fd] + [jo * OFFSET_SPAN_S])
+            ui = f.u[f.live]
+            lo = np.append(np.maximum(-ui, -radius), -1.0)  # the offset in units of OFFSET_SPAN_S per step
+            hi = np.append(np.minimum(1.0 - ui, radius), 1.0)
+            step = lsq_linear(jac, -e0.r, bounds=(lo - 1e-12, hi + 1e-12)).x
+            u1 = f.u.copy()
+            u1[f.live] = np.clip(ui + step[:-1], 0.0, 1.0)
+            o1 = o + float(step[-1]) * OFFSET_SPAN_S
+            self.run([(i, u1)])
+            sim1 = f.sims.get(_key(u1))
+            e1 = self.evl(i, sim1, u1, offset=o1) if sim1 is not None else None
+            if DEBUG:
+                print("joint offset", o, "->", o1, "on", f.h.name, f.u, "->", u1, e0.ssr, e1 and e1.ssr)
+            if e1 is None or e1.ssr >= e0.ssr:
+                radius *= 0.25
+                if radius < 1e-3:
+                    return
+                continue
+            gain = e0.ssr - e1.ssr
+            self.new_offset(o1)
+            self.n_eff0 = ev.n_eff(ev.base.r)
+            f.u = u1
+            if gain < 1e-3 * e0.ssr:
+                return
 
     def _refit(self, screen_iters: int, refine_top: int) -> None:
         """The starting model's offset was far off (its residual, not the lag, set it): the fits made there are

@@ -394,9 +394,9 @@ class Evaluator:
         through the minimum."""
         return self.profile_offset(sim, center)[0]
 
-    def _offset_ssr(self, sim: pd.DataFrame, offsets: np.ndarray) -> list[float]:
-        """Profiled SSR of ``sim`` at each time offset [s] (all signals but awd_pressure)."""
-        keep = np.concatenate([np.full(self.n, c != "awd_pressure") for c in self.signals] + [np.ones(0, dtype=bool)])
+    def _offset_ssr(self, sim: pd.DataFrame, offsets: np.ndarray, pressure: bool = False) -> list[float]:
+        """Profiled SSR of ``sim`` at each time offset [s] (all signals but awd_pressure unless ``pressure``)."""
+        keep = np.concatenate([np.full(self.n, pressure or c != "awd_pressure") for c in self.signals])
         return [float(np.sum(self.data_part(self.evaluate(sim, offset=float(o)).r)[keep] ** 2)) for o in offsets]
 
     def global_offset(self, sim: pd.DataFrame) -> float:
@@ -409,11 +409,13 @@ class Evaluator:
         ssr = self._offset_ssr(sim, grid)
         return self.best_offset(sim, center=float(grid[int(np.argmin(ssr))]))
 
-    def profile_offset(self, sim: pd.DataFrame, center: float | None = None) -> tuple[float, float]:
-        """(:meth:`best_offset`, the smallest profiled SSR on its grid)."""
+    def profile_offset(
+        self, sim: pd.DataFrame, center: float | None = None, pressure: bool = False
+    ) -> tuple[float, float]:
+        """(:meth:`best_offset`, the smallest profiled SSR on its grid); ``pressure``: awd_pressure counts too."""
         o0 = self.time_offset if center is None else float(center)
         grid = o0 + np.arange(-OFFSET_SPAN_S, OFFSET_SPAN_S + 1e-12, OFFSET_GRID_S)
-        ssr = self._offset_ssr(sim, grid)
+        ssr = self._offset_ssr(sim, grid, pressure)
         k = int(np.argmin(ssr))
         if 0 < k < len(grid) - 1:
             a, b, c = ssr[k - 1], ssr[k], ssr[k + 1]
