@@ -131,3 +131,19 @@ def test_the_best_hypothesis_and_the_time_offset_are_fitted_together_not_in_turn
     assert abs(x / true - 1.0) < 0.06, s.values
     b, a, t = s.nrmse["awd_torque"]
     assert b >= 3.0 * a and a <= 1.5 * t, s.nrmse
+
+
+def test_an_applied_pair_reports_the_values_it_applies_with_their_intervals():
+    # lag and return spring both missing: the spring alone fits 4288 N (it compensates for the lag); the pair
+    # fitted together is what apply sets, so its values and intervals are the ones reported
+    from awd_sim.workbench.diagnose import apply
+
+    m = _made("hydraulic_lag+return_spring/pressure-steps")
+    d = diagnose(m.measurement, m.case.model)
+    assert d.verdict == "confident" and d.pair.get("applied"), (d.verdict, d.pair)
+    path = "effects.clutch_return_spring.preload_force"
+    x, (lo, hi) = d.pair["values"][path], d.pair["intervals"][path]
+    assert lo < x < hi and set(d.pair["intervals"]) == set(d.pair["values"]), d.pair
+    assert apply(d, m.case.model).value("clutch_return_spring", "preload_force") == pytest.approx(x)
+    assert f"{x:.4g}" in d.verdict_lines()[0] and f"{lo:.4g}" in d.verdict_lines()[0], d.verdict_lines()
+    assert json.loads(d.to_json())["pair"]["intervals"][path] == [lo, hi]

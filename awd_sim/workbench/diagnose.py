@@ -222,6 +222,20 @@ class Diagnosis:
     def to_json(self, indent: int | None = 2) -> str:
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
+    def _pair_lines(self, best: HypothesisResult, iv: str) -> list[str]:
+        """The verdict of an applied pair: the values applied, with their intervals, then the best alone."""
+        pair, nan = self.pair, (math.nan, math.nan)
+        vals = "; ".join(
+            f"{k} = {v:.4g} 95 % [{pair.get('intervals', {}).get(k, nan)[0]:.4g}, "
+            f"{pair.get('intervals', {}).get(k, nan)[1]:.4g}]"
+            for k, v in pair["values"].items()
+        )
+        return [
+            f"verdict: CONFIDENT - {' and '.join(pair['names'])}, fitted together: {vals}",
+            f"  every signal then reaches the floor (criterion {pair['criterion_gain']:.0f} better than "
+            f"{best.name} alone: {best.statement()}; {iv}): apply sets both",
+        ]
+
     def verdict_lines(self) -> list[str]:
         """The verdict for a user: what is claimed, how sure, what to do next."""
         best = self.best
@@ -241,12 +255,8 @@ class Diagnosis:
         if self.verdict == "confident":
             iv = "; ".join(f"{k} 95 % [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in best.interval.items())
             if self.pair.get("applied"):
-                vals = ", ".join(f"{k} {v:.4g}" for k, v in self.pair["values"].items())
-                rest = (
-                    f"fitted together with {self.pair['names'][1]} ({vals}) every signal reaches the floor "
-                    f"(criterion {self.pair['criterion_gain']:.0f} better than {best.name} alone): apply sets both"
-                )
-            elif self.complete:
+                return self._pair_lines(best, iv)
+            if self.complete:
                 rest = "every signal is then within its floor"
             else:
                 rest = (
@@ -1136,34 +1146,49 @@ class _HypothesisSearch:
         self, res: HypothesisResult, f: _Fit, r0: np.ndarray, jac: np.ndarray, jo: np.ndarray, n_eff_i: float
     ) -> None:
         """``res``' uncertainty, interval and its parts, per-signal RMS and windows from the Jacobians at its fit."""
-        ev, nv = self.ev, self.nv
-        nd = ev.n * len(ev.signals)
-        jp = V.project_out(jac, jo)
-        cov_fixed = V.interval_covariance(r0, jac, nv, n_eff_i)  # the offset held fixed (before 2026-12)
-        cov = V.interval_covariance(r0, jp, nv, n_eff_i)
-        jk = V.block_jackknife_sd(r0, jp, ev.n, nd)
-        jk_fixed = V.block_jackknife_sd(r0, jac, ev.n, nd)
-        # the model-form error near each sample: the floor, or what this fit leaves there if more (its envelope)
-        win = max(1, int(round(MODEL_FORM_WINDOW_S / ev.dt)))
-        left = np.abs(ev.data_part(r0)).reshape(len(ev.signals), ev.n)
-        level = np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel()
-        mf = V.model_form_bound(jp, level, nd)
-        for a, j in enumerate(f.live):
-            par = f.h.params[j]
-            span = par.high - par.low
-            su = max(float(math.sqrt(cov[a, a])), float(jk[a])) if np.isfinite(cov[a, a]) else math.inf
-            sd = su * span
-            half = 1.96 * sd + float(mf[a]) * span
-            x = res.values[par.short]
+        ev = self.ev
+        pars = [f.h.params[j] for j in f.live]
+        for par, (half, lo, hi, parts) in zip(
+            pars, _intervals(ev, r0, jac, jo, n_eff_i, pars, [res.values[p.short] for p in pars]), strict=True
+        ):
             res.uncertainty[par.short] = half / 1.96
-            res.interval[par.short] = (max(par.low, x - half), min(par.high, x + half))
-            fixed = max(math.sqrt(cov_fixed[a, a]), float(jk_fixed[a])) if np.isfinite(cov_fixed[a, a]) else math.inf
-            sd_fixed = fixed * span
-            res.interval_parts[par.short] = {
-                "statistical_sd": sd, "model_form_bound": float(mf[a]) * span, "statistical_sd_offset_fixed": sd_fixed,
-            }  # fmt: skip
+            res.interval[par.short] = (lo, hi)
+            res.interval_parts[par.short] = parts
         res.rms = ev.per_signal_rms(r0)
         res.windows = _windows(ev.obj, ev.data_part(ev.base.r), ev.data_part(r0))
+
+
+def _intervals(
+    ev: Evaluator, r0: np.ndarray, jac: np.ndarray, jo: np.ndarray, n_eff: float, pars: Sequence, xs: Sequence[float]
+) -> list[tuple[float, float, float, dict[str, float]]]:
+    """Per parameter ``pars`` (Jacobian columns in normalised units, fitted values ``xs`` in SI): the
+    95 % half-width, the interval clipped to the bounds and its parts. Statistical part from the residual ``r0``
+    inflated by N / N_eff (never narrower than the block jackknife), with the time offset's column ``jo`` profiled
+    out; plus the model-form bound: the largest shift an error at the floor (or at what this fit leaves, if more,
+    within MODEL_FORM_WINDOW_S) can cause."""
+    nv, nd = ev.n_valid, ev.n * len(ev.signals)
+    jp = V.project_out(jac, jo)
+    cov_fixed = V.interval_covariance(r0, jac, nv, n_eff)  # the offset held fixed (before 2026-12)
+    cov = V.interval_covariance(r0, jp, nv, n_eff)
+    jk = V.block_jackknife_sd(r0, jp, ev.n, nd)
+    jk_fixed = V.block_jackknife_sd(r0, jac, ev.n, nd)
+    win = max(1, int(round(MODEL_FORM_WINDOW_S / ev.dt)))
+    left = np.abs(ev.data_part(r0)).reshape(len(ev.signals), ev.n)
+    level = np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel()
+    mf = V.model_form_bound(jp, level, nd)
+    out = []
+    for a, (par, x) in enumerate(zip(pars, xs, strict=True)):
+        span = par.high - par.low
+        sd = (max(float(math.sqrt(cov[a, a])), float(jk[a])) if np.isfinite(cov[a, a]) else math.inf) * span
+        half = 1.96 * sd + float(mf[a]) * span
+        fixed = max(math.sqrt(cov_fixed[a, a]), float(jk_fixed[a])) if np.isfinite(cov_fixed[a, a]) else math.inf
+        parts = {
+            "statistical_sd": sd,
+            "model_form_bound": float(mf[a]) * span,
+            "statistical_sd_offset_fixed": fixed * span,
+        }
+        out.append((half, max(par.low, x - half), min(par.high, x + half), parts))
+    return out
 
 
 def _refine_starts(u0: np.ndarray, prim: list[int], n_par: int) -> list[np.ndarray]:
@@ -1445,8 +1470,8 @@ def _pairs(
 
         u = np.array([p.to_u((a.values, b_vals)[who][p.short]) for who, p in owned])
 
-        def evl(sim: pd.DataFrame | None, free_mass=free_mass, factor=factor):
-            return ev.evaluate(sim, mass=not free_mass, mass_offset=factor - 1.0)
+        def evl(sim: pd.DataFrame | None, offset: float | None = None, free_mass=free_mass, factor=factor):
+            return ev.evaluate(sim, offset=offset, mass=not free_mass, mass_offset=factor - 1.0)
 
         cur = evl(ev.simulate([build(u)])[0])
         radius = 0.3
@@ -1465,6 +1490,7 @@ def _pairs(
                 radius *= 0.3
         if not best or cur.ssr < best["ssr"]:
             full = values_at(u)
+            ctx = (build, evl, u, pa, cur)
             best = {
                 "names": [a.name, b.name],
                 "values": {p.path: p.to_x(x) for p, x in zip(pa, u, strict=True)},
@@ -1473,7 +1499,30 @@ def _pairs(
                 "ratio": cur.ssr / max(ev.n_valid, 1),
                 "r": cur.r,
             }
+    if best:
+        best["intervals"], best["interval_parts"] = _pair_intervals(ev, *ctx, fd_step=fd_step)
+        tick()
     return best
+
+
+def _pair_intervals(
+    ev: Evaluator, build: Callable, evl: Callable, u: np.ndarray, pars: list, cur: Any, *, fd_step: float
+) -> tuple[dict[str, tuple[float, float]], dict[str, dict[str, float]]]:
+    """95 % intervals of a pair's fitted primaries and their parts by path (``_intervals``; the mass column and
+    the priors' weight as the evaluator has them): a forward-difference Jacobian at the fit, the time offset's
+    column profiled out."""
+    pts = _fd(u, list(range(u.size)), fd_step)
+    sims = ev.simulate([build(u)] + [build(v) for _, _, v in pts])
+    if any(sim is None for sim in sims):
+        return {}, {}
+    r0 = evl(sims[0]).r
+    jac = np.column_stack([(evl(sim).r - r0) / h for (_, h, _), sim in zip(pts, sims[1:], strict=True)])
+    o, ho = ev.time_offset, INTERVAL_OFFSET_STEP_S
+    jo = ((evl(sims[0], o + ho).r - evl(sims[0], o - ho).r) / (2.0 * ho))[:, None]
+    xs = [p.to_x(x) for p, x in zip(pars, u, strict=True)]
+    found = _intervals(ev, r0, jac, jo, ev.n_eff(cur.r), pars, xs)
+    pairs = list(zip(pars, found, strict=True))
+    return {p.path: (lo, hi) for p, (_, lo, hi, _) in pairs}, {p.path: parts for p, (*_, parts) in pairs}
 
 
 def apply(

@@ -756,10 +756,16 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
             named += [n for n in d.pair["names"] if n != b.name]
         statements.append(b.statement())
         obs += [s for s in b.hypothesis.observables if s not in obs]
-        for p in b.hypothesis.params[:1]:
-            lo, hi = b.interval.get(p.short, (float("nan"), float("nan")))
-            values[p.path] = (b.values[p.short], lo, hi, float("nan"))
-            parts[p.path] = dict(b.interval_parts.get(p.short, {}))
+        if d.pair.get("applied"):  # what was applied: the pair's values and intervals, not the best alone's
+            for path, x in d.pair["values"].items():
+                lo, hi = d.pair.get("intervals", {}).get(path, (float("nan"), float("nan")))
+                values[path] = (x, lo, hi, float("nan"))
+                parts[path] = dict(d.pair.get("interval_parts", {}).get(path, {}))
+        else:
+            for p in b.hypothesis.params[:1]:
+                lo, hi = b.interval.get(p.short, (float("nan"), float("nan")))
+                values[p.path] = (b.values[p.short], lo, hi, float("nan"))
+                parts[p.path] = dict(b.interval_parts.get(p.short, {}))
         veh = apply(d, veh)
     wall = time.perf_counter() - t0
     exp = {e.name: e for e in made.expected}
