@@ -1,6 +1,6 @@
 """The diagnosis on the test set without the inverse crime (awd_sim.workbench.testset): one table row per case.
 
-    .venv/bin/python bench/bench_diagnose_testset.py [--short] [--cases NAME,...] [--json OUT]
+    .venv/bin/python bench/bench_diagnose_testset.py [--short] [--cases NAME,...] [--json OUT] [--seed-base N]
 
 Columns: case | signature (testset.signature, an oracle that knows the change: does the log carry it, and the
 criterion gain of the true model over the starting one) | verdict(s) per round | hypothesis named | right |
@@ -47,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--short", action="store_true", help="the CI lengths (about 60 %)")
     ap.add_argument("--cases", help="comma-separated case names (default: all)")
     ap.add_argument("--json", help="write the scores as JSON")
+    ap.add_argument(
+        "--seed-base", type=int, default=100, help="the first case's seed (default 100); another draws new truths"
+    )
     args = ap.parse_args(argv)
     want = set(args.cases.split(",")) if args.cases else None
     warnings.simplefilter("ignore")
@@ -54,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     print("| case | signature | verdict | named | right | fitted [95 %] vs true | NRMSE before/after/true | wall s |")
     print("|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
-    for c in cases(short=args.short):
+    for c in cases(short=args.short, seed_base=args.seed_base):
         if want and c.name not in want:
             continue
         s = score(make_case(c), rounds=3 if c.category == "two" else 1)

@@ -214,8 +214,10 @@ def _set(veh: Vehicle, path: str, value: float) -> Vehicle:
     return replace(veh, **{group: replace(getattr(veh, group), **{name: value})})
 
 
-def cases(short: bool = False) -> list[Case]:
-    """The test set (module doc); ``short``: CI lengths (about 60 % of the bench durations)."""
+def cases(short: bool = False, seed_base: int = 100) -> list[Case]:
+    """The test set (module doc); ``short``: CI lengths (about 60 % of the bench durations). ``seed_base``: the
+    first case's seed (the others follow in order); another base draws every case's truth variant, mass and
+    sensors afresh: a replication on truths nobody tuned the diagnosis on."""
     P = data_dir("params")
     ice = load_vehicle(P / "ice_suv.yaml")
     f = 0.6 if short else 1.0
@@ -241,7 +243,7 @@ def cases(short: bool = False) -> list[Case]:
     out: list[Case] = []
 
     def add(name, cat, text, model, truth, sc, exp=(), inputs=None, kw=None, alike=(), why=""):
-        seed = 100 + len(out)
+        seed = seed_base + len(out)
         out.append(Case(name, cat, text, model, truth, sc, seed, tuple(exp), inputs, dict(kw or {}), alike, why))
 
     cd = ice.value("aero_drag", "drag_coefficient")
@@ -605,8 +607,8 @@ def make_case(case: Case, refine: int = REFINE) -> MadeCase:
     return MadeCase(case, truth, variant, g, meas, expected)
 
 
-def by_name(name: str, short: bool = False) -> Case:
-    for c in cases(short):
+def by_name(name: str, short: bool = False, seed_base: int = 100) -> Case:
+    for c in cases(short, seed_base):
         if c.name == name:
             return c
     raise KeyError(f"no test case {name!r}; the set has {[c.name for c in cases(short)]}")
