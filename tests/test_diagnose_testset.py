@@ -147,3 +147,29 @@ def test_an_applied_pair_reports_the_values_it_applies_with_their_intervals():
     assert apply(d, m.case.model).value("clutch_return_spring", "preload_force") == pytest.approx(x)
     assert f"{x:.4g}" in d.verdict_lines()[0] and f"{lo:.4g}" in d.verdict_lines()[0], d.verdict_lines()
     assert json.loads(d.to_json())["pair"]["intervals"][path] == [lo, hi]
+
+
+# -- replications on fresh truths (seed base 1000: every truth variant, mass and sensor drawn afresh) -----------------
+
+
+def test_a_rolling_radius_change_within_the_sensors_scale_prior_is_not_a_finding():
+    # a 4WD launch whose CG change leaves no trace: a common 0.4 % change of every wheel speed fits best, which the
+    # wheel-speed sensors' own scale errors (prior sd 2 %) cover; it was claimed "rolling radius 0 % too high"
+    m = make_case(by_name("cg_height+20%/accel-4wd", seed_base=1000))
+    d = diagnose(m.measurement, m.case.model)
+    assert d.verdict == "consistent", d.verdict_lines()
+    within = d.baseline_nuisance["within_nuisance"]
+    assert set(within) == {"wheels.radius"} and abs(within["wheels.radius"]) < 0.02, within
+    assert "rolling radius may differ by" in d.verdict_lines()[0], d.verdict_lines()
+
+
+def test_two_missing_effects_are_found_together_when_neither_alone_reaches_the_floor():
+    # each fitted alone compensates for the other (a return spring of 4375 N for 3000, a lag's dead time at its
+    # bound); started from the other's start values the pair reaches the floor and is applied whole
+    m = make_case(by_name("hydraulic_lag+return_spring/pressure-steps", seed_base=1000))
+    d = diagnose(m.measurement, m.case.model)
+    assert d.verdict == "confident" and d.pair.get("applied"), d.verdict_lines()
+    assert set(d.pair["names"]) == {"clutch_return_spring", "hydraulic_lag"}, d.pair["names"]
+    x = d.pair["values"]["effects.clutch_return_spring.preload_force"]
+    lo, hi = d.pair["intervals"]["effects.clutch_return_spring.preload_force"]
+    assert abs(x / 3000.0 - 1.0) < 0.15 and lo < 3000.0 < hi, (x, lo, hi)

@@ -24,10 +24,10 @@
    moment, not the force and its lever arm apart).
 4. Statistics and verdict: :mod:`awd_sim.workbench.verdict` (effective sample size from the residual's
    autocorrelation; consistent / confident / ambiguous / unexplained, the starting model judged against its own
-   floor, a mass change within :data:`MASS_CLAIM` kept as the nuisance, a fit pinned at a bound never leading a
-   pair; 95 % intervals = a statistical part inflated by N / N_eff, never narrower than the floor, with the time
-   offset profiled, plus the largest shift a model-form error at the floor can cause). ``explained_fraction`` =
-   1 - SSR_h / SSR_0 is reported, not decided on.
+   floor, a mass or radius change within :data:`NUISANCE_CLAIM` kept as the nuisance, a fit pinned at a bound
+   never leading a pair nor standing alone; 95 % intervals = a statistical part inflated by N / N_eff, never
+   narrower than the floor, with the time offset profiled, plus the largest shift a model-form error at the floor
+   can cause). ``explained_fraction`` = 1 - SSR_h / SSR_0 is reported, not decided on.
 5. ``unexplained`` (kept for the CLI's exit code) is true unless the verdict is ``confident``; the residual's
    signature (correlation of each signal's residual with vx, vx^2, ax, ay, |slip|, awd_pressure; a per-signal lag
    test, reported only if the lag is at least two samples and removes at least :data:`LAG_MIN_GAIN` of that
@@ -59,7 +59,7 @@ from awd_sim.workbench.compare import _clean, compare
 from awd_sim.workbench.fit import Objective
 from awd_sim.workbench.hypotheses import BASE_PARAMETERS, Hypothesis, hypotheses
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
-from awd_sim.workbench.nuisance import FLOOR_FRACTION, MASS_STEP, OFFSET_SPAN_S, Evaluator
+from awd_sim.workbench.nuisance import FLOOR_FRACTION, MASS_STEP, OFFSET_SPAN_S, SCALE_PRIOR, Evaluator
 from awd_sim.workbench.openloop import fit_initial_speed
 from awd_sim.workbench.threads import one_blas_thread
 from awd_sim.workbench.time_offset import estimate_time_offset
@@ -89,6 +89,7 @@ FD_MIN = 0.01
 OFFSET_ROUNDS = 2
 OFFSET_MOVE_S = 0.0015  # [s] a re-estimated offset that moved less than this is kept
 JOINT_OFFSET_ITERS = 6  # Gauss-Newton steps of _HypothesisSearch.joint_offset
+JOINT_TOP = 3  # hypotheses fitted with their own time offset (_HypothesisSearch.joint_offsets)
 STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lateral-only hypothesis, unless the
 #: starting model misses its lateral signals (ay, yaw_rate, vy, y, yaw) by more than their floor (a side wind)
 LATERAL_SIGNALS = frozenset({"ay", "yaw_rate", "vy", "yaw", "y"})
@@ -107,14 +108,18 @@ MASS_SEARCH = (-0.03, -0.015, 0.015, 0.03)
 #: the same for a hypothesis on the mass itself (its bounds are wider: a mass 8 % off is a parameter error)
 MASS_SEARCH_OWN = (-0.08, -0.04, 0.04, 0.08)
 MASS_TOP = 2
+MASS_TOP_NEAR = 4  # at most this many hypotheses in a mass stage (MASS_TOP and the near ties)
 MASS_ROUNDS = 3
 MASS_MOVE = 0.001  # a searched mass factor that moved less than this is kept
 #: the mass factor is the last coordinate of every hypothesis' normalised vector u: f = low + u (high - low)
 MASS_RANGE = (0.88, 1.12)
-#: a hypothesis on the mass is a finding only beyond +- MASS_CLAIM of the file's mass [-]: within it, it is the
-#: mass nuisance (a car loaded 3 % heavier than its file is not a wrong parameter), and if it alone brings the
-#: starting model within its floor the verdict is consistent (the change is reported as the nuisance's)
-MASS_CLAIM = 0.05
+#: a hypothesis on one of these base parameters is a finding only beyond +- this share of the file's value [-]:
+#: within it a nuisance covers it, and if it alone brings the starting model within its floor the verdict is
+#: consistent (the change reported as the nuisance's). The mass: a car loaded 3 % heavier than its file is not a
+#: wrong parameter. The rolling radius: one change of every wheel speed within the sensors' scale prior is a
+#: calibration matter (and a tyre's radius moves 1-2 % with its pressure, load and speed).
+NUISANCE_CLAIM = {"body.mass": 0.05, "wheels.radius": SCALE_PRIOR}
+MASS_CLAIM = NUISANCE_CLAIM["body.mass"]
 BOUND_MARGIN = 1e-3  # a normalised parameter this close to 0 or 1 is at its bound (_at_bound)
 #: residual-signature regressors: measured signals (mean |.| over all *slip* signals for "slip")
 _REGRESSORS = ("vx", "vx^2", "ax", "ay", "slip", "awd_pressure")
@@ -248,9 +253,12 @@ class Diagnosis:
         if best is None:
             return ["verdict: no hypothesis applies to this vehicle"]
         if self.verdict == "consistent":
-            dm = self.baseline_nuisance.get("mass_change_within_nuisance")
-            mass = "" if dm is None else f" once its mass may differ by {100 * dm:+.1f} % (within the nuisance's +-"
-            mass += "" if dm is None else f"{100 * MASS_CLAIM:.0f} %)"
+            within = self.baseline_nuisance.get("within_nuisance") or {}
+            mass = "".join(
+                f" once its {BASE_PARAMETERS[k][2]} may differ by {100 * dx:+.1f} % (within the nuisance's +-"
+                f"{100 * NUISANCE_CLAIM[k]:.0f} %)"
+                for k, dx in within.items()
+            )
             return [f"verdict: CONSISTENT - the model is within its model-form floor ({floor}){mass}; nothing claimed"]
         if self.verdict == "confident":
             iv = "; ".join(f"{k} 95 % [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in best.interval.items())
@@ -577,6 +585,16 @@ def _at_bound(r: HypothesisResult) -> bool:
     return not BOUND_MARGIN < u < 1.0 - BOUND_MARGIN
 
 
+def _within_nuisance(r: HypothesisResult) -> float | None:
+    """The relative change [-] of a base parameter fitted within :data:`NUISANCE_CLAIM` of its file value (a
+    nuisance, not a finding), else None."""
+    p = r.hypothesis.params[0] if r.hypothesis.params else None
+    if p is None or p.path not in NUISANCE_CLAIM or r.hypothesis.switch_on or p.nominal == 0:
+        return None
+    rel = r.values[p.short] / p.nominal - 1.0
+    return rel if abs(rel) <= NUISANCE_CLAIM[p.path] else None
+
+
 def _fitted_mass(r: HypothesisResult, default: float) -> float:
     """The mass [kg] a hypothesis on the mass fitted (``default`` if it has none)."""
     return next((r.values[p.short] for p in r.hypothesis.params if p.path in MASS_PATHS), default)
@@ -650,6 +668,8 @@ class _Fit:
     radius: float = 0.5  # the trust radius
     cache: dict[tuple, Any] = field(default_factory=dict)  # evaluations by _key(u)
     sims: dict[tuple, Any] = field(default_factory=dict)  # simulated tables, re-evaluated when the offset moves
+    offset: float | None = None  # its own time offset [s] (joint_offsets), None: the global one
+    own: tuple | None = None  # (key of u, its evaluation at its own offset), cached by final()
 
 
 class _HypothesisSearch:
@@ -740,7 +760,7 @@ class _HypothesisSearch:
     def ic(self, i: int) -> float:
         """Hypothesis i's information criterion at its best point, with the starting model's N_eff."""
         f = self.fits[i]
-        return V.information_criterion(self.ev_of(i, f.u).ssr, self.nv, self.n_eff0, len(f.live) + f.h.k_structure)
+        return V.information_criterion(self.final(i).ssr, self.nv, self.n_eff0, len(f.live) + f.h.k_structure)
 
     # -- Gauss-Newton ---------------------------------------------------------------------------------------------
     def gn(self, idx: list[int], iters: int, central: bool = False) -> None:
@@ -947,13 +967,16 @@ class _HypothesisSearch:
         return True
 
     def mass_stage(self, rounds: int) -> None:
-        """search_mass for the MASS_TOP best hypotheses; each that moved is re-fitted with its mass factor free
-        (two joint Gauss-Newton steps: mass, drag and the like trade along a valley that a search in one of them
-        at a time does not follow)."""
+        """search_mass for the MASS_TOP best hypotheses and those within DELTA_SIGNIFICANT of the best (up to
+        MASS_TOP_NEAR: near ties are searched alike, or the ones searched win); each that moved is re-fitted with
+        its mass factor free (two joint Gauss-Newton steps: mass, drag and the like trade along a valley that a
+        search in one of them at a time does not follow)."""
         self.stage = "mass"
         fits = self.fits
         for k in range(rounds if self.ev.mass_column is not None else 0):
-            lead_m = sorted(self.top, key=self.ic)[:MASS_TOP]
+            ranked = sorted(self.top, key=self.ic)
+            near = [i for i in ranked if self.ic(i) - self.ic(ranked[0]) < V.DELTA_SIGNIFICANT]  # a near tie alike
+            lead_m = (ranked[:MASS_TOP] + [i for i in near if i not in ranked[:MASS_TOP]])[:MASS_TOP_NEAR]
             lead_m += [i for i in self.top if fits[i].own_mass and i not in lead_m]  # the mass hypothesis always
             before = {i: self.ev_of(i, fits[i].u).ssr for i in lead_m}
             for i in lead_m:
@@ -995,35 +1018,48 @@ class _HypothesisSearch:
             self.gn(self.top, 1)
         if abs(ev.time_offset - offset_start) > OFFSET_SPAN_S:
             self._refit(screen_iters, refine_top)
-        self.joint_offset()
         if ev.time_offset != offset_start:
             self.mass_stage(MASS_ROUNDS - 1)
 
-    def joint_offset(self) -> None:
-        """The best hypothesis' parameters and the offset in one bounded Gauss-Newton fit of every signal's residual,
+    def joint_offsets(self) -> None:
+        """The time offset fitted with each contender (the JOINT_TOP best): its parameters and its own offset in one
+        bounded fit of every signal (``joint_offset``). The global offset becomes the best one's; the others keep
+        theirs for the verdict (``final``), so that one hypothesis' offset does not decide against another: a road
+        friction 15 % low fitted best 47 ms from the log's offset, where a missing load transfer could not."""
+        if not (self.auto_offset and self.top):
+            return
+        self.stage = "time offset"
+        for i in sorted(self.top, key=self.ic)[:JOINT_TOP]:
+            self.joint_offset(i)
+        b = min(self.top, key=self.ic)
+        o = self.fits[b].offset
+        if o is not None and abs(o - self.ev.time_offset) >= OFFSET_MOVE_S / 10:
+            self.new_offset(o)
+            self.n_eff0 = self.ev.n_eff(self.ev.base.r)
+        self.fits[b].offset, self.fits[b].own = None, None
+
+    def joint_offset(self, i: int) -> None:
+        """Hypothesis i's parameters and its own offset in one bounded Gauss-Newton fit of every signal's residual,
         the AWD pressure included. The re-estimate above leaves the pressure out (a missing lag would move the
         offset), and alternating an offset and a parameter fit stops in a diagonal valley: a return spring 9 % weak
         and an offset 10 ms late fitted each other. The offset's column costs no simulation (the run re-evaluated
         at o +- h); a step is taken when its run, evaluated at the new offset, lowers the SSR."""
-        ev = self.ev
-        if not (self.auto_offset and self.top):
-            return
-        i = min(self.top, key=self.ic)
         f = self.fits[i]
+        o = self.ev.time_offset
         radius, ho = 0.3, INTERVAL_OFFSET_STEP_S
-        for _ in range(JOINT_OFFSET_ITERS if f.live else 0):
+        for _ in range(JOINT_OFFSET_ITERS):  # no live parameter: the offset alone
             fd = _fd(f.u, f.live, f.fdh)
             self.run([(i, f.u)] + [(i, v) for _, _, v in fd])
-            sim0 = f.sims.get(_key(f.u))
-            if sim0 is None:
-                return
-            e0, o = self.ev_of(i, f.u), ev.time_offset
+            if any(f.sims.get(_key(v)) is None for v in [f.u] + [v for _, _, v in fd]):
+                break
+            sim0 = f.sims[_key(f.u)]
+            e0 = self.evl(i, sim0, f.u, offset=o)
             jo = (self.evl(i, sim0, f.u, offset=o + ho).r - self.evl(i, sim0, f.u, offset=o - ho).r) / (2.0 * ho)
-            jac = np.column_stack([(self.ev_of(i, v).r - e0.r) / h for _, h, v in fd] + [jo * OFFSET_SPAN_S])
+            cols = [(self.evl(i, f.sims[_key(v)], v, offset=o).r - e0.r) / h for _, h, v in fd]
             ui = f.u[f.live]
             lo = np.append(np.maximum(-ui, -radius), -1.0)  # the offset in units of OFFSET_SPAN_S per step
             hi = np.append(np.minimum(1.0 - ui, radius), 1.0)
-            step = lsq_linear(jac, -e0.r, bounds=(lo - 1e-12, hi + 1e-12)).x
+            step = lsq_linear(np.column_stack(cols + [jo * OFFSET_SPAN_S]), -e0.r, bounds=(lo - 1e-12, hi + 1e-12)).x
             u1 = f.u.copy()
             u1[f.live] = np.clip(ui + step[:-1], 0.0, 1.0)
             o1 = o + float(step[-1]) * OFFSET_SPAN_S
@@ -1035,14 +1071,22 @@ class _HypothesisSearch:
             if e1 is None or e1.ssr >= e0.ssr:
                 radius *= 0.25
                 if radius < 1e-3:
-                    return
+                    break
                 continue
-            gain = e0.ssr - e1.ssr
-            self.new_offset(o1)
-            self.n_eff0 = ev.n_eff(ev.base.r)
-            f.u = u1
+            gain, f.u, o = e0.ssr - e1.ssr, u1, o1
             if gain < 1e-3 * e0.ssr:
-                return
+                break
+        f.offset, f.own = o, None
+
+    def final(self, i: int) -> Any:
+        """Hypothesis i's evaluation for the verdict: at its own offset when it has one (joint_offsets), else at
+        the global one."""
+        f = self.fits[i]
+        if f.offset is None or f.offset == self.ev.time_offset:
+            return self.ev_of(i, f.u)
+        if f.own is None or f.own[0] != _key(f.u):
+            f.own = (_key(f.u), self.evl(i, f.sims[_key(f.u)], f.u, offset=f.offset))
+        return f.own[1]
 
     def _refit(self, screen_iters: int, refine_top: int) -> None:
         """The starting model's offset was far off (its residual, not the lag, set it): the fits made there are
@@ -1068,7 +1112,7 @@ class _HypothesisSearch:
         if sim_b is not None and self.ev.widen_floor(self.build(b, fb.u), sim_b):
             self.evaluate_base()
             for f in self.fits:
-                f.cache = {}
+                f.cache, f.own = {}, None
             self.run([(i, f.u) for i, f in enumerate(self.fits)])  # re-evaluated from their runs, not re-simulated
             self.n_eff0 = self.ev.n_eff(self.ev.base.r)
 
@@ -1079,7 +1123,7 @@ class _HypothesisSearch:
         nv, out = self.nv, []
         for i, f in enumerate(self.fits):
             h = f.h
-            e = self.ev_of(i, f.u)
+            e = self.final(i)
             res = HypothesisResult(h, n_params=len(h.params))
             res.values = {p.short: p.to_x(x) for p, x in zip(h.params, f.u[:-1], strict=True)}
             res.fitted = tuple(h.params[j].short for j in f.live)
@@ -1087,7 +1131,8 @@ class _HypothesisSearch:
             res.bic = V.information_criterion(e.ssr, nv, n_eff, len(f.live) + h.k_structure)
             res.explained_fraction = 1.0 - e.ssr / q0 if q0 > 0 else 0.0
             res.excess_removed = (q0 - e.ssr) / (q0 - nv) if q0 > nv else 0.0
-            res.nuisance = {"time_offset": self.ev.time_offset, "mass_change": e.mass, "bias": e.bias, "scale": e.scale}
+            o = self.ev.time_offset if f.offset is None else f.offset
+            res.nuisance = {"time_offset": o, "mass_change": e.mass, "bias": e.bias, "scale": e.scale}
             res.mass_factor = _mass_factor(f.u)
             res.refined = i in self.refined
             out.append(res)
@@ -1122,21 +1167,22 @@ class _HypothesisSearch:
         ev, f = self.ev, self.fits[i]
         # priors weighed against the data as the interval counts the data: by N / N_eff of this fit's residual
         saved = (ev.mass_column, ev.prior_weight)
-        n_eff_i = ev.n_eff(self.ev_of(i, f.u).r)
+        n_eff_i = ev.n_eff(self.final(i).r)
         ev.prior_weight = float(np.clip(math.sqrt(self.nv / n_eff_i), 1.0, 30.0))
         if mass_column is not None:
             ev.mass_column = mass_column
         sim0 = f.sims.get(_key(f.u))
+        o = ev.time_offset if f.offset is None else f.offset  # its own (joint_offsets)
         if sim0 is not None and all(f.sims.get(_key(v)) is not None for _, _, v in p):
-            r0 = self.evl(i, sim0, f.u).r
-            jac = np.column_stack([(self.evl(i, f.sims[_key(v)], v).r - r0) / h for _, h, v in p])
+            r0 = self.evl(i, sim0, f.u, offset=o).r
+            jac = np.column_stack([(self.evl(i, f.sims[_key(v)], v, offset=o).r - r0) / h for _, h, v in p])
         else:
             r0 = self.ev_of(i, f.u).r
             jac = np.column_stack([(self.ev_of(i, v).r - r0) / h for _, h, v in p])
         # the log's time offset was estimated from this log: its direction is profiled out of the Jacobian
         jo = np.zeros((r0.size, 0))
         if self.auto_offset and sim0 is not None:
-            o, ho = ev.time_offset, INTERVAL_OFFSET_STEP_S
+            ho = INTERVAL_OFFSET_STEP_S
             r_plus, r_minus = self.evl(i, sim0, f.u, offset=o + ho).r, self.evl(i, sim0, f.u, offset=o - ho).r
             jo = ((r_plus - r_minus) / (2.0 * ho))[:, None]
         ev.mass_column, ev.prior_weight = saved
@@ -1215,7 +1261,8 @@ class _Verdict:
     ambiguous: list[HypothesisResult]
     pair: dict[str, Any]
     complete: bool
-    mass_within: float | None  # the relative mass change [-] that made the starting model consistent, if one did
+    #: the base parameter and its relative change [-] within NUISANCE_CLAIM that made the starting model consistent
+    within: dict[str, float]
 
 
 def _judge(
@@ -1229,20 +1276,15 @@ def _judge(
     def reaches(r_vec: np.ndarray) -> bool:
         return V.signals_within(ev.per_signal_floor(r_vec), V.COMPLETE_FACTOR)[0]
 
-    resid = {results[i].name: s.ev_of(i, s.fits[i].u).r for i in range(len(s.hyps))}
-    m0 = s.vehicle.body.mass
-
-    def nuisance_mass(r: HypothesisResult) -> bool:  # a mass change the nuisance covers is not a finding
-        return _owns_mass(r.hypothesis) and abs(_fitted_mass(r, m0) / m0 - 1.0) <= MASS_CLAIM
-
-    significant = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT and not nuisance_mass(r)]
+    resid = {results[i].name: s.final(i).r for i in range(len(s.hyps))}
+    significant = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT and _within_nuisance(r) is None]
     explaining = [r for r in significant if reaches(resid[r.name])]
     best = ordered[0] if ordered else None
     pair: dict[str, Any] = {}
-    mass_within = None
-    if not base_ok and best is not None and nuisance_mass(best):
+    within: dict[str, float] = {}
+    if not base_ok and best is not None and _within_nuisance(best) is not None:
         if V.signals_within(ev.per_signal_floor(resid[best.name]))[0]:
-            base_ok, mass_within = True, _fitted_mass(best, m0) / m0 - 1.0
+            base_ok, within = True, {best.hypothesis.params[0].path: _within_nuisance(best)}
     if base_ok:
         verdict, ambiguous = "consistent", []
     elif explaining and explaining[0] is best:
@@ -1252,7 +1294,8 @@ def _judge(
         ambiguous = [r for r in explaining if r is best or r.bic - ref.bic < V.DELTA_AMBIGUOUS]
         verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
     else:
-        # no single hypothesis reaches the floor: do two together? (then the better one is confident, loop on)
+        # no single hypothesis reaches the floor: do two together? a pair that does is confident and applied whole
+        # (its lead alone, fitted without the other, compensates for it)
         s.stage = "pairs"
         pair = _pairs(ev, s.vehicle, significant[:PAIR_TOP], run_pairs=True, fd_step=s.fd_step, tick=s.tick)
         # a member whose fit alone is pinned at a bound (a car 25 % heavier standing in for tyres that saturate)
@@ -1265,6 +1308,11 @@ def _judge(
                 ordered.insert(0, lead_r)
             best = lead_r
             verdict, ambiguous = "confident", []
+            partner = next(r for r in results if r.name in pair["names"] and r is not lead_r)
+            k_pair = 2 + lead_r.hypothesis.k_structure + partner.hypothesis.k_structure
+            gain = lead_r.bic - V.information_criterion(pair["ssr"], s.nv, n_eff, k_pair)
+            if gain >= V.DELTA_SIGNIFICANT:
+                pair.update(applied=True, criterion_gain=gain)
         else:
             verdict, ambiguous = "unexplained", []
     pair.pop("r", None)
@@ -1273,7 +1321,7 @@ def _judge(
         complete = V.signals_within(ev.per_signal_floor(resid[best.name]))[0]
     if verdict == "confident" and not complete and not pair:
         pair = _anchored_pair(s, best, [r for r in significant if r is not best], results, n_eff, reaches)
-    return _Verdict(ordered, best, verdict, ambiguous, pair, complete, mass_within)
+    return _Verdict(ordered, best, verdict, ambiguous, pair, complete, within)
 
 
 def _anchored_pair(
@@ -1360,6 +1408,7 @@ def diagnose(
     # the time offset is re-estimated on the best of them: a shift that a wrong mass puts 0.1 s late biases it
     s.mass_stage(MASS_ROUNDS)
     s.reestimate_offset(screen_iters, refine_top)
+    s.joint_offsets()
     # the starting model is judged against its own floor: widened by a hypothesis' events (widen_floor), it would
     # cover the very shift where the missing effect acts
     base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
@@ -1377,7 +1426,7 @@ def _diagnosis(
     s.stage = "verdict"
     q0 = ev.base.ssr
     ib = min(range(len(s.hyps)), key=s.ic) if s.hyps else None
-    n_eff = ev.n_eff(s.ev_of(ib, s.fits[ib].u).r) if ib is not None else s.n_eff0
+    n_eff = ev.n_eff(s.final(ib).r) if ib is not None else s.n_eff0
     _, base_ratio, base_limit = V.floor_test(q0, nv, s.n_eff0)
     base_ok, base_worst, base_worst_ratio = base_within
     ic0 = V.information_criterion(q0, nv, n_eff, 0)
@@ -1417,7 +1466,8 @@ def _diagnosis(
         baseline_nuisance={
             "mass_change": ev.base.mass, "bias": ev.base.bias, "scale": ev.base.scale,
             "initial_speed": {"logged_mps": v0_logged, "fitted_mps": ev.obj.scenario.initial_speed},
-            "mass_change_within_nuisance": out.mass_within,
+            "mass_change_within_nuisance": out.within.get("body.mass"),
+            "within_nuisance": out.within,
         },  # fmt: skip
         pair=out.pair,
         untestable=s.untestable,
@@ -1434,13 +1484,17 @@ def _pairs(
     tick: Callable,
     anchored: bool = False,
 ) -> dict[str, Any]:
-    """Fit every pair of ``singles`` together (primary parameters, from their single optima, two bounded
-    Gauss-Newton steps); the best pair by SSR: {names, values, ssr}. ``anchored``: only the pairs of the first
-    with each other one."""
+    """Fit every pair of ``singles`` together (primary parameters, five bounded Gauss-Newton steps) from one at its
+    single optimum and the other at its start values (its single fit compensated for the first one's absence: a
+    return spring too strong for a missing lag), each way round; the best pair by SSR: {names, values, ssr,
+    intervals}. ``anchored``: only the pairs of the first (at its optimum) with each other one."""
     import itertools
 
     best: dict[str, Any] = {}
-    combos = [(singles[0], b) for b in singles[1:]] if anchored else itertools.combinations(singles, 2)
+    if anchored:
+        combos = [(singles[0], b) for b in singles[1:]]
+    else:
+        combos = [c for a, b in itertools.combinations(singles, 2) for c in ((a, b), (b, a))]
     for a, b in combos:
         if a.hypothesis.switch_on and a.hypothesis.switch_on == b.hypothesis.switch_on:
             continue
@@ -1454,8 +1508,7 @@ def _pairs(
         free_mass = _owns_mass(a.hypothesis, b.hypothesis)
         factor = 1.0 if free_mass else a.mass_factor  # the better one's searched mass nuisance
 
-        # anchored: the partner from its start values (its single fit compensated for the first one's absence)
-        b_vals = {p.short: p.nominal for p in b.hypothesis.params} if anchored else b.values
+        b_vals = {p.short: p.nominal for p in b.hypothesis.params}  # the partner from its start values
 
         def values_at(u: np.ndarray, a=a, owned=owned, b_vals=b_vals) -> list[dict[str, float]]:
             """Every parameter of a and of b at the pair's primaries ``u`` (normalised)."""
@@ -1475,7 +1528,7 @@ def _pairs(
 
         cur = evl(ev.simulate([build(u)])[0])
         radius = 0.3
-        for _ in range(5 if anchored else 2):
+        for _ in range(5):
             pts = _fd(u, list(range(u.size)), fd_step)
             evs = [evl(s) for s in ev.simulate([build(v) for _, _, v in pts])]
             jac = np.column_stack([(e.r - cur.r) / h for (_, h, _), e in zip(pts, evs, strict=True)])
