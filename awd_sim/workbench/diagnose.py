@@ -281,7 +281,7 @@ class Diagnosis:
         if self.verdict == "ambiguous":
             return [
                 f"verdict: AMBIGUOUS - the log cannot separate {', '.join(self.ambiguous)} (within "
-                f"{6:.0f} of the best criterion)",
+                f"{V.DELTA_AMBIGUOUS:.0f} of the best criterion)",
                 f"  to separate them: {self.separating}",
             ]
         lines = [

@@ -65,7 +65,10 @@ __all__ = [
 
 Z_FLOOR = 3.0
 DELTA_SIGNIFICANT = 10.0
-DELTA_AMBIGUOUS = 6.0
+#: a hypothesis is preferred over another only when the data favour it as strongly as they must to favour it over
+#: the starting model (one threshold, one meaning). At 6, fits that physics cannot tell apart were split by the
+#: model-form error: a missing load transfer and a lower road friction 7.6 and 9.4 apart on fresh seeds
+DELTA_AMBIGUOUS = DELTA_SIGNIFICANT
 EXCESS_SHARE = 0.5  # reported only
 COMPLETE_FACTOR = 2.0
 
