@@ -535,7 +535,6 @@ def _other_offset_fits_better(ev: Any, caches: list[dict], new_offset: Callable[
     and has its SSR minimum 0.5 s early; a kick-down tip-in without the shift's torque phase correlates best 0.33 s
     late while its SSR minimum is near the truth. The hypotheses tell them apart: one of them fits at the right
     offset."""
-    from awd_sim.workbench.nuisance import OFFSET_SPAN_S
 
     here = ev.time_offset
     alt = ev.global_offset(ev.obj.base_table)
@@ -1297,7 +1296,7 @@ def _judge(
         # no single hypothesis reaches the floor: do two together? a pair that does is confident and applied whole
         # (its lead alone, fitted without the other, compensates for it)
         s.stage = "pairs"
-        pair = _pairs(ev, s.vehicle, significant[:PAIR_TOP], run_pairs=True, fd_step=s.fd_step, tick=s.tick)
+        pair = _pairs(ev, s.vehicle, significant[:PAIR_TOP], fd_step=s.fd_step, tick=s.tick)
         # a member whose fit alone is pinned at a bound (a car 25 % heavier standing in for tyres that saturate)
         # does not lead the pair: it compensates for what the other one explains
         leads = [r for r in ordered if pair and r.name in pair["names"] and not _at_bound(r)]
@@ -1332,7 +1331,7 @@ def _anchored_pair(
     the best alone by DELTA_SIGNIFICANT is applied whole (the best alone, fitted without the other, compensates for
     it: a return spring too strong for a missing lag). The applied pair, or {}."""
     s.stage = "pairs"
-    found = _pairs(s.ev, s.vehicle, [best, *others[: PAIR_TOP - 1]], run_pairs=True, fd_step=s.fd_step, tick=s.tick,
+    found = _pairs(s.ev, s.vehicle, [best, *others[: PAIR_TOP - 1]], fd_step=s.fd_step, tick=s.tick,
                    anchored=True)  # fmt: skip
     if found:
         partner = next(r for r in results if r.name == found["names"][1])
@@ -1479,7 +1478,6 @@ def _pairs(
     vehicle: Vehicle,
     singles: list[HypothesisResult],
     *,
-    run_pairs: bool,
     fd_step: float,
     tick: Callable,
     anchored: bool = False,
