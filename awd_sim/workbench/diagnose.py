@@ -89,7 +89,8 @@ FD_MIN = 0.01
 OFFSET_ROUNDS = 2
 OFFSET_MOVE_S = 0.0015  # [s] a re-estimated offset that moved less than this is kept
 JOINT_OFFSET_ITERS = 6  # Gauss-Newton steps of _HypothesisSearch.joint_offset
-JOINT_TOP = 3  # hypotheses fitted with their own time offset (_HypothesisSearch.joint_offsets)
+JOINT_TOP = 3  # hypotheses fitted with their own time offset (_HypothesisSearch.joint_offsets) ...
+JOINT_DELTA = 30.0  # ... if within this of the best criterion
 STEER_EXCITED_RAD = 0.005  # a log whose |steer| never exceeds this tests no lateral-only hypothesis, unless the
 #: starting model misses its lateral signals (ay, yaw_rate, vy, y, yaw) by more than their floor (a side wind)
 LATERAL_SIGNALS = frozenset({"ay", "yaw_rate", "vy", "yaw", "y"})
@@ -1021,21 +1022,24 @@ class _HypothesisSearch:
             self.mass_stage(MASS_ROUNDS - 1)
 
     def joint_offsets(self) -> None:
-        """The time offset fitted with each contender (the JOINT_TOP best): its parameters and its own offset in one
-        bounded fit of every signal (``joint_offset``). The global offset becomes the best one's; the others keep
-        theirs for the verdict (``final``), so that one hypothesis' offset does not decide against another: a road
-        friction 15 % low fitted best 47 ms from the log's offset, where a missing load transfer could not."""
+        """The time offset fitted with each contender (the JOINT_TOP best within JOINT_DELTA): its parameters and
+        its own offset in one bounded fit of every signal (``joint_offset``). The global offset becomes the best
+        one's (unless it moved less than OFFSET_MOVE_S: then the best keeps its own too); the others keep theirs for
+        the verdict (``final``): the offset is a nuisance of every hypothesis, and the best one's offset must not
+        decide another's criterion."""
         if not (self.auto_offset and self.top):
             return
         self.stage = "time offset"
-        for i in sorted(self.top, key=self.ic)[:JOINT_TOP]:
-            self.joint_offset(i)
+        ranked = sorted(self.top, key=self.ic)
+        for i in ranked[:JOINT_TOP]:  # the best and those that an offset of their own could still make it
+            if i == ranked[0] or self.ic(i) - self.ic(ranked[0]) < JOINT_DELTA:
+                self.joint_offset(i)
         b = min(self.top, key=self.ic)
         o = self.fits[b].offset
-        if o is not None and abs(o - self.ev.time_offset) >= OFFSET_MOVE_S / 10:
+        if o is not None and abs(o - self.ev.time_offset) >= OFFSET_MOVE_S:  # else the best keeps its own
             self.new_offset(o)
             self.n_eff0 = self.ev.n_eff(self.ev.base.r)
-        self.fits[b].offset, self.fits[b].own = None, None
+            self.fits[b].offset, self.fits[b].own = None, None
 
     def joint_offset(self, i: int) -> None:
         """Hypothesis i's parameters and its own offset in one bounded Gauss-Newton fit of every signal's residual,
