@@ -120,7 +120,6 @@ MASS_RANGE = (0.88, 1.12)
 #: wrong parameter. The rolling radius: one change of every wheel speed within the sensors' scale prior is a
 #: calibration matter (and a tyre's radius moves 1-2 % with its pressure, load and speed).
 NUISANCE_CLAIM = {"body.mass": 0.05, "wheels.radius": SCALE_PRIOR}
-MASS_CLAIM = NUISANCE_CLAIM["body.mass"]
 BOUND_MARGIN = 1e-3  # a normalised parameter this close to 0 or 1 is at its bound (_at_bound)
 #: residual-signature regressors: measured signals (mean |.| over all *slip* signals for "slip")
 _REGRESSORS = ("vx", "vx^2", "ax", "ay", "slip", "awd_pressure")
@@ -585,6 +584,20 @@ def _at_bound(r: HypothesisResult) -> bool:
     return not BOUND_MARGIN < u < 1.0 - BOUND_MARGIN
 
 
+def _offset_column(at: Callable[[float], np.ndarray], o: float) -> np.ndarray:
+    """d r / d offset at ``o`` [s]: the central difference of ``at(offset)`` (a run's residual re-evaluated at an
+    offset, no simulation) over +- INTERVAL_OFFSET_STEP_S."""
+    ho = INTERVAL_OFFSET_STEP_S
+    return (at(o + ho) - at(o - ho)) / (2.0 * ho)
+
+
+def _pair_gain(lead: HypothesisResult, partner: HypothesisResult, ssr: float, nv: int, n_eff: float) -> float:
+    """How much lower the information criterion of ``lead`` and ``partner`` fitted together (SSR ``ssr``, their
+    primaries and structures counted) is than ``lead``'s alone."""
+    k_pair = 2 + lead.hypothesis.k_structure + partner.hypothesis.k_structure
+    return lead.bic - V.information_criterion(ssr, nv, n_eff, k_pair)
+
+
 def _within_nuisance(r: HypothesisResult) -> float | None:
     """The relative change [-] of a base parameter fitted within :data:`NUISANCE_CLAIM` of its file value (a
     nuisance, not a finding), else None."""
@@ -593,11 +606,6 @@ def _within_nuisance(r: HypothesisResult) -> float | None:
         return None
     rel = r.values[p.short] / p.nominal - 1.0
     return rel if abs(rel) <= NUISANCE_CLAIM[p.path] else None
-
-
-def _fitted_mass(r: HypothesisResult, default: float) -> float:
-    """The mass [kg] a hypothesis on the mass fitted (``default`` if it has none)."""
-    return next((r.values[p.short] for p in r.hypothesis.params if p.path in MASS_PATHS), default)
 
 
 def _owns_mass(*hs: Hypothesis) -> bool:
@@ -1049,20 +1057,23 @@ class _HypothesisSearch:
         at o +- h); a step is taken when its run, evaluated at the new offset, lowers the SSR."""
         f = self.fits[i]
         o = self.ev.time_offset
-        radius, ho = 0.3, INTERVAL_OFFSET_STEP_S
+        radius, e0, jac = 0.3, None, None
         for _ in range(JOINT_OFFSET_ITERS):  # no live parameter: the offset alone
-            fd = _fd(f.u, f.live, f.fdh)
-            self.run([(i, f.u)] + [(i, v) for _, _, v in fd])
-            if any(f.sims.get(_key(v)) is None for v in [f.u] + [v for _, _, v in fd]):
-                break
-            sim0 = f.sims[_key(f.u)]
-            e0 = self.evl(i, sim0, f.u, offset=o)
-            jo = (self.evl(i, sim0, f.u, offset=o + ho).r - self.evl(i, sim0, f.u, offset=o - ho).r) / (2.0 * ho)
-            cols = [(self.evl(i, f.sims[_key(v)], v, offset=o).r - e0.r) / h for _, h, v in fd]
+            if jac is None:  # the point moved (a step that failed only shrinks the radius)
+                fd = _fd(f.u, f.live, f.fdh)
+                self.run([(i, f.u)] + [(i, v) for _, _, v in fd])
+                if any(f.sims.get(_key(v)) is None for v in [f.u] + [v for _, _, v in fd]):
+                    break
+                sim0 = f.sims[_key(f.u)]
+                if e0 is None:  # else the accepted step's own evaluation
+                    e0 = self.evl(i, sim0, f.u, offset=o)
+                jo = _offset_column(lambda x, sim0=sim0: self.evl(i, sim0, f.u, offset=x).r, o)
+                cols = [(self.evl(i, f.sims[_key(v)], v, offset=o).r - e0.r) / h for _, h, v in fd]
+                jac = np.column_stack(cols + [jo * OFFSET_SPAN_S])
             ui = f.u[f.live]
             lo = np.append(np.maximum(-ui, -radius), -1.0)  # the offset in units of OFFSET_SPAN_S per step
             hi = np.append(np.minimum(1.0 - ui, radius), 1.0)
-            step = lsq_linear(np.column_stack(cols + [jo * OFFSET_SPAN_S]), -e0.r, bounds=(lo - 1e-12, hi + 1e-12)).x
+            step = lsq_linear(jac, -e0.r, bounds=(lo - 1e-12, hi + 1e-12)).x
             u1 = f.u.copy()
             u1[f.live] = np.clip(ui + step[:-1], 0.0, 1.0)
             o1 = o + float(step[-1]) * OFFSET_SPAN_S
@@ -1076,9 +1087,11 @@ class _HypothesisSearch:
                 if radius < 1e-3:
                     break
                 continue
-            gain, f.u, o = e0.ssr - e1.ssr, u1, o1
+            gain = e0.ssr - e1.ssr
             if gain < 1e-3 * e0.ssr:
+                f.u, o = u1, o1
                 break
+            f.u, o, e0, jac = u1, o1, e1, None
         f.offset, f.own = o, None
 
     def final(self, i: int) -> Any:
@@ -1185,9 +1198,7 @@ class _HypothesisSearch:
         # the log's time offset was estimated from this log: its direction is profiled out of the Jacobian
         jo = np.zeros((r0.size, 0))
         if self.auto_offset and sim0 is not None:
-            ho = INTERVAL_OFFSET_STEP_S
-            r_plus, r_minus = self.evl(i, sim0, f.u, offset=o + ho).r, self.evl(i, sim0, f.u, offset=o - ho).r
-            jo = ((r_plus - r_minus) / (2.0 * ho))[:, None]
+            jo = _offset_column(lambda x: self.evl(i, sim0, f.u, offset=x).r, o)[:, None]
         ev.mass_column, ev.prior_weight = saved
         return r0, jac, jo, n_eff_i
 
@@ -1312,8 +1323,7 @@ def _judge(
             best = lead_r
             verdict, ambiguous = "confident", []
             partner = next(r for r in results if r.name in pair["names"] and r is not lead_r)
-            k_pair = 2 + lead_r.hypothesis.k_structure + partner.hypothesis.k_structure
-            gain = lead_r.bic - V.information_criterion(pair["ssr"], s.nv, n_eff, k_pair)
+            gain = _pair_gain(lead_r, partner, pair["ssr"], s.nv, n_eff)
             if gain >= V.DELTA_SIGNIFICANT:
                 pair.update(applied=True, criterion_gain=gain)
         else:
@@ -1339,12 +1349,11 @@ def _anchored_pair(
                    anchored=True)  # fmt: skip
     if found:
         partner = next(r for r in results if r.name == found["names"][1])
-        k_pair = 2 + best.hypothesis.k_structure + partner.hypothesis.k_structure
-        ic_pair = V.information_criterion(found["ssr"], s.nv, n_eff, k_pair)
+        gain = _pair_gain(best, partner, found["ssr"], s.nv, n_eff)
         if DEBUG:
-            print("anchored pair", found["names"], found["values"], best.bic, ic_pair, reaches(found["r"]))
-        if best.bic - ic_pair >= V.DELTA_SIGNIFICANT and reaches(found.pop("r")):
-            return {**found, "applied": True, "criterion_gain": best.bic - ic_pair}
+            print("anchored pair", found["names"], found["values"], best.bic, best.bic - gain, reaches(found["r"]))
+        if gain >= V.DELTA_SIGNIFICANT and reaches(found.pop("r")):
+            return {**found, "applied": True, "criterion_gain": gain}
     return {}
 
 
@@ -1528,24 +1537,27 @@ def _pairs(
         def evl(sim: pd.DataFrame | None, offset: float | None = None, free_mass=free_mass, factor=factor):
             return ev.evaluate(sim, offset=offset, mass=not free_mass, mass_offset=factor - 1.0)
 
-        cur = evl(ev.simulate([build(u)])[0])
+        sim = ev.simulate([build(u)])[0]
+        cur, jac = evl(sim), None
         radius = 0.3
         for _ in range(5):
-            pts = _fd(u, list(range(u.size)), fd_step)
-            evs = [evl(s) for s in ev.simulate([build(v) for _, _, v in pts])]
-            jac = np.column_stack([(e.r - cur.r) / h for (_, h, _), e in zip(pts, evs, strict=True)])
+            if jac is None:  # the point moved (a step that failed only shrinks the radius)
+                pts = _fd(u, list(range(u.size)), fd_step)
+                evs = [evl(x) for x in ev.simulate([build(v) for _, _, v in pts])]
+                jac = np.column_stack([(e.r - cur.r) / h for (_, h, _), e in zip(pts, evs, strict=True)])
             lo, hi = np.maximum(-u, -radius), np.minimum(1.0 - u, radius)
             step = lsq_linear(jac, -cur.r, bounds=(lo - 1e-12, hi + 1e-12)).x
             u1 = np.clip(u + step, 0.0, 1.0)
-            e1 = evl(ev.simulate([build(u1)])[0])
+            sim1 = ev.simulate([build(u1)])[0]
+            e1 = evl(sim1)
             tick()
             if e1.ssr < cur.ssr:
-                u, cur = u1, e1
+                u, cur, sim, jac = u1, e1, sim1, None
             else:
                 radius *= 0.3
         if not best or cur.ssr < best["ssr"]:
             full = values_at(u)
-            ctx = (build, evl, u, pa, cur)
+            ctx = (build, evl, u, pa, cur, sim)
             best = {
                 "names": [a.name, b.name],
                 "values": {p.path: p.to_x(x) for p, x in zip(pa, u, strict=True)},
@@ -1561,21 +1573,27 @@ def _pairs(
 
 
 def _pair_intervals(
-    ev: Evaluator, build: Callable, evl: Callable, u: np.ndarray, pars: list, cur: Any, *, fd_step: float
+    ev: Evaluator,
+    build: Callable,
+    evl: Callable,
+    u: np.ndarray,
+    pars: list,
+    cur: Any,
+    sim: pd.DataFrame,
+    *,
+    fd_step: float,
 ) -> tuple[dict[str, tuple[float, float]], dict[str, dict[str, float]]]:
     """95 % intervals of a pair's fitted primaries and their parts by path (``_intervals``; the mass column and
     the priors' weight as the evaluator has them): a forward-difference Jacobian at the fit, the time offset's
-    column profiled out."""
+    column profiled out. ``cur``, ``sim``: the evaluation and the run at the fit ``u``."""
     pts = _fd(u, list(range(u.size)), fd_step)
-    sims = ev.simulate([build(u)] + [build(v) for _, _, v in pts])
-    if any(sim is None for sim in sims):
+    sims = ev.simulate([build(v) for _, _, v in pts])
+    if sim is None or any(x is None for x in sims):
         return {}, {}
-    r0 = evl(sims[0]).r
-    jac = np.column_stack([(evl(sim).r - r0) / h for (_, h, _), sim in zip(pts, sims[1:], strict=True)])
-    o, ho = ev.time_offset, INTERVAL_OFFSET_STEP_S
-    jo = ((evl(sims[0], o + ho).r - evl(sims[0], o - ho).r) / (2.0 * ho))[:, None]
+    jac = np.column_stack([(evl(x).r - cur.r) / h for (_, h, _), x in zip(pts, sims, strict=True)])
+    jo = _offset_column(lambda o: evl(sim, o).r, ev.time_offset)[:, None]
     xs = [p.to_x(x) for p, x in zip(pars, u, strict=True)]
-    found = _intervals(ev, r0, jac, jo, ev.n_eff(cur.r), pars, xs)
+    found = _intervals(ev, cur.r, jac, jo, ev.n_eff(cur.r), pars, xs)
     pairs = list(zip(pars, found, strict=True))
     return {p.path: (lo, hi) for p, (_, lo, hi, _) in pairs}, {p.path: parts for p, (*_, parts) in pairs}
 
