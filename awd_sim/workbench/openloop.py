@@ -310,10 +310,9 @@ def simulate_open_loop(
     rep = replay_table(tab, _follow(sc))
     out = _shift(simulate(vehicle, sc, replay=rep).table, float(tab["t"].iloc[0]))
     fitted, refit = fit_initial_speed(tab, vehicle, sc, rep, first=out) if initial_speed == "fit" else (sc, None)
-    if refit is not None:
-        out = refit
     notes = replay_notes(tab, sc)
     if refit is not None:
+        out = refit
         notes.append(
             f"initial speed {fitted.initial_speed:.3f} m/s, fitted to the speed signals (logged vx "
             f"{sc.initial_speed:.3f} m/s)"
