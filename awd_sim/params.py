@@ -323,6 +323,15 @@ class Scenario:
         "replay: inputs (throttle, brake replayed) | follow_speed (driver tracks the log's vx) | auto",
         default="auto",
     )
+    initial_gear: int = spec(
+        "", "rolling start: gear at t = 0 (0 = from initial_engine_speed, else the schedule)", 0, 10, 0
+    )
+    initial_engine_speed: float = spec(
+        "rad/s", "rolling start: engine speed at t = 0 (0 = the turbine speed of the gear)", 0.0, 1500.0, 0.0
+    )
+    initial_awd_pressure: float = spec(
+        "Pa", "coupling piston pressure at t = 0 (its dead-time line holds it too)", 0.0, 1e7, 0.0
+    )
     torque_split_front: float = spec("1", "EV: overrides the vehicle's front torque share (-1 = keep)", -1.0, 1.0, -1.0)
     awd_auto_gain: float = spec("Pa/(rad/s)", "auto mode: pressure per rad/s front-rear speed difference", 0, 1e7, 4e5)
     awd_auto_deadband: float = spec("rad/s", "auto mode: front-rear speed difference ignored", 0.0, 20.0, default=0.5)

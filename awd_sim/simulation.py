@@ -45,7 +45,7 @@ from awd_sim.table import load_csv
 
 __all__ = [
     "Components", "build_components", "SimulationError", "SimResult", "simulate", "simulate_batch", "summary",
-    "compile_kernels", "parallel_map",
+    "compile_kernels", "parallel_map", "logged_start",
 ]  # fmt: skip
 
 
@@ -88,20 +88,50 @@ def _load_replay(path: str) -> pd.DataFrame:
     return load_csv(path)
 
 
-def _logged_start(table: pd.DataFrame, default_throttle: float) -> dict:
-    """Rolling-start state from a log's first row: its gear (if finite), else its engine_speed, else its throttle."""
-    row = table.iloc[0]
+#: [s] after a log's first row: the window in which the first finite sample of a start-state signal is taken (a
+#: signal on a slower raster, e.g. a 10 Hz gear on a 100 Hz grid, has no sample in the first row)
+START_WINDOW_S = 0.2
 
-    def logged(name: str) -> float | None:
-        return float(row[name]) if name in table.columns and np.isfinite(row[name]) else None
 
-    thr = logged("throttle")
-    out: dict = {"throttle": default_throttle if thr is None else min(max(thr, 0.0), 1.0)}
-    if (gear := logged("gear")) is not None and gear >= 1:
-        out["gear"] = int(round(gear))
-    if (we := logged("engine_speed")) is not None and we > 0:
-        out["engine_speed"] = we
+def logged_start(table: pd.DataFrame) -> dict:
+    """The state a replay starts from, read off a log's first finite samples (within :data:`START_WINDOW_S`):
+    ``gear`` (>= 1, rounded), ``engine_speed`` [rad/s] (> 0), ``awd_pressure`` [Pa] (>= 0) where logged.
+
+    The keys are those of :class:`awd_sim.params.Scenario`'s ``initial_gear``, ``initial_engine_speed`` and
+    ``initial_awd_pressure`` (what :func:`awd_sim.workbench.openloop.replay_scenario` stores from a log)."""
+    t = table["t"].to_numpy(dtype=float)
+    near = t <= t[0] + START_WINDOW_S
+
+    def first(name: str) -> float | None:
+        if name not in table.columns:
+            return None
+        y = table[name].to_numpy(dtype=float)[near]
+        ok = np.isfinite(y)
+        return float(y[ok][0]) if ok.any() else None
+
+    out: dict = {}
+    if (gear := first("gear")) is not None and gear >= 1:
+        out["initial_gear"] = int(round(gear))
+    if (we := first("engine_speed")) is not None and we > 0:
+        out["initial_engine_speed"] = we
+    if (p := first("awd_pressure")) is not None and p >= 0:
+        out["initial_awd_pressure"] = p
     return out
+
+
+def _start(scenario: Scenario, table: pd.DataFrame | None) -> dict:
+    """The scenario's start state (its ``initial_*`` fields), filled from ``table``'s :func:`logged_start` where
+    the scenario leaves them at 0 (a replay scenario file names its log, not the log's state)."""
+    out = {k: getattr(scenario, k) for k in ("initial_gear", "initial_engine_speed", "initial_awd_pressure")}
+    for k, v in (logged_start(table) if table is not None else {}).items():
+        if not out[k]:
+            out[k] = v
+    return out
+
+
+def _first_throttle(table: pd.DataFrame, default: float) -> float:
+    thr = table["throttle"].iloc[0] if "throttle" in table.columns else np.nan
+    return default if not np.isfinite(thr) else min(max(float(thr), 0.0), 1.0)
 
 
 def build_components(vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame | None = None) -> Components:
@@ -112,21 +142,26 @@ def build_components(vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame 
         vehicle = dataclasses.replace(vehicle, ev=ev)
     rep = None
     v0 = scenario.initial_speed
-    start: dict = {"throttle": scenario.initial_throttle}
+    throttle, table = scenario.initial_throttle, None
     if scenario.kind == "replay":
         table = replay if replay is not None else _load_replay(scenario.replay_file)
         rep = replay_inputs(table, scenario.replay_file or "<replay table>", follows_speed(scenario, table))
         if "vx" in table.columns and np.isfinite(table["vx"].iloc[0]):
             v0 = float(table["vx"].iloc[0])
-        start = _logged_start(table, scenario.initial_throttle)
+        throttle = _first_throttle(table, throttle)
+    start = _start(scenario, table)
     chassis = ChassisModel(vehicle, dt, h, initial_speed=v0)
     if vehicle.powertrain_type == "ice":
         pt = IcePowertrainModel(vehicle, dt, h)
         if v0 > 0:
-            pt.start_rolling(v0, **start)
+            pt.start_rolling(
+                v0, throttle, gear=start["initial_gear"] or None, engine_speed=start["initial_engine_speed"] or None
+            )
     else:
         pt = EvPowertrainModel(vehicle, dt, h)
     awd = AwdModule(vehicle, dt) if vehicle.coupling is not None else None
+    if awd is not None and start["initial_awd_pressure"] > 0:
+        awd.start(start["initial_awd_pressure"])
     n_steps = int(round(scenario.duration / dt))
     controller = AwdController(vehicle, scenario)
     return Components(Driver(scenario, dt, rep), controller, awd, pt, chassis, n_steps, dt, input_filters(vehicle))

@@ -157,6 +157,12 @@ class AwdModule:
         self._s = record(COUPLING_STATE)
         self.state = fields_of(self._s)
 
+    def start(self, pressure: float) -> None:
+        """Start from a piston ``pressure`` [Pa] held in steady state: the dead-time line holds it as the commands
+        of the steps before t = 0 (what a log's first sample says; its earlier commands are unknown)."""
+        self.state.pressure = float(pressure)
+        self._s[0]["delay_line"][:] = float(pressure)
+
     def outputs(self) -> dict[str, float]:
         """Signals at the current time: ``awd_pressure`` [Pa], ``awd_capacity`` [N*m at the rear carrier]."""
         pressure, cap = _outputs(self._p, self._s)

@@ -35,7 +35,7 @@ import pandas as pd
 
 from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.params import Scenario, Vehicle
-from awd_sim.simulation import SimulationError, parallel_map, simulate
+from awd_sim.simulation import SimulationError, logged_start, parallel_map, simulate
 from awd_sim.workbench.measurement import Measurement, MeasurementError
 
 STANDSTILL_SPEED = 0.2  # [m/s]
@@ -167,7 +167,24 @@ def replay_notes(measured: pd.DataFrame | Measurement, scenario: Scenario) -> li
         notes.append("awd_pressure_cmd: not in the log, replayed as 0 Pa")
     if not _has(tab, "gear"):
         notes.append("gear: not in the log, not compared")
+    notes.append(start_note(scenario))
     return notes
+
+
+def start_note(scenario: Scenario) -> str:
+    """What the replay starts from: the logged gear, engine speed and coupling pressure, or what stands in."""
+    sc = scenario
+    if sc.initial_speed <= STANDSTILL_SPEED:
+        parts = ["standstill"]
+    else:
+        gear = f"gear {sc.initial_gear} (logged)" if sc.initial_gear else "gear from the engine speed or schedule"
+        parts = [f"vx {sc.initial_speed:.2f} m/s", gear]
+    if sc.initial_engine_speed:
+        parts.append(f"engine speed {sc.initial_engine_speed:.1f} rad/s (logged)")
+    parts.append(
+        f"coupling pressure {sc.initial_awd_pressure:.0f} Pa" + (" (logged)" if sc.initial_awd_pressure else "")
+    )
+    return "start: " + ", ".join(parts)
 
 
 def initial_speed(measured: pd.DataFrame | Measurement, v0_window_s: float = 0.1) -> float:
@@ -244,8 +261,9 @@ def replay_scenario(
     internal_step: float | None = None,
     longitudinal: str = "auto",
 ) -> Scenario:
-    """Replay scenario over the log's duration, awd_mode 'pressure', initial speed from the log, longitudinal
-    mode resolved by :func:`longitudinal_mode` (``replay_longitudinal`` is inputs or follow_speed).
+    """Replay scenario over the log's duration, awd_mode 'pressure', initial speed from the log, the log's start
+    state (gear, engine speed, coupling pressure: :func:`awd_sim.simulation.logged_start`), longitudinal mode
+    resolved by :func:`longitudinal_mode` (``replay_longitudinal`` is inputs or follow_speed).
 
     ``cosim_step``/``internal_step`` [s]: None = the :class:`awd_sim.params.Scenario` defaults.
     """
@@ -260,6 +278,7 @@ def replay_scenario(
         awd_mode="pressure",
         **steps,
         initial_speed=initial_speed(tab),
+        **logged_start(tab),
         replay_longitudinal=mode,
         source="<measured log>",
     )
