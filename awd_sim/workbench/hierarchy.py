@@ -1,0 +1,184 @@
+"""Where it fails, part by part: each subsystem's isolated replay compared with the log (issue 17).
+
+:func:`compare_subsystems` replays every :data:`awd_sim.workbench.subsystems.SUBSYSTEMS` entry that the log can
+test on its measured boundary and compares that part's outputs with the log by the same rules and thresholds as
+the full comparison (:func:`awd_sim.workbench.compare.compare`), at the time offset of the full comparison (one
+logger clock per log, estimated on the vehicle's motion signals, or none): an offset fitted per part would absorb
+that part's own dynamics (a hydraulic dead time) as a clock error.
+
+A part is judged **consistent** when each of its continuous outputs stays within the model-form floor once the
+sensor's own errors are allowed for (:func:`floor_ratio`): meas = (1 + k) sim + b with a scale k and a bias b
+estimated with the priors of :mod:`awd_sim.workbench.nuisance` (sd 2 %, bias by unit), the residual's RMS in
+units of sigma(t)^2 = noise^2 + (FLOOR_FRACTION range)^2 + (LEVEL_FRACTION level)^2 + FLOOR_ABS[unit]^2
++ (TIMING_S d sim/dt)^2 (the diagnosis' floor without its low-pass and discretisation terms, plus the timing
+of a logged channel: :data:`TIMING_S` of latency or jitter between a part's input and output channels). At most
+:data:`FLOOR_OK` floors is consistent. The compare verdict (``params/compare_thresholds.yaml``, which a sensor's
+bias alone can fail) is reported beside it. The discrete ``gear`` is compared but not judged on the floor.
+
+Time offset: the parts are compared at the offset the caller gives (``time_offset`` [s]) or, by default, at
+none: a part's inputs and outputs come from one logger. An offset estimated on the full-vehicle replay would be
+pulled by the very model-form error the table is to locate (a missing hydraulic lag moves ax, and with it the
+estimate, and with that every part), and one fitted per part would absorb the part's own dead time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from awd_sim.conventions import conventions
+from awd_sim.params import Vehicle
+from awd_sim.simulation import SimulationError
+from awd_sim.workbench.compare import CompareResult, compare
+from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.metrics import noise_floor
+from awd_sim.workbench.nuisance import BIAS_PRIOR, FLOOR_ABS, FLOOR_FRACTION, LEVEL_FRACTION, SCALE_PRIOR
+from awd_sim.workbench.subsystems import SUBSYSTEMS, Subsystem, replay_subsystem, testable
+
+__all__ = ["SubsystemResult", "compare_subsystems", "format_subsystems", "worst_signal"]
+
+
+@dataclass
+class SubsystemResult:
+    """One row of the hierarchy table: ``status`` consistent | failing | not testable | diverged."""
+
+    subsystem: Subsystem
+    status: str
+    reason: str = ""
+    result: CompareResult | None = None
+    simulated: pd.DataFrame | None = field(default=None, repr=False)
+    floors: dict[str, tuple[float, dict]] = field(default_factory=dict)
+
+    def failing_signals(self) -> list[str]:
+        """The outputs beyond :data:`FLOOR_OK` floors."""
+        return [n for n, (r, _) in self.floors.items() if r > FLOOR_OK]
+
+    def worst(self) -> tuple[str, float] | None:
+        """(signal, floor ratio) of the output farthest from its floor."""
+        return max(((n, r) for n, (r, _) in self.floors.items()), key=lambda x: x[1], default=None)
+
+    def to_dict(self) -> dict[str, Any]:
+        sub = self.subsystem
+        out: dict[str, Any] = {"subsystem": sub.name, "level": sub.level, "inputs": list(sub.inputs),
+                               "outputs": list(sub.outputs), "status": self.status, "reason": self.reason}  # fmt: skip
+        out["failing_signals"] = self.failing_signals()
+        out["floor_ratio"] = {n: {"ratio": r, **d} for n, (r, d) in self.floors.items()}
+        if self.result is not None:
+            out["compare_pass"] = self.result.passed
+            out["signals"] = {n: s.to_dict() for n, s in self.result.signals.items()}
+        return out
+
+
+def worst_signal(res: CompareResult) -> tuple[str, float] | None:
+    """(name, NRMSE) of the compared signal with the largest NRMSE (None if no signal has one)."""
+    vals = [(n, s.metrics.nrmse) for n, s in res.signals.items() if s.metrics.nrmse is not None]
+    vals = [(n, v) for n, v in vals if np.isfinite(v)]
+    return max(vals, key=lambda x: x[1]) if vals else None
+
+
+#: a part is consistent when every judged output's floor ratio (RMS of the nuisance-corrected residual in floors)
+#: is at most this
+FLOOR_OK = 3.0
+EDGE_S = 0.25  # [s] left out at each end of the log (the state before the log began is not in the replay)
+NOT_ON_FLOOR = ("gear",)
+TORQUE_FLOOR_ABS = 5.0  # [N*m] absolute model-form floor of a torque signal
+TIMING_S = 0.02  # [s] latency/jitter between a part's logged input and output channels (two 100 Hz samples)
+
+
+def floor_ratio(meas: pd.DataFrame, sim: pd.DataFrame, name: str, offset: float | None) -> tuple[float, dict] | None:
+    """(RMS of the residual in model-form floors, {scale, bias, sigma}) of signal ``name`` (module doc), or None
+    with fewer than 20 common finite samples. ``offset`` [s]: measured(t) = simulated(t - offset)."""
+    tm = meas["t"].to_numpy(dtype=float)
+    ts, ys_raw = sim["t"].to_numpy(dtype=float), sim[name].to_numpy(dtype=float)
+    ym = meas[name].to_numpy(dtype=float)
+    ys = np.interp(tm - (offset or 0.0), ts, ys_raw, left=np.nan, right=np.nan)
+    ys_nan = np.interp(tm - (offset or 0.0), ts, np.isnan(ys_raw).astype(float), left=1.0, right=1.0)
+    ok = np.isfinite(ym) & np.isfinite(ys) & (ys_nan == 0.0) & (tm >= tm[0] + EDGE_S) & (tm <= tm[-1] - EDGE_S)
+    if ok.sum() < 20:
+        return None
+    ym, ys = ym[ok], ys[ok]
+    unit = conventions().signals[name].unit
+    lo, hi = np.percentile(ym, [1.0, 99.0])
+    noise = noise_floor(meas[name].to_numpy(dtype=float))
+    floor_abs = TORQUE_FLOOR_ABS if unit == "N*m" else FLOOR_ABS.get(unit, 0.0)
+    sigma = math.sqrt(noise.sigma**2 + (FLOOR_FRACTION * (hi - lo)) ** 2
+                      + (LEVEL_FRACTION * float(np.sqrt(np.mean(ym * ym)))) ** 2 + floor_abs**2)  # fmt: skip
+    slope = np.gradient(np.interp(tm - (offset or 0.0), ts, np.nan_to_num(ys_raw)), tm)[ok]
+    sigma = np.sqrt(max(sigma, 1e-12) ** 2 + (TIMING_S * slope) ** 2)
+    # ridge least squares of (meas - sim) / sigma on [sim, 1] / sigma with the priors' rows
+    bias_sd = BIAS_PRIOR.get(unit, 0.0) or 3.0 * floor_abs
+    a = np.vstack([np.column_stack([ys, np.ones_like(ys)]) / sigma[:, None],
+                   np.diag([1.0 / SCALE_PRIOR, 1.0 / bias_sd])])  # fmt: skip
+    rhs = np.concatenate([(ym - ys) / sigma, [0.0, 0.0]])
+    (k, b), *_ = np.linalg.lstsq(a, rhs, rcond=None)
+    r = (ym - (1.0 + k) * ys - b) / sigma
+    return float(np.sqrt(np.mean(r * r))), {"scale": float(k), "bias": float(b), "sigma": float(np.median(sigma))}
+
+
+def _judge(
+    sub: Subsystem, meas: Measurement | pd.DataFrame, vehicle: Vehicle, thresholds, offset, sim: pd.DataFrame | None
+) -> SubsystemResult:
+    why = testable(sub, meas, vehicle)
+    if why is not None:
+        return SubsystemResult(sub, "not testable", why)
+    tab = meas.table if isinstance(meas, Measurement) else meas
+    try:
+        sim = replay_subsystem(sub, meas, vehicle) if sim is None else sim
+    except (SimulationError, ArithmeticError) as e:
+        return SubsystemResult(sub, "diverged", str(e))
+    try:
+        res = compare(meas, sim, thresholds, time_offset=offset, label=sub.name)
+    except ValueError as e:  # no common signal with data (e.g. the pack never slips)
+        return SubsystemResult(sub, "not testable", str(e), None, sim)
+    if not res.signals:
+        return SubsystemResult(sub, "not testable", "no output signal with data", res, sim)
+    floors = {}
+    for c in res.signals:
+        if c not in NOT_ON_FLOOR and (fr := floor_ratio(tab, sim, c, res.time_offset)) is not None:
+            floors[c] = fr
+    if not floors:
+        return SubsystemResult(sub, "not testable", "no continuous output with 20 samples", res, sim)
+    status = "consistent" if all(f[0] <= FLOOR_OK for f in floors.values()) else "failing"
+    return SubsystemResult(sub, status, "", res, sim, floors)
+
+
+def compare_subsystems(
+    measured: Measurement | pd.DataFrame,
+    vehicle: Vehicle,
+    thresholds=None,
+    *,
+    time_offset: float | None = None,
+    vehicle_run: pd.DataFrame | None = None,
+    names: tuple[str, ...] | None = None,
+) -> list[SubsystemResult]:
+    """Every subsystem (or those in ``names``) replayed on ``measured`` and judged (module doc), in hierarchy order.
+
+    ``time_offset`` [s]: the log's offset between input and output channels (module doc; None: none).
+    ``vehicle_run``: the full open-loop replay if the caller has run it already."""
+    return [
+        _judge(sub, measured, vehicle, thresholds, time_offset, vehicle_run if sub.name == "vehicle" else None)
+        for sub in SUBSYSTEMS
+        if names is None or sub.name in names
+    ]
+
+
+def format_subsystems(rows: list[SubsystemResult]) -> str:
+    """The hierarchy table: level, subsystem, status, the output farthest from its floor (in floors), the
+    compare verdict of its outputs, and the failing outputs (or why it is not testable)."""
+    lines = [f"{'level':10s} {'subsystem':12s} {'status':13s} {'worst (floors)':24s} {'compare':8s} failing / why"]
+    for r in rows:
+        w = r.worst()
+        worst = f"{w[0]} ({w[1]:.1f})" if w else "-"
+        cmp = "-" if r.result is None else ("PASS" if r.result.passed else "FAIL")
+        detail = ", ".join(r.failing_signals()) if r.status == "failing" else r.reason
+        lines.append(f"{r.subsystem.level:10s} {r.subsystem.name:12s} {r.status:13s} {worst:24s} {cmp:8s} {detail}")
+    first = next((r for r in rows if r.status == "failing"), None)
+    lines.append(
+        f"first failing part: {first.subsystem.name} ({first.subsystem.text})" if first else "no part fails on its own"
+    )
+    lines.append(f"(consistent: every output within {FLOOR_OK:g} model-form floors after the sensor's scale and bias)")
+    return "\n".join(line.rstrip() for line in lines)
