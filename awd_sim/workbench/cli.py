@@ -35,7 +35,8 @@ from awd_sim.params import ParamsError, Vehicle, load_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.table import TableError, read_csv_text
-from awd_sim.workbench.compare import CompareResult, compare
+from awd_sim.workbench.compare import CompareResult, clean_json, compare
+from awd_sim.workbench.hierarchy import compare_subsystems, format_subsystems, subsystem_section
 from awd_sim.workbench.measurement import Measurement, MeasurementError, load_measurement, measurement_from_table
 from awd_sim.workbench.thresholds import ThresholdsError
 
@@ -129,6 +130,7 @@ class LogComparison:
     result: CompareResult
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    subsystems: list = field(default_factory=list)  # awd_sim.workbench.hierarchy.SubsystemResult, hierarchy order
 
 
 def compare_log(
@@ -167,7 +169,14 @@ def compare_log(
     except ValueError as e:  # no overlap / no common output signal: a property of the log
         raise MeasurementError(f"{meas.source}: {e}") from e
     timings["compare"] = time.perf_counter() - t2
-    return LogComparison(meas, veh, sim, res, timings, msgs)
+    step("replaying each subsystem on its measured boundary")
+    t3 = time.perf_counter()
+    parts = compare_subsystems(
+        meas, veh, thresholds, time_offset=time_offset if isinstance(time_offset, float | int) else None,
+        vehicle_run=sim,
+    )  # fmt: skip
+    timings["subsystems"] = time.perf_counter() - t3
+    return LogComparison(meas, veh, sim, res, timings, msgs, parts)
 
 
 def _num(v: float, fmt: str) -> str:
@@ -269,13 +278,15 @@ def _write_outputs(lc: LogComparison, json_out: str | None, report_dir: str | No
     if json_out:
         out = Path(json_out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(lc.result.to_json() + "\n")
+        doc = {**lc.result.to_dict(), "subsystems": [r.to_dict() for r in lc.subsystems]}
+        out.write_text(json.dumps(clean_json(doc), indent=2, allow_nan=False) + "\n")
         print(f"json: {out}")
     if report_dir:
         from awd_sim.workbench.report import write_report
 
         t = time.perf_counter()
-        index = write_report(lc.result, report_dir, [_measurement_section(lc), *(extra or [])])
+        first = [subsystem_section(lc.subsystems, lc.measurement)] if lc.subsystems else []
+        index = write_report(lc.result, report_dir, [_measurement_section(lc), *(extra or [])], first_sections=first)
         lc.timings["report"] = time.perf_counter() - t
         print(f"report: {index}")
 
@@ -304,6 +315,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"{lc.vehicle.name} vs {lc.measurement.source}")
     for n in notes:
         print(f"note: {n}")
+    print("where it fails, part by part (each replayed on its measured boundary signals):")
+    print(format_subsystems(lc.subsystems))
+    print("the whole vehicle, signal by signal:")
     print(format_result(lc.result))
     if args.report:
         bar("writing the report")

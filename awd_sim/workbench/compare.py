@@ -116,18 +116,19 @@ class CompareResult:
             "thresholds_source": self.thresholds.source,
             "label": self.label,
         }
-        return _clean(d)
+        return clean_json(d)
 
     def to_json(self, indent: int | None = 2) -> str:
         """JSON text (NaN -> null, keys in a fixed order)."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
 
-def _clean(x: Any) -> Any:
+def clean_json(x: Any) -> Any:
+    """``x`` with numpy scalars as Python numbers and non-finite floats as None (JSON null), recursively."""
     if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
+        return {str(k): clean_json(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
+        return [clean_json(v) for v in x]
     if isinstance(x, bool | np.bool_):
         return bool(x)
     if isinstance(x, int | np.integer):

@@ -37,14 +37,14 @@ from awd_sim.workbench.compare import CompareResult, compare
 from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.metrics import noise_floor
 from awd_sim.workbench.nuisance import BIAS_PRIOR, FLOOR_ABS, FLOOR_FRACTION, LEVEL_FRACTION, SCALE_PRIOR
-from awd_sim.workbench.subsystems import SUBSYSTEMS, Subsystem, replay_subsystem, testable
+from awd_sim.workbench.subsystems import SUBSYSTEMS, Subsystem, replay_subsystem, replayable
 
-__all__ = ["SubsystemResult", "compare_subsystems", "format_subsystems", "worst_signal"]
+__all__ = ["SubsystemResult", "compare_subsystems", "format_subsystems", "subsystem_section", "FLOOR_OK"]
 
 
 @dataclass
 class SubsystemResult:
-    """One row of the hierarchy table: ``status`` consistent | failing | not testable | diverged."""
+    """One row of the hierarchy table: ``status`` consistent | failing | not excited | not testable | diverged."""
 
     subsystem: Subsystem
     status: str
@@ -122,7 +122,7 @@ def floor_ratio(meas: pd.DataFrame, sim: pd.DataFrame, name: str, offset: float 
 def _judge(
     sub: Subsystem, meas: Measurement | pd.DataFrame, vehicle: Vehicle, thresholds, offset, sim: pd.DataFrame | None
 ) -> SubsystemResult:
-    why = testable(sub, meas, vehicle)
+    why = replayable(sub, meas, vehicle)
     if why is not None:
         return SubsystemResult(sub, "not testable", why)
     tab = meas.table if isinstance(meas, Measurement) else meas
@@ -136,6 +136,8 @@ def _judge(
         return SubsystemResult(sub, "not testable", str(e), None, sim)
     if not res.signals:
         return SubsystemResult(sub, "not testable", "no output signal with data", res, sim)
+    if sub.name != "vehicle" and all(x.status == "flat" or x.excited is False for x in res.signals.values()):
+        return SubsystemResult(sub, "not excited", "its outputs do not move beyond their noise", res, sim)
     floors = {}
     for c in res.signals:
         if c not in NOT_ON_FLOOR and (fr := floor_ratio(tab, sim, c, res.time_offset)) is not None:
@@ -182,3 +184,54 @@ def format_subsystems(rows: list[SubsystemResult]) -> str:
     )
     lines.append(f"(consistent: every output within {FLOOR_OK:g} model-form floors after the sensor's scale and bias)")
     return "\n".join(line.rstrip() for line in lines)
+
+
+def _table(rows: list[SubsystemResult]) -> pd.DataFrame:
+    recs = []
+    for r in rows:
+        w = r.worst()
+        recs.append({
+            "level": r.subsystem.level, "subsystem": r.subsystem.name, "status": r.status,
+            "inputs (measured)": ", ".join(r.subsystem.inputs), "outputs": ", ".join(r.subsystem.outputs),
+            "worst output": w[0] if w else "", "floors": w[1] if w else np.nan,
+            "compare": "" if r.result is None else ("PASS" if r.result.passed else "FAIL"),
+            "failing / why": ", ".join(r.failing_signals()) if r.status == "failing" else r.reason,
+        })  # fmt: skip
+    return pd.DataFrame(recs)
+
+
+def _plot_part(r: SubsystemResult, meas: pd.DataFrame, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(r.floors)
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.4 * len(names)), squeeze=False)
+    for ax, n in zip(axes[:, 0], names, strict=True):
+        ax.plot(meas["t"], meas[n], lw=0.8, label="measured")
+        ax.plot(r.simulated["t"], r.simulated[n], lw=0.8, label=f"{r.subsystem.name} replay")
+        ax.set_ylabel(f"{n} [{conventions().signals[n].unit}]")
+        ax.set_title(f"{n}: {r.floors[n][0]:.1f} floors", fontsize=9)
+        ax.legend(fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def subsystem_section(rows: list[SubsystemResult], measured: Measurement | pd.DataFrame):
+    """The report section of the hierarchy table, with a plot of each failing part's outputs (report.py)."""
+    from awd_sim.workbench.report import ReportSection
+
+    tab = measured.table if isinstance(measured, Measurement) else measured
+    first = next((r for r in rows if r.status == "failing"), None)
+    lead = f"First failing part: <b>{first.subsystem.name}</b>." if first else "No part fails on its own."
+    text = (
+        f"<p>{lead} Each part is replayed open loop on the measured signals at its boundary; consistent = every "
+        f"output within {FLOOR_OK:g} model-form floors after its sensor's scale and bias (awd_sim.workbench."
+        "hierarchy). Read top-down: components, subsystems, then the system.</p>"
+    )
+    plotted = [r for r in rows if r.status == "failing" and r.simulated is not None and r.subsystem.name != "vehicle"]
+    figs = [(f"part_{r.subsystem.name}.png", lambda p, r=r: _plot_part(r, tab, p)) for r in plotted]
+    return ReportSection("Where it fails, part by part", html=text, tables=[("Subsystems", _table(rows))], figures=figs)

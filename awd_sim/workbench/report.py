@@ -200,6 +200,20 @@ td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}th{background:#eee}
 h2{border-bottom:1px solid #999}.pass{color:#070}.fail{color:#a00}"""
 
 
+def _sections_html(sections: Sequence[ReportSection], out: Path) -> list[str]:
+    parts = []
+    for sec in sections:
+        parts.append(f"<h2>{html.escape(sec.title)}</h2>{sec.html}")
+        for caption, df in sec.tables:
+            parts += [f"<h3>{html.escape(caption)}</h3>", _table_html(df)]
+        for fname, writer in sec.figures:
+            if Path(fname).name != fname:
+                raise ValueError(f"report figure name must be a plain file name, got {fname!r}")
+            writer(out / fname)
+            parts.append(f"<img src='{html.escape(fname)}' alt='{html.escape(fname)}'>")
+    return parts
+
+
 def write_report(
     result: CompareResult,
     out_dir: str | Path,
@@ -207,8 +221,10 @@ def write_report(
     *,
     title: str = "awd_sim validation report",
     regimes: bool = True,
+    first_sections: Sequence[ReportSection] = (),
 ) -> Path:
-    """Write plots, ``result.json`` and ``index.html`` into ``out_dir``; returns the HTML path."""
+    """Write plots, ``result.json`` and ``index.html`` into ``out_dir``; returns the HTML path. ``first_sections``
+    come before the whole-vehicle summary (the per-subsystem table), ``extra_sections`` after the signals."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "result.json").write_text(result.to_json() + "\n")
@@ -221,9 +237,9 @@ def write_report(
         f"{result.t[-1]:.3f} s, grid {result.dt:.4g} s, time offset {offset} "
         f"(measured(t) = simulated(t - offset)). Thresholds: {html.escape(result.thresholds.source)}. "
         "Data: <a href='result.json'>result.json</a>.</p>",
-        "<h2>Summary</h2>",
-        _table_html(_summary_table(result)),
     ]
+    parts += _sections_html(first_sections, out)
+    parts += ["<h2>Summary (the whole vehicle)</h2>", _table_html(_summary_table(result))]
     if result.skipped:
         skipped = pd.DataFrame(
             {
@@ -262,15 +278,7 @@ def write_report(
             ]
         else:
             parts.append("<p>No regime signals available.</p>")
-    for sec in extra_sections:
-        parts.append(f"<h2>{html.escape(sec.title)}</h2>{sec.html}")
-        for caption, df in sec.tables:
-            parts += [f"<h3>{html.escape(caption)}</h3>", _table_html(df)]
-        for fname, writer in sec.figures:
-            if Path(fname).name != fname:
-                raise ValueError(f"report figure name must be a plain file name, got {fname!r}")
-            writer(out / fname)
-            parts.append(f"<img src='{html.escape(fname)}' alt='{html.escape(fname)}'>")
+    parts += _sections_html(extra_sections, out)
     parts.append("</body></html>\n")
     index = out / "index.html"
     index.write_text("\n".join(parts))

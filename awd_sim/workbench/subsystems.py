@@ -44,7 +44,7 @@ from awd_sim.params import Vehicle
 from awd_sim.simulation import logged_start
 from awd_sim.workbench.measurement import Measurement
 
-__all__ = ["Subsystem", "SUBSYSTEMS", "subsystem", "testable", "replay_subsystem", "SLIP_MIN", "REPLAY_STEP"]
+__all__ = ["Subsystem", "SUBSYSTEMS", "subsystem", "replayable", "replay_subsystem", "SLIP_MIN", "REPLAY_STEP"]
 
 SLIP_MIN = 0.5  # [rad/s] pack slip speed above which the clutch pack passes its capacity (wheel-speed noise ~0.1)
 SCALE_SLIP = 0.04  # [1] ... plus this share of the carrier speed: two sensors' scale errors (2 % sd each) apart
@@ -162,7 +162,7 @@ def _logged(tab: pd.DataFrame, c: str) -> bool:
     return c in tab.columns and bool(np.isfinite(tab[c].to_numpy(dtype=float)).any())
 
 
-def testable(sub: Subsystem, measured: pd.DataFrame | Measurement, vehicle: Vehicle) -> str | None:
+def replayable(sub: Subsystem, measured: pd.DataFrame | Measurement, vehicle: Vehicle) -> str | None:
     """None if ``sub`` can be replayed and judged on ``measured`` for ``vehicle``, else why not (one line)."""
     tab = measured.table if isinstance(measured, Measurement) else measured
     if sub.name in ("hydraulics", "clutch_pack") and vehicle.coupling is None:
@@ -191,10 +191,10 @@ def _inputs(tab: pd.DataFrame, names: tuple[str, ...], dt: float) -> dict:
 
 def replay_subsystem(sub: Subsystem | str, measured: pd.DataFrame | Measurement, vehicle: Vehicle) -> pd.DataFrame:
     """The table (``t`` on the log's time base [s] and ``sub``'s outputs) of ``sub`` replayed on ``measured``'s
-    boundary signals (module doc). ValueError (the :func:`testable` reason) if it cannot run on this log."""
+    boundary signals (module doc). ValueError (the :func:`replayable` reason) if it cannot run on this log."""
     sub = subsystem(sub) if isinstance(sub, str) else sub
     tab = measured.table if isinstance(measured, Measurement) else measured
-    why = testable(sub, tab, vehicle)
+    why = replayable(sub, tab, vehicle)
     if why is not None:
         raise ValueError(f"subsystem {sub.name}: {why}")
     if sub.name in ("lateral", "vehicle"):
