@@ -9,11 +9,13 @@ that part's own dynamics (a hydraulic dead time) as a clock error.
 A part is judged **consistent** when each of its continuous outputs stays within the model-form floor once the
 sensor's own errors are allowed for (:func:`floor_ratio`): meas = (1 + k) sim + b with a scale k and a bias b
 estimated with the priors of :mod:`awd_sim.workbench.nuisance` (sd 2 %, bias by unit), the residual's RMS in
-units of sigma(t)^2 = noise^2 + (FLOOR_FRACTION range)^2 + (LEVEL_FRACTION level)^2 + FLOOR_ABS[unit]^2
-+ (TIMING_S d sim/dt)^2 (the diagnosis' floor without its low-pass and discretisation terms, plus the timing
-of a logged channel: :data:`TIMING_S` of latency or jitter between a part's input and output channels). At most
-:data:`FLOOR_OK` floors is consistent. The compare verdict (``params/compare_thresholds.yaml``, which a sensor's
-bias alone can fail) is reported beside it. The discrete ``gear`` is compared but not judged on the floor.
+units of sigma^2 = noise^2 + (FLOOR_FRACTION range)^2 + (LEVEL_FRACTION level)^2 + FLOOR_ABS[unit]^2 (the
+diagnosis' floor without its low-pass and discretisation terms). A channel latency between a part's logged input
+and output channels of up to :data:`TIMING_S` is a nuisance too: each part is judged at the latency within
++- TIMING_S (grid of :data:`TIMING_GRID`) where its outputs' floor ratios are smallest; that much cannot stand in
+for a hydraulic dead time plus lag of 0.1 s or more. At most :data:`FLOOR_OK` floors is consistent. The compare
+verdict (``params/compare_thresholds.yaml``, which a sensor's bias alone can fail) is reported beside it. The
+discrete ``gear`` is compared but not judged on the floor.
 
 Time offset: the parts are compared at the offset the caller gives (``time_offset`` [s]) or, by default, at
 none: a part's inputs and outputs come from one logger. An offset estimated on the full-vehicle replay would be
@@ -86,7 +88,8 @@ FLOOR_OK = 3.0
 EDGE_S = 0.25  # [s] left out at each end of the log (the state before the log began is not in the replay)
 NOT_ON_FLOOR = ("gear",)
 TORQUE_FLOOR_ABS = 5.0  # [N*m] absolute model-form floor of a torque signal
-TIMING_S = 0.02  # [s] latency/jitter between a part's logged input and output channels (two 100 Hz samples)
+TIMING_S = 0.02  # [s] latency between a part's logged input and output channels (two 100 Hz samples), a nuisance
+TIMING_GRID = 9  # latencies tried in [-TIMING_S, TIMING_S]
 
 
 def floor_ratio(meas: pd.DataFrame, sim: pd.DataFrame, name: str, offset: float | None) -> tuple[float, dict] | None:
@@ -107,16 +110,24 @@ def floor_ratio(meas: pd.DataFrame, sim: pd.DataFrame, name: str, offset: float 
     floor_abs = TORQUE_FLOOR_ABS if unit == "N*m" else FLOOR_ABS.get(unit, 0.0)
     sigma = math.sqrt(noise.sigma**2 + (FLOOR_FRACTION * (hi - lo)) ** 2
                       + (LEVEL_FRACTION * float(np.sqrt(np.mean(ym * ym)))) ** 2 + floor_abs**2)  # fmt: skip
-    slope = np.gradient(np.interp(tm - (offset or 0.0), ts, np.nan_to_num(ys_raw)), tm)[ok]
-    sigma = np.sqrt(max(sigma, 1e-12) ** 2 + (TIMING_S * slope) ** 2)
+    sigma = max(sigma, 1e-12)
     # ridge least squares of (meas - sim) / sigma on [sim, 1] / sigma with the priors' rows
     bias_sd = BIAS_PRIOR.get(unit, 0.0) or 3.0 * floor_abs
-    a = np.vstack([np.column_stack([ys, np.ones_like(ys)]) / sigma[:, None],
-                   np.diag([1.0 / SCALE_PRIOR, 1.0 / bias_sd])])  # fmt: skip
+    a = np.vstack([np.column_stack([ys, np.ones_like(ys)]) / sigma, np.diag([1.0 / SCALE_PRIOR, 1.0 / bias_sd])])
     rhs = np.concatenate([(ym - ys) / sigma, [0.0, 0.0]])
     (k, b), *_ = np.linalg.lstsq(a, rhs, rcond=None)
     r = (ym - (1.0 + k) * ys - b) / sigma
-    return float(np.sqrt(np.mean(r * r))), {"scale": float(k), "bias": float(b), "sigma": float(np.median(sigma))}
+    return float(np.sqrt(np.mean(r * r))), {"scale": float(k), "bias": float(b), "sigma": sigma, "offset": offset}
+
+
+def _floors(tab: pd.DataFrame, sim: pd.DataFrame, names: list[str], offset: float | None) -> dict:
+    """{signal: floor_ratio} at the latency nuisance (module doc) that minimises the sum of squared ratios."""
+    best: dict = {}
+    for d in np.linspace(-TIMING_S, TIMING_S, TIMING_GRID):
+        got = {c: fr for c in names if (fr := floor_ratio(tab, sim, c, (offset or 0.0) + d)) is not None}
+        if not best or sum(r * r for r, _ in got.values()) < sum(r * r for r, _ in best.values()):
+            best = got
+    return best
 
 
 def _judge(
@@ -138,10 +149,7 @@ def _judge(
         return SubsystemResult(sub, "not testable", "no output signal with data", res, sim)
     if sub.name != "vehicle" and all(x.status == "flat" or x.excited is False for x in res.signals.values()):
         return SubsystemResult(sub, "not excited", "its outputs do not move beyond their noise", res, sim)
-    floors = {}
-    for c in res.signals:
-        if c not in NOT_ON_FLOOR and (fr := floor_ratio(tab, sim, c, res.time_offset)) is not None:
-            floors[c] = fr
+    floors = _floors(tab, sim, [c for c in res.signals if c not in NOT_ON_FLOOR], res.time_offset)
     if not floors:
         return SubsystemResult(sub, "not testable", "no continuous output with 20 samples", res, sim)
     status = "consistent" if all(f[0] <= FLOOR_OK for f in floors.values()) else "failing"
