@@ -1,0 +1,3 @@
+from .make_cases import main
+
+main()

@@ -1,0 +1,120 @@
+"""python -m truthsim.make_cases OUT_DIR [--short] [--only NAME ...]
+
+Writes <case>.csv (100 Hz log), <case>.vehicle.yaml (vehicle file under test) and cases.yaml.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from .cases import Case, all_cases
+from .params import REPO, apply_edits, from_raw, load_raw
+from .run import simulate
+from .sensors import apply_sensors
+from .vehicle import TruthSim
+
+SIGNALS = REPO / "msg_conventions" / "signals.yaml"
+
+
+def table_columns() -> list[str]:
+    with open(SIGNALS) as fh:
+        sig = yaml.safe_load(fh)["signals"]
+    return [k for k, v in sig.items() if v["kind"] in ("time", "input", "output")]
+
+
+def _plain(v):
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, float):
+        return float(v)
+    return v
+
+
+def run_case(case: Case, short: bool = False, dt: float = 1e-3) -> tuple[dict, dict]:
+    """Simulate one case; return (true 100 Hz arrays, logged 100 Hz arrays with sensor errors)."""
+    ts = 0.6 if short else 1.0
+    raw_truth = apply_edits(load_raw(), case.truth_edits)
+    extras = dict(case.extras)
+    extras.setdefault("road_friction", case.mu)
+    p = from_raw(raw_truth, extras)
+    sim = TruthSim(p, dt=dt)
+    true = simulate(
+        sim, case.program(ts), case.duration * ts, t_pre=case.t_pre, v0=case.v0, gear0=case.gear0, p0=case.p0
+    )
+    logged = apply_sensors(true, seed=case.seed, enabled=p.extras.sensor_noise)
+    for k in ("t", "throttle", "brake", "steer", "awd_pressure_cmd", "gear", "motor_speed_front", "motor_speed_rear"):
+        logged[k] = true[k]
+    return true, logged
+
+
+def manifest_entry(case: Case, short: bool) -> dict:
+    ts = 0.6 if short else 1.0
+    entry = {
+        "name": case.name,
+        "category": case.category,
+        "manoeuvre": case.manoeuvre,
+        "start": case.start,
+        "mu": case.mu,
+        "text": case.text,
+        "duration": round(case.duration * ts, 3),
+        "log": f"{case.name}.csv",
+        "vehicle": f"{case.name}.vehicle.yaml",
+        "expected": _plain(case.expected),
+        "verdict": case.verdict,
+        "alike": list(case.alike),
+        "truth": {
+            "datasheet_edits": _plain(case.truth_edits),
+            "extras": _plain(case.extras),
+            "model_file_edits": _plain(case.model_edits),
+            "start_speed": case.v0,
+            "start_gear_of_preroll": case.gear0,
+            "preroll": case.t_pre,
+            "sensor_seed": case.seed,
+        },
+    }
+    if case.mu != 1.0:
+        entry["conditions"] = {"road_friction": case.mu}
+    return entry
+
+
+def write_case(case: Case, out: Path, short: bool) -> dict:
+    _, logged = run_case(case, short)
+    cols = [c for c in table_columns() if c in logged]
+    pd.DataFrame({c: logged[c] for c in cols}).to_csv(out / f"{case.name}.csv", index=False, float_format="%.7g")
+    model_raw = apply_edits(load_raw(), case.model_edits)
+    with open(out / f"{case.name}.vehicle.yaml", "w") as fh:
+        fh.write(f"# vehicle file under test for truth case {case.name} (datasheet + {list(case.model_edits)})\n")
+        yaml.safe_dump(_plain(model_raw), fh, sort_keys=False, default_flow_style=None, width=110)
+    return manifest_entry(case, short)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("out_dir")
+    ap.add_argument("--short", action="store_true", help="about 60 % of the nominal durations")
+    ap.add_argument("--only", nargs="*", default=None)
+    a = ap.parse_args(argv)
+    out = Path(a.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    entries = []
+    t0 = time.time()
+    for case in all_cases():
+        if a.only and case.name not in a.only:
+            continue
+        tc = time.time()
+        entries.append(write_case(case, out, a.short))
+        print(f"{case.name:32s} {time.time() - tc:6.1f} s", flush=True)
+    with open(out / "cases.yaml", "w") as fh:
+        yaml.safe_dump({"generator": "truthsim", "short": a.short, "cases": entries}, fh, sort_keys=False, width=110)
+    print(f"{len(entries)} cases in {time.time() - t0:.1f} s -> {out}")
+
+
+if __name__ == "__main__":
+    main()
