@@ -120,6 +120,7 @@ class TruthSim:
         self.lag_alpha = 1.0 if e.lag_time_constant <= 0 else 1.0 - math.exp(-dt / e.lag_time_constant)
         self.v_low = 3.0  # m/s, below which the tyre low-speed damping fades in
         self.ledger: dict | None = None
+        self.neutral = False  # test hook: gearbox output disconnected (coast-down checks)
         self.last: dict = {}
 
     # ------------------------------------------------------------------ helpers
@@ -343,7 +344,7 @@ class TruthSim:
         t_rd = -(x.rear_drag_c0 * math.tanh(cr / 0.5) + x.rear_drag_c1 * cr)
 
         # generalised forces on (engine, cf, df, cr, dr)
-        gN = eta_eff * nt
+        gN = 0.0 if self.neutral else eta_eff * nt
         q_e = t_eng - tp - t_lu
         q_cf = gN * (t_turb - i_t * ndot * cf) - R * t_pack + t_wh["fl"] + t_wh["fr"] + tb["fl"] + tb["fr"]
         q_df = t_wh["fr"] + tb["fr"] - t_wh["fl"] - tb["fl"]
@@ -426,16 +427,16 @@ class TruthSim:
             wm = {n: 0.5 * (w[n] + w_new[n]) for n in WHEELS}
             we_m, cf_m, cr_m = 0.5 * (we + we_n), 0.5 * (cf + cf_n), 0.5 * (cr + cr_n)
             ns_n = self.shift_ratios(s)[0]
-            i_t_n = self.shift_ratios(s)[3]
             wt_n = ns_n * cf_n
             wt_m = 0.5 * (wt + wt_n)
             t_turb_e = tt + t_lu_e
-            ke_t0 = 0.5 * i_t * wt * wt
-            ke_t1 = 0.5 * i_t_n * wt_n * wt_n
+            # gearbox: clutch-side torque after the turbine/gear inertia, then mesh with efficiency
+            t_cl = t_turb_e - i_t * (ns * dw[1] / dt + ndot * cf)
             led["engine_work"] += dt * t_eng * we_m
             led["converter"] += dt * (tp * we_m - tt * wt_m)
             led["lockup"] += dt * t_lu_e * (we_m - wt_m)
-            led["gearbox"] += dt * (t_turb_e * wt_m - t_out * cf_m) - (ke_t1 - ke_t0)
+            led["shift_clutch"] += dt * t_cl * (wt_m - nt * cf_m)
+            led["gear_mesh"] += dt * t_cl * nt * cf_m * (1.0 - (gN / nt if nt else 0.0))
             led["pack"] += dt * t_pack_end * R * (cf_m - cr_m)
             wk = dict(zip(WHEELS, (dw[1] - dw[2], dw[1] + dw[2], dw[3] - dw[4], dw[3] + dw[4]), strict=True))
             for n in WHEELS:
@@ -468,7 +469,8 @@ class TruthSim:
         )
 
     def start_ledger(self) -> None:
-        keys = ("engine_work converter lockup gearbox pack brakes rolling tyre aero grade rear_drag wind_work").split()
+        keys = "engine_work converter lockup shift_clutch gear_mesh pack brakes rolling tyre aero grade rear_drag"
+        keys = (keys + " wind_work").split()
         self.ledger = dict.fromkeys(keys, 0.0)
 
     # ------------------------------------------------------------------ initial states
