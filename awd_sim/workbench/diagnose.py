@@ -55,7 +55,7 @@ from awd_sim.conventions import OUTPUT_SIGNALS
 from awd_sim.effects import CATALOGUE, Effect, EffectParam
 from awd_sim.params import Vehicle, save_vehicle, with_effect
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.compare import _clean, compare
+from awd_sim.workbench.compare import clean_json, compare
 from awd_sim.workbench.fit import Objective
 from awd_sim.workbench.hypotheses import BASE_PARAMETERS, Hypothesis, hypotheses
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
@@ -200,7 +200,7 @@ class Diagnosis:
         return self.effects[0] if self.effects else None
 
     def to_dict(self) -> dict[str, Any]:
-        return _clean(
+        return clean_json(
             {
                 "signals": self.signals,
                 "time_offset": self.time_offset,
