@@ -124,7 +124,7 @@ def cmd_calibrate_params(args: Any) -> int:
     from awd_sim.workbench.cli import InputError, load_any_measurement
 
     paths = [args.meas, *(getattr(args, "more_meas", None) or [])]
-    meas = [load_any_measurement(p) for p in paths]
+    meas = [load_any_measurement(p, getattr(args, "channels", None), getattr(args, "dbc", None)) for p in paths]
     veh = load_vehicle(args.vehicle)
     names = [n for p in args.params for n in p.split(",") if n.strip()]
     try:

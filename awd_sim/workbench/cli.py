@@ -22,7 +22,7 @@ import json
 import sys
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -80,11 +80,26 @@ def _warn(text: str) -> None:
     print(f"warning: {text}", file=sys.stderr)
 
 
-def load_any_measurement(path: str | Path) -> Measurement:
-    """Load a measured log: a bag directory (has ``metadata.yaml``) or a canonical CSV file.
+def load_any_measurement(
+    path: str | Path, channels: str | Path | None = None, dbc: Sequence[str | Path] | None = ()
+) -> Measurement:
+    """Load a measured log: a bag directory (has ``metadata.yaml``), a canonical CSV file, or, read through the
+    channel map ``channels`` (awd_sim.workbench.formats), a raw CAN log (with its ``dbc`` files), an MDF 3/4 file or
+    a CSV with other channel names. An MDF file written by ``awd-sim export --mf4`` needs no map.
 
-    Raises MeasurementError (CSV/table problems, naming the file and signal) or BagError (bag problems)."""
+    Raises MeasurementError (CSV/table/map problems, naming the file and signal) or BagError (bag problems)."""
     p = Path(path)
+    from awd_sim.workbench.formats import is_raw_log
+
+    if channels is not None or is_raw_log(p):
+        if p.is_dir():
+            raise MeasurementError(f"{p}: a bag directory is read without a channel map; drop --channels")
+        from awd_sim.workbench.formats import load_log_table
+
+        table = load_log_table(p, channels, dbc or ())
+        return measurement_from_table(table, str(p), required_inputs=LOADER_REQUIRED_INPUTS)
+    if dbc:
+        raise MeasurementError(f"{p}: --dbc is for a raw CAN log read with --channels MAP.yaml")
     if p.is_dir():
         from awd_sim.bag.importer import bag_to_table
 
@@ -140,16 +155,18 @@ def compare_log(
     longitudinal: str = "auto",
     initial_speed: str = "logged",
     progress: Callable[[str], None] | None = None,
+    channels: str | Path | None = None,
+    dbc: Sequence[str | Path] | None = (),
 ) -> LogComparison:
-    """Load ``meas_path``, run ``vehicle`` open loop with its inputs, compare (the ``compare`` command's work);
-    ``progress(stage)`` is told each stage."""
+    """Load ``meas_path`` (through the channel map ``channels`` and ``dbc`` files for a raw log), run ``vehicle``
+    open loop with its inputs, compare (the ``compare`` command's work); ``progress(stage)`` is told each stage."""
     step = progress or (lambda stage: None)
     step("loading the log")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        meas = load_any_measurement(meas_path)
+        meas = load_any_measurement(meas_path, channels, dbc)
     msgs = [str(w.message) for w in caught]
     veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     t1 = time.perf_counter()
@@ -293,7 +310,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         lc = compare_log(
             args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
             longitudinal="follow_speed" if args.follow_speed else "auto", progress=bar,
-            initial_speed="fit" if args.fit_initial_speed else "logged",
+            initial_speed="fit" if args.fit_initial_speed else "logged", channels=args.channels, dbc=args.dbc,
         )  # fmt: skip
     finally:
         bar.close()
@@ -569,7 +586,7 @@ def _write_json(obj: object, out: str) -> None:
 def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        meas = load_any_measurement(args.meas)
+        meas = load_any_measurement(args.meas, args.channels, args.dbc)
     for w in caught:
         _warn(str(w.message))
     return meas, load_vehicle(args.vehicle)
@@ -614,7 +631,17 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("meas", metavar="MEAS", help="measured log: canonical CSV file or rosbag2 bag directory")
+    p.add_argument(
+        "meas", metavar="MEAS",
+        help="measured log: canonical CSV file, rosbag2 bag directory, or with --channels a raw CAN log "
+        "(.log candump, .asc, .blf, .trc), an MDF 3/4 file (.mf4, .mdf) or a CSV with its own channel names",
+    )  # fmt: skip
+    p.add_argument(
+        "--channels", metavar="MAP.yaml",
+        help="channel map: canonical signal <- channel or expression, unit, scale, offset, time base "
+        "(docs/REAL_LOG.md)",
+    )  # fmt: skip
+    p.add_argument("--dbc", action="append", metavar="DBC", help="DBC file to decode a CAN log with (repeatable)")
     p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
     p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")
     p.add_argument(
@@ -693,3 +720,6 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     from awd_sim.workbench.lateral import add_calibrate_command
 
     add_calibrate_command(sub, _common, _guarded)
+    from awd_sim.workbench.formats.commands import add_format_commands
+
+    add_format_commands(sub, _guarded)

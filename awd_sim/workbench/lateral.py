@@ -86,9 +86,18 @@ UNITS = {
 }
 
 
-def log_steer_ratio(log_path: str | Path, default: float | None = None) -> float | None:
-    """Steering ratio R_log [1] the log's converter divided the steering-wheel angle by: ``vehicle_params_assumed.
-    steer_ratio`` of the ``<log>.meta.json`` next to the CSV (comma2k19 converter), else ``default``."""
+def log_steer_ratio(
+    log_path: str | Path, default: float | None = None, channels: str | Path | None = None
+) -> float | None:
+    """Steering ratio R_log [1] the log's converter divided the steering-wheel angle by: ``1 / scale`` of ``steer``
+    in the channel map ``channels`` (a raw log), else ``vehicle_params_assumed.steer_ratio`` of the
+    ``<log>.meta.json`` next to the CSV (comma2k19 converter), else ``default``."""
+    if channels is not None:
+        from awd_sim.workbench.formats.channel_map import load_channel_map
+
+        ratio = load_channel_map(channels).steer_ratio()
+        if ratio is not None:
+            return ratio
     meta = Path(str(log_path)).with_suffix(".meta.json")
     if meta.is_file():
         v = json.loads(meta.read_text()).get("vehicle_params_assumed", {}).get("steer_ratio")
@@ -538,8 +547,9 @@ def _cmd_calibrate(args: Any) -> int:
     from awd_sim.workbench.cli import load_any_measurement
     from awd_sim.workbench.measurement import MeasurementError
 
-    meas, veh = load_any_measurement(args.meas), load_vehicle(args.vehicle)
-    ratio = args.steer_ratio if args.steer_ratio is not None else log_steer_ratio(args.meas)
+    channels = getattr(args, "channels", None)
+    meas, veh = load_any_measurement(args.meas, channels, getattr(args, "dbc", None)), load_vehicle(args.vehicle)
+    ratio = args.steer_ratio if args.steer_ratio is not None else log_steer_ratio(args.meas, channels=channels)
     try:
         res = calibrate_lateral(meas, veh, log_ratio=ratio, max_nfev=args.max_nfev, processes=args.processes)
     except ValueError as e:
