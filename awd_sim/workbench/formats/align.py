@@ -3,10 +3,12 @@
 A :class:`Series` is one channel as logged: its own sample times ``t`` [s] (increasing) and values (NaN where a
 sample is invalid). :func:`common_grid` builds the uniform grid ``t0 + k dt`` [s]:
 
-* ``dt = 1 / rate_hz``, or for ``rate_hz = "fastest"`` the median sample spacing of the fastest series;
+* ``dt = 1 / rate_hz``, or for ``rate_hz = "fastest"`` the median sample spacing of the fastest series (its rate
+  rounded to 9 significant digits);
 * ``span = "overlap"`` (default): from the latest first sample to the earliest last sample of all series
   (every signal has data at both ends), ``"union"``: from the earliest first to the latest last sample;
-* ``k = 0, 1, ...`` while ``t0 + k dt < t1`` (``numpy.arange``, the end point excluded).
+* ``k = 0, 1, ...`` while ``t0 + k dt <= t1`` (within 1e-9 dt: a regular raster keeps its last sample; the same
+  grid as comma2k19's to_canonical.py, ``numpy.arange(t0, t1, dt)``, unless t1 falls on the grid).
 
 :func:`to_grid` fills a grid point from the two samples around it, only if they are at most ``max_gap_s`` apart
 (or the point coincides with a sample): ``linear`` interpolates between them (``numpy.interp``, no anti-aliasing
@@ -51,7 +53,7 @@ def common_grid(series: Sequence[Series], rate_hz: float | str, span: str = "ove
         spacing = [float(np.median(np.diff(s.t))) for s in live if s.t.size > 1]
         if not spacing:
             raise ValueError("rate 'fastest': no channel has two samples")
-        dt = min(spacing)
+        dt = 1.0 / float(f"{1.0 / min(spacing):.9g}")  # 9 digits: arange(0, 10, 0.01) is 100 Hz, not 100.0000001
     else:
         dt = 1.0 / float(rate_hz)
     firsts, lasts = [float(s.t[0]) for s in live], [float(s.t[-1]) for s in live]
@@ -59,7 +61,7 @@ def common_grid(series: Sequence[Series], rate_hz: float | str, span: str = "ove
     if not t1 > t0:
         late = live[int(np.argmax(firsts))].name
         raise ValueError(f"the channels do not overlap in time ({late!r} starts at {t0:g} s, after another ends)")
-    return t0, dt, len(np.arange(t0, t1, dt))
+    return t0, dt, int(np.floor((t1 - t0) / dt + 1e-9)) + 1
 
 
 def to_grid(s: Series, grid: np.ndarray, max_gap_s: float, interpolation: str = "linear") -> np.ndarray:

@@ -192,4 +192,4 @@ def identity_map(names: Sequence[str], source: str) -> ChannelMap:
             signals[n] = SignalMap(n, parse_expression(f"`{n}`"), None, one, 0 * one, default_unit=unit)
     if not signals:
         raise FormatError(f"{source}: no channel has a canonical signal name; give a channel map (--channels MAP)")
-    return ChannelMap(source=source, signals=signals, span="union", identity=True)
+    return ChannelMap(source=source, signals=signals, span="union", t0="log", identity=True)
