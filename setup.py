@@ -18,7 +18,8 @@ def tree(folder: str) -> list[tuple[str, list[str]]]:
     """(share/awd_sim/<dir>, [files]) for every directory below ``folder`` with files (relative paths)."""
     out = []
     for d in sorted(p for p in (ROOT / folder).rglob("*") if p.is_dir()) + [ROOT / folder]:
-        files = sorted(str(f.relative_to(ROOT)) for f in d.iterdir() if f.is_file() and f.suffix in (".yaml", ".csv"))
+        data = (".yaml", ".csv", ".dbc")
+        files = sorted(str(f.relative_to(ROOT)) for f in d.iterdir() if f.is_file() and f.suffix in data)
         if files:
             out.append((f"share/{NAME}/{d.relative_to(ROOT)}", files))
     return out

@@ -10,6 +10,9 @@
     awd-sim compare MEAS --vehicle PARAMS [--json OUT] [--report DIR]
     awd-sim diagnose MEAS --vehicle PARAMS [--json OUT] [--report DIR] [--apply NEW_PARAMS]
     awd-sim fit MEAS --vehicle PARAMS --params NAME,...
+    awd-sim import LOG --channels MAP.yaml [--dbc DBC] --out OUT.csv|BAG_DIR  raw CAN / MDF / CSV -> canonical
+    awd-sim export BAG|CSV --mf4 OUT.mf4                               a run as MDF 4
+    (every workbench command takes a raw log with --channels MAP.yaml [--dbc DBC])
 
 Exit codes: 0 ok, 1 the run failed (partial results are still written), 2 bad input (including another
 run on the same ROS domain), 130 interrupted.

@@ -4,7 +4,9 @@
     awd-sim diagnose MEAS --vehicle PARAMS [--json OUT] [--report DIR] [--apply NEW_PARAMS [--rank N]] [--effects A,..]
     awd-sim fit MEAS --vehicle PARAMS --params PATH,... [--json OUT] [--apply NEW_PARAMS] [--max-nfev N]
 
-``MEAS`` is a canonical CSV log (awd_sim.table) or a rosbag2 bag directory (awd_sim.bag.bag_to_table). The log is
+``MEAS`` is a canonical CSV log (awd_sim.table), a rosbag2 bag directory (awd_sim.bag.bag_to_table), or with
+``--channels MAP.yaml [--dbc DBC]`` a raw CAN log, an MDF 3/4 file or a CSV of other channel names
+(awd_sim.workbench.formats; an MDF file written by ``awd-sim export --mf4`` needs no map). The log is
 checked and resampled (awd_sim.workbench.measurement), the model is driven open loop with the measured inputs
 (awd_sim.workbench.openloop) and compared with the measured outputs (awd_sim.workbench.compare).
 
