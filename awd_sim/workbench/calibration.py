@@ -120,7 +120,7 @@ def format_calibration(res: Calibration) -> str:
 
 def cmd_calibrate_params(args: Any) -> int:
     """The ``calibrate --params`` branch of the CLI (awd_sim.workbench.lateral.add_calibrate_command)."""
-    from awd_sim.params import load_vehicle, save_vehicle
+    from awd_sim.params import load_vehicle
     from awd_sim.workbench.cli import InputError, load_any_measurement
 
     paths = [args.meas, *(getattr(args, "more_meas", None) or [])]
@@ -143,5 +143,7 @@ def cmd_calibrate_params(args: Any) -> int:
         p.write_text(json.dumps(res.to_dict(), indent=2) + "\n")
         print(f"json: {p}")
     if out:
-        print(f"calibrated vehicle: {save_vehicle(res.vehicle, out)}")
+        from awd_sim.params_roundtrip import save_vehicle_like_source
+
+        print(f"calibrated vehicle: {save_vehicle_like_source(res.vehicle, out)}")
     return 0

@@ -58,7 +58,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from awd_sim.params import Vehicle, save_vehicle
+from awd_sim.params import Vehicle
 from awd_sim.simulation import SimulationError, parallel_map, simulate
 from awd_sim.workbench.fit import _lowpass, effective_samples
 from awd_sim.workbench.measurement import Measurement
@@ -505,7 +505,9 @@ def format_lateral(res: LateralResult) -> str:
 
 def write_calibrated_vehicle(res: LateralResult, path: str | Path, source: str = "") -> Path:
     """The calibrated vehicle file, with a header comment: what was fitted, the steering ratio, biases, K_us."""
-    p = save_vehicle(res.vehicle, path)
+    from awd_sim.params_roundtrip import save_vehicle_like_source
+
+    p = save_vehicle_like_source(res.vehicle, path)  # the vehicle file's comments and layout, new numbers
     head = [f"# Lateral calibration (awd-sim calibrate) of {res.vehicle.name} on {source or 'a measured log'}:"]
     for k, v in res.values.items():
         lo, hi = res.interval95(k)
