@@ -2,7 +2,9 @@
 
 Storage, files and size, the time span (start, end, duration [s] of the log times), and per topic: type,
 message count, rate [Hz] = (count - 1) / (last - first log time), and the offered QoS (reliability,
-durability, history, depth) from metadata.yaml. Counts and times come from reading the MCAP (so a truncated
+durability, history, depth) from metadata.yaml, and the node that publishes it in the node graph (``publisher`` of
+msg_conventions/signals.yaml; a bag does not record publishers, so a topic outside the conventions shows ``-``).
+Counts and times come from reading the MCAP (so a truncated
 or damaged bag shows what is recoverable, with a ``damaged`` line); ``metadata_count`` is metadata.yaml's.
 """
 
@@ -16,6 +18,7 @@ import yaml
 
 from awd_sim.bag.errors import TruncatedBagWarning
 from awd_sim.bag.reader import read_bag, read_metadata
+from awd_sim.conventions import conventions
 
 __all__ = ["bag_info", "format_bag_info"]
 
@@ -59,6 +62,7 @@ def bag_info(bag_dir: str | Path) -> dict[str, Any]:
             "metadata_count": info.message_counts.get(name, 0),
             "rate_hz": (n - 1) / span if span > 0 else None,
             "qos": qos.get(name, "-"),
+            "publisher": conventions().topics[name].publisher if name in conventions().topics else "-",
         }
     return {
         "path": info.path,
@@ -92,7 +96,10 @@ def format_bag_info(d: dict[str, Any]) -> str:
     for name, t in d["topics"].items():
         rate = f"{t['rate_hz']:.2f} Hz" if t["rate_hz"] is not None else "-"
         note = "" if t["count"] == t["metadata_count"] else f" (metadata.yaml: {t['metadata_count']})"
-        lines.append(f"  {name:<{width}}  {t['type']:<32} count {t['count']:>7}{note}  rate {rate:>11}  qos {t['qos']}")
+        lines.append(
+            f"  {name:<{width}}  {t['type']:<32} count {t['count']:>7}{note}  rate {rate:>11}  "
+            f"publisher {t['publisher']:<14}  qos {t['qos']}"
+        )
     for note in d["damaged"]:
         lines.append(f"Damaged:       {note}")
     return "\n".join(lines)
