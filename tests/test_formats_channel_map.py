@@ -133,3 +133,18 @@ def test_the_grid_spans_the_overlap_or_the_union_at_the_fastest_raster():
     assert (t0, dt) == (1.0, 0.01) and t0 + dt * (n - 1) == pytest.approx(3.9)
     t0, dt, n = common_grid([fast, slow], 50.0, "union")
     assert (t0, dt) == (0.0, 0.02) and t0 + dt * (n - 1) == pytest.approx(4.98)
+
+
+def test_a_csv_with_its_own_channel_names_is_read_through_the_map(tmp_path):
+    from awd_sim.workbench.formats import load_log_table
+
+    t = np.arange(0.0, 1.0, 0.01)
+    csv = tmp_path / "bench.csv"
+    csv.write_text("t,Speed [km/h],SWA_deg\n" + "".join(f"{a!r},{36.0 + a!r},{16.0 * a!r}\n" for a in t.tolist()))
+    (tmp_path / "map.yaml").write_text(
+        "time_base: {rate_hz: 100, t0: log}\nsignals:\n"
+        "  vx: {expr: '`Speed [km/h]` - 36', unit: km/h}\n  steer: {channel: SWA_deg, unit: deg, scale: 1/16}\n"
+    )
+    table = load_log_table(csv, tmp_path / "map.yaml")
+    assert np.allclose(table["t"], t) and np.allclose(table["vx"], t / 3.6)
+    assert np.allclose(table["steer"], np.radians(t))

@@ -61,6 +61,8 @@ def load_log_table(
 
     p = Path(path)
     suffix = p.suffix.lower()
+    if p.is_dir():
+        raise FormatError(f"{p}: a directory; expected a CAN log, MDF or CSV file (a bag needs no channel map)")
     if not p.is_file():
         raise FormatError(f"{p}: no such log file")
     if suffix in (".mf4", ".mdf", ".dat"):

@@ -46,7 +46,7 @@ class Series:
 def common_grid(series: Sequence[Series], rate_hz: float | str, span: str = "overlap") -> tuple[float, float, int]:
     """The uniform time grid of ``series`` (rules: module doc) as ``(t0 [s], dt [s], n)``: ``t0 + dt * arange(n)``.
     ValueError if they do not overlap."""
-    live = [s for s in series if s.t.size]
+    live = [f for f in (s.finite() for s in series) if f.t.size]  # a channel's span is that of its valid samples
     if not live:
         raise ValueError("no channel has a sample")
     if rate_hz == "fastest":
