@@ -143,8 +143,11 @@ def _judge(
         return SubsystemResult(sub, "diverged", str(e))
     try:
         res = compare(meas, sim, thresholds, time_offset=offset, label=sub.name)
-    except ValueError as e:  # no common signal with data (e.g. the pack never slips)
-        return SubsystemResult(sub, "not testable", str(e), None, sim)
+    except ValueError:  # no common signal with data (e.g. the pack never slips)
+        why = f"no sample of {list(sub.outputs)} where both log and replay have one"
+        if sub.name == "clutch_pack":
+            why += " (the pack never slips beyond the sensors' scale errors)"
+        return SubsystemResult(sub, "not testable", why, None, sim)
     if not res.signals:
         return SubsystemResult(sub, "not testable", "no output signal with data", res, sim)
     if sub.name != "vehicle" and all(x.status == "flat" or x.excited is False for x in res.signals.values()):
