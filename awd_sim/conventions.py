@@ -13,7 +13,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
+from awd_sim.yamlfile import load_yaml
 
 __all__ = [
     "Signal",
@@ -92,7 +92,7 @@ class Conventions:
 def conventions(path: str | None = None) -> Conventions:
     """Load and validate the conventions file (cached)."""
     file = Path(path) if path else data_dir("msg_conventions") / "signals.yaml"
-    raw = yaml.safe_load(file.read_text())
+    raw = load_yaml(file, "the signal conventions (msg_conventions/signals.yaml layout)")
     topics = {n: Topic(name=n, **t) for n, t in raw["topics"].items()}
     signals = {}
     for name, s in raw["signals"].items():

@@ -25,6 +25,7 @@ from typing import Any
 import yaml
 
 from awd_sim.effects import CATALOGUE, PluginError, load_plugin
+from awd_sim.yamlfile import MAX_YAML_BYTES, load_yaml, read_text_file
 
 __all__ = [
     "ParamsError",
@@ -49,6 +50,9 @@ __all__ = [
     "save_vehicle",
     "with_effect",
     "read_text_file",
+    "load_yaml",
+    "MAX_YAML_BYTES",
+    "check_name",
 ]
 
 
@@ -338,6 +342,24 @@ def _fail(file: str, key: str, msg: str) -> ParamsError:
     return ParamsError(f"{file}: key '{key}': {msg}")
 
 
+_NAME_CHARS = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-.")
+NAME_MAX_LEN = 100
+
+
+def check_name(name: Any, file: str, key: str) -> str:
+    """``name`` if it is an identifier that is safe as a file name: 1..100 of the letters, digits, ``_``, ``-``
+    and ``.``, no ``..`` and not starting with ``.`` (vehicle and scenario names become bag and CSV file names:
+    a path separator, ``..`` or a newline would write elsewhere); else :class:`ParamsError` naming file and key."""
+    expected = f"an identifier of 1..{NAME_MAX_LEN} letters, digits, '_', '-', '.' (it names the output files)"
+    if not isinstance(name, str):
+        raise _fail(file, key, f"expected {expected}, got {name!r}")
+    bad = sorted(set(name) - _NAME_CHARS)
+    if not name or len(name) > NAME_MAX_LEN or bad or ".." in name or name.startswith("."):
+        why = f"character {bad[0]!r} not allowed" if bad else "empty" if not name else "not allowed"
+        raise _fail(file, key, f"{name!r}: {why}; expected {expected}, not starting with '.' and without '..'")
+    return name
+
+
 def _check_number(v: Any, typ: type, file: str, key: str, meta: dict) -> Any:
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise _fail(file, key, f"expected a {typ.__name__} in {meta.get('unit') or '-'}, got {v!r}")
@@ -398,36 +420,9 @@ def _value(typ: Any, v: Any, file: str, key: str, meta: dict) -> Any:
     raise TypeError(f"unsupported field type {typ}")
 
 
-def read_text_file(path: str | Path, expected: str, error: type[Exception] = ParamsError) -> str:
-    """The UTF-8 text of ``path``; a missing file, a directory, an unreadable, binary or non-UTF-8 file raises
-    ``error`` naming the file and ``expected`` (e.g. "a ROS 2 params file (YAML)")."""
-    file = str(path)
-    p = Path(path)
-    if p.is_dir():
-        raise error(f"{file}: is a directory; expected {expected}")
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise error(f"{file}: file not found; expected {expected}") from None
-    except OSError as e:
-        raise error(f"{file}: cannot read ({e.strerror or e}); expected {expected}") from None
-    if b"\x00" in data:
-        raise error(f"{file}: binary file (contains NUL bytes); expected {expected} as UTF-8 text")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise error(
-            f"{file}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); expected {expected} as UTF-8"
-        ) from None
-
-
 def _read(path: str | Path, section: str) -> tuple[dict, str]:
     file = str(path)
-    text = read_text_file(path, "a ROS 2 params file (YAML)", ParamsError)
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ParamsError(f"{file}: not valid YAML: {e}") from None
+    raw = load_yaml(path, "a ROS 2 params file (YAML)", ParamsError)
     if not isinstance(raw, dict) or len(raw) != 1:
         raise ParamsError(f"{file}: expected a ROS 2 params file with one node key such as '/**:'")
     (node,) = raw
@@ -526,7 +521,7 @@ def _vehicle_from(params: dict, file: str) -> Vehicle:
     if "effects" not in params:
         raise _fail(file, "effects", "missing; list every catalogue effect with enabled: true|false")
     veh = Vehicle(
-        name=_value(str, v["name"], file, "vehicle.name", {}),
+        name=check_name(v["name"], file, "vehicle.name"),
         powertrain_type=ptype,
         body=_build(Body, v["body"], file, "vehicle.body"),
         wheels=_build(Wheels, v["wheels"], file, "vehicle.wheels"),
@@ -601,6 +596,7 @@ def load_scenario(path: str | Path) -> Scenario:
     if unknown:
         raise _fail(file, unknown[0], "unknown section; expected 'scenario'")
     sc = _build(Scenario, params["scenario"], file, "scenario")
+    check_name(sc.name, file, "scenario.name")
     if sc.kind not in ("acceleration", "slalom", "replay"):
         raise _fail(file, "scenario.kind", f"expected acceleration, slalom or replay, got {sc.kind!r}")
     if sc.awd_mode not in ("2wd", "4wd", "auto", "pressure"):

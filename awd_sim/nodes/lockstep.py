@@ -50,12 +50,10 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from awd_sim.bag import codec
 from awd_sim.conventions import conventions
 from awd_sim.nodes import graph
-from awd_sim.params import ParamsError, Scenario, Vehicle, load_scenario, load_vehicle
+from awd_sim.params import ParamsError, Scenario, Vehicle, load_scenario, load_vehicle, load_yaml
 
 __all__ = [
     "CollisionError",
@@ -211,9 +209,9 @@ def load_params_files(node: str, files: Iterable[Path], need_vehicle: bool = Tru
     vehicle = scenario = None
     for f in files:
         try:
-            data = yaml.safe_load(Path(f).read_text())
-        except (OSError, yaml.YAMLError) as e:
-            raise GraphError(f"{node}: cannot read params file {f}: {e}") from e
+            data = load_yaml(f, "a ROS 2 params file (YAML)", ParamsError)
+        except ParamsError as e:
+            raise GraphError(f"{node}: cannot read params file: {e}") from e
         params = {}
         if isinstance(data, dict):
             for section in data.values():

@@ -14,11 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from awd_sim.conventions import OUTPUT_SIGNALS, data_dir
-from awd_sim.params import read_text_file
 from awd_sim.workbench.iso18571 import IsoParams
+from awd_sim.yamlfile import load_yaml
 
 __all__ = ["SignalThresholds", "WindowParams", "Thresholds", "ThresholdsError", "load_thresholds"]
 
@@ -128,11 +126,5 @@ def thresholds_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -
 def load_thresholds(path: str | Path | None = None) -> Thresholds:
     """Load thresholds from ``path`` (default ``params/compare_thresholds.yaml``)."""
     file = Path(path) if path is not None else data_dir("params") / "compare_thresholds.yaml"
-    text = read_text_file(
-        file, "a compare thresholds file (YAML, layout of params/compare_thresholds.yaml)", ThresholdsError
-    )
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ThresholdsError(f"{file}: not valid YAML: {e}") from e
+    raw = load_yaml(file, "a compare thresholds file (YAML, layout of params/compare_thresholds.yaml)", ThresholdsError)
     return thresholds_from_mapping(raw or {}, str(file))
