@@ -27,12 +27,12 @@ def test_control_run_is_unexplained_with_no_significant_offset_and_rank_0_forces
 ):
     new = tmp_path / "forced.yaml"
     args = ["diagnose", control_csv, "--vehicle", VEHICLE, "--effects", "road_grade,aero_drag", "--quiet"]
-    assert main([*args, "--apply", str(new), "--rank", "0"]) == 1  # unexplained, but written as forced
+    assert main([*args, "--apply", str(new), "--rank", "0"]) == 0  # consistent (exit 0), written as forced
     out = capsys.readouterr().out
     assert "CONSISTENT" in out  # the model's own output: within the model-form floor, nothing claimed
     assert "no significant offset" in out and "lags the model" not in out
     assert "forced by --rank" in out and new.exists()
-    assert main([*args, "--apply", str(tmp_path / "not.yaml")]) == 1  # without --rank nothing is written
+    assert main([*args, "--apply", str(tmp_path / "not.yaml")]) == 0  # consistent: without --rank nothing written
     assert not (tmp_path / "not.yaml").exists()
 
 
@@ -54,5 +54,5 @@ def test_every_workbench_help_lists_exit_codes(capsys):
     for cmd in ("compare", "diagnose", "loop", "fit"):
         with pytest.raises(SystemExit):
             main([cmd, "--help"])
-        text = capsys.readouterr().out
+        text = " ".join(capsys.readouterr().out.split())  # argparse wraps the epilog anywhere
         assert "exit codes: 0" in text and "2 bad input" in text and "--quiet" in text

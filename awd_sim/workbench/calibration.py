@@ -12,6 +12,7 @@ reference runs is the model-form floor a later diagnosis has to live with.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from awd_sim.params import Vehicle
-from awd_sim.workbench.fit import Objective, covariance, knob, least_squares_fd
+from awd_sim.workbench.fit import Objective, at_bounds, bound_message, covariance, knob, least_squares_fd
 from awd_sim.workbench.measurement import Measurement
 
 __all__ = ["Calibration", "calibrate", "format_calibration"]
@@ -39,6 +40,7 @@ class Calibration:
     n_simulations: int
     message: str
     signals: list[list[str]] = field(default_factory=list)
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -105,6 +107,7 @@ def calibrate(
         n_simulations=sum(o.n_sims for o in objs),
         message=out.message,
         signals=[list(o.signals) for o in objs],
+        bounds={kn.path: (float(kn.low), float(kn.high)) for kn in knobs},
     )
 
 
@@ -121,11 +124,11 @@ def format_calibration(res: Calibration) -> str:
 def cmd_calibrate_params(args: Any) -> int:
     """The ``calibrate --params`` branch of the CLI (awd_sim.workbench.lateral.add_calibrate_command)."""
     from awd_sim.params import load_vehicle, save_vehicle
-    from awd_sim.workbench.cli import InputError, load_any_measurement
+    from awd_sim.workbench.cli import InputError, load_checked
 
     paths = [args.meas, *(getattr(args, "more_meas", None) or [])]
-    meas = [load_any_measurement(p) for p in paths]
     veh = load_vehicle(args.vehicle)
+    meas = [load_checked(p, veh) for p in paths]
     names = [n for p in args.params for n in p.split(",") if n.strip()]
     try:
         res = calibrate(meas, veh, names, max_nfev=args.max_nfev, processes=args.processes)
@@ -142,6 +145,11 @@ def cmd_calibrate_params(args: Any) -> int:
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text(json.dumps(res.to_dict(), indent=2) + "\n")
         print(f"json: {p}")
+    hits = at_bounds(res.params, res.bounds)
+    if hits:
+        print(f"error: {bound_message(hits, res.params)}; nothing written to {out}" if out else
+              f"error: {bound_message(hits, res.params)}", file=sys.stderr)  # fmt: skip
+        return 1
     if out:
         print(f"calibrated vehicle: {save_vehicle(res.vehicle, out)}")
     return 0

@@ -36,7 +36,13 @@ from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.table import TableError, read_csv_text
 from awd_sim.workbench.compare import CompareResult, compare
-from awd_sim.workbench.measurement import Measurement, MeasurementError, load_measurement, measurement_from_table
+from awd_sim.workbench.measurement import (
+    Measurement,
+    MeasurementError,
+    check_consistency,
+    load_measurement,
+    measurement_from_table,
+)
 from awd_sim.workbench.thresholds import ThresholdsError
 
 __all__ = ["add_commands", "load_any_measurement", "compare_log", "format_result", "LogComparison"]
@@ -52,20 +58,25 @@ _BAD_INPUT = (MeasurementError, ParamsError, BagError, ThresholdsError, TableErr
 EXIT_CODES = {
     "compare": "0 every compared signal passes and every required signal has data; 1 a signal fails or a required "
     "signal (thresholds 'required:') has no data",
-    "diagnose": "0 an effect explains the residual (applied with --apply); 1 unexplained: nothing written unless "
-    "--rank N forces candidate N",
+    "diagnose": "0 consistent (the model is within its model-form floor; nothing to apply) or confident (one "
+    "hypothesis explains the residual; applied with --apply); 1 unexplained or ambiguous: nothing written unless "
+    "--rank N forces candidate N; 3 the model run diverged on the log's inputs",
     "loop": "0 at least one effect applied; 1 nothing explained in the first round, nothing applied",
     "fit": "0 fitted (--apply writes the vehicle)",
+    "calibrate": "0 calibrated (--apply / --out writes the vehicle)",
 }
+DIAGNOSE_DIVERGED = 3  # exit code of ``diagnose`` when the model run diverges (compare, fit, loop: 1)
 _EXIT_COMMON = (
-    "1 also: the model run diverged. 2 bad input: unreadable (binary, not UTF-8, a directory), incomplete or "
-    "inconsistent log, params or thresholds file, bad bag, unknown effect or parameter, unwritable output path; "
-    "the message names the file and the signal or key."
+    "2 bad input: unreadable (binary, not UTF-8, a directory, not a regular file), incomplete or inconsistent log "
+    "(signals that disagree by a unit factor), params or thresholds file, bad bag, unknown effect or parameter, "
+    "unwritable output path; the message names the file and the signal or key."
 )
 
 
 def _epilog(cmd: str) -> str:
-    return f"exit codes: {EXIT_CODES[cmd]}. {_EXIT_COMMON}"
+    diverged = "" if cmd == "diagnose" else " 1 also: the model run diverged."
+    bound = " 1 also: a fitted value at its bound (printed, nothing written)." if cmd in ("fit", "calibrate") else ""
+    return f"exit codes: {EXIT_CODES[cmd]}.{diverged}{bound} {_EXIT_COMMON}"
 
 
 class InputError(ValueError):
@@ -80,19 +91,25 @@ def _warn(text: str) -> None:
     print(f"warning: {text}", file=sys.stderr)
 
 
-def load_any_measurement(path: str | Path) -> Measurement:
-    """Load a measured log: a bag directory (has ``metadata.yaml``) or a canonical CSV file.
+def load_any_measurement(path: str | Path, vehicle: Vehicle | None = None) -> Measurement:
+    """Load a measured log: a bag directory (has ``metadata.yaml``) or a canonical CSV file; with ``vehicle``, its
+    signals are checked against each other (units, signs: :func:`awd_sim.workbench.measurement.check_consistency`)
+    before any simulation. Every workbench command loads its logs here.
 
     Raises MeasurementError (CSV/table problems, naming the file and signal) or BagError (bag problems)."""
     p = Path(path)
     if p.is_dir():
         from awd_sim.bag.importer import bag_to_table
 
-        return measurement_from_table(bag_to_table(p), str(p), required_inputs=LOADER_REQUIRED_INPUTS)
-    if not p.exists():
+        meas = measurement_from_table(bag_to_table(p), str(p), required_inputs=LOADER_REQUIRED_INPUTS)
+    elif not p.exists():
         raise MeasurementError(f"{p}: no such file or bag directory; expected a canonical CSV log or a rosbag2 bag")
-    read_csv_text(p)  # binary / non-UTF-8 file -> TableError naming the file and what was expected
-    return load_measurement(p, required_inputs=LOADER_REQUIRED_INPUTS)
+    else:
+        read_csv_text(p)  # binary / non-UTF-8 file -> TableError naming the file and what was expected
+        meas = load_measurement(p, required_inputs=LOADER_REQUIRED_INPUTS)
+    if vehicle is not None:
+        check_consistency(meas, vehicle)
+    return meas
 
 
 def _open_loop(
@@ -147,11 +164,11 @@ def compare_log(
     step("loading the log")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
+    veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        meas = load_any_measurement(meas_path)
+        meas = load_any_measurement(meas_path, veh)
     msgs = [str(w.message) for w in caught]
-    veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     t1 = time.perf_counter()
     timings["load"] = t1 - t0
     step("simulating the model open loop")
@@ -245,8 +262,8 @@ def _html(text: str) -> str:
     return html.escape(str(text))
 
 
-def _guarded(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-    """Bad input -> message on stderr, exit 2; a diverged model run -> exit 1."""
+def _guarded(fn: Callable[[argparse.Namespace], int], diverged: int = 1) -> Callable[[argparse.Namespace], int]:
+    """Bad input -> message on stderr, exit 2; a diverged model run -> exit ``diverged``."""
 
     @functools.wraps(fn)
     def run(args: argparse.Namespace) -> int:
@@ -257,7 +274,7 @@ def _guarded(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Name
             return 2
         except SimulationError as e:
             _err(f"the model run failed: {e}")
-            return 1
+            return diverged
         except OSError as e:  # an output path that cannot be written (a directory, no permission, ...)
             _err(f"{e.filename or ''}: cannot write or read ({e.strerror or e})")
             return 2
@@ -406,7 +423,7 @@ def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None
     ]
 
 
-@_guarded
+@functools.partial(_guarded, diverged=DIAGNOSE_DIVERGED)
 def cmd_diagnose(args: argparse.Namespace) -> int:
     from awd_sim.workbench.diagnose import apply, diagnose, write_diagnosis
 
@@ -439,9 +456,12 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     print(format_diagnosis(diag, args.top))
     if args.json:
         print(f"json: {write_diagnosis(diag, args.json)}")
-    status = 1 if diag.unexplained else 0
+    verdict = getattr(diag, "verdict", "") or ("unexplained" if diag.unexplained else "confident")
+    status = 0 if verdict in ("consistent", "confident") else 1
     new = None
-    if args.apply:
+    if args.apply and verdict == "consistent" and args.rank is None:
+        print(f"consistent: nothing to apply; nothing written to {args.apply}")
+    elif args.apply:
         rank = 0 if args.rank is None else args.rank
         try:
             new = apply(diag, veh, rank=rank, path=args.apply, force=args.rank is not None)
@@ -567,18 +587,25 @@ def _write_json(obj: object, out: str) -> None:
 
 
 def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
+    veh = load_vehicle(args.vehicle)
+    return load_checked(args.meas, veh), veh
+
+
+def load_checked(path: str | Path, vehicle: Vehicle) -> Measurement:
+    """:func:`load_any_measurement` checked against ``vehicle``, its warnings printed as one ``warning:`` line each
+    (a damaged bag's TruncatedBagWarning included, not Python's warning format)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        meas = load_any_measurement(args.meas)
+        meas = load_any_measurement(path, vehicle)
     for w in caught:
         _warn(str(w.message))
-    return meas, load_vehicle(args.vehicle)
+    return meas
 
 
 @_guarded
 def cmd_fit(args: argparse.Namespace) -> int:
     from awd_sim.params import save_vehicle
-    from awd_sim.workbench.fit import fit
+    from awd_sim.workbench.fit import at_bounds, bound_message, fit
 
     meas, veh = _load_inputs(args)
     names = [n.strip() for n in args.params.split(",") if n.strip()]
@@ -607,9 +634,13 @@ def cmd_fit(args: argparse.Namespace) -> int:
     )
     if args.json:
         _write_json(res.to_dict(), args.json)
+    print(f"wall time: fit {wall:.2f} s", file=sys.stderr)
+    hits = at_bounds(res.params, res.bounds)
+    if hits:
+        _err(bound_message(hits, res.params) + (f"; nothing written to {args.apply}" if args.apply else ""))
+        return 1
     if args.apply:
         print(f"fitted vehicle: {save_vehicle(res.vehicle, args.apply)}")
-    print(f"wall time: fit {wall:.2f} s", file=sys.stderr)
     return 0
 
 

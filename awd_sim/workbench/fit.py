@@ -114,6 +114,31 @@ class Knob:
         return self.low + float(u) * (self.high - self.low)
 
 
+def at_bounds(
+    values: Mapping[str, float], bounds: Mapping[str, tuple[float, float]], rel: float = 1e-3
+) -> dict[str, tuple[float, float]]:
+    """The parameters whose fitted value lies within ``rel`` of its range's span at a bound, with that range: the
+    data want a value outside the plausible range, so the fit is not a result (a unit error, a missing effect)."""
+    out = {}
+    for k, v in values.items():
+        if k not in bounds:
+            continue
+        lo, hi = (float(b) for b in bounds[k])
+        tol = rel * (hi - lo)
+        if v <= lo + tol or v >= hi - tol:
+            out[k] = (lo, hi)
+    return out
+
+
+def bound_message(hits: Mapping[str, tuple[float, float]], values: Mapping[str, float]) -> str:
+    """One line naming every parameter at its bound (:func:`at_bounds`)."""
+    parts = [f"{k} = {values[k]:.6g} at its bound of [{lo:g}, {hi:g}]" for k, (lo, hi) in hits.items()]
+    return (
+        "; ".join(parts) + ": the data want a value outside the plausible range (a unit error in the log, a missing "
+        "effect?); not a calibrated value"
+    )
+
+
 def knob(path: str, vehicle: Vehicle, bounds: tuple[float, float] | None = None) -> Knob:
     """Resolve ``path`` on ``vehicle``; ValueError names the path and what was expected."""
     parts = path.split(".")

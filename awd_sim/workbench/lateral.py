@@ -48,6 +48,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -60,7 +61,7 @@ from scipy.optimize import least_squares
 
 from awd_sim.params import Vehicle, save_vehicle
 from awd_sim.simulation import SimulationError, parallel_map, simulate
-from awd_sim.workbench.fit import _lowpass, effective_samples
+from awd_sim.workbench.fit import _lowpass, at_bounds, bound_message, effective_samples
 from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.metrics import signal_metrics
 from awd_sim.workbench.openloop import replay_scenario, replay_table
@@ -511,7 +512,13 @@ def write_calibrated_vehicle(res: LateralResult, path: str | Path, source: str =
 
 def add_calibrate_command(sub: Any, common: Any, guarded: Any) -> None:
     """``awd-sim calibrate MEAS --vehicle P [--apply NEW] [--json OUT] [--steer-ratio R] [--max-nfev N]``."""
-    p = sub.add_parser("calibrate", help="lateral calibration on a road log: steer gain, C_f, C_r, I_z, biases")
+    from awd_sim.workbench.cli import _epilog
+
+    p = sub.add_parser(
+        "calibrate",
+        help="lateral calibration on a road log: steer gain, C_f, C_r, I_z, biases",
+        epilog=_epilog("calibrate"),
+    )
     common(p)
     p.add_argument("--apply", metavar="NEW_PARAMS", help="write the calibrated vehicle file to NEW_PARAMS")
     p.add_argument("--json", metavar="OUT", help="write the calibration result as JSON to OUT")
@@ -535,10 +542,11 @@ def _cmd_calibrate(args: Any) -> int:
 
         return cmd_calibrate_params(args)
     from awd_sim.params import load_vehicle
-    from awd_sim.workbench.cli import load_any_measurement
+    from awd_sim.workbench.cli import load_checked
     from awd_sim.workbench.measurement import MeasurementError
 
-    meas, veh = load_any_measurement(args.meas), load_vehicle(args.vehicle)
+    veh = load_vehicle(args.vehicle)
+    meas = load_checked(args.meas, veh)
     ratio = args.steer_ratio if args.steer_ratio is not None else log_steer_ratio(args.meas)
     try:
         res = calibrate_lateral(meas, veh, log_ratio=ratio, max_nfev=args.max_nfev, processes=args.processes)
@@ -551,6 +559,11 @@ def _cmd_calibrate(args: Any) -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(res.to_dict(), indent=2, allow_nan=False) + "\n")
         print(f"json: {out}")
+    hits = at_bounds(res.values, BOUNDS)
+    if hits:
+        where = f"; nothing written to {args.apply}" if args.apply else ""
+        print(f"error: {bound_message(hits, res.values)}{where}", file=sys.stderr)
+        return 1
     if args.apply:
         print(f"calibrated vehicle: {write_calibrated_vehicle(res, args.apply, meas.source)}")
     return 0

@@ -36,10 +36,13 @@ __all__ = [
     "resample_table",
     "uniform_grid",
     "plausibility_hints",
+    "check_consistency",
 ]
 
 DEFAULT_RATE_HZ = 100.0
 DEFAULT_MAX_GAP_S = 0.25
+#: fewest rows a log must have, raw and on the uniform grid (derivatives, offsets and fits need a time history)
+MIN_ROWS = 10
 
 # Likely unit mistakes per SI unit: (wrong unit, factor wrong/SI).
 _UNIT_SUSPECTS: dict[str, tuple[tuple[str, float], ...]] = {
@@ -89,7 +92,7 @@ def _check_csv_structure(path: Path, source: str) -> list[str]:
 
     Streams the file (one row in memory at a time), so a log of millions of rows is checked in bounded memory.
     """
-    with open(path, newline="") as f:
+    with open(path, newline="", encoding="utf-8-sig") as f:
         reader = csv.reader(f)
         header: list[str] | None = None
         for row in reader:
@@ -99,6 +102,11 @@ def _check_csv_structure(path: Path, source: str) -> list[str]:
         if header is None:
             raise MeasurementError(f"{source}: file is empty; expected a CSV header with a 't' column and data rows")
         n = len(header)
+        if n == 1 and ";" in header[0]:
+            raise MeasurementError(
+                f"{source}: the header is ';'-separated ({header[0][:60]!r}); expected comma-separated values "
+                "with '.' as the decimal point"
+            )
         dup = sorted({c for c in header if header.count(c) > 1})
         if dup:
             raise MeasurementError(f"{source}: duplicate column names {dup}")
@@ -202,6 +210,28 @@ def resample_table(table: pd.DataFrame, grid: np.ndarray, max_gap_s: float = DEF
     return pd.DataFrame(cols)
 
 
+ABSURD_FACTOR = 1000.0  # a signal beyond this many times its plausible range's magnitude is refused
+
+
+def _refuse_absurd(table: pd.DataFrame, source: str) -> None:
+    """A signal with a finite value beyond :data:`ABSURD_FACTOR` x max(|low|, |high|) of its ``Signal.range`` is no
+    measurement in the documented unit (vx of 1e12 m/s): MeasurementError naming the signal."""
+    sigs = conventions().signals
+    for c in table.columns:
+        s = sigs.get(c)
+        if s is None or s.range is None:
+            continue
+        y = table[c].to_numpy(dtype=float)
+        y = y[np.isfinite(y)]
+        span = max(abs(float(v)) for v in s.range)
+        if y.size and span > 0 and float(np.max(np.abs(y))) > ABSURD_FACTOR * span:
+            raise MeasurementError(
+                f"{source}: signal {c!r} reaches {float(np.max(np.abs(y))):.4g} {s.unit}, more than "
+                f"{ABSURD_FACTOR:g}x its plausible range [{float(s.range[0]):g}, {float(s.range[1]):g}] {s.unit}; "
+                "expected SI units (msg_conventions/signals.yaml)"
+            )
+
+
 def plausibility_hints(table: pd.DataFrame, outside_fraction: float = 0.01) -> dict[str, str]:
     """Signals whose values are implausible for their ``Signal.range``, with a likely unit error.
 
@@ -267,8 +297,11 @@ def measurement_from_table(
         _warn(msgs, f"{source}: ignoring columns that are not canonical signal names: {unknown}")
     known = [c for c in TABLE_COLUMNS if c in raw.columns]
     data = raw if list(raw.columns) == known else raw[known]
-    if len(data) == 0:
-        raise MeasurementError(f"{source}: no data rows")
+    data = _infinite_as_gaps(data, source, msgs)
+    if len(data) < MIN_ROWS:
+        raise MeasurementError(
+            f"{source}: {len(data)} data row(s); expected at least {MIN_ROWS} (a log to compare needs a time history)"
+        )
     t = data["t"].to_numpy(dtype=float)
     _check_time(t, source)
 
@@ -289,11 +322,186 @@ def measurement_from_table(
         raise ValueError(f"rate_hz must be positive, got {rate_hz!r}")
     dt = 1.0 / rate_hz
     grid = uniform_grid(float(t[0]), float(t[-1]), dt)
+    if grid.size < MIN_ROWS:
+        raise MeasurementError(
+            f"{source}: the log spans {float(t[-1] - t[0]):.4g} s, {grid.size} sample(s) at {rate_hz:g} Hz; expected "
+            f"at least {MIN_ROWS} ({(MIN_ROWS - 1) * dt:g} s)"
+        )
     table = resample_table(data, grid, max_gap_s)
+    _refuse_absurd(table, source)
     hints = plausibility_hints(table)
     for h in hints.values():
         _warn(msgs, f"{source}: implausible signal {h}")
     return Measurement(table=table, source=source, dt=dt, ignored_columns=unknown, implausible=hints, warnings=msgs)
+
+
+def _infinite_as_gaps(data: pd.DataFrame, source: str, msgs: list[str]) -> pd.DataFrame:
+    """Signal samples of +-inf (a sensor overflow, a logger's placeholder) are gaps (NaN), with a warning each."""
+    out = None
+    for c in data.columns:
+        if c == "t":
+            continue
+        y = data[c].to_numpy(dtype=float)
+        inf = np.isinf(y)
+        if inf.any():
+            if out is None:
+                out = data.copy()
+            out[c] = np.where(inf, np.nan, y)
+            row = int(np.flatnonzero(inf)[0])
+            _warn(msgs, f"{source}: signal {c!r}: {int(inf.sum())} infinite sample(s) (first on data row {row + 1}) "
+                  "treated as gaps")  # fmt: skip
+    return data if out is None else out
+
+
+# ---------------------------------------------------------------------------------------------
+# physical consistency of the measured signals with each other (units), given the vehicle
+# ---------------------------------------------------------------------------------------------
+
+G = 9.80665  # m/s^2 per g
+RPM = 60.0 / (2.0 * np.pi)  # rpm per rad/s
+DEG = 180.0 / np.pi  # deg per rad
+KMH, MPH = 3.6, 1.0 / 0.44704  # per m/s
+_TOL = 0.12  # relative tolerance of a unit factor match
+# (observed ratio, what it means) per check
+_VX_SUSPECTS = (
+    (KMH, "vx looks like km/h"),
+    (MPH, "vx looks like mph"),
+    (1 / RPM, "the wheel speeds look like rpm"),
+    (1 / DEG, "the wheel speeds look like deg/s"),
+)
+_AY_SUSPECTS = (
+    (1 / G, "ay looks like g"),
+    (1 / DEG, "yaw_rate looks like deg/s"),
+    (1 / KMH, "vx looks like km/h"),
+    (-1.0, "ay or yaw_rate has the wrong sign"),
+)
+
+
+def _smooth(y: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over ``n`` samples (NaN where a sample of the window is missing or off the ends)."""
+    if n <= 1:
+        return y
+    ok = np.isfinite(y)
+    c = np.convolve(np.where(ok, y, 0.0), np.ones(n) / n, mode="same")
+    full = np.convolve(ok.astype(float), np.ones(n), mode="same") > n - 0.5
+    return np.where(full, c, np.nan)
+
+
+def _gain(a: np.ndarray, b: np.ndarray, min_std: float) -> float | None:
+    """Signed amplitude ratio std(a)/std(b) on the rows where both are finite (sign of their correlation);
+    None when b is not excited beyond ``min_std`` or there are fewer than 20 rows."""
+    ok = np.isfinite(a) & np.isfinite(b)
+    if ok.sum() < 20:
+        return None
+    a, b = a[ok] - a[ok].mean(), b[ok] - b[ok].mean()
+    sb = float(np.sqrt(np.mean(b * b)))
+    if not sb > min_std:
+        return None
+    sa = float(np.sqrt(np.mean(a * a)))
+    return float(np.copysign(sa / sb, np.mean(a * b)))
+
+
+def _ratio(a: np.ndarray, b: np.ndarray, min_abs: float) -> float | None:
+    """Median of a / b on the rows where both are finite and |b| > ``min_abs``; None for fewer than 20 rows."""
+    ok = np.isfinite(a) & np.isfinite(b) & (np.abs(b) > min_abs)
+    if ok.sum() < 20:
+        return None
+    return float(np.median(a[ok] / b[ok]))
+
+
+def _match(k: float, factors: Sequence[tuple[float, str]], low: float = 1 - _TOL, high: float = 1 + _TOL) -> str | None:
+    """The first factor's text with ``low <= k / factor <= high``."""
+    return next((text for f, text in factors if low <= k / f <= high), None)
+
+
+def _mean_of(table: pd.DataFrame, cols: Sequence[str]) -> np.ndarray | None:
+    have = [c for c in cols if c in table.columns and np.isfinite(table[c].to_numpy(dtype=float)).any()]
+    if not have:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows stay NaN
+        return np.nanmean(np.column_stack([table[c].to_numpy(dtype=float) for c in have]), axis=1)
+
+
+def check_consistency(meas: Measurement, vehicle) -> None:
+    """Refuse a log whose signals contradict each other by a unit factor or sign, before any simulation or fit.
+
+    Checks (each when the signals are logged and excited; ``vehicle`` gives the rolling radius r, the wheelbase L
+    and the gear ratios): vx against the wheel speeds x r (and the engine speed through the gear and final drive
+    ratios when gear is logged), ax against d(vx)/dt, ay against vx * yaw_rate, yaw_rate against vx * steer / L
+    (kinematic). Raises :class:`MeasurementError` in one line naming the signal and the likely unit, e.g.
+    ``vx looks like km/h: 3.6x the wheel speeds x rolling radius``.
+    """
+    tb, src = meas.table, meas.source
+    n_smooth = max(1, int(round(0.5 / meas.dt)))
+
+    def col(c: str) -> np.ndarray | None:
+        return (
+            tb[c].to_numpy(dtype=float) if c in tb.columns and np.isfinite(tb[c].to_numpy(dtype=float)).any() else None
+        )
+
+    def fail(text: str) -> None:
+        raise MeasurementError(f"{src}: {text}")
+
+    r = float(vehicle.wheels.radius)
+    vx = col("vx")
+    wheels = _mean_of(tb, [f"wheel_speed_{w}" for w in ("fl", "fr", "rl", "rr")])
+    v_wheels = None if wheels is None else wheels * r
+    if vx is not None and v_wheels is not None:
+        k = _ratio(vx, v_wheels, 2.0)
+        if k is not None and not 0.67 <= k <= 1.5:
+            what = f"{k:.3g}x the wheel speeds x rolling radius ({r:g} m)"
+            likely = _match(k, [*_VX_SUSPECTS, (1 / r, "the wheel speeds look like m/s (already x the radius)")])
+            fail(f"{likely or 'vx and the wheel speeds disagree'}: vx is {what}; expected vx in m/s and wheel "
+                 "speeds in rad/s agreeing within slip")  # fmt: skip
+    engine, gear = col("engine_speed"), col("gear")
+    ice = getattr(vehicle, "ice", None)
+    v_ref = v_wheels if v_wheels is not None else vx
+    if ice is not None and engine is not None and gear is not None and v_ref is not None:
+        ratios = np.asarray(ice.transmission.gear_ratios, dtype=float)
+        g = np.where(np.isfinite(gear), np.round(gear), 0).astype(int)
+        ok = (g >= 1) & (g <= ratios.size)
+        turbine = np.full(g.shape, np.nan)
+        turbine[ok] = v_ref[ok] / r * ratios[g[ok] - 1] * float(vehicle.driveline.final_drive_ratio)
+        k = _ratio(engine, turbine, 5.0 / r * float(vehicle.driveline.final_drive_ratio))
+        if k is not None and not 0.6 <= k <= 2.5:
+            # the converter slips (engine above the turbine): up to 1.6x at a launch
+            suspects = [(RPM, "engine_speed looks like rpm"), (DEG, "engine_speed looks like deg/s")]
+            if v_wheels is None:  # the speed is vx's
+                suspects += [(1 / KMH, "vx looks like km/h"), (1 / MPH, "vx looks like mph")]
+            likely = _match(k, suspects, 0.85, 1.6)
+            fail(f"{likely or 'engine_speed disagrees with the vehicle speed'}: engine_speed is {k:.3g}x the speed "
+                 "through the logged gear and the final drive; expected rad/s")  # fmt: skip
+    if vx is not None:
+        vs = _smooth(vx, n_smooth)
+        dvdt = np.gradient(vs, meas.dt)
+        ax = col("ax")
+        if ax is not None:
+            k = _gain(_smooth(ax, n_smooth), dvdt, 0.3)
+            if k is not None and not 0.6 <= k <= 1.7:
+                likely = _match(k, [(1 / G, "ax looks like g"), (1 / KMH, "vx looks like km/h"),
+                                    (1 / MPH, "vx looks like mph"), (-1.0, "ax has the opposite sign")])  # fmt: skip
+                fail(f"{likely or 'ax disagrees with d(vx)/dt'}: ax is {k:.3g}x d(vx)/dt; expected ax in m/s^2 "
+                     "(REP-103: positive forward) and vx in m/s")  # fmt: skip
+        yaw_rate = col("yaw_rate")
+        ay = col("ay")
+        if yaw_rate is not None and ay is not None:
+            k = _gain(_smooth(ay, n_smooth), _smooth(vx * yaw_rate, n_smooth), 0.3)
+            if k is not None and not 0.6 <= k <= 1.7:
+                likely = _match(k, _AY_SUSPECTS)
+                fail(f"{likely or 'ay disagrees with vx * yaw_rate'}: ay is {k:.3g}x vx * yaw_rate; expected ay in "
+                     "m/s^2 and yaw_rate in rad/s (REP-103: both positive to the left)")  # fmt: skip
+        steer = col("steer")
+        if yaw_rate is not None and steer is not None:
+            kin = _smooth(vx * steer / float(vehicle.body.wheelbase), n_smooth)
+            k = _gain(_smooth(yaw_rate, n_smooth), kin, 0.03)
+            if k is not None and not 0.035 <= abs(k) <= 3.0:
+                # understeer: the yaw rate is 0.3..1 of the kinematic one
+                likely = _match(
+                    abs(k), [(1 / DEG, "steer looks like deg"), (DEG, "yaw_rate looks like deg/s")], 0.3, 1.3
+                )
+                fail(f"{likely or 'steer disagrees with yaw_rate'}: yaw_rate is {k:.3g}x the kinematic vx * steer / "
+                     "wheelbase; expected the road-wheel angle steer in rad and yaw_rate in rad/s")  # fmt: skip
 
 
 def load_measurement(
@@ -335,11 +543,13 @@ def _read_columns(path: Path, source: str, header: list[str]) -> tuple[pd.DataFr
     keep = [c for c in header if c in TABLE_COLUMNS]
     ignored = [c for c in header if c not in TABLE_COLUMNS]
     try:
-        raw = pd.read_csv(path, usecols=lambda c: str(c).strip() in TABLE_COLUMNS, dtype=np.float64)
+        raw = pd.read_csv(
+            path, usecols=lambda c: str(c).strip() in TABLE_COLUMNS, dtype=np.float64, encoding="utf-8-sig"
+        )
         raw.columns = [str(c).strip() for c in raw.columns]
     except (ValueError, pd.errors.ParserError):
         try:
-            text = pd.read_csv(path, usecols=lambda c: str(c).strip() in TABLE_COLUMNS, dtype=str)
+            text = pd.read_csv(path, usecols=lambda c: str(c).strip() in TABLE_COLUMNS, dtype=str, encoding="utf-8-sig")
         except (pd.errors.ParserError, pd.errors.EmptyDataError) as e:
             raise MeasurementError(f"{source}: not a readable CSV: {e}") from e
         text.columns = [str(c).strip() for c in text.columns]

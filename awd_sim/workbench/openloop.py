@@ -39,6 +39,7 @@ from awd_sim.simulation import SimulationError, parallel_map, simulate
 from awd_sim.workbench.measurement import Measurement, MeasurementError
 
 STANDSTILL_SPEED = 0.2  # [m/s]
+MAX_INITIAL_SPEED = 60.0  # m/s, the scenario's initial_speed range (awd_sim.params.Scenario)
 MAX_REPLAY_STEPS = 600_000  # co-simulation steps of one replay (~1.7 kB each in simulate's table: ~1 GB)
 #: auto mode: a smoothed (1 s) acceleration above FREE_ACCEL [m/s^2] for at least FREE_ACCEL_TIME [s] with both
 #: pedals below PEDAL_OFF means the logged pedals do not drive the car (a 3 % downhill grade gives ~0.3 m/s^2)
@@ -182,7 +183,13 @@ def initial_speed(measured: pd.DataFrame | Measurement, v0_window_s: float = 0.1
         return 0.0
     win = ok & (t <= t[0] + v0_window_s)
     v0 = float(np.median(vx[win])) if win.any() else float(vx[ok][0])
-    return 0.0 if v0 < STANDSTILL_SPEED else min(v0, 60.0)
+    if v0 > MAX_INITIAL_SPEED:  # never clipped: a replay from a speed the log does not have is no result
+        src = measured.source if isinstance(measured, Measurement) else "the log"
+        raise MeasurementError(
+            f"{src}: signal 'vx' starts at {v0:.6g} m/s, above the {MAX_INITIAL_SPEED:g} m/s a replay can start "
+            "from; expected vx in m/s (a unit error?)"
+        )
+    return 0.0 if v0 < STANDSTILL_SPEED else v0
 
 
 def initial_speed_votes(measured: pd.DataFrame, simulated: pd.DataFrame) -> dict[str, float]:
