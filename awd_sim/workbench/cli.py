@@ -313,12 +313,17 @@ def _guarded(fn: Callable[[argparse.Namespace], int], diverged: int = 1) -> Call
     return run
 
 
+def _comparison_json(lc: LogComparison) -> str:
+    """The comparison as JSON: the per-part table (``subsystems``) and the whole-vehicle result's keys."""
+    doc = {"subsystems": [r.to_dict() for r in lc.subsystems], **lc.result.to_dict()}
+    return json.dumps(clean_json(doc), indent=2, allow_nan=False) + "\n"
+
+
 def _write_outputs(lc: LogComparison, json_out: str | None, report_dir: str | None, extra: list | None = None) -> None:
     if json_out:
         out = Path(json_out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        doc = {**lc.result.to_dict(), "subsystems": [r.to_dict() for r in lc.subsystems]}
-        out.write_text(json.dumps(clean_json(doc), indent=2, allow_nan=False) + "\n")
+        out.write_text(_comparison_json(lc))
         print(f"json: {out}")
     if report_dir:
         from awd_sim.workbench.report import write_report
@@ -326,6 +331,7 @@ def _write_outputs(lc: LogComparison, json_out: str | None, report_dir: str | No
         t = time.perf_counter()
         first = [subsystem_section(lc.subsystems, lc.measurement)] if lc.subsystems else []
         index = write_report(lc.result, report_dir, [_measurement_section(lc), *(extra or [])], first_sections=first)
+        (Path(report_dir) / "result.json").write_text(_comparison_json(lc))  # the same document as --json
         lc.timings["report"] = time.perf_counter() - t
         print(f"report: {index}")
 
