@@ -374,11 +374,14 @@ def all_cases() -> list[Case]:
             "parameter",
             "launch at throttle 0.6, slip-law AWD",
             "standing",
-            "truth converter capacity scale 0.85; model file 1.0",
+            "truth converter torque capacity x 0.85; model file 1.0",
             lambda ts: launch(ts, 0.6),
             10.0,
             truth_edits={"effects.torque_converter": {"enabled": True, "capacity_scale": 0.85}},
-            expected=[_e("effects.torque_converter.capacity_scale", 0.85)],
+            # the truth scales the converter's torque, T = 0.85 (w / K)^2; the vehicle file's capacity_scale
+            # multiplies K (awd_sim's effect catalogue: "multiplier on the K-factor table"), so the same converter
+            # is K x 0.85^-1/2 = 1.0847 there (translation of the datasheet, added by the integrating developer)
+            expected=[_e("effects.torque_converter.capacity_scale", 0.85**-0.5)],
         )
     )
     add(

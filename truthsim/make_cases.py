@@ -92,7 +92,11 @@ def write_case(case: Case, out: Path, short: bool) -> dict:
     with open(out / f"{case.name}.vehicle.yaml", "w") as fh:
         fh.write(f"# vehicle file under test for truth case {case.name} (datasheet + {list(case.model_edits)})\n")
         yaml.safe_dump(_plain(model_raw), fh, sort_keys=False, default_flow_style=None, width=110)
-    return manifest_entry(case, short)
+    entry = manifest_entry(case, short)
+    if "conditions" in entry:  # the log's test conditions, in the sidecar the workbench reads beside a log
+        with open(out / f"{case.name}.conditions.yaml", "w") as fh:
+            yaml.safe_dump({"conditions": entry["conditions"]}, fh, sort_keys=False)
+    return entry
 
 
 def main(argv=None) -> None:

@@ -124,9 +124,10 @@ def format_calibration(res: Calibration) -> str:
 def cmd_calibrate_params(args: Any) -> int:
     """The ``calibrate --params`` branch of the CLI (awd_sim.workbench.lateral.add_calibrate_command)."""
     from awd_sim.params import load_vehicle
-    from awd_sim.workbench.cli import InputError, load_checked
+    from awd_sim.workbench.cli import InputError, load_checked, refuse_conditions
 
     paths = [args.meas, *(getattr(args, "more_meas", None) or [])]
+    refuse_conditions(paths, "calibrate")
     veh = load_vehicle(args.vehicle)
     meas = [load_checked(p, veh, getattr(args, "channels", None), getattr(args, "dbc", None)) for p in paths]
     names = [n for p in args.params for n in p.split(",") if n.strip()]

@@ -181,6 +181,7 @@ def compare_log(
     progress: Callable[[str], None] | None = None,
     channels: str | Path | None = None,
     dbc: Sequence[str | Path] | None = (),
+    conditions: str | Path | None = None,
 ) -> LogComparison:
     """Load ``meas_path`` (through the channel map ``channels`` and ``dbc`` files for a raw log), run ``vehicle``
     open loop with its inputs, compare (the ``compare`` command's work); ``progress(stage)`` is told each stage."""
@@ -188,7 +189,11 @@ def compare_log(
     step("loading the log")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
+    from awd_sim.workbench.conditions import apply_conditions, conditions_for_log
+
     veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
+    cond = conditions_for_log(meas_path, conditions)
+    veh = apply_conditions(veh, cond)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         meas = load_any_measurement(meas_path, channels, dbc, veh)
@@ -197,6 +202,8 @@ def compare_log(
     timings["load"] = t1 - t0
     step("simulating the model open loop")
     sim = _open_loop(meas, veh, longitudinal, initial_speed)
+    if cond is not None and cond.describe():
+        sim.attrs["replay_notes"] = [cond.describe(), *sim.attrs.get("replay_notes", [])]
     msgs += sim.attrs.get("replay_notes", [])
     t2 = time.perf_counter()
     timings["simulate"] = t2 - t1
@@ -350,6 +357,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
             longitudinal="follow_speed" if args.follow_speed else "auto", progress=bar,
             initial_speed="fit" if args.fit_initial_speed else "logged", channels=args.channels, dbc=args.dbc,
+            conditions=args.conditions,
         )  # fmt: skip
     finally:
         bar.close()
@@ -506,7 +514,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     elif args.apply:
         rank = 0 if args.rank is None else args.rank
         try:
-            new = apply(diag, veh, rank=rank, path=args.apply, force=args.rank is not None)
+            new = apply(diag, veh, rank=rank, force=args.rank is not None)
+            _save_vehicle(new, args, args.apply)
         except ValueError as e:
             _err(f"{e}; nothing written to {args.apply} (use --rank N to apply candidate N anyway)")
             status = 1
@@ -571,7 +580,8 @@ def cmd_loop(args: argparse.Namespace) -> int:
                    "explains the remaining residual")  # fmt: skip
             print(f"round {k}: {why}; stopping")
             break
-        veh = apply(diag, veh, path=out / f"vehicle_round_{k}.yaml")
+        veh = apply(diag, veh)
+        _save_vehicle(veh, args, out / f"vehicle_round_{k}.yaml")
         best = diag.best
         res = compare(meas, simulate_open_loop(meas, veh), args.thresholds, time_offset=diag.time_offset)
         results.append(res)
@@ -629,8 +639,36 @@ def _write_json(obj: object, out: str) -> None:
 
 
 def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
+    """The log and the vehicle as driven on it (its test conditions applied; ``args.file_vehicle`` and
+    ``args.log_conditions`` keep the file's vehicle and the conditions for writing a result, :func:`_save_vehicle`)."""
+    from awd_sim.workbench.conditions import apply_conditions, conditions_for_log
+
     veh = load_vehicle(args.vehicle)
-    return load_checked(args.meas, veh, getattr(args, "channels", None), getattr(args, "dbc", None)), veh
+    cond = conditions_for_log(args.meas, getattr(args, "conditions", None))
+    args.file_vehicle, args.log_conditions = veh, cond
+    if cond is not None and cond.describe():
+        print(f"note: {cond.describe()}")
+    log_veh = apply_conditions(veh, cond)
+    return load_checked(args.meas, log_veh, getattr(args, "channels", None), getattr(args, "dbc", None)), log_veh
+
+
+def refuse_conditions(paths: Sequence[str | Path], command: str) -> None:
+    """InputError if a log of ``paths`` has a conditions sidecar that ``command`` cannot apply yet (never ignored)."""
+    from awd_sim.workbench.conditions import sidecar_for
+
+    for p in paths:
+        if sidecar_for(p).is_file():
+            raise InputError(f"{sidecar_for(p)}: {command} does not apply a log's test conditions yet; calibrate on "
+                             "logs without a conditions sidecar (or move it aside)")  # fmt: skip
+
+
+def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> Path:
+    """Write ``new`` (fitted on the log) as the car's file: the log's test conditions taken off again."""
+    from awd_sim.params import save_vehicle
+    from awd_sim.workbench.conditions import remove_conditions
+
+    cond = getattr(args, "log_conditions", None)
+    return save_vehicle(remove_conditions(new, getattr(args, "file_vehicle", new), cond), path)
 
 
 def load_checked(
@@ -648,7 +686,6 @@ def load_checked(
 
 @_guarded
 def cmd_fit(args: argparse.Namespace) -> int:
-    from awd_sim.params import save_vehicle
     from awd_sim.workbench.fit import at_bounds, bound_message, fit
 
     meas, veh = _load_inputs(args)
@@ -684,7 +721,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
         _err(bound_message(hits, res.params) + (f"; nothing written to {args.apply}" if args.apply else ""))
         return 1
     if args.apply:
-        print(f"fitted vehicle: {save_vehicle(res.vehicle, args.apply)}")
+        print(f"fitted vehicle: {_save_vehicle(res.vehicle, args, args.apply)}")
     return 0
 
 
@@ -700,6 +737,11 @@ def _common(p: argparse.ArgumentParser) -> None:
         "(docs/REAL_LOG.md)",
     )  # fmt: skip
     p.add_argument("--dbc", action="append", metavar="DBC", help="DBC file to decode a CAN log with (repeatable)")
+    p.add_argument(
+        "--conditions", metavar="FILE",
+        help="test conditions of the log (road friction, grade, payload, air density; default: the sidecar "
+        "<log stem>.conditions.yaml if it exists; awd_sim.workbench.conditions)",
+    )  # fmt: skip
     p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
     p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")
     p.add_argument(

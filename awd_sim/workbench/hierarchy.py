@@ -41,7 +41,10 @@ from awd_sim.workbench.metrics import noise_floor
 from awd_sim.workbench.nuisance import BIAS_PRIOR, FLOOR_ABS, FLOOR_FRACTION, LEVEL_FRACTION, SCALE_PRIOR
 from awd_sim.workbench.subsystems import SUBSYSTEMS, Subsystem, replay_subsystem, replayable
 
-__all__ = ["SubsystemResult", "compare_subsystems", "format_subsystems", "subsystem_section", "FLOOR_OK"]
+__all__ = [
+    "SubsystemResult", "compare_subsystems", "format_subsystems", "subsystem_section", "floor_ratio", "floors_at",
+    "FLOOR_OK",
+]  # fmt: skip
 
 
 @dataclass
@@ -92,9 +95,12 @@ TIMING_S = 0.02  # [s] latency between a part's logged input and output channels
 TIMING_GRID = 9  # latencies tried in [-TIMING_S, TIMING_S]
 
 
-def floor_ratio(meas: pd.DataFrame, sim: pd.DataFrame, name: str, offset: float | None) -> tuple[float, dict] | None:
-    """(RMS of the residual in model-form floors, {scale, bias, sigma}) of signal ``name`` (module doc), or None
-    with fewer than 20 common finite samples. ``offset`` [s]: measured(t) = simulated(t - offset)."""
+def floor_ratio(
+    meas: pd.DataFrame, sim: pd.DataFrame, name: str, offset: float | None, residual: bool = False
+) -> tuple[float, dict] | None:
+    """(RMS of the residual in model-form floors, {scale, bias, sigma, offset}) of signal ``name`` (module doc), or
+    None with fewer than 20 common finite samples. ``offset`` [s]: measured(t) = simulated(t - offset).
+    ``residual``: the normalised residual samples too (key ``residual``)."""
     tm = meas["t"].to_numpy(dtype=float)
     ts, ys_raw = sim["t"].to_numpy(dtype=float), sim[name].to_numpy(dtype=float)
     ym = meas[name].to_numpy(dtype=float)
@@ -117,10 +123,13 @@ def floor_ratio(meas: pd.DataFrame, sim: pd.DataFrame, name: str, offset: float 
     rhs = np.concatenate([(ym - ys) / sigma, [0.0, 0.0]])
     (k, b), *_ = np.linalg.lstsq(a, rhs, rcond=None)
     r = (ym - (1.0 + k) * ys - b) / sigma
-    return float(np.sqrt(np.mean(r * r))), {"scale": float(k), "bias": float(b), "sigma": sigma, "offset": offset}
+    out = {"scale": float(k), "bias": float(b), "sigma": sigma, "offset": offset}
+    if residual:
+        out["residual"] = r
+    return float(np.sqrt(np.mean(r * r))), out
 
 
-def _floors(tab: pd.DataFrame, sim: pd.DataFrame, names: list[str], offset: float | None) -> dict:
+def floors_at(tab: pd.DataFrame, sim: pd.DataFrame, names: list[str], offset: float | None) -> dict:
     """{signal: floor_ratio} at the latency nuisance (module doc) that minimises the sum of squared ratios."""
     best: dict = {}
     for d in np.linspace(-TIMING_S, TIMING_S, TIMING_GRID):
@@ -152,7 +161,7 @@ def _judge(
         return SubsystemResult(sub, "not testable", "no output signal with data", res, sim)
     if sub.name != "vehicle" and all(x.status == "flat" or x.excited is False for x in res.signals.values()):
         return SubsystemResult(sub, "not excited", "its outputs do not move beyond their noise", res, sim)
-    floors = _floors(tab, sim, [c for c in res.signals if c not in NOT_ON_FLOOR], res.time_offset)
+    floors = floors_at(tab, sim, [c for c in res.signals if c not in NOT_ON_FLOOR], res.time_offset)
     if not floors:
         return SubsystemResult(sub, "not testable", "no continuous output with 20 samples", res, sim)
     status = "consistent" if all(f[0] <= FLOOR_OK for f in floors.values()) else "failing"

@@ -553,9 +553,10 @@ def _cmd_calibrate(args: Any) -> int:
 
         return cmd_calibrate_params(args)
     from awd_sim.params import load_vehicle
-    from awd_sim.workbench.cli import load_checked
+    from awd_sim.workbench.cli import load_checked, refuse_conditions
     from awd_sim.workbench.measurement import MeasurementError
 
+    refuse_conditions([args.meas], "calibrate")
     channels = getattr(args, "channels", None)
     veh = load_vehicle(args.vehicle)
     meas = load_checked(args.meas, veh, channels, getattr(args, "dbc", None))

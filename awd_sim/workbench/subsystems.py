@@ -100,8 +100,13 @@ def _clutch_pack(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
 
 def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
     """The run at the carrier-speed scale of :data:`CARRIER_SCALES` whose engine speed is closest (least squares)
-    to the logged one, when it is logged (the wheel-speed sensors' scale error moves every shift point)."""
-    runs = [_powertrain_at(vehicle, u, dt, start, q) for q in (CARRIER_SCALES if "engine_speed" in u else (1.0,))]
+    to the logged one, when it is logged (the wheel-speed sensors' scale error moves every shift point); at
+    ``start["carrier_scale"]`` when that is given (a fit holds the starting model's)."""
+    if "carrier_scale" in start:
+        scales: tuple[float, ...] = (start["carrier_scale"],)
+    else:
+        scales = CARRIER_SCALES if "engine_speed" in u else (1.0,)
+    runs = [_powertrain_at(vehicle, u, dt, start, q) for q in scales]
     if len(runs) == 1:
         return runs[0]
     we = u["engine_speed"]
@@ -133,13 +138,14 @@ SUBSYSTEMS: tuple[Subsystem, ...] = (
     Subsystem("hydraulics", "component", ("awd_pressure_cmd",), ("awd_pressure",),
               ("hydraulic_lag",), (), "AWD actuator: commanded -> actual piston pressure"),
     Subsystem("clutch_pack", "component", ("awd_pressure", *WHEEL_SPEEDS), ("awd_torque",),
-              ("clutch_return_spring",), ("coupling.friction_coefficient",),
+              ("clutch_return_spring",), (),
               "multi-plate pack: pressure and slip -> transmitted torque (eqs 13-16), where it slips"),
     Subsystem("powertrain", "subsystem", ("throttle", *WHEEL_SPEEDS), ("engine_speed", "gear"),
-              ("torque_converter", "shift_dynamics"), (),
+              ("torque_converter", "shift_dynamics", "driveline_compliance"),
+              ("ice.transmission.shift_speed_scale", "ice.engine.inertia"),
               "engine, converter, gearbox and shift logic on the measured wheel speeds"),
     Subsystem("lateral", "subsystem", ("steer", "vx"), ("ay", "yaw_rate", "vy"),
-              ("tire_lateral_saturation", "tire_relaxation", "load_transfer"),
+              ("tire_lateral_saturation", "tire_relaxation"),
               ("tire.cornering_stiffness_front", "tire.cornering_stiffness_rear", "body.yaw_inertia"),
               "tyres and body in yaw and sideslip, the measured vx tracked", optional=("awd_pressure_cmd",)),
     Subsystem("vehicle", "system", ("throttle", "brake", "steer"),
@@ -189,9 +195,12 @@ def _inputs(tab: pd.DataFrame, names: tuple[str, ...], dt: float) -> dict:
     return out
 
 
-def replay_subsystem(sub: Subsystem | str, measured: pd.DataFrame | Measurement, vehicle: Vehicle) -> pd.DataFrame:
+def replay_subsystem(
+    sub: Subsystem | str, measured: pd.DataFrame | Measurement, vehicle: Vehicle, nuisance: dict | None = None
+) -> pd.DataFrame:
     """The table (``t`` on the log's time base [s] and ``sub``'s outputs) of ``sub`` replayed on ``measured``'s
-    boundary signals (module doc). ValueError (the :func:`replayable` reason) if it cannot run on this log."""
+    boundary signals (module doc). ValueError (the :func:`replayable` reason) if it cannot run on this log.
+    ``nuisance``: input nuisance terms held instead of profiled (``attrs["nuisance"]`` of an earlier replay)."""
     sub = subsystem(sub) if isinstance(sub, str) else sub
     tab = measured.table if isinstance(measured, Measurement) else measured
     why = replayable(sub, tab, vehicle)
@@ -206,7 +215,7 @@ def replay_subsystem(sub: Subsystem | str, measured: pd.DataFrame | Measurement,
     u = _inputs(tab, (*sub.inputs, *sub.optional), REPLAY_STEP)
     if sub.name == "powertrain" and _logged(tab, "engine_speed"):
         u["engine_speed"] = _inputs(tab, ("engine_speed",), REPLAY_STEP)["engine_speed"]
-    y = _REPLAYS[sub.name](vehicle, u, REPLAY_STEP, logged_start(tab))
+    y = _REPLAYS[sub.name](vehicle, u, REPLAY_STEP, {**logged_start(tab), **(nuisance or {})})
     out = pd.DataFrame({"t": u["t"], **{k: v for k, v in y.items() if k in sub.outputs}})
     out.attrs["nuisance"] = {k: float(v[0]) for k, v in y.items() if k not in sub.outputs}
     return out

@@ -1,0 +1,179 @@
+"""Diagnosis per part: each hypothesis fitted and judged in the smallest isolated replay that contains it (issue 17).
+
+A hypothesis lives in a part (:attr:`awd_sim.workbench.subsystems.Subsystem.effects` / ``params``: a hydraulic lag
+in the hydraulics, a converter capacity in the powertrain, a cornering stiffness in the lateral chassis). In that
+part's replay every input is measured, so what the fit finds is about that part alone: a powertrain whose shift
+law differs from the truth's cannot pull a hydraulic lag, and a tyre error cannot hide in a mass change.
+
+:func:`diagnose_part` fits every hypothesis of one failing part (all its parameters at once, e.g. the lag's time
+constant *and* dead time, bounded, in [0, 1]-scaled units, ``scipy.optimize.least_squares`` with finite
+differences) to the part's floor-normalised residual (:func:`awd_sim.workbench.hierarchy.floor_ratio`, sensor
+scale and bias profiled; no channel latency: a part's inputs and outputs share the logger's clock, and a latency
+free in the fit would take the part's own dead time; the input nuisance, e.g. the powertrain's carrier-speed
+scale, held at the starting model's), and judges (each fit re-judged with the hierarchy's latency profile):
+
+* a hypothesis **explains** the part when after its fit every output is within ``FLOOR_OK`` floors;
+* **confident**: one explains, and it leads every other that explains by at least ``DELTA_SIGNIFICANT`` in
+  N_eff ln(SSR_other / SSR_best) (N_eff of the best's residual, :func:`awd_sim.workbench.fit.effective_samples`,
+  summed over the outputs) -- the criterion of the whole-vehicle verdict (:mod:`awd_sim.workbench.verdict`);
+* **ambiguous**: several explain within that lead (the set is named); **unexplained**: none explains (a model-form
+  error of the part that no hypothesis covers: its outputs are then kept out of the whole-vehicle diagnosis).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import least_squares
+
+from awd_sim.params import Vehicle
+from awd_sim.simulation import SimulationError
+from awd_sim.workbench.fit import effective_samples
+from awd_sim.workbench.hierarchy import FLOOR_OK, NOT_ON_FLOOR, SubsystemResult, floor_ratio, floors_at
+from awd_sim.workbench.hypotheses import Hypothesis, hypotheses
+from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.subsystems import Subsystem, replay_subsystem
+from awd_sim.workbench.verdict import DELTA_SIGNIFICANT
+
+__all__ = ["PartFit", "PartVerdict", "diagnose_part", "part_hypotheses", "belongs"]
+
+MAX_NFEV = {"hydraulics": 40, "clutch_pack": 30, "powertrain": 16, "lateral": 10}
+DIFF_STEP = 0.02  # finite-difference step in the [0, 1]-scaled parameters
+
+
+def belongs(h: Hypothesis, sub: Subsystem) -> bool:
+    """Whether hypothesis ``h`` lives in part ``sub`` (its effect or parameter path is one of the part's)."""
+    return h.name in sub.params or h.name.split(".")[0] in sub.effects
+
+
+def part_hypotheses(sub: Subsystem, vehicle: Vehicle) -> list[Hypothesis]:
+    """The hypotheses of ``vehicle`` that live in ``sub`` (every parameter of each fitted together)."""
+    return [h for h in hypotheses(vehicle) if belongs(h, sub)]
+
+
+@dataclass
+class PartFit:
+    """One hypothesis fitted in its part: values [SI] by parameter path, SSR, the worst floor ratio after the fit,
+    N_eff of the residual, and whether the fit ran."""
+
+    hypothesis: Hypothesis
+    values: dict[str, float]
+    ssr: float
+    worst: float
+    n_eff: float
+    at_bound: list[str] = field(default_factory=list)
+    failed: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"hypothesis": self.hypothesis.name, "values": self.values, "ssr": self.ssr, "worst_floor": self.worst,
+                "n_eff": self.n_eff, "at_bound": self.at_bound, "failed": self.failed}  # fmt: skip
+
+
+@dataclass
+class PartVerdict:
+    """The verdict of one failing part: ``verdict`` confident | ambiguous | unexplained, the fits best first, the
+    ambiguous set, and the starting model's SSR and worst floor ratio."""
+
+    subsystem: Subsystem
+    verdict: str
+    fits: list[PartFit]
+    ambiguous: list[str]
+    start_ssr: float
+    start_worst: float
+
+    @property
+    def best(self) -> PartFit | None:
+        return self.fits[0] if self.fits else None
+
+    def text(self) -> str:
+        name = self.subsystem.name
+        if self.verdict == "confident" and self.best is not None:
+            vals = ", ".join(f"{p.split('.')[-1]} = {v:.4g}" for p, v in self.best.values.items())
+            return f"{name}: CONFIDENT - {self.best.hypothesis.name} ({vals}); {self.start_worst:.1f} -> " \
+                   f"{self.best.worst:.1f} floors"  # fmt: skip
+        if self.verdict == "ambiguous":
+            return f"{name}: AMBIGUOUS - {{{', '.join(self.ambiguous)}}} explain it alike"
+        return f"{name}: UNEXPLAINED - no hypothesis of this part brings it within {FLOOR_OK:g} floors " \
+               f"(best {self.best.hypothesis.name + f' {self.best.worst:.1f}' if self.best else 'none'})"  # fmt: skip
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"subsystem": self.subsystem.name, "verdict": self.verdict, "ambiguous": self.ambiguous,
+                "start_ssr": self.start_ssr, "start_worst_floor": self.start_worst,
+                "fits": [f.to_dict() for f in self.fits]}  # fmt: skip
+
+
+def _residuals(tab: pd.DataFrame, sim: pd.DataFrame | None, names: list[str], latency: float) -> list[np.ndarray]:
+    """Floor-normalised, nuisance-corrected residual of each judged output (NaN-free)."""
+    if sim is None:
+        return []
+    out = []
+    for c in names:
+        fr = floor_ratio(tab, sim, c, latency, residual=True)
+        if fr is not None:
+            out.append(fr[1]["residual"])
+    return out
+
+
+def _residual(tab: pd.DataFrame, sim: pd.DataFrame | None, names: list[str], latency: float) -> np.ndarray:
+    rs = _residuals(tab, sim, names, latency)
+    return np.concatenate(rs) if rs else np.array([])
+
+
+def _run(sub: Subsystem, tab: pd.DataFrame, veh: Vehicle, nuisance: dict | None = None) -> pd.DataFrame | None:
+    try:
+        return replay_subsystem(sub, tab, veh, nuisance)
+    except (SimulationError, ArithmeticError, ValueError):
+        return None
+
+
+def _fit(sub: Subsystem, tab: pd.DataFrame, base: Vehicle, h: Hypothesis, names: list[str], nuisance: dict,
+         n0: int) -> PartFit:  # fmt: skip
+    ps = h.params
+    latency = 0.0
+
+    def residual(u: np.ndarray) -> np.ndarray:
+        veh = h.vehicle(base, [p.to_x(x) for p, x in zip(ps, u, strict=True)])
+        r = _residual(tab, _run(sub, tab, veh, nuisance), names, latency)
+        return r if r.size == n0 else np.full(n0, 1e3)  # a failed or shorter run: far off
+
+    if not ps:
+        r = residual(np.array([]))
+        x = np.array([])
+    else:
+        u0 = np.array([p.to_u(min(max(p.nominal, p.low), p.high)) for p in ps])
+        sol = least_squares(residual, u0, bounds=(0.0, 1.0), diff_step=DIFF_STEP, max_nfev=MAX_NFEV[sub.name],
+                            x_scale=1.0)  # fmt: skip
+        x, r = sol.x, sol.fun
+    values = {p.path: p.to_x(float(u)) for p, u in zip(ps, x, strict=True)}
+    sim = _run(sub, tab, h.vehicle(base, list(values.values())), nuisance)
+    floors = floors_at(tab, sim, names, None) if sim is not None else {}
+    worst = max((fr[0] for fr in floors.values()), default=math.inf)
+    at_bound = [p.path for p, u in zip(ps, x, strict=True) if u <= 1e-3 or u >= 1 - 1e-3]
+    n_eff = sum(effective_samples(e) for e in _residuals(tab, sim, names, latency))
+    return PartFit(h, values, float(r @ r), worst, max(n_eff, 1.0), at_bound, sim is None)
+
+
+def diagnose_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, vehicle: Vehicle) -> PartVerdict:
+    """Fit and judge every hypothesis of the failing part ``row`` (module doc)."""
+    sub = row.subsystem
+    tab = measured.table if isinstance(measured, Measurement) else measured
+    names = [c for c in row.floors if c not in NOT_ON_FLOOR]
+    nuisance = dict(row.simulated.attrs.get("nuisance", {})) if row.simulated is not None else {}
+    r0 = _residual(tab, row.simulated, names, 0.0)
+    start_worst = max(fr[0] for fr in row.floors.values())
+    fits = [_fit(sub, tab, vehicle, h, names, nuisance, r0.size) for h in part_hypotheses(sub, vehicle)]
+    fits.sort(key=lambda f: f.ssr)
+    explaining = [f for f in fits if f.worst <= FLOOR_OK and not f.failed]
+    if not explaining:
+        return PartVerdict(sub, "unexplained", fits, [], float(r0 @ r0), start_worst)
+    best = explaining[0]
+    close = [f for f in explaining[1:] if best.n_eff * math.log(max(f.ssr, 1e-300) / max(best.ssr, 1e-300))
+             < DELTA_SIGNIFICANT]  # fmt: skip
+    if close:
+        return PartVerdict(sub, "ambiguous", fits, [best.hypothesis.name, *[f.hypothesis.name for f in close]],
+                           float(r0 @ r0), start_worst)  # fmt: skip
+    return PartVerdict(sub, "confident", fits, [], float(r0 @ r0), start_worst)
