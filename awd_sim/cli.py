@@ -12,22 +12,27 @@
     awd-sim fit MEAS --vehicle PARAMS --params NAME,...
 
 Exit codes: 0 ok, 1 the run failed (partial results are still written), 2 bad input (including another
-run on the same ROS domain), 130 interrupted.
+run on the same ROS domain), 130 interrupted; ``run``: 143 SIGTERM, 129 SIGHUP (handled like Ctrl-C).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 
-from awd_sim.conventions import conventions, data_dir
-from awd_sim.params import ParamsError, load_scenario, load_vehicle
-from awd_sim.progress import Progress
-from awd_sim.reference import REFERENCE_RUNS, SEED_001_SPLIT_SCENARIO, seed_001_crossval, seed_001_table2_report
-from awd_sim.simulation import SimulationError, simulate, summary
-from awd_sim.table import save_csv
+try:  # Ctrl-C while numba, pandas and rclpy load (the first ~3 s) ends in one line, not a traceback
+    from awd_sim.conventions import conventions, data_dir
+    from awd_sim.params import ParamsError, load_scenario, load_vehicle
+    from awd_sim.progress import Progress
+    from awd_sim.reference import REFERENCE_RUNS, SEED_001_SPLIT_SCENARIO, seed_001_crossval, seed_001_table2_report
+    from awd_sim.simulation import SimulationError, simulate, summary
+    from awd_sim.table import save_csv
+except KeyboardInterrupt:
+    sys.stderr.write("\nawd-sim: interrupted\n")
+    raise SystemExit(130) from None
 
 
 def _fmt(summary_: dict) -> str:
@@ -150,13 +155,32 @@ def _write_reference_report(rows: list[dict], path: Path, figures: list[str] = (
     path.write_text("\n".join(lines) + "\n")
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP to ``awd-sim run``: handled like Ctrl-C (the nodes are stopped, the bag closed)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _on_terminate(signum: int, frame: object) -> None:
+    for s in (signal.SIGTERM, signal.SIGHUP):  # a second signal must not cut the shutdown short
+        signal.signal(s, signal.SIG_IGN)
+    raise Terminated(signum)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from awd_sim.launcher import bag_path, graph_env, run
 
+    for s in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, _on_terminate)
     bag = bag_path(args.vehicle, args.scenario, args.out)
     domain = int(graph_env(args.domain_id)["ROS_DOMAIN_ID"])  # checked, or a free one
-    if not args.quiet:
-        print(f"awd-sim run: ROS domain {domain}, bag {bag}", file=sys.stderr)
+
+    def started(domain_id: int) -> None:  # every input checked: say where the run goes
+        if not args.quiet:
+            print(f"awd-sim run: ROS domain {domain_id}, bag {bag}", file=sys.stderr)
+
     bar = Progress("run", args.quiet)
     try:
         info = run(
@@ -170,14 +194,19 @@ def cmd_run(args: argparse.Namespace) -> int:
             step_timeout=args.step_timeout,
             discovery_timeout=args.discovery_timeout,
             progress=bar,
+            on_start=started,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         bar.close()
         what = (
             f"the bag recorded so far is closed and readable: {bag}"
             if (bag / "metadata.yaml").is_file()
             else ("interrupted before the recorder opened a bag")
         )
+        if isinstance(e, Terminated):
+            name = signal.Signals(e.signum).name
+            print(f"awd-sim run: terminated by {name}; the nodes are stopped; {what}", file=sys.stderr)
+            return 128 + e.signum
         print(f"awd-sim run: interrupted; {what}", file=sys.stderr)
         return 130
     finally:
@@ -273,7 +302,9 @@ EXIT_CODES = """exit codes:
   1    the run failed (a node crashed, hung or timed out; partial results, e.g. the bag so far, are written)
   2    bad input: unreadable or invalid params file, missing or damaged bag, existing bag without --overwrite,
        unknown --exclude node, bad --rate / --domain-id, another run on the same ROS domain
-  130  interrupted (Ctrl-C); a bag being recorded is closed and stays readable"""
+  130  interrupted (Ctrl-C); a bag being recorded is closed and stays readable
+  143  (run) terminated by SIGTERM, 129 by SIGHUP: handled like Ctrl-C (nodes stopped, bag closed, a message);
+       the nodes also end when the launcher is killed (SIGKILL): parent-death signal + a watchdog on its pid"""
 
 DOMAIN_HELP = (
     "ROS_DOMAIN_ID 0..232 (232 is the largest Fast DDS can map to UDP ports on Linux); default: $ROS_DOMAIN_ID, "
@@ -414,11 +445,13 @@ def _domain_error(e: BaseException) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from awd_sim.launcher import GraphRunError
-
+    try:  # the imports take seconds (rclpy, numba): Ctrl-C there is one line too
+        from awd_sim.launcher import GraphRunError
+        from awd_sim.workbench import cli as wb_cli
+    except KeyboardInterrupt:
+        print("\nawd-sim: interrupted", file=sys.stderr)
+        return 130
     ap, sub = _parser()
-    from awd_sim.workbench import cli as wb_cli
-
     wb_cli.add_commands(sub)
     args = ap.parse_args(argv)
     try:

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from awd_sim.nodes.graph import NODES, SIM_NODES
-from awd_sim.nodes.lockstep import RUN_NS_PREFIX, GraphError, parse_wait_for
+from awd_sim.nodes.lockstep import PARENT_PID_ENV, RUN_NS_PREFIX, GraphError, parse_wait_for
 from awd_sim.params import Scenario, load_scenario, load_vehicle
 from awd_sim.simulation import compile_kernels
 
@@ -311,6 +311,7 @@ def run(
     overwrite: bool = False,
     wait_for: Sequence[str] = (),
     progress: Callable[[float], None] | None = None,
+    on_start: Callable[[int], None] | None = None,
 ) -> RunInfo:
     """Run the graph (all of :data:`awd_sim.nodes.graph.NODES` except ``exclude``) and record ``bag_dir``.
 
@@ -320,6 +321,7 @@ def run(
     ``wait_for``: start barrier, ``NODE`` or ``TOPIC[:count]`` items (see awd_sim.nodes.lockstep): step 0 waits,
     within ``discovery_timeout`` [s], for that node or that many subscriptions outside the run on the topic.
     ``progress(fraction)`` is called about twice a second with the recorded share of the scenario.
+    ``on_start(domain_id)`` is called once every input is checked, just before the nodes start.
     Raises GraphRunError naming the node to blame; the bag written until then stays readable.
     """
     vehicle_path, scenario_path, bag_dir = Path(vehicle_path), Path(scenario_path), Path(bag_dir)
@@ -327,6 +329,9 @@ def run(
     timeout = 120.0 + 20.0 * scenario.duration if timeout is None else timeout
     _prepare_bag_dir(bag_dir, overwrite)
     env = graph_env(domain_id)
+    env[PARENT_PID_ENV] = str(os.getpid())  # the nodes end with this process (die_with_parent)
+    if on_start is not None:
+        on_start(int(env["ROS_DOMAIN_ID"]))
     bag_dir.parent.mkdir(parents=True, exist_ok=True)
     log_dir = bag_dir.with_name(bag_dir.name + ".logs")
     log_dir.mkdir(parents=True, exist_ok=True)

@@ -632,6 +632,40 @@ class Lockstep:
 SHUTDOWN_GRACE_S = 10.0
 
 
+#: environment variable the launcher sets to its pid: a node it started ends when that process is gone
+PARENT_PID_ENV = "AWD_SIM_LAUNCHER_PID"
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent(parent_pid: int | None, poll_s: float = 0.5) -> None:
+    """End this node (SIGINT: the recorder closes its bag, a lockstep node leaves its loop) when the launcher
+    ``parent_pid`` dies, even by SIGKILL: the kernel's parent-death signal (prctl PR_SET_PDEATHSIG, Linux), and a
+    watchdog thread on the parent pid as fallback (other systems; a launcher that died before prctl ran); if SIGINT
+    does not end the process within :data:`SHUTDOWN_GRACE_S`, it exits."""
+    import signal
+
+    if parent_pid is None:
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGINT), 0, 0, 0)
+    except (OSError, AttributeError):  # not Linux: the watchdog alone
+        pass
+
+    def orphaned() -> bool:
+        return os.getppid() != parent_pid
+
+    def watch() -> None:
+        while not orphaned():
+            time.sleep(poll_s)
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(SHUTDOWN_GRACE_S)
+        os._exit(EXIT_ERROR)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
 def run_main(name: str, doc: str, body: Callable[[Sequence[str]], None], argv: Sequence[str] | None = None) -> int:
     """Console entry point wrapper: ``--help``, clean error messages, exit codes (0 ok, 1 error, 2 foreign
     participant on the domain (:class:`CollisionError`), 130 SIGINT)."""
@@ -642,7 +676,9 @@ def run_main(name: str, doc: str, body: Callable[[Sequence[str]], None], argv: S
     if "-h" in user or "--help" in user:
         sys.stdout.write(_usage(name, doc))
         return 0
+    parent = os.environ.get(PARENT_PID_ENV, "")
     try:
+        die_with_parent(int(parent) if parent.isdigit() else None)
         body(argv)
     except CollisionError as e:
         sys.stderr.write(f"awd_sim {name}: error: {str(e).removeprefix(name + ': ')}\n")
