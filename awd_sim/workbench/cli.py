@@ -478,6 +478,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     from awd_sim.workbench.diagnose import apply, diagnose, write_diagnosis
 
     meas, veh = _load_inputs(args)
+    if getattr(args, "by_part", False):
+        return _diagnose_by_part(args, meas, veh)
     effects = [e.strip() for e in args.effects.split(",") if e.strip()] if args.effects else None
     if args.rank is not None and not args.apply:
         raise InputError("--rank: only with --apply NEW_PARAMS (it chooses the candidate to apply)")
@@ -542,6 +544,36 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         print(f"report: {index}")
     print(f"wall time: diagnose {wall:.2f} s", file=sys.stderr)
     return status
+
+
+def _diagnose_by_part(args: argparse.Namespace, meas: Measurement, veh: Vehicle) -> int:
+    """``diagnose --by-part``: the hierarchical diagnosis, its table and verdict; --apply writes every confident
+    finding; exit codes as the whole-vehicle diagnosis'."""
+    from awd_sim.workbench.diagnose_hierarchy import apply_hierarchical, diagnose_hierarchy, format_hierarchical
+
+    for opt in ("effects", "rank", "report"):
+        if getattr(args, opt, None) is not None:
+            raise InputError(f"--{opt}: not with --by-part (the parts choose their own hypotheses)")
+    bar = Progress("diagnose", args.quiet)
+    try:
+        hd = diagnose_hierarchy(meas, veh, processes=args.processes, progress=bar, floor=args.floor,
+                                time_offset=_parse_offset(args.time_offset))  # fmt: skip
+    except ValueError as e:  # no excited output signal
+        raise MeasurementError(f"{meas.source}: {e}") from e
+    except RuntimeError as e:  # the starting vehicle diverges on the measured inputs
+        raise SimulationError(str(e), pd.DataFrame()) from e
+    finally:
+        bar.close()
+    print(f"diagnosis of {veh.name} against {meas.source}, part by part")
+    print(format_hierarchical(hd))
+    if args.json:
+        _write_json(hd.to_dict(), args.json)
+    if args.apply and hd.findings:
+        print(f"applied {len(hd.findings)} finding(s): {_save_vehicle(apply_hierarchical(hd), args, args.apply)}")
+    elif args.apply:
+        print(f"{hd.verdict}: nothing to apply; nothing written to {args.apply}")
+    print(f"wall time: diagnose {hd.wall_time_s:.2f} s", file=sys.stderr)
+    return 0 if hd.verdict in ("consistent", "confident") else 1
 
 
 @_guarded
@@ -794,6 +826,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--top", type=int, default=5, help="print the TOP best candidates")
     p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
     p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
+    p.add_argument(
+        "--by-part", action="store_true",
+        help="hierarchical: each failing part (hydraulics, clutch pack, powertrain, lateral) diagnosed on its "
+        "measured boundary first, then the whole vehicle without the outputs of parts left unexplained "
+        "(awd_sim.workbench.diagnose_hierarchy)",
+    )  # fmt: skip
     p.set_defaults(func=cmd_diagnose)
     p = sub.add_parser(
         "loop", help="diagnose, apply, repeat: find missing effects one after another", epilog=_epilog("loop")

@@ -133,6 +133,11 @@ def format_hierarchical(hd: HierarchicalDiagnosis) -> str:
         lines.append(f"whole-vehicle diagnosis without {hd.excluded_signals} (outputs of parts left unexplained)")
     if hd.system is None:
         lines.append("whole-vehicle diagnosis: no hypothesis left outside the parts judged on their own")
+    else:
+        sd = hd.system
+        what = {"confident": sd.best.statement() if sd.best else "", "ambiguous": "{" + ", ".join(sd.ambiguous) + "}"}
+        lines.append(f"whole vehicle ({len(sd.effects)} hypotheses outside the judged parts): {sd.verdict.upper()}"
+                     + (f" - {what[sd.verdict]}" if what.get(sd.verdict) else ""))  # fmt: skip
     lines.append(f"VERDICT: {hd.verdict.upper()}" + (": " + "; ".join(hd.findings) if hd.findings else ""))
     return "\n".join(lines)
 
