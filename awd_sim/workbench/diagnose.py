@@ -194,6 +194,9 @@ class Diagnosis:
     baseline_nuisance: dict[str, Any] = field(default_factory=dict)
     pair: dict[str, Any] = field(default_factory=dict)
     untestable: list[str] = field(default_factory=list)  # hypotheses whose observables this log does not excite
+    #: confident although the starting model was within its floor: the best fits significantly better than both it
+    #: and the runner-up (issue 17's "consistent; X fits significantly better")
+    start_within_floor: bool = False
 
     @property
     def best(self) -> Candidate | None:
@@ -221,6 +224,7 @@ class Diagnosis:
                 "baseline_nuisance": self.baseline_nuisance,
                 "pair": self.pair,
                 "untestable": self.untestable,
+                "start_within_floor": self.start_within_floor,
             }
         )
 
@@ -274,9 +278,14 @@ class Diagnosis:
                 )
             conf = self.confirmed.get("explained_fraction")
             extra = f" (re-simulated: {100 * conf:.1f} %)" if conf is not None else ""
+            lead = (
+                ["  the starting model is within its floor, but this fits significantly better than it and than the "
+                 f"runner-up (>= {V.DELTA_SIGNIFICANT:.0f} in the criterion)"] if self.start_within_floor else []
+            )  # fmt: skip
             return [
                 f"verdict: CONFIDENT - {best.statement()}; {iv}",
                 f"  explains {100 * best.explained_fraction:.1f} % of the residual{extra}; {rest}",
+                *lead,
             ]
         if self.verdict == "ambiguous":
             return [
@@ -1277,6 +1286,8 @@ class _Verdict:
     complete: bool
     #: the base parameter and its relative change [-] within NUISANCE_CLAIM that made the starting model consistent
     within: dict[str, float]
+    #: confident although the starting model is within its floor (the best leads start and runner-up significantly)
+    start_within_floor: bool = False
 
 
 def _judge(
@@ -1296,11 +1307,14 @@ def _judge(
     best = ordered[0] if ordered else None
     pair: dict[str, Any] = {}
     within: dict[str, float] = {}
+    start_within = False
     if not base_ok and best is not None and _within_nuisance(best) is not None:
         if V.signals_within(ev.per_signal_floor(resid[best.name]))[0]:
             base_ok, within = True, {best.hypothesis.params[0].path: _within_nuisance(best)}
     if base_ok:
         verdict, ambiguous = "consistent", []
+        start_within = _leads_within_floor(ordered, significant, best)
+        verdict = "confident" if start_within else verdict
     elif explaining and explaining[0] is best:
         # a best fit pinned at its bound wants a value outside its range: it may stand in for another effect, so
         # the ambiguous set is counted from the best fit inside its range
@@ -1334,7 +1348,20 @@ def _judge(
         complete = V.signals_within(ev.per_signal_floor(resid[best.name]))[0]
     if verdict == "confident" and not complete and not pair:
         pair = _anchored_pair(s, best, [r for r in significant if r is not best], results, n_eff, reaches)
-    return _Verdict(ordered, best, verdict, ambiguous, pair, complete, within)
+    return _Verdict(ordered, best, verdict, ambiguous, pair, complete, within, start_within)
+
+
+def _leads_within_floor(
+    ordered: list[HypothesisResult], significant: list[HypothesisResult], best: HypothesisResult | None
+) -> bool:
+    """Whether, although the starting model is within its floor, the best hypothesis fits significantly better
+    than both the starting model and the runner-up (issue 17: "consistent" must not discard a clear hit such as a
+    drag coefficient 30 ahead in the criterion): it is then claimed, and the diagnosis says the start was within
+    its floor. Not for a fit pinned at its bound or a nuisance-sized base parameter change."""
+    if best is None or not significant or significant[0] is not best or _at_bound(best):
+        return False
+    runner = next((r for r in ordered if r is not best), None)
+    return runner is None or runner.bic - best.bic >= V.DELTA_SIGNIFICANT
 
 
 def _anchored_pair(
@@ -1483,6 +1510,7 @@ def _diagnosis(
         },  # fmt: skip
         pair=out.pair,
         untestable=s.untestable,
+        start_within_floor=out.start_within_floor,
     )  # fmt: skip
 
 
