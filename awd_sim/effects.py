@@ -69,7 +69,8 @@ class PluginError(ValueError):
 
 @dataclass(frozen=True)
 class EffectParam:
-    """One parameter of an effect: name, SI unit, plausible range and default value."""
+    """One parameter of an effect: name, SI unit, plausible range and default value. ``optional``: a model-form
+    option a vehicle file may leave out (its default reproduces the model from before the option existed)."""
 
     name: str
     unit: str
@@ -77,6 +78,7 @@ class EffectParam:
     high: float
     default: float
     doc: str
+    optional: bool = False
 
 
 @dataclass(frozen=True)
@@ -299,13 +301,23 @@ _CATALOGUE = (
         summary="Gear shifts take time: an inertia phase of shift_time in which the slipping shift clutches bring "
         "the turbine to the new gear's speed (friction work booked), with a torque reduction on the engine. Off: "
         "the same energy-consistent shift with a short inertia phase (0.15 s) and no torque reduction.",
-        equation="T_e' = T_e (1 - dip sin(pi t / shift_time)); I_t d omega_t/dt = T_turbine - T_lo - T_hi, clutch "
+        equation="T_e' = T_e (1 - dip sin(pi t / shift_time)), dip = torque_dip (x downshift_dip on a downshift); "
+        "I_t d omega_t/dt = T_turbine - T_lo - T_hi, clutch "
         "torques set so omega_t reaches N_new N_f omega_carrier at t = shift_time; T_out = N_f sum N_i eta_i T_i",
         signature="Dips of ax at every upshift, lasting the shift time; vx shows flats at shift points; "
         "engine_speed moves continuously to the new gear's speed over the shift.",
         params=(
             EffectParam("shift_time", "s", 0.05, 1.5, 0.4, "duration of the inertia phase of a shift"),
             EffectParam("torque_dip", "1", 0.0, 1.0, 0.6, "torque reduction of the engine torque at mid-shift"),
+            EffectParam(
+                "downshift_dip",
+                "1",
+                0.0,
+                1.0,
+                1.0,
+                "share of torque_dip applied on downshifts (0: the torque is cut on upshifts only)",
+                optional=True,
+            ),
         ),
         applies_to=("ice",),
         signals=("ax", "vx", "engine_speed"),

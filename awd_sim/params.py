@@ -201,6 +201,10 @@ class Transmission:
     min_time_between_shifts: float = spec(
         "s", "minimum time from the end of a shift to the next (anti-hunting)", 0, 10, 1.0
     )
+    gear_signal: str = spec(
+        "", "what the logged gear reports: 'engaged' (the new gear from the end of a shift) or 'target' (from its "
+        "start, as many TCUs put it on the bus)", default="engaged",
+    )  # fmt: skip
     control_period: float = spec(
         "s",
         "period of the transmission controller: the shift schedule is evaluated at multiples of it",
@@ -289,7 +293,7 @@ class Vehicle:
         """Parameter of an effect (the file's value, or the catalogue default when the effect is off or is a
         registered plug-in this vehicle does not list)."""
         setting = self.effects.get(effect_name)
-        if setting is None:
+        if setting is None or param not in setting.values:  # not listed, or an optional parameter left out
             return CATALOGUE[effect_name].param(param).default
         return setting.values[param]
 
@@ -498,6 +502,9 @@ def _effects(data: Any, file: str, ptype: str) -> dict[str, EffectSetting]:
             raise _fail(file, f"{key}.{extra[0]}", f"unknown parameter; expected one of {sorted(names)}")
         values = {}
         for p in eff.params:
+            if p.name not in entry and p.optional:
+                values[p.name] = p.default
+                continue
             if p.name not in entry:
                 if enabled:
                     raise _fail(file, f"{key}.{p.name}", f"missing; expected {p.doc} [{p.unit}] in [{p.low}, {p.high}]")

@@ -34,7 +34,7 @@ from awd_sim.models.exchange import predicted_acceleration
 from awd_sim.models.friction import friction_torque, stuck
 from awd_sim.models.lookup import Table1D, Table2D, interp1, interp2
 from awd_sim.models.tire import shape_b
-from awd_sim.params import Vehicle
+from awd_sim.params import ParamsError, Vehicle
 
 __all__ = [
     "ICE_PARAMS",
@@ -79,6 +79,8 @@ ICE_PARAMS = make_dtype([
     ("k_scale", "f8"),  # converter capacity_scale (1 without the converter)
     ("coupling_zone", "f8"),
     ("dip", "f8"),  # shift_dynamics torque_dip
+    ("downshift_dip", "f8"),  # shift_dynamics downshift_dip: share of the dip on a downshift
+    ("gear_target", "b1"),  # transmission gear_signal == "target": the gear output reports the target gear
     ("shift_duration", "f8"),  # [s] inertia phase: shift_time (or MIN_SHIFT_TIME) in whole co-simulation steps
     ("final_drive", "f8"),  # N_f
     ("lockup_max", "f8"),  # [N*m] fully engaged lock-up capacity
@@ -258,10 +260,12 @@ def _schedule_speed(p_arr, gear, throttle, up):
 
 @kernel
 def _reduction(p, s, elapsed):
-    """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi t / shift_time)."""
+    """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi t / shift_time) (dip x downshift_dip on a
+    downshift)."""
     if not (s.shifting and p.shift_dyn):
         return 1.0
-    return 1.0 - p.dip * math.sin(math.pi * min(elapsed / s.shift_duration, 1.0))
+    dip = p.dip * (p.downshift_dip if s.target_gear < s.gear else 1.0)
+    return 1.0 - dip * math.sin(math.pi * min(elapsed / s.shift_duration, 1.0))
 
 
 # -- one internal step ----------------------------------------------------------------------------------------
@@ -478,7 +482,8 @@ def _outputs(params, state, pending_state, pending_energy, throttle, wc, advance
     else:
         engine_rigid = s.locked or ((not p.has_tc) and n * wc >= p.idle_speed)
         inertia = (p.gear_inertia[g - 1] + (p.engine_inertia if engine_rigid else 0.0)) * n * n
-    return torque, inertia + p.diff_inertia_front, _damping(p, s, throttle, wc, we), we, g
+    shown = s.target_gear if p.gear_target else g  # the gear signal's convention (transmission.gear_signal)
+    return torque, inertia + p.diff_inertia_front, _damping(p, s, throttle, wc, we), we, shown
 
 
 @kernel
@@ -527,6 +532,7 @@ class IcePowertrainModel:
         self.shift_dyn = vehicle.on("shift_dynamics")
         self.shift_time = vehicle.value("shift_dynamics", "shift_time")
         self.dip = vehicle.value("shift_dynamics", "torque_dip")
+        self.downshift_dip = vehicle.value("shift_dynamics", "downshift_dip")
         self.nf = vehicle.driveline.final_drive_ratio
         self.lockup_max = 2.0 * max(self.e.map_torque)  # [N*m] fully engaged lock-up capacity
         self.control_steps = max(1, round(self.tr.control_period / cosim_step))  # steps per controller period
@@ -564,10 +570,14 @@ class IcePowertrainModel:
         grid = np.zeros((MAX_POINTS, MAX_POINTS))
         grid[:n_th, :n_sp] = Table2D(e.map_speed, e.map_throttle, e.map_torque).rows  # (validates the grid)
         shift_time = self.shift_time if self.shift_dyn else MIN_SHIFT_TIME
+        if tr.gear_signal not in ("engaged", "target"):
+            raise ParamsError(f"{source}: key 'ice.transmission.gear_signal': expected 'engaged' or 'target', got "
+                             f"{tr.gear_signal!r}")  # fmt: skip
         return record(
             ICE_PARAMS, **arrays, map_torque=grid, n_speed=n_sp, n_throttle=n_th, n_tc=len(tc.speed_ratio),
             n_gears=len(tr.gear_ratios), has_tc=self.has_tc, shift_dyn=self.shift_dyn, k_scale=self.k_scale,
-            coupling_zone=tc.coupling_zone, dip=self.dip,
+            coupling_zone=tc.coupling_zone, dip=self.dip, downshift_dip=self.downshift_dip,
+            gear_target=tr.gear_signal == "target",
             shift_duration=self.dt * max(1, round(shift_time / self.dt)),
             final_drive=self.nf, lockup_max=self.lockup_max, lockup_speed=tc.lockup_speed,
             lockup_gear=tc.lockup_gear, lockup_ramp_time=tc.lockup_ramp_time,
