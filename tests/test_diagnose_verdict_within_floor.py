@@ -3,16 +3,15 @@ is claimed when it leads both the starting model and the runner-up by DELTA_SIGN
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.diagnose import _leads_within_floor
+from awd_sim.workbench.diagnose import HypothesisResult, _leads_within_floor
 from awd_sim.workbench.hypotheses import hypotheses
 
 
-def _result(ice, name: str, value: float, bic: float):
+def _result(ice, name: str, value: float, bic: float, half: float = 0.01) -> HypothesisResult:
     h = next(h for h in hypotheses(ice) if h.name == name)
-    return SimpleNamespace(name=name, hypothesis=h, values={h.params[0].short: value}, bic=bic)
+    k = h.params[0].short
+    return HypothesisResult(hypothesis=h, values={k: value}, bic=bic, interval={k: (value - half, value + half)})
 
 
 def test_a_drag_coefficient_far_ahead_of_start_and_runner_up_is_claimed(ice):
@@ -33,3 +32,12 @@ def test_a_hit_pinned_at_its_bound_or_not_significant_is_not_claimed(ice):
     assert not _leads_within_floor([at_bound], [at_bound], at_bound)
     drag = _result(ice, "aero_drag.drag_coefficient", 0.4496, bic=-30.0)
     assert not _leads_within_floor([drag], [], drag)
+
+
+def test_a_change_whose_interval_holds_the_starting_value_is_not_claimed(ice):
+    """The starting drag coefficient inside the 95 % interval: the data do not show a change, however far ahead."""
+    start = next(h for h in hypotheses(ice) if h.name == "aero_drag.drag_coefficient").params[0].nominal
+    drag = _result(ice, "aero_drag.drag_coefficient", start * 1.01, bic=-60.0, half=0.03 * start)
+    rr = _result(ice, "rolling_resistance.coefficient", 0.013, bic=0.0)
+    assert drag.was_enabled
+    assert not _leads_within_floor([drag, rr], [drag, rr], drag)

@@ -13,7 +13,7 @@ import pandas as pd
 import yaml
 
 from .cases import Case, all_cases
-from .params import REPO, apply_edits, from_raw, load_raw
+from .params import REPO, apply_edits, from_raw, load_raw, set_dotted
 from .run import simulate
 from .sensors import apply_sensors
 from .vehicle import TruthSim
@@ -84,11 +84,22 @@ def manifest_entry(case: Case, short: bool) -> dict:
     return entry
 
 
+def _tcu_conventions(raw: dict) -> None:
+    """What this truth's TCU documentation says, in the vehicle file under test (a translation of the datasheet by
+    the integrating developer, like the converter case's K): the logged gear is the target gear from a shift's
+    start, and the engine torque is cut on upshifts only."""
+    set_dotted(raw, "vehicle.ice.transmission.gear_signal", "target")
+    sd = raw["/**"]["ros__parameters"]["effects"].get("shift_dynamics")
+    if isinstance(sd, dict):
+        sd["downshift_dip"] = 0.0
+
+
 def write_case(case: Case, out: Path, short: bool) -> dict:
     _, logged = run_case(case, short)
     cols = [c for c in table_columns() if c in logged]
     pd.DataFrame({c: logged[c] for c in cols}).to_csv(out / f"{case.name}.csv", index=False, float_format="%.7g")
     model_raw = apply_edits(load_raw(), case.model_edits)
+    _tcu_conventions(model_raw)
     with open(out / f"{case.name}.vehicle.yaml", "w") as fh:
         fh.write(f"# vehicle file under test for truth case {case.name} (datasheet + {list(case.model_edits)})\n")
         yaml.safe_dump(_plain(model_raw), fh, sort_keys=False, default_flow_style=None, width=110)

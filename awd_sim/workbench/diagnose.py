@@ -1351,14 +1351,23 @@ def _judge(
     return _Verdict(ordered, best, verdict, ambiguous, pair, complete, within, start_within)
 
 
+def _interval_holds_start(r: HypothesisResult) -> bool:
+    """Whether the 95 % interval of a fitted parameter of ``r`` holds that parameter's starting value."""
+    start = {p.short: p.nominal for p in r.hypothesis.params}
+    return any(lo <= start[k] <= hi for k, (lo, hi) in r.interval.items() if k in start)
+
+
 def _leads_within_floor(
     ordered: list[HypothesisResult], significant: list[HypothesisResult], best: HypothesisResult | None
 ) -> bool:
     """Whether, although the starting model is within its floor, the best hypothesis fits significantly better
     than both the starting model and the runner-up (issue 17: "consistent" must not discard a clear hit such as a
     drag coefficient 30 ahead in the criterion): it is then claimed, and the diagnosis says the start was within
-    its floor. Not for a fit pinned at its bound or a nuisance-sized base parameter change."""
+    its floor. Not for a fit pinned at its bound or a nuisance-sized base parameter change, nor for a change of a
+    parameter the model has whose 95 % interval holds its starting value (the data do not show a change)."""
     if best is None or not significant or significant[0] is not best or _at_bound(best):
+        return False
+    if best.was_enabled and _interval_holds_start(best):
         return False
     runner = next((r for r in ordered if r is not best), None)
     return runner is None or runner.bic - best.bic >= V.DELTA_SIGNIFICANT
