@@ -276,11 +276,24 @@ _CATALOGUE = (
         "clutch (friction element, capacity ramp, locks when its slip reaches zero). Off: engine rigidly coupled "
         "(an ideal launch clutch below idle speed).",
         equation="T_pump = (omega_e / K(SR))^2 min(1, (1 - SR)/coupling_zone), T_turbine = TR(SR) T_pump, "
-        "SR = omega_turbine / omega_e (overrun SR > 1 mirrored, so T goes through 0 at SR = 1); lock-up above "
+        "SR = omega_turbine / omega_e (overrun SR > 1 mirrored with K x coast_capacity_scale, so T goes through 0 at "
+        "SR = 1); lock-up above "
         "lockup_speed in gear >= lockup_gear: T_lu = clip(hold torque, +-capacity), loss T_lu * slip",
         signature="Torque multiplication at launch (ax higher in the first second), engine_speed flares above the "
         "turbine speed; off, engine_speed is tied to the wheel speeds.",
-        params=(EffectParam("capacity_scale", "1", 0.5, 2.0, 1.0, "multiplier on the K-factor table"),),
+        params=(
+            EffectParam("capacity_scale", "1", 0.5, 2.0, 1.0, "multiplier on the K-factor table"),
+            EffectParam(
+                "coast_capacity_scale",
+                "1",
+                0.5,
+                3.0,
+                1.0,
+                "K-factor multiplier in overrun (the turbine drives the pump: coasting); a converter's overrun "
+                "characteristic is usually weaker than its drive one (K larger)",
+                optional=True,
+            ),
+        ),
         applies_to=("ice",),
         signals=("engine_speed", "ax", "vx"),
     ),

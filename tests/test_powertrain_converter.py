@@ -70,3 +70,15 @@ def test_stability_check_accepts_the_reference_vehicles_and_names_file_step_and_
         assert check_cosim_stability(v, 0.01, 0.0025) <= 0.02
     with pytest.raises(ValueError, match=r"ice_suv\.yaml: cosim_step 0\.01 s .* limit -1"):
         check_cosim_stability(ice, 0.01, 0.0025, margin=-1.0)
+
+
+def test_the_coast_capacity_scale_weakens_only_the_overrun_branch_as_one_over_its_square(ice):
+    """Overrun (turbine faster than the pump): T = -(omega_t / (k_coast K(1/SR)))^2 c; drive is untouched."""
+    tc = ice.ice.torque_converter
+    k, tr = Table1D(tc.speed_ratio, tc.capacity_factor), Table1D(tc.speed_ratio, tc.torque_ratio)
+    coast_1 = converter_torques(150.0, 200.0, k, tr, 1.0, tc.coupling_zone, 1.0)
+    coast_13 = converter_torques(150.0, 200.0, k, tr, 1.0, tc.coupling_zone, 1.3)
+    assert coast_1[0] < 0.0 and coast_13[0] == pytest.approx(coast_1[0] / 1.3**2, rel=1e-12)
+    assert coast_13[1] == coast_13[0]  # torque ratio 1 in overrun
+    drive = [converter_torques(200.0, 150.0, k, tr, 1.0, tc.coupling_zone, kc) for kc in (1.0, 1.3)]
+    assert drive[0] == drive[1] and drive[0][0] > 0.0

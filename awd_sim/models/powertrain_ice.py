@@ -77,6 +77,7 @@ ICE_PARAMS = make_dtype([
     ("has_tc", "b1"),  # effect torque_converter (else an ideal launch clutch holds the engine at idle)
     ("shift_dyn", "b1"),  # effect shift_dynamics (torque reduction over the shift)
     ("k_scale", "f8"),  # converter capacity_scale (1 without the converter)
+    ("k_coast", "f8"),  # converter coast_capacity_scale: K multiplier in overrun (1 without the converter)
     ("coupling_zone", "f8"),
     ("dip", "f8"),  # shift_dynamics torque_dip
     ("downshift_dip", "f8"),  # shift_dynamics downshift_dip: share of the dip on a downshift
@@ -160,11 +161,12 @@ class PowertrainEnergy:
 
 # -- engine and converter -------------------------------------------------------------------------------------
 @kernel
-def converter_kernel(omega_e, omega_t, k_xs, k_ys, k_n, tr_xs, tr_ys, tr_n, k_scale, zone):
+def converter_kernel(omega_e, omega_t, k_xs, k_ys, k_n, tr_xs, tr_ys, tr_n, k_scale, zone, k_coast):
     """(pump, turbine) torques [N*m] of the converter, seed 000 eq 1-2 'T_c' (K(SR) and TR(SR) as tables).
 
     SR = omega_t/omega_e. Drive (SR <= 1): T_pump = (omega_e / K(SR))^2 c(SR), T_turbine = TR(SR) T_pump.
-    Overrun (SR > 1): a fluid coupling with the roles swapped, T_pump = -(omega_t / K(1/SR))^2 c(1/SR), TR = 1.
+    Overrun (SR > 1): a fluid coupling with the roles swapped, T_pump = -(omega_t / (k_coast K(1/SR)))^2 c(1/SR),
+    TR = 1 (k_coast: the overrun characteristic's K multiplier, effect parameter coast_capacity_scale).
     Coupling point: c(x) = min(1, (1 - x) / zone), so both torques go through zero continuously at SR = 1.
     """
     if omega_e <= 1e-6 and omega_t <= 1e-6:
@@ -175,18 +177,19 @@ def converter_kernel(omega_e, omega_t, k_xs, k_ys, k_n, tr_xs, tr_ys, tr_n, k_sc
         tp = q * q * min(1.0, (1.0 - sr) / zone)
         return tp, interp1(tr_xs, tr_ys, tr_n, sr) * tp
     sr = max(omega_e, 0.0) / omega_t
-    q = omega_t / (k_scale * interp1(k_xs, k_ys, k_n, sr))
+    q = omega_t / (k_scale * k_coast * interp1(k_xs, k_ys, k_n, sr))
     tp = -(q * q) * min(1.0, (1.0 - sr) / zone)
     return tp, tp
 
 
 def converter_torques(
-    omega_e: float, omega_t: float, k_table: Table1D, tr_table: Table1D, k_scale: float, zone: float = 0.02
-) -> tuple[float, float]:
+    omega_e: float, omega_t: float, k_table: Table1D, tr_table: Table1D, k_scale: float, zone: float = 0.02,
+    k_coast: float = 1.0,
+) -> tuple[float, float]:  # fmt: skip
     """(pump, turbine) torques [N*m] of the converter with the K-factor and torque-ratio tables (converter_kernel)."""
     tp, tt = converter_kernel(
         float(omega_e), float(omega_t), k_table.xs, k_table.ys, k_table.n, tr_table.xs, tr_table.ys, tr_table.n,
-        float(k_scale), float(zone),
+        float(k_scale), float(zone), float(k_coast),
     )  # fmt: skip
     return float(tp), float(tt)
 
@@ -195,7 +198,7 @@ def converter_torques(
 def _converter(p, omega_e, omega_t):
     return converter_kernel(
         omega_e, omega_t, p.tc_speed_ratio, p.tc_capacity, p.n_tc, p.tc_speed_ratio, p.tc_torque_ratio, p.n_tc,
-        p.k_scale, p.coupling_zone,
+        p.k_scale, p.coupling_zone, p.k_coast,
     )  # fmt: skip
 
 
@@ -529,6 +532,7 @@ class IcePowertrainModel:
         self.h = cosim_step / self.n_sub
         self.has_tc = vehicle.on("torque_converter")
         self.k_scale = vehicle.value("torque_converter", "capacity_scale") if self.has_tc else 1.0
+        self.k_coast = vehicle.value("torque_converter", "coast_capacity_scale") if self.has_tc else 1.0
         self.shift_dyn = vehicle.on("shift_dynamics")
         self.shift_time = vehicle.value("shift_dynamics", "shift_time")
         self.dip = vehicle.value("shift_dynamics", "torque_dip")
@@ -576,6 +580,7 @@ class IcePowertrainModel:
         return record(
             ICE_PARAMS, **arrays, map_torque=grid, n_speed=n_sp, n_throttle=n_th, n_tc=len(tc.speed_ratio),
             n_gears=len(tr.gear_ratios), has_tc=self.has_tc, shift_dyn=self.shift_dyn, k_scale=self.k_scale,
+            k_coast=self.k_coast,
             coupling_zone=tc.coupling_zone, dip=self.dip, downshift_dip=self.downshift_dip,
             gear_target=tr.gear_signal == "target",
             shift_duration=self.dt * max(1, round(shift_time / self.dt)),
