@@ -3,12 +3,14 @@
 1. :func:`awd_sim.workbench.hierarchy.compare_subsystems` replays every part on the log's boundary signals;
 2. every failing part is diagnosed in its own replay (:func:`awd_sim.workbench.part_diagnosis.diagnose_part`);
    its confident finding is applied to the vehicle (components before subsystems, as in ASME V&V 10);
-3. the whole-vehicle diagnosis (:func:`awd_sim.workbench.diagnose.diagnose`) then tests only the hypotheses that
-   live in no part the log could judge on its own (body and longitudinal chassis: mass, drag, rolling resistance,
-   grade, CG, load transfer, tyre slip; and those of a part the log does not excite), on the log **without the
-   outputs of a part that stays unexplained** (a powertrain whose shift law is not the truth's): one part's
-   model-form error can then neither veto nor be absorbed into another part's finding. A hypothesis of a part
-   that is consistent on its own boundary is not claimed by the whole-vehicle fit either.
+3. the whole-vehicle diagnosis (:func:`awd_sim.workbench.diagnose.diagnose`) then tests every hypothesis that
+   lives in no part diagnosed in step 2 (body and longitudinal chassis: mass, drag, rolling resistance, grade, CG,
+   load transfer, tyre slip; and those of a part that is consistent on its own boundary or that the log does not
+   excite), on the log **without the outputs of a part that stays unexplained** (a powertrain whose shift law is
+   not the truth's): one part's model-form error can then neither veto nor be absorbed into another part's
+   finding. A part consistent within its 3 floors may still hold a parameter error the whole log shows
+   significantly (a front cornering stiffness 15 % off on a slalom: the lateral part at 1.3 floors), so its
+   hypotheses stay in the whole-vehicle search.
 
 Overall verdict: ``confident`` when a part or the vehicle has a confident finding (each listed with where it was
 found), else ``ambiguous``, else ``unexplained`` (a part or the vehicle left unexplained), else ``consistent``.
@@ -31,9 +33,6 @@ from awd_sim.workbench.part_diagnosis import PartVerdict, belongs, diagnose_part
 from awd_sim.workbench.subsystems import SUBSYSTEMS
 
 __all__ = ["HierarchicalDiagnosis", "diagnose_hierarchy", "format_hierarchical", "apply_hierarchical"]
-
-JUDGED = ("consistent", "failing")  # a part in one of these states was judged on its own boundary
-
 
 @dataclass
 class HierarchicalDiagnosis:
@@ -69,8 +68,9 @@ def _without(meas: Measurement, signals: list[str]) -> Measurement:
     return dataclasses.replace(meas, table=meas.table.drop(columns=[c for c in signals if c in meas.table.columns]))
 
 
-def _system_hypotheses(rows: list[SubsystemResult], vehicle: Vehicle) -> list[str]:
-    judged = [r.subsystem for r in rows if r.status in JUDGED and r.subsystem.level != "system"]
+def _system_hypotheses(diagnosed: list[PartVerdict], vehicle: Vehicle) -> list[str]:
+    """The hypotheses of no part diagnosed on its own boundary (module doc, step 3)."""
+    judged = [p.subsystem for p in diagnosed]
     return [h.name for h in hypotheses(vehicle) if not any(belongs(h, sub) for sub in judged)]
 
 
@@ -106,7 +106,7 @@ def diagnose_hierarchy(
     after = compare_subsystems(meas, fixed) if findings else rows
     unexplained = {p.subsystem.name for p in verdicts if p.verdict != "confident"}
     excluded = [c for r in after if r.subsystem.name in unexplained for c in r.subsystem.outputs]
-    names = _system_hypotheses(after, fixed)
+    names = _system_hypotheses(verdicts, fixed)
     system = None
     if names:
         system = diagnose(_without(meas, excluded), fixed, effects=names, processes=processes, progress=progress,
