@@ -41,3 +41,15 @@ def test_a_change_whose_interval_holds_the_starting_value_is_not_claimed(ice):
     rr = _result(ice, "rolling_resistance.coefficient", 0.013, bic=0.0)
     assert drag.was_enabled
     assert not _leads_within_floor([drag, rr], [drag, rr], drag)
+
+
+def test_a_change_within_twice_its_model_form_bound_is_not_claimed(ice):
+    """A start within its floor leaves a residual at the model-form level: a change no larger than what a
+    model-form error at the floor can cause (twice its bound) is not claimed, however far ahead it is."""
+    start = next(h for h in hypotheses(ice) if h.name == "aero_drag.drag_coefficient").params[0].nominal
+    drag = _result(ice, "aero_drag.drag_coefficient", start * 1.3, bic=-60.0, half=0.01 * start)
+    rr = _result(ice, "rolling_resistance.coefficient", 0.013, bic=0.0)
+    drag.interval_parts = {"drag_coefficient": {"model_form_bound": 0.2 * start}}
+    assert not _leads_within_floor([drag, rr], [drag, rr], drag)
+    drag.interval_parts = {"drag_coefficient": {"model_form_bound": 0.1 * start}}
+    assert _leads_within_floor([drag, rr], [drag, rr], drag)

@@ -1357,6 +1357,21 @@ def _interval_holds_start(r: HypothesisResult) -> bool:
     return any(lo <= start[k] <= hi for k, (lo, hi) in r.interval.items() if k in start)
 
 
+#: a change claimed although the starting model is within its floor must exceed this many model-form bounds
+WITHIN_FLOOR_MODEL_FORM = 2.0
+
+
+def _beyond_model_form(r: HypothesisResult) -> bool:
+    """Whether every fitted parameter of ``r`` moved from its start by more than WITHIN_FLOOR_MODEL_FORM times its
+    model-form bound (the largest shift a model-form error at the floor can cause): a starting model within its
+    floor leaves a residual at the model-form level, which a change of that size explains as well as the truth."""
+    start = {p.short: p.nominal for p in r.hypothesis.params}
+    for k, parts in r.interval_parts.items():
+        if k in start and abs(r.values[k] - start[k]) <= WITHIN_FLOOR_MODEL_FORM * parts.get("model_form_bound", 0.0):
+            return False
+    return True
+
+
 def _leads_within_floor(
     ordered: list[HypothesisResult], significant: list[HypothesisResult], best: HypothesisResult | None
 ) -> bool:
@@ -1364,10 +1379,11 @@ def _leads_within_floor(
     than both the starting model and the runner-up (issue 17: "consistent" must not discard a clear hit such as a
     drag coefficient 30 ahead in the criterion): it is then claimed, and the diagnosis says the start was within
     its floor. Not for a fit pinned at its bound or a nuisance-sized base parameter change, nor for a change of a
-    parameter the model has whose 95 % interval holds its starting value (the data do not show a change)."""
+    parameter the model has whose 95 % interval holds its starting value (the data do not show a change) or that
+    is within WITHIN_FLOOR_MODEL_FORM model-form bounds of it."""
     if best is None or not significant or significant[0] is not best or _at_bound(best):
         return False
-    if best.was_enabled and _interval_holds_start(best):
+    if best.was_enabled and (_interval_holds_start(best) or not _beyond_model_form(best)):
         return False
     runner = next((r for r in ordered if r is not best), None)
     return runner is None or runner.bic - best.bic >= V.DELTA_SIGNIFICANT
