@@ -129,7 +129,10 @@ def cmd_calibrate_params(args: Any) -> int:
     paths = [args.meas, *(getattr(args, "more_meas", None) or [])]
     refuse_conditions(paths, "calibrate")
     veh = load_vehicle(args.vehicle)
-    meas = [load_checked(p, veh, getattr(args, "channels", None), getattr(args, "dbc", None)) for p in paths]
+    from awd_sim.workbench.sensors import sensors_for_log
+
+    chan, dbc, explicit = getattr(args, "channels", None), getattr(args, "dbc", None), getattr(args, "sensors", None)
+    meas = [load_checked(p, veh, chan, dbc, sensors_for_log(p, explicit)) for p in paths]
     names = [n for p in args.params for n in p.split(",") if n.strip()]
     try:
         res = calibrate(meas, veh, names, max_nfev=args.max_nfev, processes=args.processes)

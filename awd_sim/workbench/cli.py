@@ -46,6 +46,7 @@ from awd_sim.workbench.measurement import (
     load_measurement,
     measurement_from_table,
 )
+from awd_sim.workbench.sensors import Sensors, apply_sensors, sensors_for_log
 from awd_sim.workbench.thresholds import ThresholdsError
 
 __all__ = ["add_commands", "load_any_measurement", "compare_log", "format_result", "LogComparison"]
@@ -99,12 +100,15 @@ def load_any_measurement(
     channels: str | Path | None = None,
     dbc: Sequence[str | Path] | None = (),
     vehicle: Vehicle | None = None,
+    sensors: Sensors | None = None,
 ) -> Measurement:
     """Load a measured log: a bag directory (has ``metadata.yaml``), a canonical CSV file, or, read through the
     channel map ``channels`` (awd_sim.workbench.formats), a raw CAN log (with its ``dbc`` files), an MDF 3/4 file or
-    a CSV with other channel names. An MDF file written by ``awd-sim export --mf4`` needs no map. With ``vehicle``,
-    its signals are checked against each other (units, signs: :func:`awd_sim.workbench.measurement.check_consistency`)
-    before any simulation. Every workbench command loads its logs here.
+    a CSV with other channel names. An MDF file written by ``awd-sim export --mf4`` needs no map. ``sensors`` (the
+    logger setup's calibration, :func:`awd_sim.workbench.sensors.sensors_for_log`) corrects the measured signals
+    (:func:`awd_sim.workbench.sensors.apply_sensors`). With ``vehicle``, the signals are then checked against each
+    other (units, signs: :func:`awd_sim.workbench.measurement.check_consistency`) before any simulation. Every
+    workbench command loads its logs here.
 
     Raises MeasurementError (CSV/table/map problems, naming the file and signal) or BagError (bag problems)."""
     p = Path(path)
@@ -116,7 +120,7 @@ def load_any_measurement(
         from awd_sim.workbench.formats import load_log_table
 
         table = load_log_table(p, channels, dbc or ())
-        return measurement_from_table(table, str(p), required_inputs=LOADER_REQUIRED_INPUTS)
+        return apply_sensors(measurement_from_table(table, str(p), required_inputs=LOADER_REQUIRED_INPUTS), sensors)
     if dbc:
         raise MeasurementError(f"{p}: --dbc is for a raw CAN log read with --channels MAP.yaml")
     if p.is_dir():
@@ -128,6 +132,7 @@ def load_any_measurement(
     else:
         read_csv_text(p)  # binary / non-UTF-8 file -> TableError naming the file and what was expected
         meas = load_measurement(p, required_inputs=LOADER_REQUIRED_INPUTS)
+    meas = apply_sensors(meas, sensors)
     if vehicle is not None:
         check_consistency(meas, vehicle)
     return meas
@@ -182,8 +187,10 @@ def compare_log(
     channels: str | Path | None = None,
     dbc: Sequence[str | Path] | None = (),
     conditions: str | Path | None = None,
+    sensors: str | Path | None = None,
 ) -> LogComparison:
-    """Load ``meas_path`` (through the channel map ``channels`` and ``dbc`` files for a raw log), run ``vehicle``
+    """Load ``meas_path`` (through the channel map ``channels`` and ``dbc`` files for a raw log; corrected by the
+    sensors file ``sensors`` or the campaign's, :func:`awd_sim.workbench.sensors.sensors_for_log`), run ``vehicle``
     open loop with its inputs, compare (the ``compare`` command's work); ``progress(stage)`` is told each stage."""
     step = progress or (lambda stage: None)
     step("loading the log")
@@ -194,16 +201,19 @@ def compare_log(
     veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     cond = conditions_for_log(meas_path, conditions)
     veh = apply_conditions(veh, cond)
+    sens = sensors_for_log(meas_path, sensors)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        meas = load_any_measurement(meas_path, channels, dbc, veh)
+        meas = load_any_measurement(meas_path, channels, dbc, veh, sens)
     msgs = [str(w.message) for w in caught]
     t1 = time.perf_counter()
     timings["load"] = t1 - t0
     step("simulating the model open loop")
     sim = _open_loop(meas, veh, longitudinal, initial_speed)
-    if cond is not None and cond.describe():
-        sim.attrs["replay_notes"] = [cond.describe(), *sim.attrs.get("replay_notes", [])]
+    first = [cond.describe()] if cond is not None and cond.describe() else []
+    first += [sens.describe(tuple(meas.table.columns))] if sens is not None else []
+    if first:
+        sim.attrs["replay_notes"] = [*first, *sim.attrs.get("replay_notes", [])]
     msgs += sim.attrs.get("replay_notes", [])
     t2 = time.perf_counter()
     timings["simulate"] = t2 - t1
@@ -357,7 +367,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
             longitudinal="follow_speed" if args.follow_speed else "auto", progress=bar,
             initial_speed="fit" if args.fit_initial_speed else "logged", channels=args.channels, dbc=args.dbc,
-            conditions=args.conditions,
+            conditions=args.conditions, sensors=args.sensors,
         )  # fmt: skip
     finally:
         bar.close()
@@ -671,8 +681,9 @@ def _write_json(obj: object, out: str) -> None:
 
 
 def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
-    """The log and the vehicle as driven on it (its test conditions applied; ``args.file_vehicle`` and
-    ``args.log_conditions`` keep the file's vehicle and the conditions for writing a result, :func:`_save_vehicle`)."""
+    """The log, corrected by its sensor calibration (``--sensors`` or the campaign's ``sensors.yaml``), and the vehicle
+    as driven on it (its test conditions applied; ``args.file_vehicle`` and ``args.log_conditions`` keep the file's
+    vehicle and the conditions for writing a result, :func:`_save_vehicle`)."""
     from awd_sim.workbench.conditions import apply_conditions, conditions_for_log
 
     veh = load_vehicle(args.vehicle)
@@ -681,7 +692,9 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
     if cond is not None and cond.describe():
         print(f"note: {cond.describe()}")
     log_veh = apply_conditions(veh, cond)
-    return load_checked(args.meas, log_veh, getattr(args, "channels", None), getattr(args, "dbc", None)), log_veh
+    sens = sensors_for_log(args.meas, getattr(args, "sensors", None))
+    meas = load_checked(args.meas, log_veh, getattr(args, "channels", None), getattr(args, "dbc", None), sens)
+    return meas, log_veh
 
 
 def refuse_conditions(paths: Sequence[str | Path], command: str) -> None:
@@ -704,15 +717,22 @@ def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> P
 
 
 def load_checked(
-    path: str | Path, vehicle: Vehicle, channels: str | Path | None = None, dbc: Sequence[str | Path] | None = ()
+    path: str | Path,
+    vehicle: Vehicle,
+    channels: str | Path | None = None,
+    dbc: Sequence[str | Path] | None = (),
+    sensors: Sensors | None = None,
 ) -> Measurement:
-    """:func:`load_any_measurement` checked against ``vehicle``, its warnings printed as one ``warning:`` line each
-    (a damaged bag's TruncatedBagWarning included, not Python's warning format)."""
+    """:func:`load_any_measurement` (corrected by ``sensors``, announced as a ``note:`` line) checked against
+    ``vehicle``, its warnings printed as one ``warning:`` line each (a damaged bag's TruncatedBagWarning included,
+    not Python's warning format)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        meas = load_any_measurement(path, channels, dbc, vehicle)
+        meas = load_any_measurement(path, channels, dbc, vehicle, sensors)
     for w in caught:
         _warn(str(w.message))
+    if sensors is not None:
+        print(f"note: {sensors.describe(tuple(meas.table.columns))}")
     return meas
 
 
@@ -773,6 +793,11 @@ def _common(p: argparse.ArgumentParser) -> None:
         "--conditions", metavar="FILE",
         help="test conditions of the log (road friction, grade, payload, air density; default: the sidecar "
         "<log stem>.conditions.yaml if it exists; awd_sim.workbench.conditions)",
+    )  # fmt: skip
+    p.add_argument(
+        "--sensors", metavar="FILE",
+        help="sensor calibration of the logger setup: per-signal scale and bias, steer scale (default: sensors.yaml "
+        "in the log's folder if it exists; written by calibrate --apply; awd_sim.workbench.sensors)",
     )  # fmt: skip
     p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
     p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")

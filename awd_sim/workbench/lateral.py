@@ -65,6 +65,7 @@ from awd_sim.workbench.fit import _lowpass, at_bounds, bound_message, effective_
 from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.metrics import signal_metrics
 from awd_sim.workbench.openloop import replay_scenario, replay_table
+from awd_sim.workbench.sensors import SensorCorrection, Sensors, compose, write_sensors
 
 __all__ = ["LateralResult", "calibrate_lateral", "understeer_from_data", "understeer_from_stiffness", "log_steer_ratio"]
 
@@ -516,9 +517,35 @@ def write_calibrated_vehicle(res: LateralResult, path: str | Path, source: str =
     if res.steering_ratio is not None:
         head.append(f"#   steering ratio = {res.steering_ratio:.3f} (the log's {res.log_steer_ratio:g} / steer_gain)")
     head.append(f"#   K_us = {res.k_us_fit[0]:.5f} rad/(m/s^2) from C_f, C_r; {res.k_us_data[0]:.5f} from the data")
-    head.append("#   steer gain and biases belong to the log/sensors, not the vehicle: they are not in the params.")
+    head.append("#   steer gain and biases belong to the logger setup, not the vehicle: in the sensors file beside it.")
     p.write_text("\n".join(head) + "\n" + p.read_text())
     return p
+
+
+def fitted_sensors(res: LateralResult, start: Sensors | None, source: str = "") -> Sensors:
+    """The sensor calibration after ``res``: ``start`` (applied to the log the fit saw) followed by the fitted steer
+    gain g (steer scale 1 / g) and the a_y and yaw-rate biases (:func:`awd_sim.workbench.sensors.compose`)."""
+    found = {
+        "steer": SensorCorrection(scale=1.0 / res.values["steer_gain"]),
+        "ay": SensorCorrection(bias=res.values["ay_bias"]),
+        "yaw_rate": SensorCorrection(bias=res.values["yaw_rate_bias"]),
+    }
+    return compose(start, found, source)
+
+
+def write_calibrated_sensors(res: LateralResult, start: Sensors | None, path: str | Path, source: str = "") -> Path:
+    """The sensors file of :func:`fitted_sensors`, with a header: the log, steer gain, steering ratio, intervals."""
+    head = [f"Sensor calibration (awd-sim calibrate) on {source or 'a measured log'}"]
+    seen = f"the log corrected by {start.source}" if start is not None else "the log as recorded"
+    head.append(f"fitted on {seen}:")
+    for k in ("steer_gain", "ay_bias", "yaw_rate_bias"):
+        lo, hi = res.interval95(k)
+        head.append(f"  {k} = {res.values[k]:.6g} {UNITS[k]} (95 %: {lo:.5g} .. {hi:.5g})")
+    sens = fitted_sensors(res, start, str(path))
+    if res.steering_ratio is not None:
+        raw = res.steering_ratio / sens.signals["steer"].scale  # the ratio the log's converter divided by
+        head.append(f"  steering ratio = {res.steering_ratio:.3f} = steer scale x the log's {raw:g}")
+    return write_sensors(sens, path, head)
 
 
 def add_calibrate_command(sub: Any, common: Any, guarded: Any) -> None:
@@ -555,12 +582,16 @@ def _cmd_calibrate(args: Any) -> int:
     from awd_sim.params import load_vehicle
     from awd_sim.workbench.cli import load_checked, refuse_conditions
     from awd_sim.workbench.measurement import MeasurementError
+    from awd_sim.workbench.sensors import sensors_for_log, sensors_path_for
 
     refuse_conditions([args.meas], "calibrate")
     channels = getattr(args, "channels", None)
     veh = load_vehicle(args.vehicle)
-    meas = load_checked(args.meas, veh, channels, getattr(args, "dbc", None))
+    start = sensors_for_log(args.meas, getattr(args, "sensors", None))
+    meas = load_checked(args.meas, veh, channels, getattr(args, "dbc", None), start)
     ratio = args.steer_ratio if args.steer_ratio is not None else log_steer_ratio(args.meas, channels=channels)
+    if ratio is not None and start is not None and "steer" in start.signals:
+        ratio *= start.signals["steer"].scale  # the ratio of the corrected steer
     try:
         res = calibrate_lateral(meas, veh, log_ratio=ratio, max_nfev=args.max_nfev, processes=args.processes)
     except ValueError as e:
@@ -579,4 +610,7 @@ def _cmd_calibrate(args: Any) -> int:
         return 1
     if args.apply:
         print(f"calibrated vehicle: {write_calibrated_vehicle(res, args.apply, meas.source)}")
+        sens = write_calibrated_sensors(res, start, sensors_path_for(args.apply), meas.source)
+        print(f"sensor calibration: {sens} (steer scale, a_y and yaw-rate biases; compare, diagnose, fit and loop "
+              f"apply it with --sensors {sens}, or to every log of a folder as its sensors.yaml)")  # fmt: skip
     return 0
