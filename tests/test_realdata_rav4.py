@@ -4,6 +4,8 @@ physically plausible, finite-interval parameters and an understeer gradient that
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 
@@ -15,6 +17,7 @@ from awd_sim.cli import main
 from awd_sim.params import load_vehicle
 from awd_sim.workbench.cli import load_any_measurement
 from awd_sim.workbench.lateral import calibrate_lateral, log_steer_ratio, write_calibrated_vehicle
+from awd_sim.workbench.sensors import load_sensors
 from tests.conftest import PARAMS, ROOT
 
 REALDATA = ROOT.parent / "shared" / "realdata" / "comma2k19"  # = Path(__file__).resolve().parents[2] / "shared/..."
@@ -98,3 +101,60 @@ def test_calibrated_vehicle_file_reads_back_with_the_fitted_values(calibration, 
     assert veh.tire.cornering_stiffness_front == pytest.approx(res.values["cornering_stiffness_front"])
     assert veh.body.yaw_inertia == pytest.approx(res.values["yaw_inertia"])
     assert "steering ratio" in path.read_text().splitlines()[7]
+
+
+def _main_text(argv: list[str]) -> tuple[int, str]:
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(argv)
+    return code, buf.getvalue()
+
+
+def _printed(text: str, signal: str) -> tuple[float, float]:
+    """(r, NRMSE) of ``signal`` as compare prints them in its signal table."""
+    m = re.search(rf"^{signal} +(-?[0-9.]+) +([0-9.]+) ", text, re.M)
+    assert m, f"no {signal} row in compare's output:\n{text}"
+    return float(m.group(1)), float(m.group(2))
+
+
+@pytest.fixture(scope="module")
+def closed_loop(tmp_path_factory):
+    """compare -> calibrate --apply -> compare with the calibrated vehicle and its sensors file, through the CLI."""
+    d = tmp_path_factory.mktemp("loop")
+    cal, sens = d / "rav4_calibrated.yaml", d / "rav4_calibrated.sensors.yaml"
+    _, before = _main_text(["compare", str(LOG), "--vehicle", str(VEHICLE), "--quiet", "--json", str(d / "0.json")])
+    code, calib = _main_text(["calibrate", str(LOG), "--vehicle", str(VEHICLE), "--apply", str(cal)])
+    assert code == 0, calib
+    argv = ["compare", str(LOG), "--vehicle", str(cal), "--sensors", str(sens), "--quiet", "--json", str(d / "1.json")]
+    _, after = _main_text(argv)
+    docs = [json.loads((d / f"{k}.json").read_text())["signals"] for k in (0, 1)]
+    return {"before": before, "calibrate": calib, "after": after, "json": docs, "vehicle": cal, "sensors": sens}
+
+
+def test_calibrate_then_compare_shows_the_calibrated_yaw_rate_in_compare(closed_loop):
+    # issue 19, 3: what calibrate fits for the sensors and the steering reaches compare
+    assert f"sensor calibration: {closed_loop['sensors']}" in closed_loop["calibrate"]
+    r0, nrmse0 = _printed(closed_loop["before"], "yaw_rate")
+    r1, nrmse1 = _printed(closed_loop["after"], "yaw_rate")
+    assert nrmse0 > 0.1  # the datasheet car with the sensors as logged (measured 0.1416)
+    assert nrmse1 <= 0.06, closed_loop["after"]  # the issue's target; calibrate itself reports 0.051
+    assert r1 > r0 - 0.005  # a bias and a steer scale move the level; the shape is kept
+    assert f"note: sensors ({closed_loop['sensors']}): steer scale" in closed_loop["after"]
+    before, after = closed_loop["json"]
+    assert after["ay"]["nrmse"] < 0.9 * before["ay"]["nrmse"]  # a_y (not excited beyond noise, so not printed)
+    assert abs(after["yaw_rate"]["bias"]) < 0.2 * abs(before["yaw_rate"]["bias"])
+
+
+def test_calibrating_again_on_the_corrected_log_finds_nothing_more(closed_loop, tmp_path):
+    # the written sensors file, given back to calibrate, is applied first and composed with what is found
+    again = tmp_path / "again.yaml"
+    argv = ["calibrate", str(LOG), "--vehicle", str(closed_loop["vehicle"]), "--sensors", str(closed_loop["sensors"]),
+            "--apply", str(again), "--json", str(tmp_path / "again.json")]  # fmt: skip
+    code, text = _main_text(argv)
+    assert code == 0, text
+    values = json.loads((tmp_path / "again.json").read_text())["values"]
+    assert values["steer_gain"] == pytest.approx(1.0, abs=0.02)
+    assert abs(values["yaw_rate_bias"]) < 5e-4 and abs(values["ay_bias"]) < 0.01  # first: -0.0063, +0.090
+    first, second = load_sensors(closed_loop["sensors"]), load_sensors(tmp_path / "again.sensors.yaml")
+    assert second.signals["steer"].scale == pytest.approx(first.signals["steer"].scale, rel=0.02)
+    assert second.signals["yaw_rate"].bias == pytest.approx(first.signals["yaw_rate"].bias, abs=5e-4)
