@@ -5,8 +5,10 @@ physically plausible, finite-interval parameters and an understeer gradient that
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
+import os
 import re
 
 import numpy as np
@@ -158,3 +160,38 @@ def test_calibrating_again_on_the_corrected_log_finds_nothing_more(closed_loop, 
     first, second = load_sensors(closed_loop["sensors"]), load_sensors(tmp_path / "again.sensors.yaml")
     assert second.signals["steer"].scale == pytest.approx(first.signals["steer"].scale, rel=0.02)
     assert second.signals["yaw_rate"].bias == pytest.approx(first.signals["yaw_rate"].bias, abs=5e-4)
+
+
+def test_calibrate_apply_keeps_the_vehicle_files_comments_and_layout(closed_loop):
+    # --apply goes through the ruamel round trip (awd_sim.params_roundtrip): below its header comment the written
+    # file is the source line for line but for the three fitted numbers (their comments kept) and the flow list
+    # map_torque, which the source writes over five lines and ruamel on one
+    src: list[str] = []
+    for line in VEHICLE.read_text().splitlines():
+        if src and src[-1].endswith(",") and line.strip()[:1] in "-0123456789":
+            src[-1] += " " + line.strip()  # the continuation of a flow list
+        else:
+            src.append(line)
+    out = closed_loop["vehicle"].read_text().splitlines()
+    body = out[out.index(src[0]) :]
+    assert len(body) == len(src)
+    changed = [(a, b) for a, b in zip(src, body, strict=True) if a != b]
+    fitted = ("yaw_inertia:", "cornering_stiffness_front:", "cornering_stiffness_rear:")
+    assert sorted(a.split(":")[0].strip() + ":" for a, _ in changed) == sorted(fitted), changed
+    for a, b in changed:
+        assert b.split("#", 1)[1] == a.split("#", 1)[1], (a, b)  # a number's comment stays with it
+
+
+def test_the_calibrated_vehicle_writer_keeps_a_relative_plugin_path(calibration, tmp_path, catalogue_restored):
+    _, res = calibration
+    plugin = ROOT / "examples" / "effects" / "side_wind.py"
+    a = tmp_path / "a"
+    a.mkdir()
+    entry = f"      side_wind: {{plugin: {os.path.relpath(plugin, a)}, enabled: true, force: 300.0, lever_arm: 0.8}}\n"
+    (a / "rav4.yaml").write_text(VEHICLE.read_text().replace("    effects:\n", "    effects:\n" + entry, 1))
+    veh = load_vehicle(a / "rav4.yaml")
+    tire = dataclasses.replace(veh.tire, cornering_stiffness_front=res.values["cornering_stiffness_front"])
+    out = write_calibrated_vehicle(dataclasses.replace(res, vehicle=dataclasses.replace(veh, tire=tire)),
+                                   tmp_path / "b" / "deeper" / "rav4_calibrated.yaml")  # fmt: skip
+    assert f"plugin: {os.path.relpath(plugin, out.parent)}," in out.read_text()
+    assert load_vehicle(out).effects["side_wind"].plugin == str(plugin.resolve())
