@@ -67,7 +67,8 @@ EXIT_CODES = {
     "--rank N forces candidate N; 3 the model run diverged on the log's inputs",
     "loop": "0 at least one effect applied; 1 nothing explained in the first round, nothing applied",
     "fit": "0 fitted (--apply writes the vehicle)",
-    "calibrate": "0 calibrated (--apply / --out writes the vehicle)",
+    "calibrate": "0 calibrated (--apply / --out writes the vehicle; the lateral calibration's --apply NEW also "
+    "its sensors file NEW.sensors.yaml)",
 }
 DIAGNOSE_DIVERGED = 3  # exit code of ``diagnose`` when the model run diverges (compare, fit, loop: 1)
 _EXIT_COMMON = (
