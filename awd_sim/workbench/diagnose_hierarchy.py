@@ -34,6 +34,7 @@ from awd_sim.workbench.subsystems import SUBSYSTEMS
 
 __all__ = ["HierarchicalDiagnosis", "diagnose_hierarchy", "format_hierarchical", "apply_hierarchical"]
 
+
 @dataclass
 class HierarchicalDiagnosis:
     """Parts' table before and after their fixes, each failing part's verdict, the whole-vehicle diagnosis (None
