@@ -1292,10 +1292,11 @@ class _Verdict:
 
 def _judge(
     s: _HypothesisSearch, results: list[HypothesisResult], ordered: list[HypothesisResult], ic0: float, n_eff: float,
-    base_ok: bool,
+    base_ok: bool, suspect: Callable[[Hypothesis], bool] = lambda h: False,
 ) -> _Verdict:  # fmt: skip
     """consistent / confident / ambiguous / unexplained from the single fits (``ordered``, re-ordered when a pair's
-    lead is not the best alone) and, when no single one reaches the floor, from pairs."""
+    lead is not the best alone) and, when no single one reaches the floor, from pairs. ``suspect(h)``: whether
+    ``h`` lives in a part that fails on its own measured boundary (not claimed when the start is within its floor)."""
     ev = s.ev
 
     def reaches(r_vec: np.ndarray) -> bool:
@@ -1313,7 +1314,7 @@ def _judge(
             base_ok, within = True, {best.hypothesis.params[0].path: _within_nuisance(best)}
     if base_ok:
         verdict, ambiguous = "consistent", []
-        start_within = _leads_within_floor(ordered, significant, best)
+        start_within = _leads_within_floor(ordered, significant, best) and not suspect(best.hypothesis)
         verdict = "confident" if start_within else verdict
     elif explaining and explaining[0] is best:
         # a best fit pinned at its bound wants a value outside its range: it may stand in for another effect, so
@@ -1355,6 +1356,19 @@ def _interval_holds_start(r: HypothesisResult) -> bool:
     """Whether the 95 % interval of a fitted parameter of ``r`` holds that parameter's starting value."""
     start = {p.short: p.nominal for p in r.hypothesis.params}
     return any(lo <= start[k] <= hi for k, (lo, hi) in r.interval.items() if k in start)
+
+
+def _in_failing_part(meas: Measurement, vehicle: Vehicle, h: Hypothesis) -> bool:
+    """Whether ``h`` lives in a part that fails on its own measured boundary (awd_sim.workbench.hierarchy): its
+    model form is then in doubt, and a residual within the whole vehicle's floor is no evidence for its parameter
+    (truthsim's rolling control: a converter capacity 1.22 for a lock-up law that is not the truth's)."""
+    from awd_sim.workbench.hierarchy import compare_subsystems
+    from awd_sim.workbench.part_diagnosis import belongs
+    from awd_sim.workbench.subsystems import SUBSYSTEMS
+
+    parts = tuple(sub.name for sub in SUBSYSTEMS if sub.level != "system")
+    rows = compare_subsystems(meas, vehicle, names=parts)
+    return any(r.status == "failing" and belongs(h, r.subsystem) for r in rows)
 
 
 #: a change claimed although the starting model is within its floor must exceed this many model-form bounds
@@ -1497,7 +1511,8 @@ def _diagnosis(
     results = s.results(q0, n_eff)
     rank = sorted(range(len(s.hyps)), key=lambda i: (results[i].bic, -results[i].explained_fraction))
     s.intervals(results, rank[: max(refine_top, 3)])
-    out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok)
+    out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok,
+                 suspect=lambda h: _in_failing_part(meas, s.vehicle, h))  # fmt: skip
     best = out.best
     s.stage = "confirming"
     s.tick()
