@@ -289,8 +289,9 @@ class Diagnosis:
             ]
         if self.verdict == "ambiguous":
             return [
-                f"verdict: AMBIGUOUS - the log cannot separate {', '.join(self.ambiguous)} (within "
-                f"{V.DELTA_AMBIGUOUS:.0f} of the best criterion)",
+                f"verdict: AMBIGUOUS - the log cannot separate {', '.join(self.ambiguous)} (each explains it "
+                f"to its floor; within {V.DELTA_AMBIGUOUS:.0f} of the best criterion, or alike by physics on a log "
+                "without the manoeuvre below)",
                 f"  to separate them: {self.separating}",
             ]
         lines = [
@@ -1293,10 +1294,12 @@ class _Verdict:
 def _judge(
     s: _HypothesisSearch, results: list[HypothesisResult], ordered: list[HypothesisResult], ic0: float, n_eff: float,
     base_ok: bool, suspect: Callable[[Hypothesis], bool] = lambda h: False,
+    separable: Callable[[set[str]], bool] = lambda fam: True,
 ) -> _Verdict:  # fmt: skip
     """consistent / confident / ambiguous / unexplained from the single fits (``ordered``, re-ordered when a pair's
     lead is not the best alone) and, when no single one reaches the floor, from pairs. ``suspect(h)``: whether
-    ``h`` lives in a part that fails on its own measured boundary (not claimed when the start is within its floor)."""
+    ``h`` lives in a part that fails on its own measured boundary (not claimed when the start is within its floor).
+    ``separable(families)``: whether the log holds the manoeuvre that separates a pair alike by physics."""
     ev = s.ev
 
     def reaches(r_vec: np.ndarray) -> bool:
@@ -1321,6 +1324,7 @@ def _judge(
         # the ambiguous set is counted from the best fit inside its range
         ref = next((r for r in explaining if not _at_bound(r)), best) if _at_bound(best) else best
         ambiguous = [r for r in explaining if r is best or r.bic - ref.bic < V.DELTA_AMBIGUOUS]
+        ambiguous += [r for r in explaining if r not in ambiguous and not separable({best.name, r.name})]
         verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
     else:
         # no single hypothesis reaches the floor: do two together? a pair that does is confident and applied whole
@@ -1512,7 +1516,8 @@ def _diagnosis(
     rank = sorted(range(len(s.hyps)), key=lambda i: (results[i].bic, -results[i].explained_fraction))
     s.intervals(results, rank[: max(refine_top, 3)])
     out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok,
-                 suspect=lambda h: _in_failing_part(meas, s.vehicle, h))  # fmt: skip
+                 suspect=lambda h: _in_failing_part(meas, s.vehicle, h),
+                 separable=lambda names: V.separable_on(names, meas.table))  # fmt: skip
     best = out.best
     s.stage = "confirming"
     s.tick()

@@ -49,6 +49,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import pandas as pd
 
 __all__ = [
     "Z_FLOOR",
@@ -155,6 +156,45 @@ def interval_covariance(r: np.ndarray, jac: np.ndarray, n: int, n_eff: float) ->
 
 
 _LONGITUDINAL_CONSTANT = {"rolling_resistance", "road_grade"}
+ROLL_AWAY_S = 0.5  # [s] at standstill with brakes and throttle released: long enough for a grade to start a roll
+STANDSTILL_MPS, PEDAL_OFF = 0.1, 0.05  # [m/s], [0-1]
+REVERSAL_RAD = 2.5  # [rad] heading change while moving: the run was driven in both directions
+
+
+def separable_on(names: set[str] | Sequence[str], table: pd.DataFrame) -> bool:
+    """Whether ``table`` holds the manoeuvre that separates hypotheses alike by physics (the rule's text in
+    :func:`separating`). Rolling resistance vs grade, both a constant longitudinal force once rolling: only a
+    standstill with brakes and throttle released for ROLL_AWAY_S (a grade starts a roll, rolling resistance acts
+    on no stationary wheel) or a run driven in both directions (a grade changes sign) separates them. Other pairs:
+    True (their criterion gap decides)."""
+    if {_family(n) for n in names} != _LONGITUDINAL_CONSTANT:
+        return True
+    t = table["t"].to_numpy()
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    cols = table.columns
+    still = np.abs(table["vx"].to_numpy()) < STANDSTILL_MPS if "vx" in cols else np.zeros(len(t), bool)
+    for pedal in ("brake", "throttle"):
+        if pedal in cols:
+            still &= ~(table[pedal].to_numpy() > PEDAL_OFF)
+    if _longest_run(still) * dt >= ROLL_AWAY_S:
+        return True
+    if "yaw" in cols and "vx" in cols:
+        moving = np.abs(table["vx"].to_numpy()) > 1.0
+        yaw = table["yaw"].to_numpy()[moving]
+        if yaw.size and np.nanmax(yaw) - np.nanmin(yaw) >= REVERSAL_RAD:
+            return True
+    return False
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    """Length of the longest run of True in ``mask``."""
+    best = run = 0
+    for m in mask:
+        run = run + 1 if m else 0
+        best = max(best, run)
+    return best
+
+
 _SEPARATE: list[tuple[set[str], str]] = [
     (
         {"cg_height"},
