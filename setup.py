@@ -11,7 +11,7 @@ from setuptools import find_packages, setup
 
 NAME = "awd_sim"
 ROOT = Path(__file__).resolve().parent
-NODES = ("driver", "powertrain", "awd_module", "awd_controller", "chassis", "recorder")
+NODES = ("driver", "powertrain", "awd_module", "awd_controller", "chassis", "recorder", "live_view")
 
 
 def tree(folder: str) -> list[tuple[str, list[str]]]:
@@ -32,7 +32,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{NAME}"]),
         (f"share/{NAME}", ["package.xml"]),
-        (f"share/{NAME}/launch", ["launch/awd_sim.launch.py"]),
+        (f"share/{NAME}/launch", ["launch/awd_sim.launch.py", "launch/foxglove_layout.json"]),
         *tree("msg_conventions"),
         *tree("params"),
     ],

@@ -173,6 +173,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             step_timeout=args.step_timeout,
             discovery_timeout=args.discovery_timeout,
             progress=bar,
+            foxglove_port=args.foxglove,
+            foxglove_wait=args.foxglove_wait,
         )
     except KeyboardInterrupt:
         bar.close()
@@ -186,6 +188,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     print(f"bag: {info.bag_dir}  (ROS domain {info.domain_id}, {info.wall_time:.1f} s wall)")
+    if args.foxglove is not None:
+        print(info.live_view or "live_view: no summary (see its log in the run's .logs directory)")
     return 0
 
 
@@ -197,18 +201,21 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from awd_sim.launcher import replay_bag
 
     info = read_metadata(args.bag)  # a missing or broken bag fails here, before any ROS start-up
+    view = _replay_view(args, info.topics)
     bar = Progress("replay", args.quiet)
     t0 = time.monotonic()
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            n = replay_bag(Path(args.bag), rate=args.rate, domain_id=args.domain_id, progress=bar)
+            n = replay_bag(Path(args.bag), rate=args.rate, domain_id=args.domain_id, progress=bar, view=view)
     except KeyboardInterrupt:
         bar.close()
         print("awd-sim replay: interrupted", file=sys.stderr)
         return 130
     finally:
         bar.close()
+        if view is not None:
+            print(view.close().line(view.url).removeprefix("awd_sim "))
     partial = [w for w in caught if issubclass(w.category, TruncatedBagWarning)]
     total = sum(info.message_counts.values())
     wall = time.monotonic() - t0
@@ -217,6 +224,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
     for w in partial:
         print(f"error: bag read only in part: {w.message}", file=sys.stderr)
     return 2 if partial else 0
+
+
+def _replay_view(args: argparse.Namespace, topics: list[str]):
+    """The Foxglove server of ``replay --foxglove`` (None without it), after its client if ``--foxglove-wait``."""
+    if args.foxglove is None:
+        return None
+    from awd_sim.nodes.live_view import FoxgloveView, LiveViewError
+
+    view = FoxgloveView([t for t in topics if t in conventions().topics], port=args.foxglove)
+    print(f"awd-sim replay: Foxglove WebSocket at {view.url}", file=sys.stderr)
+    if args.foxglove_wait and not view.wait_client(30.0):
+        view.close(0.0)
+        raise LiveViewError(f"no Foxglove client subscribed at {view.url} within 30 s")
+    return view
 
 
 def cmd_bag_info(args: argparse.Namespace) -> int:
@@ -263,6 +284,34 @@ def _positive(text: str) -> float:
     if not v > 0 or v != v or v == float("inf"):
         raise argparse.ArgumentTypeError(f"{text!r}: expected a finite number > 0")
     return v
+
+
+def _port(text: str) -> int:
+    if not text.isdigit() or not 0 <= int(text) <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a TCP port 0..65535")
+    return int(text)
+
+
+def _foxglove_args(p: argparse.ArgumentParser, whose: str) -> None:
+    from awd_sim.nodes.live_view import DEFAULT_PORT
+
+    p.add_argument(
+        "--foxglove",
+        nargs="?",
+        type=_port,
+        const=DEFAULT_PORT,
+        default=None,
+        metavar="PORT",
+        help=f"serve {whose} topics live over the Foxglove WebSocket protocol on ws://127.0.0.1:PORT (default "
+        f"{DEFAULT_PORT}); layout: launch/foxglove_layout.json; messages the viewer cannot take are dropped in the "
+        "view only and counted",
+    )
+    p.add_argument(
+        "--foxglove-wait",
+        action="store_true",
+        help="with --foxglove: start only once a Foxglove client has subscribed (within --discovery-timeout for "
+        "run, 30 s for replay)",
+    )
 
 
 def _count(text: str) -> int:
@@ -358,6 +407,7 @@ def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
         metavar="S",
         help="longest wait for DDS discovery and the --wait-for barrier before step 0 [s wall] (default 30)",
     )
+    _foxglove_args(p, "the run's")
     p.add_argument("--quiet", action="store_true", help="no progress display and no start-up line")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser(
@@ -376,6 +426,7 @@ def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
         default=None,
         help="ROS_DOMAIN_ID 0..232 to publish on (default: $ROS_DOMAIN_ID, else 0)",
     )
+    _foxglove_args(p, "the bag's")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_replay)
     p = sub.add_parser("bag", help="inspect a bag (like ros2 bag info)", epilog=EXIT_CODES, formatter_class=fmt)

@@ -50,6 +50,7 @@ __all__ = [
     "RunInfo",
     "RunInputError",
     "check_domain_id",
+    "check_port_free",
     "domain_in_use",
     "free_domain_id",
     "graph_env",
@@ -101,6 +102,7 @@ class RunInfo:
     wall_time: float
     returncodes: dict[str, int]
     namespace: str = "/"
+    live_view: str | None = None
 
 
 def check_domain_id(domain_id: object, where: str = "domain id") -> int:
@@ -311,6 +313,8 @@ def run(
     overwrite: bool = False,
     wait_for: Sequence[str] = (),
     progress: Callable[[float], None] | None = None,
+    foxglove_port: int | None = None,
+    foxglove_wait: bool = False,
 ) -> RunInfo:
     """Run the graph (all of :data:`awd_sim.nodes.graph.NODES` except ``exclude``) and record ``bag_dir``.
 
@@ -320,11 +324,16 @@ def run(
     ``wait_for``: start barrier, ``NODE`` or ``TOPIC[:count]`` items (see awd_sim.nodes.lockstep): step 0 waits,
     within ``discovery_timeout`` [s], for that node or that many subscriptions outside the run on the topic.
     ``progress(fraction)`` is called about twice a second with the recorded share of the scenario.
+    ``foxglove_port``: also start the ``live_view`` node (awd_sim.nodes.live_view), serving every topic over the
+    Foxglove WebSocket protocol on that port (the simulation nodes wait for its readers); with ``foxglove_wait``
+    step 0 waits (within ``discovery_timeout``) for a Foxglove client. Its closing line is ``RunInfo.live_view``.
     Raises GraphRunError naming the node to blame; the bag written until then stays readable.
     """
     vehicle_path, scenario_path, bag_dir = Path(vehicle_path), Path(scenario_path), Path(bag_dir)
     scenario = _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeout, discovery_timeout)
     timeout = 120.0 + 20.0 * scenario.duration if timeout is None else timeout
+    if foxglove_port is not None:
+        check_port_free(foxglove_port)
     _prepare_bag_dir(bag_dir, overwrite)
     env = graph_env(domain_id)
     bag_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -336,11 +345,12 @@ def run(
     logs: dict = {}
     t0 = time.monotonic()
     try:
-        extra = _node_params(bag_dir, exclude, wait_for, step_timeout, discovery_timeout)
-        for name in ["recorder", *sim]:
+        extra = _node_params(bag_dir, exclude, wait_for, step_timeout, discovery_timeout, foxglove_port, foxglove_wait)
+        aux = ["recorder", *(["live_view"] if foxglove_port is not None else [])]
+        for name in [*aux, *sim]:
             logs[name] = (log_dir / f"{name}.log").open("w")
             procs[name] = subprocess.Popen(
-                node_command(name, vehicle_path, scenario_path, namespace=namespace, **extra[name == "recorder"]),
+                node_command(name, vehicle_path, scenario_path, namespace=namespace, **extra.get(name, extra["sim"])),
                 env=env,
                 stdout=logs[name],
                 stderr=subprocess.STDOUT,
@@ -364,7 +374,30 @@ def run(
         time.monotonic() - t0,
         {n: p.returncode for n, p in procs.items()},
         namespace,
+        _live_view_summary(log_dir / "live_view.log") if foxglove_port is not None else None,
     )
+
+
+def check_port_free(port: int, host: str = "127.0.0.1") -> None:
+    """RunInputError unless TCP ``port`` (0..65535; 0 = any free port) can be bound on ``host``."""
+    if not 0 <= int(port) <= 65535:
+        raise RunInputError(f"--foxglove port {port}: expected 0..65535", "live_view")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind((host, int(port)))
+        except OSError as e:
+            raise RunInputError(
+                f"--foxglove port {port} on {host} is not free ({e.strerror}); give another port", "live_view"
+            ) from None
+
+
+def _live_view_summary(log: Path) -> str | None:
+    """The live view's closing line (messages served, dropped in the view), or None."""
+    from awd_sim.nodes.live_view import SUMMARY_PREFIX
+
+    lines = [ln for ln in _tail(log, 40).splitlines() if ln.startswith(SUMMARY_PREFIX)]
+    return lines[-1].removeprefix("awd_sim ") if lines else None
 
 
 def _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeout, discovery_timeout) -> Scenario:
@@ -389,22 +422,28 @@ def _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeo
     return scenario
 
 
-def _node_params(bag_dir, exclude, wait_for, step_timeout, discovery_timeout) -> dict[bool, dict[str, object]]:
-    """ROS parameters of the nodes: {False: simulation nodes, True: the recorder}."""
+def _node_params(
+    bag_dir, exclude, wait_for, step_timeout, discovery_timeout, foxglove_port=None, foxglove_wait=False
+) -> dict[str, dict[str, object]]:
+    """ROS parameters of the nodes: {"sim": simulation nodes, "recorder": ..., "live_view": ...}."""
     common: dict[str, object] = {"step_timeout": float(step_timeout), "discovery_timeout": float(discovery_timeout)}
     recorder: dict[str, object] = {"bag_dir": str(bag_dir.resolve())}
+    view: dict[str, object] = {"port": int(foxglove_port or 0), "wait_client": bool(foxglove_wait)}
+    view["discovery_timeout"] = float(discovery_timeout)
+    if foxglove_port is not None:
+        common["with_live_view"] = True
     external = ",".join(n for n in SIM_NODES if n in exclude)
     if external:
-        common["external_nodes"] = recorder["external_nodes"] = external
+        common["external_nodes"] = recorder["external_nodes"] = view["external_nodes"] = external
     if wait_for:
         common["wait_for"] = ",".join(wait_for)
-    return {False: common, True: recorder}
+    return {"sim": common, "recorder": recorder, "live_view": view}
 
 
 def _supervise(procs, sim, log_dir, bag_dir, duration, timeout, t0, progress) -> str | None:
     """Wait for the run's processes; the first that failed (or None when all ended with 0). Shows progress,
     closes the bag when the simulation nodes are done, raises GraphRunError on the wall-clock ``timeout``."""
-    names = ["recorder", *sim]
+    names = [*(n for n in procs if n not in sim), *sim]
     sim_done_at, shown_at = None, 0.0
     while True:
         failed = next((n for n in names if procs[n].poll() not in (None, 0)), None)
@@ -419,7 +458,8 @@ def _supervise(procs, sim, log_dir, bag_dir, duration, timeout, t0, progress) ->
         if sim_done_at is None and all(procs[n].poll() is not None for n in sim):
             sim_done_at = now
         if sim_done_at is not None and now - sim_done_at > 10.0:
-            _stop(procs, ["recorder"], grace_s=10.0)  # should have ended by itself; close the bag
+            late = [n for n in names if n not in sim and procs[n].poll() is None]
+            _stop(procs, late, grace_s=10.0)  # recorder / live view should have ended by themselves; close the bag
             continue
         if now - t0 > timeout:
             running = [n for n in names if procs[n].poll() is None]
@@ -434,9 +474,9 @@ def _supervise(procs, sim, log_dir, bag_dir, duration, timeout, t0, progress) ->
 
 def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
     """The error for a failed run, blaming the node whose message was missing; stops the other nodes."""
-    blamed, reporter, what = _root_cause(procs, log_dir, sim)
+    blamed, reporter, what = _root_cause(procs, log_dir, [n for n in procs if n != "recorder"])
     rc = procs[reporter].returncode
-    _stop(procs, [n for n in sim if n != reporter])
+    _stop(procs, [n for n in procs if n != reporter and n != "recorder"])
     _stop(procs, ["recorder"])
     log = log_dir / f"{reporter}.log"
     tail = _tail(log)
@@ -496,16 +536,17 @@ def replay_bag(
     domain_id: int | None = None,
     start_delay: float = 1.0,
     progress: Callable[[float], None] | None = None,
+    view: object = None,
 ) -> int:
     """CLI entry (``awd-sim replay``): publish every message of the bag (/clock included) at its recorded
     timing divided by ``rate``; returns the number of messages published.
 
     Topics keep their signals.yaml type and QoS. ``domain_id`` None: the environment's ROS_DOMAIN_ID.
     ``start_delay`` [s wall] lets subscribers discover the publishers first. ``progress(fraction)``: share of
-    the bag's time span published so far.
+    the bag's time span published so far. ``view``: a FoxgloveView that is offered every message published.
     """
     from awd_sim.nodes.replayer import replay
 
     if domain_id is not None:
         domain_id = check_domain_id(domain_id, "--domain-id")
-    return replay(Path(bag_dir), rate=rate, domain_id=domain_id, start_delay=start_delay, progress=progress)
+    return replay(Path(bag_dir), rate=rate, domain_id=domain_id, start_delay=start_delay, progress=progress, view=view)

@@ -37,7 +37,8 @@ def publisher_of(topic: str) -> str:
     return conventions().topics[topic].publisher
 
 
-def expected_subscribers(topic: str, recorder: bool = True) -> tuple[str, ...]:
-    """Nodes of the standard graph that read ``topic`` (the recorder reads every topic)."""
+def expected_subscribers(topic: str, recorder: bool = True, live_view: bool = False) -> tuple[str, ...]:
+    """Nodes of the standard graph that read ``topic`` (the recorder, and the live view when it runs, read every
+    topic)."""
     readers = tuple(n for n, ins in INPUTS.items() if topic in ins)
-    return (*readers, "recorder") if recorder else readers
+    return (*readers, *(("recorder",) if recorder else ()), *(("live_view",) if live_view else ()))

@@ -18,6 +18,8 @@ Parameters (ROS parameters of every node)
   exits with an error naming itself, the topic, the step time and the node expected to publish it.
 * ``discovery_timeout`` [s wall, default 30]: longest wait for DDS discovery before step 0.
 * ``with_recorder`` [bool, default true]: count the recorder among the readers to wait for.
+* ``with_live_view`` [bool, default false]: count the ``live_view`` node (``awd-sim run --foxglove``) among the
+  readers of every topic to wait for, so the viewer gets step 0 too.
 * ``external_nodes`` [string, comma-separated, default empty]: graph nodes this run left out (``awd-sim run
   --exclude``) whose topics a node outside the run's namespace publishes (a user's controller).
 * ``wait_for`` [string, comma-separated, default empty]: start barrier. Step 0 waits (within
@@ -394,6 +396,7 @@ class Lockstep:
         self.step_timeout = _seconds(self.node, "step_timeout", 10.0)
         self.discovery_timeout = _seconds(self.node, "discovery_timeout", 30.0)
         self.with_recorder = bool(self.node.declare_parameter("with_recorder", True).value)
+        self.with_live_view = bool(self.node.declare_parameter("with_live_view", False).value)
         self.guard = PublisherGuard(self.node, string_list(self.node, "external_nodes"))
         self.wait_for = parse_wait_for(string_list(self.node, "wait_for"), where=f"{name}: parameter wait_for")
         self._floor = -(1 << 62)  # messages stamped before the current step are dropped
@@ -455,7 +458,7 @@ class Lockstep:
     def _unmatched(self) -> list[str]:
         out = []
         for topic, pub in self.pubs.items():
-            want = graph.expected_subscribers(topic, self.with_recorder)
+            want = graph.expected_subscribers(topic, self.with_recorder, self.with_live_view)
             have = pub.get_subscription_count()
             if have < len(want):
                 seen = sorted({i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)})
@@ -481,7 +484,9 @@ class Lockstep:
             have = sum(1 for i in subs if not (self.guard.in_run and i.node_namespace == self.guard.ns))
             if what in self.pubs:  # matched readers: a reader counted here gets step 0
                 matched = self.pubs[what].get_subscription_count()
-                have = min(have, matched - len(graph.expected_subscribers(what, self.with_recorder)))
+                have = min(
+                    have, matched - len(graph.expected_subscribers(what, self.with_recorder, self.with_live_view))
+                )
             if have < count:
                 out.append(f"wait_for: {what} has {max(have, 0)} of {count} subscriptions from outside the run")
         return out

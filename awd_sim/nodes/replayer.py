@@ -2,7 +2,9 @@
 
 Message i is published at wall time ``t_start + (log_time_i - log_time_0) / rate``; topics keep the
 type and QoS of signals.yaml; payloads are the recorded CDR bytes (published serialized, unchanged).
-Topics of the bag that are not convention topics are skipped with a note on stderr.
+Topics of the bag that are not convention topics are skipped with a note on stderr. With a ``view``
+(:class:`awd_sim.nodes.live_view.FoxgloveView`, ``awd-sim replay --foxglove``) every published message is also
+offered to the Foxglove server (non-blocking: a full view queue drops it there, counted, never the replay).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from awd_sim.bag import read_bag, read_metadata
 from awd_sim.conventions import conventions
@@ -26,6 +29,7 @@ def replay(
     domain_id: int | None = None,
     start_delay: float = 1.0,
     progress: Callable[[float], None] | None = None,
+    view: Any = None,
 ) -> int:
     """Publish every message of ``bag_dir``; returns the number published. ``rate`` > 0 (2 = twice as fast).
     ``progress(fraction)`` about every 0.25 s [wall]: share of the bag's time span (metadata) published."""
@@ -62,6 +66,8 @@ def replay(
             if delay > 0:
                 time.sleep(delay)
             pubs[topic].publish(bytes(data))
+            if view is not None:
+                view.offer(topic, log_ns, data)
             count += 1
             if progress is not None and time.monotonic() - shown > 0.25 and span_ns:
                 shown = time.monotonic()
