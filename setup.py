@@ -11,7 +11,8 @@ from setuptools import find_packages, setup
 
 NAME = "awd_sim"
 ROOT = Path(__file__).resolve().parent
-NODES = ("driver", "powertrain", "awd_module", "awd_controller", "chassis", "recorder", "live_view")
+NODES = ("driver", "powertrain", "awd_module", "awd_controller", "chassis", "recorder")
+VIEWERS = ("live_view",)  # started by `awd-sim run --foxglove`, not by the launch file
 
 
 def tree(folder: str) -> list[tuple[str, list[str]]]:
@@ -44,7 +45,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            *(f"{node} = {NAME}.nodes.{node}:main" for node in NODES),
+            *(f"{node} = {NAME}.nodes.{node}:main" for node in (*NODES, *VIEWERS)),
             f"awd-sim = {NAME}.cli:main",
         ]
     },
