@@ -10,7 +10,7 @@ mkdir -p "$OUT"
 rm -rf "$OUT/measured_bag"  # the bag writer never overwrites a bag: start this example afresh
 $PY examples/make_testset_case.py "$CASE" "$OUT" ${SHORT:+--short} || exit 2
 $PY -m awd_sim.cli calibrate "$OUT/reference.csv" --vehicle "$OUT/model.yaml" --params body.mass \
-    --json "$OUT/calibration.json" --out "$OUT/model_calibrated.yaml" || exit 2
+    --json "$OUT/calibration.json" --apply "$OUT/model_calibrated.yaml" || exit 2
 $PY -m awd_sim.cli compare "$OUT/measured.csv" --vehicle "$OUT/model_calibrated.yaml" --fit-initial-speed \
     --json "$OUT/before.json" --report "$OUT/before"
 echo "compare (before) exit code: $?"

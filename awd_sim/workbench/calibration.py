@@ -136,7 +136,7 @@ def cmd_calibrate_params(args: Any) -> int:
         raise InputError(f"{args.vehicle}: {e}") from e
     print(f"calibration of {veh.name} on {len(meas)} reference log(s)")
     print(format_calibration(res))
-    out = args.out or args.apply
+    out = args.apply
     if args.json:
         import json
         from pathlib import Path

@@ -1603,7 +1603,8 @@ def apply(
 ) -> Vehicle:
     """``vehicle`` with hypothesis ``rank`` (0 = best) applied at its fitted values; saved to ``path`` if given.
 
-    Raises ValueError when the verdict is not ``confident`` and ``force`` is false (nothing confident to apply),
+    Raises ValueError when the verdict is not ``confident`` and ``force`` is false (nothing confident to apply;
+    the message says so without naming ``force``, since the CLI shows it: its way round is ``--rank N``),
     or when ``rank`` is not a hypothesis' rank.
     """
     if not diagnosis.effects:
@@ -1614,7 +1615,7 @@ def apply(
         what = diagnosis.verdict or "unexplained"
         raise ValueError(
             f"apply: the diagnosis is {what}, not confident (unexplained by a single hypothesis; best "
-            f"{diagnosis.effects[0].name!r}); pass force=True"
+            f"{diagnosis.effects[0].name!r})"
         )
     new = diagnosis.effects[rank].vehicle(vehicle)
     if rank == 0 and diagnosis.pair.get("applied"):  # the best and its partner, both at the pair's values

@@ -522,7 +522,8 @@ def write_calibrated_vehicle(res: LateralResult, path: str | Path, source: str =
 
 
 def add_calibrate_command(sub: Any, common: Any, guarded: Any) -> None:
-    """``awd-sim calibrate MEAS --vehicle P [--apply NEW] [--json OUT] [--steer-ratio R] [--max-nfev N]``."""
+    """``awd-sim calibrate MEAS --vehicle P [--apply NEW] [--json OUT] [--steer-ratio R] [--max-nfev N]``; with
+    ``--params P ...`` the named-parameter calibration on several logs, written by the same ``--apply``."""
     from awd_sim.workbench.cli import _epilog
 
     p = sub.add_parser(
@@ -531,7 +532,7 @@ def add_calibrate_command(sub: Any, common: Any, guarded: Any) -> None:
         epilog=_epilog("calibrate"),
     )
     common(p)
-    p.add_argument("--apply", metavar="NEW_PARAMS", help="write the calibrated vehicle file to NEW_PARAMS")
+    p.add_argument("--apply", metavar="NEW_PARAMS", help="write the calibrated vehicle file to NEW_PARAMS (both modes)")
     p.add_argument("--json", metavar="OUT", help="write the calibration result as JSON to OUT")
     p.add_argument("--steer-ratio", type=float, help="steering ratio the log's steer used (default: <log>.meta.json)")
     p.add_argument("--max-nfev", type=int, default=8, help="at most this many least-squares iterations")
@@ -543,11 +544,26 @@ def add_calibrate_command(sub: Any, common: Any, guarded: Any) -> None:
         help="calibrate these parameters (dotted paths, e.g. body.mass effects.aero_drag.drag_coefficient) on all "
         "the logs together instead of the lateral calibration (awd_sim.workbench.calibration)",
     )  # fmt: skip
-    p.add_argument("--out", metavar="NEW_PARAMS", help="with --params: write the calibrated vehicle to NEW_PARAMS")
+    p.add_argument("--out", metavar="NEW_PARAMS", help="deprecated alias of --apply (warns; use --apply)")
     p.set_defaults(func=guarded(_cmd_calibrate))
 
 
+def _output_option(args: Any) -> None:
+    """``--apply`` is calibrate's one output option (as in diagnose and fit); ``--out`` is its deprecated alias:
+    a warning, then ``args.apply`` set from it (both given and different: bad input)."""
+    from awd_sim.workbench.cli import InputError
+
+    if not getattr(args, "out", None):
+        return
+    if args.apply and args.apply != args.out:
+        raise InputError(f"calibrate: --out {args.out} and --apply {args.apply} name two files; give --apply only")
+    print("warning: calibrate --out is deprecated; use --apply NEW_PARAMS (the same option in every calibrate "
+          "mode, in diagnose and in fit)", file=sys.stderr)  # fmt: skip
+    args.apply, args.out = args.out, None
+
+
 def _cmd_calibrate(args: Any) -> int:
+    _output_option(args)
     if getattr(args, "params", None):
         from awd_sim.workbench.calibration import cmd_calibrate_params
 
