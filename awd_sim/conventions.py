@@ -54,6 +54,7 @@ class Signal:
     topic: str
     field: str
     range: tuple[float, float] | None = None
+    table: bool = False  # an exchange signal the canonical table carries too (a recorded model output)
 
 
 @dataclass(frozen=True)
@@ -77,8 +78,9 @@ class Conventions:
     frames: dict[str, str]
 
     def table_columns(self) -> tuple[str, ...]:
-        """Columns of the canonical time-series table, in file order (``t`` first)."""
-        return tuple(n for n, s in self.signals.items() if s.kind in ("time", "input", "output"))
+        """Columns of the canonical time-series table, in file order (``t`` first): time, inputs, outputs and the
+        exchange signals marked ``table: true``."""
+        return tuple(n for n, s in self.signals.items() if s.kind in ("time", "input", "output") or s.table)
 
     def of_kind(self, kind: str) -> tuple[str, ...]:
         return tuple(n for n, s in self.signals.items() if s.kind == kind)

@@ -8,7 +8,8 @@
 #   time     - the time column of the table
 #   input    - driver / controller inputs to the vehicle (measured in a test log)
 #   output   - vehicle responses (measured in a test log, compared by the workbench)
-#   exchange - co-simulation signals between nodes (not part of the time-series table)
+#   exchange - co-simulation signals between nodes (not part of the time-series table, unless marked
+#              `table: true`: a model output the recorder has and the table carries, never compared with a log)
 #
 # field syntax: "<message field path>" or "<array field>[<joint name>]" for sensor_msgs/JointState,
 # or "yaw(orientation)" for the yaw angle of a geometry_msgs quaternion.
@@ -64,7 +65,7 @@ signals:
   drive_torque_front: {kind: output, unit: N*m, range: [-1.0e+4, 1.0e+4], description: "drive torque delivered to the front axle differential carrier", topic: /vehicle/axle_torque, field: "effort[axle_front]"}
   drive_torque_rear: {kind: output, unit: N*m, range: [-1.0e+4, 1.0e+4], description: "drive torque delivered to the rear axle differential carrier", topic: /vehicle/axle_torque, field: "effort[axle_rear]"}
   # --- co-simulation exchange signals (node to node, not in the table) ---
-  awd_capacity: {kind: exchange, unit: N*m, description: "clutch-pack torque capacity (seed 000 eq 16) times rear_drive_ratio, i.e. at the rear carrier", topic: /awd/capacity, field: "effort[awd_coupling]"}
+  awd_capacity: {kind: exchange, table: true, unit: N*m, description: "clutch-pack torque capacity (seed 000 eq 16) times rear_drive_ratio, i.e. at the rear carrier", topic: /awd/capacity, field: "effort[awd_coupling]"}
   awd_slip_speed: {kind: exchange, unit: rad/s, description: "slip speed across the clutch pack (front side minus rear side, at the rear carrier)", topic: /awd/coupling, field: "velocity[awd_coupling]"}
   powertrain_torque_front: {kind: exchange, unit: N*m, description: "powertrain torque at the front differential carrier before the coupling", topic: /powertrain/axle_torque, field: "effort[axle_front]"}
   powertrain_torque_rear: {kind: exchange, unit: N*m, description: "powertrain torque at the rear differential carrier (EV rear motor; 0 for the front-based ICE)", topic: /powertrain/axle_torque, field: "effort[axle_rear]"}

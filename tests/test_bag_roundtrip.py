@@ -114,3 +114,19 @@ def test_exporter_rejects_bad_tables(tmp_path):
         table_to_bag(pd.DataFrame({"t": [0.0], "velocity_x": [1.0]}), tmp_path / "b")
     with pytest.raises(ValueError, match="'t'"):
         table_to_bag(pd.DataFrame({"vx": [1.0]}), tmp_path / "c")
+
+
+def test_awd_capacity_the_recorder_has_is_a_table_column_but_never_a_compared_output(tmp_path):
+    """/awd/capacity (awd_module's clutch-pack capacity) reaches the table: bag_to_table reads it."""
+    from awd_sim.conventions import OUTPUT_SIGNALS
+
+    bag = tmp_path / "bag"
+    cap = msgtypes.new_message("sensor_msgs/msg/JointState")
+    with BagWriter(bag) as w:
+        for t, value in [(0.0, 0.0), (0.01, 123.5), (0.02, 250.25)]:
+            codec.fill(cap, "/awd/capacity", {"awd_capacity": value}, t)
+            w.write("/awd/capacity", 0, cap)
+    back = bag_to_table(bag)
+    assert list(back.columns) == ["t", "awd_capacity"]
+    assert back["awd_capacity"].tolist() == [0.0, 123.5, 250.25]
+    assert "awd_capacity" in TABLE_COLUMNS and "awd_capacity" not in OUTPUT_SIGNALS

@@ -103,7 +103,8 @@ def _grid_index(grid, k: int) -> int:
 @kernel
 def _inputs_of_step(k, dt, ch, drv, ctl, awd, row) -> float:
     """Steps 1-3 at t_k: chassis and coupling outputs, driver, controller; fills ``row`` (t, the driver's, the
-    chassis', awd_pressure) and the chassis' steer, brake and awd_capacity inputs; returns awd_pressure_cmd."""
+    chassis', awd_pressure, awd_capacity) and the chassis' steer, brake and awd_capacity inputs; returns
+    awd_pressure_cmd."""
     t = k * dt
     ck.outputs(ch.p, ch.s, ch.w, ch.y)
     y = ch.y[0]
@@ -117,7 +118,7 @@ def _inputs_of_step(k, dt, ch, drv, ctl, awd, row) -> float:
     p_cmd = pressure_command(ctl, front, rear, replayed)
     r = row[0]
     r.t, r.throttle, r.brake, r.steer = t, d.throttle, d.brake, d.steer
-    r.awd_pressure_cmd, r.awd_pressure = p_cmd, pressure
+    r.awd_pressure_cmd, r.awd_pressure, r.awd_capacity = p_cmd, pressure, capacity
     copy_fields(r, y)
     u = ch.u[0]
     u.steer, u.brake, u.awd_capacity = d.steer, d.brake, capacity

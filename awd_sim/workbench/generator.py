@@ -156,8 +156,8 @@ def make_measurement(truth: pd.DataFrame, sensors: SensorModel | None = None) ->
     scales: dict[str, float] = {}
     rng2 = np.random.default_rng([s.seed, 1])
     for c in TABLE_COLUMNS:
-        if c == "t" or c not in truth.columns:
-            continue
+        if c == "t" or c not in truth.columns or c not in INPUT_SIGNALS + OUTPUT_SIGNALS:
+            continue  # a model-internal column (awd_capacity) has no sensor
         is_input = c in INPUT_SIGNALS
         rate = s.input_rate_hz if is_input else float(rng.choice(s.rates_hz))
         ts = np.round(t0 + np.arange(int(np.floor((t1 - t0) * rate + 1e-9)) + 1) / rate, 9)
