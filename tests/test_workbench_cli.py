@@ -21,6 +21,7 @@ TOP_KEYS = {
     "signals",
     "time_offset",
     "pass",
+    "verdict",  # PASS | FAIL, the words of the CLI and the HTML report
     "checks",
     "fail_windows",
     "skipped_signals",

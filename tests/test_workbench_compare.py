@@ -30,7 +30,7 @@ def _tables() -> tuple[pd.DataFrame, pd.DataFrame]:
     return meas, meas.drop(columns=list(INPUT_SIGNALS)).copy()
 
 
-SIGNAL_KEYS = {"r", "nrmse", "fit_percent", "bias", "max_abs_error", "t_max_error", "iso18571", "pass"} | {
+SIGNAL_KEYS = {"r", "nrmse", "fit_percent", "bias", "max_abs_error", "t_max_error", "iso18571", "pass", "verdict"} | {
     "rmse",
     "noise_floor",
     "error_to_noise",

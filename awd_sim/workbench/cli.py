@@ -37,7 +37,7 @@ from awd_sim.params import ParamsError, Vehicle, load_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.table import TableError, read_csv_text
-from awd_sim.workbench.compare import CompareResult, clean_json, compare
+from awd_sim.workbench.compare import CompareResult, clean_json, compare, verdict_word
 from awd_sim.workbench.hierarchy import compare_subsystems, format_subsystems, subsystem_section
 from awd_sim.workbench.measurement import (
     Measurement,
@@ -229,7 +229,7 @@ def _verdict_text(s) -> str:
         flat = " (flat)" if s.status == "flat" else ""
         return f"PASS{flat}" if s.passed else f"FAIL{flat} (" + ", ".join(failed) + ")"
     ratio = f"{s.error_to_noise:.1f}x noise"
-    return f"{'PASS' if s.passed else 'FAIL'} ({s.status}: {ratio})"
+    return f"{verdict_word(s.passed)} ({s.status}: {ratio})"
 
 
 def format_result(result: CompareResult) -> str:

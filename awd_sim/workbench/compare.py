@@ -35,7 +35,12 @@ from awd_sim.workbench.thresholds import SignalThresholds, Thresholds, load_thre
 from awd_sim.workbench.time_offset import apply_time_offset, estimate_time_offset
 from awd_sim.workbench.where import FailWindow, failing_windows
 
-__all__ = ["SignalResult", "CompareResult", "compare", "evaluate_checks"]
+__all__ = ["SignalResult", "CompareResult", "compare", "evaluate_checks", "verdict_word"]
+
+
+def verdict_word(passed: bool) -> str:
+    """The one pass/fail vocabulary of the CLI, the JSON (``verdict``) and the HTML report: PASS or FAIL."""
+    return "PASS" if passed else "FAIL"
 
 
 @dataclass
@@ -73,6 +78,7 @@ class SignalResult:
             "excited": self.excited,
             "status": self.status,
             "pass": bool(self.passed),
+            "verdict": verdict_word(self.passed),
         }
 
 
@@ -105,6 +111,7 @@ class CompareResult:
             "signals": {n: s.to_dict() for n, s in self.signals.items()},
             "time_offset": self.time_offset,
             "pass": self.passed,
+            "verdict": verdict_word(self.passed),
             "checks": {n: s.checks for n, s in self.signals.items()},
             "fail_windows": {n: [w.to_dict() for w in s.windows] for n, s in self.signals.items()},
             "skipped_signals": dict(self.skipped),

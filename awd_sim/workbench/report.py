@@ -7,6 +7,9 @@
     signal_<name>.png   measured vs simulated, residual with its tolerance corridor, failing windows shaded
     regimes.png/.csv    NRMSE per (regime x signal), see awd_sim.workbench.where
 
+One vocabulary: a signal or the comparison is PASS or FAIL (``verdict`` in the JSON, the summary's ``verdict``
+column, the plot titles, the CLI); a check that failed without deciding (the noise regime) has its own column.
+
 Later steps (diagnosis, apply loop) add content through :class:`ReportSection`: an HTML fragment, tables
 and figures; a figure is ``(file_name, writer)`` where ``writer(path)`` saves a PNG to ``path``, e.g.
 ``ReportSection("Iterations", figures=[("iter.png", lambda p: plot_error_vs_iteration(results, p))])``.
@@ -27,7 +30,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from awd_sim.conventions import conventions  # noqa: E402
-from awd_sim.workbench.compare import CompareResult  # noqa: E402
+from awd_sim.workbench.compare import CompareResult, verdict_word  # noqa: E402
 from awd_sim.workbench.where import regime_breakdown  # noqa: E402
 
 __all__ = ["ReportSection", "plot_signal", "plot_regime_heatmap", "plot_error_vs_iteration", "write_report"]
@@ -70,7 +73,7 @@ def plot_signal(result: CompareResult, name: str, path: str | Path) -> Path:
             ax.axvspan(w.t_start, w.t_end, color="tab:red", alpha=0.15, label="failing window" if k == 0 else None)
     m = sr.metrics
     ax0.set_title(
-        f"{name}  [{'PASS' if sr.passed else 'FAIL'}]  r={_fmt(m.r)}  NRMSE={_fmt(m.nrmse, 3)}  "
+        f"{name}  [{verdict_word(sr.passed)}]  r={_fmt(m.r)}  NRMSE={_fmt(m.nrmse, 3)}  "
         f"fit={_fmt(m.fit_percent, 3)} %  ISO={_fmt(m.iso18571.total, 3)}"
     )
     unit = _unit(name)
@@ -170,7 +173,7 @@ def _summary_table(result: CompareResult) -> pd.DataFrame:
             {
                 "signal": n,
                 "unit": _unit(n),
-                "pass": "PASS" if s.passed else "FAIL",
+                "verdict": verdict_word(s.passed),
                 "status": s.status,
                 "noise floor": s.noise.sigma if s.noise.measurable else float("nan"),
                 "rmse / noise": s.error_to_noise,
@@ -185,10 +188,18 @@ def _summary_table(result: CompareResult) -> pd.DataFrame:
                 "ISO magnitude": m.iso18571.magnitude,
                 "ISO slope": m.iso18571.slope,
                 "ISO total": m.iso18571.total,
-                "failed checks": ", ".join(k for k, c in s.checks.items() if not c["pass"]),
+                "failed decisive checks": ", ".join(k for k, c in s.checks.items() if _decisive_fail(c)),
+                "failed, not decisive (noise regime)": ", ".join(
+                    k for k, c in s.checks.items() if not c["pass"] and c.get("decisive") is False
+                ),
             }
         )
     return pd.DataFrame(rows)
+
+
+def _decisive_fail(check: dict) -> bool:
+    """A failed check that decides the verdict (in the noise regime only ``noise_k`` decides)."""
+    return not check["pass"] and check.get("decisive", True) is not False
 
 
 def _table_html(df: pd.DataFrame) -> str:
@@ -228,7 +239,7 @@ def write_report(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "result.json").write_text(result.to_json() + "\n")
-    verdict = "PASS" if result.passed else "FAIL"
+    verdict = verdict_word(result.passed)
     offset = "not estimated" if result.time_offset is None else f"{result.time_offset:.4f} s"
     parts = [
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
