@@ -1,5 +1,5 @@
-"""Reports read at a glance (issue 19, 5), each checked by reading the written HTML/JSON back: one PASS/FAIL vocabulary
-in the CLI, the JSON and the HTML."""
+"""Reports read at a glance (issue 19, 5), each checked by reading the written HTML/JSON back: no heat map for a one-
+regime log and a colour-bar label inside its figure; one PASS/FAIL vocabulary in the CLI, the JSON and the HTML."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pandas as pd
 
+from awd_sim.workbench import report as wb_report
 from awd_sim.workbench.cli import format_result
 from awd_sim.workbench.compare import compare
 from awd_sim.workbench.report import write_report
@@ -22,6 +23,34 @@ def _num(cell: str) -> float:
 
 def _log(vx: np.ndarray, ay: np.ndarray, gear: float = 3.0) -> pd.DataFrame:
     return pd.DataFrame({"t": T, "vx": vx, "ay": ay, "gear": np.full(T.size, gear)})
+
+
+def test_one_regime_log_gets_no_heat_map_but_a_log_with_several_does(tmp_path):
+    one = _log(np.full(T.size, 20.0), 0.3 * np.sin(T))  # speed [15, 25) m/s, gear 3, |ay| < 1 m/s^2 throughout
+    write_report(compare(one, one.assign(ay=one["ay"] * 1.1)), tmp_path / "one")
+    assert not (tmp_path / "one" / "regimes.png").exists()
+    page = read_page(tmp_path / "one" / "index.html")
+    assert page.index("p", "One regime per kind only (speed: [15, 25) m/s, gear: gear 3") >= 0
+    assert (tmp_path / "one" / "regimes.csv").exists()
+    many = _log(5.0 + 2.5 * T, 0.3 * np.sin(T))  # 5 .. 30 m/s: four speed bands
+    write_report(compare(many, many.assign(ay=many["ay"] * 1.1)), tmp_path / "many")
+    assert (tmp_path / "many" / "regimes.png").exists()
+
+
+def test_the_heat_maps_colour_bar_label_lies_inside_its_figure(tmp_path, monkeypatch):
+    figures = []
+    monkeypatch.setattr(wb_report.plt, "close", figures.append)
+    for n_rows in (2, 4, 12):
+        br = pd.DataFrame([{"regime_kind": "speed", "regime": f"band {i}", "signal": s, "n": 10, "rmse": 1.0,
+                            "bias": 0.0, "nrmse": 0.1 * i} for i in range(n_rows) for s in ("vx", "ay")])  # fmt: skip
+        wb_report.plot_regime_heatmap(br, tmp_path / f"map_{n_rows}.png")
+        fig = figures[-1]
+        (label,) = [a.yaxis.label for a in fig.axes if a.yaxis.label.get_text().startswith("NRMSE")]
+        box = label.get_window_extent(fig.canvas.get_renderer())
+        assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and fig.bbox.y0 <= box.y0 and box.y1 <= fig.bbox.y1
+    for fig in figures:
+        wb_report.plt.figure(fig.number)
+    wb_report.plt.close("all")
 
 
 def _noisy_pass() -> tuple[pd.DataFrame, pd.DataFrame]:

@@ -5,7 +5,8 @@
     index.html          summary table, failing windows, per-signal plots, regime heat map, extra sections
     result.json         CompareResult.to_json()
     signal_<name>.png   measured vs simulated, residual with its tolerance corridor, failing windows shaded
-    regimes.png/.csv    NRMSE per (regime x signal), see awd_sim.workbench.where
+    regimes.png/.csv    NRMSE per (regime x signal), see awd_sim.workbench.where (no .png for a log with one
+                        regime per kind: a uniform map compares nothing)
 
 One vocabulary: a signal or the comparison is PASS or FAIL (``verdict`` in the JSON, the summary's ``verdict``
 column, the plot titles, the CLI); a check that failed without deciding (the noise regime) has its own column.
@@ -113,7 +114,8 @@ def plot_regime_heatmap(breakdown: pd.DataFrame, path: str | Path) -> Path:
                 if np.isfinite(grid[i, j]):
                     colour = "k" if grid[i, j] > 0.6 * vmax else "w"
                     ax.text(j, i, f"{grid[i, j]:.2g}", ha="center", va="center", fontsize=6, color=colour)
-    fig.colorbar(im, ax=ax, label="NRMSE (RMSE / range of measured over the run)")
+    # on two lines: on one, the label is longer than a heat map of a few rows is tall and was cut at both ends
+    fig.colorbar(im, ax=ax).set_label("NRMSE (RMSE / range\nof measured over the run)", fontsize=8)
     ax.set_title("Error by operating regime")
     fig.tight_layout()
     path = Path(path)
@@ -202,6 +204,34 @@ def _decisive_fail(check: dict) -> bool:
     return not check["pass"] and check.get("decisive", True) is not False
 
 
+def one_regime(breakdown: pd.DataFrame) -> bool:
+    """True when every regime kind of the log has a single regime: a heat map would be one uniform row per kind,
+    comparing nothing with anything (the summary table says the same)."""
+    return bool(len(breakdown)) and bool((breakdown.groupby("regime_kind")["regime"].nunique() <= 1).all())
+
+
+def _regimes_html(result: CompareResult, out: Path) -> list[str]:
+    """The error by operating regime: regimes.csv, and a heat map unless the log has one regime per kind."""
+    br = regime_breakdown(result.measured, result.simulated, list(result.signals))
+    br.to_csv(out / "regimes.csv", index=False)
+    parts = ["<h2>Error by operating regime</h2>"]
+    if not len(br):
+        return [*parts, "<p>No regime signals available.</p>"]
+    if one_regime(br):
+        kinds = ", ".join(f"{k}: {r}" for k, r in dict.fromkeys(zip(br["regime_kind"], br["regime"], strict=True)))
+        return [
+            *parts,
+            f"<p class='one-regime'>One regime per kind only ({html.escape(kinds)}): no heat map, the summary above "
+            "is that regime. Table: <a href='regimes.csv'>regimes.csv</a>.</p>",
+        ]
+    plot_regime_heatmap(br, out / "regimes.png")
+    return [
+        *parts,
+        "<img src='regimes.png' alt='regime heat map'>",
+        "<p>Table: <a href='regimes.csv'>regimes.csv</a> (n, RMSE, bias, NRMSE per regime and signal).</p>",
+    ]
+
+
 def _table_html(df: pd.DataFrame) -> str:
     return df.to_html(index=False, escape=True, float_format=lambda v: f"{v:.4g}", na_rep="n/a", border=0)
 
@@ -278,17 +308,7 @@ def write_report(
         png = plot_signal(result, n, out / f"signal_{n}.png")
         parts.append(f"<h3>{html.escape(n)}</h3><img src='{png.name}' alt='{html.escape(n)}'>")
     if regimes:
-        br = regime_breakdown(result.measured, result.simulated, list(result.signals))
-        br.to_csv(out / "regimes.csv", index=False)
-        parts.append("<h2>Error by operating regime</h2>")
-        if len(br):
-            plot_regime_heatmap(br, out / "regimes.png")
-            parts += [
-                "<img src='regimes.png' alt='regime heat map'>",
-                "<p>Table: <a href='regimes.csv'>regimes.csv</a> (n, RMSE, bias, NRMSE per regime and signal).</p>",
-            ]
-        else:
-            parts.append("<p>No regime signals available.</p>")
+        parts += _regimes_html(result, out)
     parts += _sections_html(extra_sections, out)
     parts.append("</body></html>\n")
     index = out / "index.html"
