@@ -42,6 +42,9 @@ signals:
 windows:
   merge_gap_s: 0.2     # windows closer than this [s] are merged
   min_duration_s: 0.1  # shorter excursions [s] are dropped
+  whole_log_fraction: 0.5  # a residual outside its corridor over more than this fraction of the log, and
+                           # within its median +- the half-width over the rest, fails everywhere by that offset:
+                           # its windows are where it leaves median +- half-width
 # ISO/TS 18571:2014 parameters (defaults of the standard; dtw_max_samples, prefilter_hz: see iso18571.py).
 # prefilter_hz: both signals are low-pass filtered identically (zero phase) before rating, as the standard
 # requires filtered signals; vehicle-dynamics content is below ~5 Hz. null = rate unfiltered.

@@ -1,5 +1,6 @@
-"""Reports read at a glance (issue 19, 5), each checked by reading the written HTML/JSON back: no heat map for a one-
-regime log and a colour-bar label inside its figure; one PASS/FAIL vocabulary in the CLI, the JSON and the HTML."""
+"""Reports read at a glance (issue 19, 5), each checked by reading the written HTML/JSON back: failing windows where
+the residual leaves its corridor, not over a log that fails everywhere by an offset; no heat map for a one-regime
+log and a colour-bar label inside its figure; one PASS/FAIL vocabulary in the CLI, the JSON and the HTML."""
 
 from __future__ import annotations
 
@@ -7,11 +8,13 @@ import json
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from awd_sim.workbench import report as wb_report
 from awd_sim.workbench.cli import format_result
 from awd_sim.workbench.compare import compare
 from awd_sim.workbench.report import write_report
+from awd_sim.workbench.thresholds import ThresholdsError, thresholds_from_mapping
 from tests.html_tables import read_page
 
 T = np.arange(0.0, 10.0, 0.01)
@@ -23,6 +26,38 @@ def _num(cell: str) -> float:
 
 def _log(vx: np.ndarray, ay: np.ndarray, gear: float = 3.0) -> pd.DataFrame:
     return pd.DataFrame({"t": T, "vx": vx, "ay": ay, "gear": np.full(T.size, gear)})
+
+
+def test_a_log_failing_everywhere_by_an_offset_has_its_window_where_the_residual_leaves_its_corridor(tmp_path):
+    meas = _log(np.full(T.size, 20.0), 3.0 * np.sin(T))  # noise-free: corridor +-0.1 max|ay| = +-0.3 m/s^2
+    bump = (T >= 4.0) & (T < 5.0)
+    sim = meas.assign(ay=meas["ay"] + 0.5 + 1.0 * bump)  # 0.5 m/s^2 off everywhere, 1.5 for one second
+    write_report(compare(meas, sim), tmp_path / "rep")
+    doc = json.loads((tmp_path / "rep" / "result.json").read_text())
+    assert doc["signals"]["ay"]["verdict"] == "FAIL"
+    cor = doc["signals"]["ay"]["corridor"]
+    assert cor["outside_fraction"] == 1.0 and cor["centre"] == pytest.approx(0.5)
+    (w,) = doc["fail_windows"]["ay"]  # was one window over the whole log, 0 .. 9.99 s
+    assert (w["t_start"], w["t_end"]) == pytest.approx((4.0, 4.99)) and w["peak_abs_error"] == pytest.approx(1.5)
+    page = read_page(tmp_path / "rep" / "index.html")
+    (row,) = page.table("Failing time windows")
+    assert _num(row["t_start"]) == pytest.approx(4.0) and _num(row["corridor centre"]) == pytest.approx(0.5)
+    assert page.index("li", "ay: outside its corridor (+-0.3 m/s^2) over 100 % of the log") >= 0
+
+
+def test_a_whole_log_fraction_outside_0_1_is_refused_naming_its_key():
+    with pytest.raises(ThresholdsError, match=r"x.yaml: windows.whole_log_fraction: expected a fraction 0 .. 1"):
+        thresholds_from_mapping({"windows": {"whole_log_fraction": 1.5}}, "x.yaml")
+
+
+def test_a_failure_that_is_no_offset_keeps_its_corridor_about_zero():
+    meas = _log(np.full(T.size, 20.0), 3.0 * np.sin(T))
+    res = compare(meas, meas.assign(ay=1.5 * meas["ay"]))  # a gain: outside +-0.3 over 87 % of the log
+    ay = res.signals["ay"]
+    assert ay.outside_fraction > 0.5 and ay.centre == 0.0
+    # one window per half-wave of sin(t), from where |1.5 sin(t)| exceeds 0.3 m/s^2
+    starts = [w.t_start for w in ay.windows]
+    assert starts == pytest.approx([np.arcsin(0.2) + k * np.pi for k in range(4)], abs=0.011)
 
 
 def test_one_regime_log_gets_no_heat_map_but_a_log_with_several_does(tmp_path):

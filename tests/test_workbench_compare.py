@@ -36,6 +36,7 @@ SIGNAL_KEYS = {"r", "nrmse", "fit_percent", "bias", "max_abs_error", "t_max_erro
     "error_to_noise",
     "excited",
     "status",
+    "corridor",  # {half_width, centre, outside_fraction} of the failing windows (awd_sim.workbench.where)
 }
 ISO_KEYS = {"corridor", "phase", "magnitude", "slope", "total"}
 

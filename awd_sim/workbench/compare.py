@@ -12,8 +12,9 @@ Judgement of a signal (thresholds file header): with a measurable noise floor si
 or ``above noise``; ``not excited`` when std(measured) < excitation_k sigma_n, correlation-type metrics are then
 not judged); otherwise (noise-free or integer signal, ``noise_k: null``) iff every configured check holds
 (status ``checks``; ``flat`` for a constant measured signal). A ``required`` signal without data fails the whole
-comparison. Failing windows are kept for failing signals only; their corridor is noise_k sigma_n in the noise
-regime, ``corridor_frac`` x max|measured| otherwise.
+comparison. Failing windows are kept for failing signals only; their corridor's half-width is noise_k sigma_n in
+the noise regime, ``corridor_frac`` x max|measured| otherwise, about 0 or, for a residual outside it over most of
+the log, about the residual's median (:func:`awd_sim.workbench.where.corridor_windows`).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from awd_sim.workbench.measurement import DEFAULT_MAX_GAP_S, Measurement, resamp
 from awd_sim.workbench.metrics import NoiseFloor, SignalMetrics, noise_floor, signal_metrics
 from awd_sim.workbench.thresholds import SignalThresholds, Thresholds, load_thresholds, thresholds_from_mapping
 from awd_sim.workbench.time_offset import apply_time_offset, estimate_time_offset
-from awd_sim.workbench.where import FailWindow, failing_windows
+from awd_sim.workbench.where import FailWindow, corridor_windows
 
 __all__ = ["SignalResult", "CompareResult", "compare", "evaluate_checks", "verdict_word"]
 
@@ -45,7 +46,8 @@ def verdict_word(passed: bool) -> str:
 
 @dataclass
 class SignalResult:
-    """Metrics, checks ({check: {threshold, value, pass}}), pass flag, corridor tolerance and failing windows."""
+    """Metrics, checks ({check: {threshold, value, pass}}), pass flag, corridor half-width ``tolerance``, its
+    ``centre`` (0 or the log-wide offset), the fraction of the log outside +-tolerance, and failing windows."""
 
     name: str
     metrics: SignalMetrics
@@ -56,6 +58,8 @@ class SignalResult:
     noise: NoiseFloor = NoiseFloor(0.0, False, 0)
     excited: bool | None = None
     status: str = "checks"
+    centre: float = 0.0
+    outside_fraction: float = 0.0
 
     @property
     def error_to_noise(self) -> float:
@@ -79,6 +83,11 @@ class SignalResult:
             "status": self.status,
             "pass": bool(self.passed),
             "verdict": verdict_word(self.passed),
+            "corridor": {
+                "half_width": self.tolerance,
+                "centre": self.centre,
+                "outside_fraction": self.outside_fraction,
+            },
         }
 
 
@@ -285,18 +294,18 @@ def compare(
             tol = sth.corridor_frac * peak if peak > 0 else sth.flat_abs_tol
         else:
             tol = float(checks["noise_k"]["threshold"])
-        wins = []
-        if not ok:
-            wins = failing_windows(
-                grid, s - y, tol, signal=c, merge_gap_s=th.windows.merge_gap_s, min_duration_s=th.windows.min_duration_s
-            )
+        w = th.windows
+        cor = corridor_windows(grid, s - y, tol, signal=c, merge_gap_s=w.merge_gap_s, min_duration_s=w.min_duration_s,
+                               whole_log_fraction=w.whole_log_fraction)  # fmt: skip
         results[c] = SignalResult(
             name=c,
             metrics=m,
             checks=checks,
             passed=ok,
             tolerance=tol,
-            windows=wins,
+            windows=[] if ok else cor.windows,
+            centre=0.0 if ok else cor.centre,
+            outside_fraction=cor.outside_fraction,
             noise=nf,
             excited=excited,
             status=status,

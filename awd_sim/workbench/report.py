@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from awd_sim.conventions import conventions  # noqa: E402
-from awd_sim.workbench.compare import CompareResult, verdict_word  # noqa: E402
+from awd_sim.workbench.compare import CompareResult, SignalResult, verdict_word  # noqa: E402
 from awd_sim.workbench.where import regime_breakdown  # noqa: E402
 
 __all__ = ["ReportSection", "plot_signal", "plot_regime_heatmap", "plot_error_vs_iteration", "write_report"]
@@ -69,6 +69,10 @@ def plot_signal(result: CompareResult, name: str, path: str | Path) -> Path:
     ax0.plot(t, s, color="tab:orange", lw=1.0, label="simulated")
     ax1.plot(t, s - y, color="tab:blue", lw=0.8, label="residual sim - meas")
     ax1.fill_between(t, -sr.tolerance, sr.tolerance, color="tab:green", alpha=0.15, label="tolerance corridor")
+    if sr.centre:  # the log fails everywhere: its windows are where it leaves its median +- the half-width
+        for k, edge in enumerate((sr.centre - sr.tolerance, sr.centre + sr.tolerance)):
+            label = "corridor about the log-wide offset" if k == 0 else None
+            ax1.axhline(edge, color="tab:red", ls="--", lw=0.8, label=label)
     for k, w in enumerate(sr.windows):
         for ax in (ax0, ax1):
             ax.axvspan(w.t_start, w.t_end, color="tab:red", alpha=0.15, label="failing window" if k == 0 else None)
@@ -210,6 +214,38 @@ def one_regime(breakdown: pd.DataFrame) -> bool:
     return bool(len(breakdown)) and bool((breakdown.groupby("regime_kind")["regime"].nunique() <= 1).all())
 
 
+def _offset_note(s: SignalResult) -> str:
+    """Why a signal that fails everywhere has its windows about its median, in one sentence (HTML)."""
+    unit = html.escape(_unit(s.name))
+    rest = "its windows are where it leaves that offset" if s.windows else "it never leaves that offset"
+    return (
+        f"<li>{html.escape(s.name)}: outside its corridor (+-{s.tolerance:.4g} {unit}) over "
+        f"{100 * s.outside_fraction:.0f} % of the log, about a log-wide offset of {s.centre:+.4g} {unit} (the "
+        f"median residual); {rest} +- {s.tolerance:.4g} {unit}.</li>"
+    )
+
+
+def _windows_html(result: CompareResult) -> list[str]:
+    """The failing windows of the failing signals: where the residual leaves its corridor (where.py)."""
+    failing = [s for s in result.signals.values() if not s.passed]
+    parts = ["<h2>Failing time windows (of the failing signals)</h2>"]
+    if not failing:
+        return [*parts, "<p>None: no signal fails.</p>"]
+    offsets = [_offset_note(s) for s in failing if s.centre]
+    if offsets:
+        parts.append(f"<ul class='offsets'>{''.join(offsets)}</ul>")
+    wins = [{**w.to_dict(), "corridor centre": s.centre} for s in failing for w in s.windows]
+    if wins:
+        parts.append(_table_html(pd.DataFrame(wins)))
+    inside = [s.name for s in failing if not s.windows and not s.centre]
+    if inside:
+        parts.append(
+            f"<p>{html.escape(', '.join(inside))}: in their corridors sample by sample; they fail on their "
+            "overall metrics.</p>"
+        )
+    return parts
+
+
 def _regimes_html(result: CompareResult, out: Path) -> list[str]:
     """The error by operating regime: regimes.csv, and a heat map unless the log has one regime per kind."""
     br = regime_breakdown(result.measured, result.simulated, list(result.signals))
@@ -291,18 +327,7 @@ def write_report(
             }
         )
         parts += ["<h3>Signals without data (not compared)</h3>", _table_html(skipped)]
-    failing = [n for n, s in result.signals.items() if not s.passed]
-    wins = [w.to_dict() for n in failing for w in result.signals[n].windows]
-    parts.append("<h2>Failing time windows (of the failing signals)</h2>")
-    if wins:
-        parts.append(_table_html(pd.DataFrame(wins)))
-    elif failing:
-        parts.append(
-            f"<p>The failing signals ({html.escape(', '.join(failing))}) stay in their corridors sample by "
-            "sample; they fail on their overall metrics.</p>"
-        )
-    else:
-        parts.append("<p>None: no signal fails.</p>")
+    parts += _windows_html(result)
     parts.append("<h2>Signals</h2>")
     for n in result.signals:
         png = plot_signal(result, n, out / f"signal_{n}.png")

@@ -48,10 +48,13 @@ class SignalThresholds:
 
 @dataclass(frozen=True)
 class WindowParams:
-    """Failing-window detection: merge windows closer than ``merge_gap_s`` [s], drop shorter than ``min_duration_s``."""
+    """Failing-window detection: merge windows closer than ``merge_gap_s`` [s], drop shorter than ``min_duration_s``;
+    a residual outside its corridor over more than ``whole_log_fraction`` of the log because of a log-wide offset has
+    its windows found about its median (awd_sim.workbench.where.corridor_windows)."""
 
     merge_gap_s: float = 0.2
     min_duration_s: float = 0.1
+    whole_log_fraction: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -113,6 +116,9 @@ def thresholds_from_mapping(raw: Mapping[str, Any], source: str = "<mapping>") -
             )
         per[name] = _build(SignalThresholds, checks, default, f"{source}: signals.{name}")
     windows = _build(WindowParams, raw.get("windows"), WindowParams(), f"{source}: windows")
+    if not 0.0 <= windows.whole_log_fraction <= 1.0:
+        got = windows.whole_log_fraction
+        raise ThresholdsError(f"{source}: windows.whole_log_fraction: expected a fraction 0 .. 1, got {got}")
     iso = _build(IsoParams, raw.get("iso18571"), IsoParams(), f"{source}: iso18571")
     required = raw.get("required", list(Thresholds.required))
     if not isinstance(required, list) or any(r not in OUTPUT_SIGNALS for r in required):

@@ -1,8 +1,12 @@
 """Where the model fails: time windows outside the tolerance corridor, and error per operating regime.
 
-Failing windows: the residual e = sim - meas leaves its corridor when ``|e| > tolerance`` (signal unit).
-Runs of such samples closer than ``merge_gap_s`` are merged; merged windows shorter than ``min_duration_s``
-are dropped. A window spans from its first to its last failing sample (duration >= one sample spacing).
+Failing windows: the residual e = sim - meas leaves its corridor when ``|e - c| > tolerance`` (signal unit),
+where the centre c is 0, or the median of e (a log-wide offset) when e is outside ``+-tolerance`` over more than
+``whole_log_fraction`` of its valid samples but outside ``median +- tolerance`` over at most that fraction: the log
+fails everywhere by that offset, and a window over the whole log would tell nothing (:func:`corridor_windows`).
+Runs of such samples closer than ``merge_gap_s`` are merged; merged windows shorter than ``min_duration_s`` are
+dropped. A window spans from its first to its last failing sample (duration >= one sample spacing); its peak is
+the largest |e| in it.
 
 Regimes (classified from the *measured* signals, falling back to the simulated ones if a signal was not
 measured; bands are half-open ``[lo, hi)``):
@@ -31,7 +35,15 @@ import pandas as pd
 from awd_sim.conventions import OUTPUT_SIGNALS
 from awd_sim.models.chassis import carrier_speeds
 
-__all__ = ["FailWindow", "failing_windows", "RegimeBands", "classify_regimes", "regime_breakdown"]
+__all__ = [
+    "FailWindow",
+    "Corridor",
+    "failing_windows",
+    "corridor_windows",
+    "RegimeBands",
+    "classify_regimes",
+    "regime_breakdown",
+]
 
 
 @dataclass(frozen=True)
@@ -56,11 +68,14 @@ def failing_windows(
     signal: str = "",
     merge_gap_s: float = 0.2,
     min_duration_s: float = 0.1,
+    centre: float = 0.0,
 ) -> list[FailWindow]:
-    """Windows where ``|residual| > tolerance`` (NaN samples never fail), merged and filtered (module doc)."""
+    """Windows where ``|residual - centre| > tolerance`` (NaN samples never fail), merged and filtered (module
+    doc)."""
     t = np.asarray(t, dtype=float)
-    e = np.abs(np.asarray(residual, dtype=float))
-    bad = np.nan_to_num(e, nan=0.0) > tolerance
+    r = np.asarray(residual, dtype=float)
+    e = np.abs(r)
+    bad = np.nan_to_num(np.abs(r - centre), nan=0.0) > tolerance
     if not bad.any():
         return []
     idx = np.flatnonzero(bad)
@@ -82,6 +97,45 @@ def failing_windows(
         k = s + int(np.argmax(seg))
         out.append(FailWindow(signal, float(t[s]), float(t[en]), float(e[k]), float(t[k])))
     return out
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """Where a residual fails: ``windows`` outside ``centre +- half_width``; ``outside_fraction`` of the valid
+    samples outside ``+-half_width`` (the corridor about 0) [-]."""
+
+    half_width: float
+    centre: float
+    outside_fraction: float
+    windows: list[FailWindow]
+
+    def to_dict(self) -> dict[str, float]:
+        return {"half_width": self.half_width, "centre": self.centre, "outside_fraction": self.outside_fraction}
+
+
+def corridor_windows(
+    t: np.ndarray,
+    residual: np.ndarray,
+    tolerance: float,
+    *,
+    signal: str = "",
+    merge_gap_s: float = 0.2,
+    min_duration_s: float = 0.1,
+    whole_log_fraction: float = 0.5,
+) -> Corridor:
+    """The failing windows of ``residual`` about 0, or about its median when that offset is why it is outside
+    ``+-tolerance`` over more than ``whole_log_fraction`` of its valid samples (module doc)."""
+    r = np.asarray(residual, dtype=float)
+    fin = np.isfinite(r)
+    outside = float(np.mean(np.abs(r[fin]) > tolerance)) if fin.any() else 0.0
+    centre = 0.0
+    if outside > whole_log_fraction:
+        median = float(np.median(r[fin]))
+        centre = median if np.mean(np.abs(r[fin] - median) > tolerance) <= whole_log_fraction else 0.0
+    wins = failing_windows(
+        t, r, tolerance, signal=signal, merge_gap_s=merge_gap_s, min_duration_s=min_duration_s, centre=centre
+    )
+    return Corridor(float(tolerance), centre, outside, wins)
 
 
 @dataclass(frozen=True)
