@@ -1,20 +1,26 @@
-"""Reports read at a glance (issue 19, 5), each checked by reading the written HTML/JSON back: failing windows where
-the residual leaves its corridor, not over a log that fails everywhere by an offset; no heat map for a one-regime
-log and a colour-bar label inside its figure; one PASS/FAIL vocabulary in the CLI, the JSON and the HTML."""
+"""Reports read at a glance (issue 19, 5), each checked by reading the written HTML/JSON back: the diagnosis
+report's verdict, every 95 % interval and the residual signature; failing windows where the residual leaves its
+corridor, not over a log that fails everywhere by an offset; no heat map for a one-regime log and a colour-bar
+label inside its figure; one PASS/FAIL vocabulary in the CLI, the JSON and the HTML."""
 
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from awd_sim.cli import main
+from awd_sim.params import load_vehicle, with_effect
 from awd_sim.workbench import report as wb_report
-from awd_sim.workbench.cli import format_result
+from awd_sim.workbench.cli import _interval_rows, format_result
 from awd_sim.workbench.compare import compare
+from awd_sim.workbench.generator import SensorModel, generate, write_measurement
 from awd_sim.workbench.report import write_report
 from awd_sim.workbench.thresholds import ThresholdsError, thresholds_from_mapping
+from tests.conftest import PARAMS, scenario
 from tests.html_tables import read_page
 
 T = np.arange(0.0, 10.0, 0.01)
@@ -22,6 +28,67 @@ T = np.arange(0.0, 10.0, 0.01)
 
 def _num(cell: str) -> float:
     return float(cell)
+
+
+@pytest.fixture(scope="module")
+def diagnosed(tmp_path_factory):
+    """diagnose --report --json on a 4 s slalom of the SUV on a 0.03 rad grade the model does not have."""
+    tmp = tmp_path_factory.mktemp("diag")
+    truth = with_effect(load_vehicle(PARAMS / "ice_suv.yaml"), "road_grade", True, grade_angle=0.03)
+    gen = generate(truth, scenario("ice_slalom_4wd", duration=4.0), SensorModel(seed=5))
+    csv = write_measurement(gen.measured, tmp, bag=False)["csv"]
+    rc = main(["diagnose", str(csv), "--vehicle", str(PARAMS / "ice_suv.yaml"), "--effects", "road_grade,aero_drag",
+               "--quiet", "--report", str(tmp / "rep"), "--json", str(tmp / "diag.json")])  # fmt: skip
+    assert rc == 0
+    return read_page(tmp / "rep" / "index.html"), json.loads((tmp / "diag.json").read_text())
+
+
+def test_diagnose_report_opens_with_the_verdict_of_the_diagnosis(diagnosed):
+    page, diag = diagnosed
+    assert diag["verdict"] == "confident"
+    verdict = page.index("p", "Verdict:")
+    assert verdict >= 0 and page.blocks[verdict][1] == "Verdict: CONFIDENT"
+    assert verdict < page.index("h2", "Summary (the whole vehicle)")  # before the comparison's tables
+    claim = page.index("li", "verdict: CONFIDENT - road_grade missing")
+    assert claim > verdict
+    # the comparison's line says what it judges: the starting model, not the diagnosis
+    assert page.index("p", "The starting model against the log: FAIL") >= 0 and page.index("p", "Overall") < 0
+
+
+def test_diagnose_report_lists_every_95_percent_interval_of_the_diagnosis(diagnosed):
+    page, diag = diagnosed
+    rows = {(r["effect"], r["parameter"]): r for r in page.table("95 % intervals")}
+    expected = {(e["name"], k): v for e in diag["effects"] for k, v in e["interval95"].items()}
+    assert len(expected) >= 2 and set(rows) == set(expected)  # not only the best candidate's
+    for key, (lo, hi) in expected.items():
+        assert _num(rows[key]["95 % low"]) == pytest.approx(lo, rel=1e-3)
+        assert _num(rows[key]["95 % high"]) == pytest.approx(hi, rel=1e-3)
+    assert rows[("road_grade", "grade_angle")]["unit"] == "rad"
+    lo, hi = expected[("road_grade", "grade_angle")]
+    assert lo < 0.03 < hi  # the hidden grade
+
+
+def test_diagnose_report_shows_the_residual_signature_of_the_starting_model(diagnosed):
+    page, diag = diagnosed
+    sig = diag["residual_signature"]
+    corr = {r["signal"]: r for r in page.table("Residual signature: correlation")}
+    assert set(corr) == set(sig["correlation"])
+    for signal, row in sig["correlation"].items():
+        for regressor, r in row.items():
+            assert _num(corr[signal][regressor]) == pytest.approx(r, rel=1e-3, abs=1e-4)
+    lags = {r["signal"]: r for r in page.table("Residual signature: lag")}
+    assert set(lags) == set(sig["lag_s"])
+    for signal, lag in sig["lag_s"].items():
+        assert _num(lags[signal]["lag [s]"]) == pytest.approx(lag, rel=1e-3, abs=1e-6)
+        assert lags[signal]["delayed"] == ("yes" if signal in sig["delayed_signals"] else "no")
+
+
+def test_an_applied_pair_has_its_intervals_in_the_report():
+    one = SimpleNamespace(name="a", interval={}, values={}, hypothesis=SimpleNamespace(params=()))
+    diag = SimpleNamespace(effects=[one], pair={"names": ["a", "b"], "values": {"effects.a.k": 2.0},
+                                                "intervals": {"effects.a.k": (1.5, 2.5)}, "applied": True})  # fmt: skip
+    (row,) = _interval_rows(diag)
+    assert (row["effect"], row["parameter"], row["95 % low"], row["95 % high"]) == ("a + b", "effects.a.k", 1.5, 2.5)
 
 
 def _log(vx: np.ndarray, ay: np.ndarray, gear: float = 3.0) -> pd.DataFrame:

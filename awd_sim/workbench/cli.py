@@ -435,6 +435,8 @@ def format_diagnosis(diag, top: int = 5) -> str:
 
 
 def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None) -> list:
+    """The diagnosis in the HTML report: the verdict first, the candidates, every 95 % interval, the residual
+    signature of the starting model (correlations and lags), the error before/after."""
     from awd_sim.workbench.report import ReportSection, plot_error_vs_iteration
 
     rows = [
@@ -449,19 +451,65 @@ def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None
         }
         for i, c in enumerate(diag.effects)
     ]
-    verdict = format_diagnosis(diag, top=0).splitlines()[-1]
+    word = (diag.verdict or ("unexplained" if diag.unexplained else "confident")).upper()
+    lines = format_diagnosis(diag, top=0).splitlines()[1:]  # after the ranking's header: offset, verdict, signature
+    text = "".join(f"<li>{_html(line.strip())}</li>" for line in lines)
     figures = []
     if after is not None:
         results = [before, after]
         labels = ["model", f"+ {diag.best.name}"]
         figures = [("diagnosis_nrmse.png", lambda p: plot_error_vs_iteration(results, p, labels=labels))]
+    intervals = pd.DataFrame(_interval_rows(diag))
+    tables = [("Candidate effects", pd.DataFrame(rows))]
+    if len(intervals):
+        tables.append(("95 % intervals (every candidate with a fitted parameter; an applied pair's)", intervals))
+    tables += _signature_tables(diag.residual_signature)
+    note = "" if len(intervals) else "<p>No candidate has a 95 % interval (nothing was fitted).</p>"
+    html = f"<p class='verdict'>Verdict: <b>{_html(word)}</b></p><ul>{text}</ul>{note}"
+    return [ReportSection("Diagnosis", html=html, tables=tables, figures=figures)]
+
+
+def _param_units(c) -> dict[str, str]:
+    """Unit per parameter name of a candidate (a hypothesis' short names, or the catalogue effect's)."""
+    h = getattr(c, "hypothesis", None)
+    params = h.params if h is not None else c.effect.params
+    return {getattr(p, "short", None) or p.name: p.unit for p in params}
+
+
+def _interval_rows(diag) -> list[dict]:
+    """One row per (candidate, parameter with a 95 % interval): value, unit, bounds; then an applied pair's."""
+    rows = []
+    for i, c in enumerate(diag.effects):
+        units = _param_units(c)
+        for k, (lo, hi) in getattr(c, "interval", {}).items():
+            rows.append({"rank": i, "effect": c.name, "parameter": k, "unit": units.get(k, ""),
+                         "value": c.values.get(k, float("nan")), "95 % low": lo, "95 % high": hi})  # fmt: skip
+    pair = diag.pair or {}
+    for path, (lo, hi) in (pair.get("intervals") or {}).items():  # {dotted path: (lo, hi)}
+        rows.append({"rank": "pair", "effect": " + ".join(pair.get("names", [])), "parameter": path, "unit": "",
+                     "value": (pair.get("values") or {}).get(path, float("nan")), "95 % low": lo,
+                     "95 % high": hi})  # fmt: skip
+    return rows
+
+
+def _signature_tables(sig: dict) -> list[tuple[str, pd.DataFrame]]:
+    """The residual signature of the starting model as tables: correlation per signal and regressor, lags."""
+    if not sig:
+        return []
+    corr = pd.DataFrame.from_dict(sig.get("correlation", {}), orient="index")
+    corr.insert(0, "signal", corr.index)
+    lag = sig.get("lag_s", {})
+    lags = pd.DataFrame(
+        {
+            "signal": list(lag),
+            "lag [s]": list(lag.values()),
+            "residual removed by the shift": [sig.get("lag_residual_gain", {}).get(c, float("nan")) for c in lag],
+            "delayed": ["yes" if c in sig.get("delayed_signals", {}) else "no" for c in lag],
+        }
+    )
     return [
-        ReportSection(
-            "Diagnosis",
-            html=f"<p>{_html(verdict)}</p>",
-            tables=[("Candidate effects", pd.DataFrame(rows))],
-            figures=figures,
-        )
+        ("Residual signature: correlation of measured - simulated with each regressor (starting model)", corr),
+        ("Residual signature: lag of each signal behind the model (starting model)", lags),
     ]
 
 
@@ -527,8 +575,10 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         index = write_report(
             before,
             args.report,
-            [_measurement_section(lc), *_diagnosis_sections(diag, before, after)],
+            [_measurement_section(lc)],
             title="awd_sim diagnosis report",
+            first_sections=_diagnosis_sections(diag, before, after),
+            overall="The starting model against the log",
         )
         print(f"report: {index}")
     print(f"wall time: diagnose {wall:.2f} s", file=sys.stderr)

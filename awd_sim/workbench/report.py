@@ -299,9 +299,11 @@ def write_report(
     title: str = "awd_sim validation report",
     regimes: bool = True,
     first_sections: Sequence[ReportSection] = (),
+    overall: str = "Overall",
 ) -> Path:
     """Write plots, ``result.json`` and ``index.html`` into ``out_dir``; returns the HTML path. ``first_sections``
-    come before the whole-vehicle summary (the per-subsystem table), ``extra_sections`` after the signals."""
+    come before the whole-vehicle summary (the per-subsystem table, a diagnosis), ``extra_sections`` after the
+    signals; ``overall`` names what the comparison's PASS/FAIL line judges."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "result.json").write_text(result.to_json() + "\n")
@@ -310,7 +312,7 @@ def write_report(
     parts = [
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
         f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>",
-        f"<p>Overall: <b class='{verdict.lower()}'>{verdict}</b>. Time span {result.t[0]:.3f} .. "
+        f"<p>{html.escape(overall)}: <b class='{verdict.lower()}'>{verdict}</b>. Time span {result.t[0]:.3f} .. "
         f"{result.t[-1]:.3f} s, grid {result.dt:.4g} s, time offset {offset} "
         f"(measured(t) = simulated(t - offset)). Thresholds: {html.escape(result.thresholds.source)}. "
         "Data: <a href='result.json'>result.json</a>.</p>",
