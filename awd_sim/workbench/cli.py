@@ -181,6 +181,7 @@ def compare_log(
     progress: Callable[[str], None] | None = None,
     channels: str | Path | None = None,
     dbc: Sequence[str | Path] | None = (),
+    conditions: str | Path | None = None,
 ) -> LogComparison:
     """Load ``meas_path`` (through the channel map ``channels`` and ``dbc`` files for a raw log), run ``vehicle``
     open loop with its inputs, compare (the ``compare`` command's work); ``progress(stage)`` is told each stage."""
@@ -188,7 +189,11 @@ def compare_log(
     step("loading the log")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
+    from awd_sim.workbench.conditions import apply_conditions, conditions_for_log
+
     veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
+    cond = conditions_for_log(meas_path, conditions)
+    veh = apply_conditions(veh, cond)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         meas = load_any_measurement(meas_path, channels, dbc, veh)
@@ -197,6 +202,8 @@ def compare_log(
     timings["load"] = t1 - t0
     step("simulating the model open loop")
     sim = _open_loop(meas, veh, longitudinal, initial_speed)
+    if cond is not None and cond.describe():
+        sim.attrs["replay_notes"] = [cond.describe(), *sim.attrs.get("replay_notes", [])]
     msgs += sim.attrs.get("replay_notes", [])
     t2 = time.perf_counter()
     timings["simulate"] = t2 - t1
@@ -350,6 +357,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
             longitudinal="follow_speed" if args.follow_speed else "auto", progress=bar,
             initial_speed="fit" if args.fit_initial_speed else "logged", channels=args.channels, dbc=args.dbc,
+            conditions=args.conditions,
         )  # fmt: skip
     finally:
         bar.close()
@@ -518,6 +526,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     from awd_sim.workbench.diagnose import apply, diagnose, write_diagnosis
 
     meas, veh = _load_inputs(args)
+    if getattr(args, "by_part", False):
+        return _diagnose_by_part(args, meas, veh)
     effects = [e.strip() for e in args.effects.split(",") if e.strip()] if args.effects else None
     if args.rank is not None and not args.apply:
         raise InputError("--rank: only with --apply NEW_PARAMS (it chooses the candidate to apply)")
@@ -554,7 +564,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     elif args.apply:
         rank = 0 if args.rank is None else args.rank
         try:
-            new = apply(diag, veh, rank=rank, path=args.apply, force=args.rank is not None)
+            new = apply(diag, veh, rank=rank, force=args.rank is not None)
+            _save_vehicle(new, args, args.apply)
         except ValueError as e:
             _err(f"{e}; nothing written to {args.apply} (use --rank N to apply candidate N anyway)")
             status = 1
@@ -583,6 +594,36 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         print(f"report: {index}")
     print(f"wall time: diagnose {wall:.2f} s", file=sys.stderr)
     return status
+
+
+def _diagnose_by_part(args: argparse.Namespace, meas: Measurement, veh: Vehicle) -> int:
+    """``diagnose --by-part``: the hierarchical diagnosis, its table and verdict; --apply writes every confident
+    finding; exit codes as the whole-vehicle diagnosis'."""
+    from awd_sim.workbench.diagnose_hierarchy import apply_hierarchical, diagnose_hierarchy, format_hierarchical
+
+    for opt in ("effects", "rank", "report"):
+        if getattr(args, opt, None) is not None:
+            raise InputError(f"--{opt}: not with --by-part (the parts choose their own hypotheses)")
+    bar = Progress("diagnose", args.quiet)
+    try:
+        hd = diagnose_hierarchy(meas, veh, processes=args.processes, progress=bar, floor=args.floor,
+                                time_offset=_parse_offset(args.time_offset))  # fmt: skip
+    except ValueError as e:  # no excited output signal
+        raise MeasurementError(f"{meas.source}: {e}") from e
+    except RuntimeError as e:  # the starting vehicle diverges on the measured inputs
+        raise SimulationError(str(e), pd.DataFrame()) from e
+    finally:
+        bar.close()
+    print(f"diagnosis of {veh.name} against {meas.source}, part by part")
+    print(format_hierarchical(hd))
+    if args.json:
+        _write_json(hd.to_dict(), args.json)
+    if args.apply and hd.findings:
+        print(f"applied {len(hd.findings)} finding(s): {_save_vehicle(apply_hierarchical(hd), args, args.apply)}")
+    elif args.apply:
+        print(f"{hd.verdict}: nothing to apply; nothing written to {args.apply}")
+    print(f"wall time: diagnose {hd.wall_time_s:.2f} s", file=sys.stderr)
+    return 0 if hd.verdict in ("consistent", "confident") else 1
 
 
 @_guarded
@@ -621,7 +662,8 @@ def cmd_loop(args: argparse.Namespace) -> int:
                    "explains the remaining residual")  # fmt: skip
             print(f"round {k}: {why}; stopping")
             break
-        veh = apply(diag, veh, path=out / f"vehicle_round_{k}.yaml")
+        veh = apply(diag, veh)
+        _save_vehicle(veh, args, out / f"vehicle_round_{k}.yaml")
         best = diag.best
         res = compare(meas, simulate_open_loop(meas, veh), args.thresholds, time_offset=diag.time_offset)
         results.append(res)
@@ -679,8 +721,36 @@ def _write_json(obj: object, out: str) -> None:
 
 
 def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
+    """The log and the vehicle as driven on it (its test conditions applied; ``args.file_vehicle`` and
+    ``args.log_conditions`` keep the file's vehicle and the conditions for writing a result, :func:`_save_vehicle`)."""
+    from awd_sim.workbench.conditions import apply_conditions, conditions_for_log
+
     veh = load_vehicle(args.vehicle)
-    return load_checked(args.meas, veh, getattr(args, "channels", None), getattr(args, "dbc", None)), veh
+    cond = conditions_for_log(args.meas, getattr(args, "conditions", None))
+    args.file_vehicle, args.log_conditions = veh, cond
+    if cond is not None and cond.describe():
+        print(f"note: {cond.describe()}")
+    log_veh = apply_conditions(veh, cond)
+    return load_checked(args.meas, log_veh, getattr(args, "channels", None), getattr(args, "dbc", None)), log_veh
+
+
+def refuse_conditions(paths: Sequence[str | Path], command: str) -> None:
+    """InputError if a log of ``paths`` has a conditions sidecar that ``command`` cannot apply yet (never ignored)."""
+    from awd_sim.workbench.conditions import sidecar_for
+
+    for p in paths:
+        if sidecar_for(p).is_file():
+            raise InputError(f"{sidecar_for(p)}: {command} does not apply a log's test conditions yet; calibrate on "
+                             "logs without a conditions sidecar (or move it aside)")  # fmt: skip
+
+
+def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> Path:
+    """Write ``new`` (fitted on the log) as the car's file: the log's test conditions taken off again."""
+    from awd_sim.params import save_vehicle
+    from awd_sim.workbench.conditions import remove_conditions
+
+    cond = getattr(args, "log_conditions", None)
+    return save_vehicle(remove_conditions(new, getattr(args, "file_vehicle", new), cond), path)
 
 
 def load_checked(
@@ -698,7 +768,6 @@ def load_checked(
 
 @_guarded
 def cmd_fit(args: argparse.Namespace) -> int:
-    from awd_sim.params import save_vehicle
     from awd_sim.workbench.fit import at_bounds, bound_message, fit
 
     meas, veh = _load_inputs(args)
@@ -734,7 +803,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
         _err(bound_message(hits, res.params) + (f"; nothing written to {args.apply}" if args.apply else ""))
         return 1
     if args.apply:
-        print(f"fitted vehicle: {save_vehicle(res.vehicle, args.apply)}")
+        print(f"fitted vehicle: {_save_vehicle(res.vehicle, args, args.apply)}")
     return 0
 
 
@@ -750,6 +819,11 @@ def _common(p: argparse.ArgumentParser) -> None:
         "(docs/REAL_LOG.md)",
     )  # fmt: skip
     p.add_argument("--dbc", action="append", metavar="DBC", help="DBC file to decode a CAN log with (repeatable)")
+    p.add_argument(
+        "--conditions", metavar="FILE",
+        help="test conditions of the log (road friction, grade, payload, air density; default: the sidecar "
+        "<log stem>.conditions.yaml if it exists; awd_sim.workbench.conditions)",
+    )  # fmt: skip
     p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
     p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")
     p.add_argument(
@@ -802,6 +876,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--top", type=int, default=5, help="print the TOP best candidates")
     p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
     p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
+    p.add_argument(
+        "--by-part", action="store_true",
+        help="hierarchical: each failing part (hydraulics, clutch pack, powertrain, lateral) diagnosed on its "
+        "measured boundary first, then the whole vehicle without the outputs of parts left unexplained "
+        "(awd_sim.workbench.diagnose_hierarchy)",
+    )  # fmt: skip
     p.set_defaults(func=cmd_diagnose)
     p = sub.add_parser(
         "loop", help="diagnose, apply, repeat: find missing effects one after another", epilog=_epilog("loop")
