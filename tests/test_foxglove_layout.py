@@ -67,3 +67,53 @@ def test_every_plotted_path_reads_its_signal_from_the_published_message():
         values = {n: 10.0 + i for i, n in enumerate(names)}  # distinct per signal
         msg = codec.fill(new_message(conv.topics[topic].type), topic, values, 1.0)
         assert math.isclose(resolve(msg, path[len(topic) + 1 :]), values[signal]), (path, signal)
+
+
+# Foxglove's layout types, as the open-source Foxglove Studio (github.com/foxglove/studio, packages/studio-base)
+# declares them: LayoutData (context/CurrentLayoutContext/actions.ts), PlotConfig / PlotPath / PlotXAxisVal
+# (panels/Plot/config.ts), TimestampMethod (util/time.ts), PANEL_TITLE_CONFIG_KEY (util/layout.ts), PlaybackConfig
+# (providers/CurrentLayoutProvider/reducers.ts). {key: (JSON types, required)}; an enumeration as a tuple of values.
+NUMBER = (int, float)
+LAYOUT_DATA = {"configById": (dict, True), "globalVariables": (dict, True), "userNodes": (dict, True),
+               "layout": ((str, dict), False), "playbackConfig": (dict, False), "version": (int, False)}  # fmt: skip
+PLOT_PATH = {"value": (str, True), "enabled": (bool, True), "timestampMethod": (("receiveTime", "headerStamp"), True),
+             "color": (str, False), "label": (str, False), "showLine": (bool, False),
+             "lineSize": (NUMBER, False)}  # fmt: skip
+PLOT_CONFIG = {
+    "paths": (list, True), "showLegend": (bool, True), "legendDisplay": (("floating", "top", "left", "none"), True),
+    "showPlotValuesInLegend": (bool, True), "showXAxisLabels": (bool, True), "showYAxisLabels": (bool, True),
+    "isSynced": (bool, True), "xAxisVal": (("timestamp", "index", "custom", "currentCustom"), True),
+    "sidebarDimension": (NUMBER, True), "xAxisPath": (dict, False), "minXValue": (NUMBER, False),
+    "maxXValue": (NUMBER, False), "minYValue": ((str, *NUMBER), False), "maxYValue": ((str, *NUMBER), False),
+    "followingViewWidth": (NUMBER, False), "foxglovePanelTitle": (str, False),
+}  # fmt: skip
+
+
+def conforms(obj: dict, spec: dict, where: str) -> None:
+    """``obj`` has every required key of ``spec``, no other key, and each value of its declared type or values."""
+    assert isinstance(obj, dict), where
+    assert set(obj) <= set(spec), f"{where}: keys Foxglove does not know: {sorted(set(obj) - set(spec))}"
+    for key, (kind, required) in spec.items():
+        if key not in obj:
+            assert not required, f"{where}: {key} missing"
+            continue
+        value = obj[key]
+        if isinstance(kind, tuple) and all(isinstance(k, str) for k in kind):
+            assert value in kind, f"{where}.{key} = {value!r}, not one of {kind}"
+        else:
+            kinds = kind if isinstance(kind, tuple) else (kind,)
+            ok = isinstance(value, kinds) and (bool in kinds or not isinstance(value, bool))  # True is no number
+            assert ok, f"{where}.{key} = {value!r}, not {kind}"
+
+
+def test_layout_has_the_fields_foxglove_declares_for_a_layout_and_its_plot_panels():
+    doc = json.loads(LAYOUT.read_text())
+    conforms(doc, LAYOUT_DATA, "layout")
+    assert doc["playbackConfig"] == {"speed": 1.0}  # Foxglove's default PlaybackConfig
+    for pid, cfg in doc["configById"].items():
+        assert pid.split("!")[0] == "Plot"  # panel id = <panel type>!<id>
+        conforms(cfg, PLOT_CONFIG, pid)
+        for i, path in enumerate(cfg["paths"]):
+            conforms(path, PLOT_PATH, f"{pid}.paths[{i}]")
+        if cfg["xAxisVal"] == "custom":  # x from a message path: BasePlotPath {value, enabled}
+            conforms(cfg["xAxisPath"], {"value": (str, True), "enabled": (bool, True)}, f"{pid}.xAxisPath")
