@@ -163,3 +163,18 @@ def test_slow_viewer_never_blocks_the_producer_and_its_drops_are_counted():
     assert stats.dropped["/awd/pressure"] >= 46  # at most one in the sender, three in the queue
     assert stats.sent["/awd/pressure"] + stats.dropped["/awd/pressure"] == 50
     assert "dropped" in stats.line(view.url) and "/awd/pressure" in stats.line(view.url)
+
+
+def test_every_channel_exists_before_a_client_can_connect(monkeypatch):
+    """A client subscribing to a channel advertised while the server was still adding it got 'unknown channel'
+    and none of that topic (3 of 20 replays lost one whole topic with 50 ms per channel creation)."""
+    import foxglove
+
+    created, at_start = [], []
+    real_channel, real_start = foxglove.Channel, foxglove.start_server
+    monkeypatch.setattr(foxglove, "Channel", lambda *a, **k: created.append(a[0]) or real_channel(*a, **k))
+    monkeypatch.setattr(foxglove, "start_server", lambda **k: at_start.append(list(created)) or real_start(**k))
+    topics = list(conventions().topics)
+    view = FoxgloveView(topics, port=0)
+    view.close(0.0)
+    assert at_start == [topics]

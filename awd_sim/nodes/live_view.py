@@ -81,6 +81,12 @@ class FoxgloveView:
 
         self.topics = list(topics)
         self._ctx = foxglove.Context()
+        conv = conventions()
+        self.channels = {}
+        for t in self.topics:  # every channel before the server: a client that subscribes to a channel advertised
+            msgtype = conv.topics[t].type  # while the server was adding it got "unknown channel" (all of it lost)
+            schema = foxglove.Schema(name=msgtype, encoding="ros2msg", data=msgdef(msgtype).encode())
+            self.channels[t] = foxglove.Channel(t, schema=schema, message_encoding="cdr", context=self._ctx)
         try:
             self.server = foxglove.start_server(
                 name="awd_sim",
@@ -93,12 +99,6 @@ class FoxgloveView:
         except Exception as e:  # noqa: BLE001 - the SDK raises its own RuntimeError type
             raise LiveViewError(f"cannot serve Foxglove on {host}:{port}: {e}") from None
         self.url = f"ws://{host}:{self.server.port}"
-        conv = conventions()
-        self.channels = {}
-        for t in self.topics:
-            msgtype = conv.topics[t].type
-            schema = foxglove.Schema(name=msgtype, encoding="ros2msg", data=msgdef(msgtype).encode())
-            self.channels[t] = foxglove.Channel(t, schema=schema, message_encoding="cdr", context=self._ctx)
         self.stats = ViewStats({t: 0 for t in self.topics}, {t: 0 for t in self.topics}, {t: 0 for t in self.topics})
         self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
         self._sender = threading.Thread(target=self._send, name="live_view_sender", daemon=True)
