@@ -157,6 +157,9 @@ class Case:
     verdict: str = "confident"
     alike: list = field(default_factory=list)
     seed: int = 0
+    #: the test conditions the log's sidecar states (what the test team measured, e.g. a surveyed flat road:
+    #: {"grade_angle": 0.0}); written as <case>.conditions.yaml with the road friction when mu != 1
+    conditions: dict = field(default_factory=dict)
 
 
 def _e(path, value):
@@ -513,6 +516,74 @@ def all_cases() -> list[Case]:
             t_pre=2.0,
             extras={"deflated_wheel": "rr", "deflated_radius_drop": 0.006, "deflated_stiffness_factor": 0.8},
             verdict="unexplained",
+        )
+    )
+    # appended last: the seeds of the cases above stay as they were
+    # the manoeuvre that separates the alike pair (campaign diagnosis): the same car launched on a surveyed flat
+    # road, its grade stated in the log's sidecar. A grade belongs to the test, rolling resistance to the car
+    add(
+        Case(
+            "control_launch_flat",
+            "control",
+            "launch at throttle 0.35 on a surveyed flat road, slip-law AWD",
+            "standing",
+            "truth = datasheet (the alike_grade car on the flat); sidecar conditions.grade_angle = 0",
+            lambda ts: launch(ts, 0.35),
+            12.0,
+            verdict="consistent",
+            conditions={"grade_angle": 0.0},
+        )
+    )
+    add(
+        Case(
+            "alike_rolling_launch_flat",
+            "parameter",
+            "launch at throttle 0.35 on a surveyed flat road, slip-law AWD",
+            "standing",
+            "truth rolling resistance 0.042 (the alike_rolling car); model file 0.012; sidecar "
+            "conditions.grade_angle = 0. The manoeuvre that separates alike_rolling's pair in a campaign (the "
+            "stated grade is held there); alone, at this throttle, rolling resistance already fits better",
+            lambda ts: launch(ts, 0.35),
+            12.0,
+            truth_edits={"effects.rolling_resistance": {"enabled": True, "coefficient": 0.042}},
+            expected=[_e("effects.rolling_resistance.coefficient", 0.042)],
+            conditions={"grade_angle": 0.0},
+        )
+    )
+    # appended last: the seeds of the cases above stay as they were
+    # the manoeuvre that separates the alike pair (campaign diagnosis): the same car coasting down on a surveyed
+    # flat road, its grade stated in the log's sidecar. A grade belongs to the test, rolling resistance to the car
+    add(
+        Case(
+            "control_coast_flat",
+            "control",
+            "coast-down from 12 m/s, throttle 0, on a surveyed flat road",
+            "rolling",
+            "truth = datasheet (the alike_grade car on the flat); sidecar conditions.grade_angle = 0",
+            lambda ts: coast(ts),
+            15.0,
+            v0=12.0,
+            gear0=3,
+            verdict="consistent",
+            conditions={"grade_angle": 0.0},
+        )
+    )
+    add(
+        Case(
+            "alike_rolling_coast_flat",
+            "alike",
+            "coast-down from 12 m/s, throttle 0, on a surveyed flat road",
+            "rolling",
+            "truth rolling resistance 0.042 (the alike_rolling car); model file 0.012; sidecar "
+            "conditions.grade_angle = 0. Alone indistinguishable from a grade (a diagnosis of one log does not "
+            "hold the stated grade); with alike_rolling it separates the pair",
+            lambda ts: coast(ts),
+            15.0,
+            v0=12.0,
+            gear0=3,
+            truth_edits={"effects.rolling_resistance": {"enabled": True, "coefficient": 0.042}},
+            expected=[_e("effects.rolling_resistance.coefficient", 0.042)],
+            conditions={"grade_angle": 0.0},
         )
     )
     for i, c in enumerate(cs):

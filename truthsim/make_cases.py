@@ -79,8 +79,9 @@ def manifest_entry(case: Case, short: bool) -> dict:
             "sensor_seed": case.seed,
         },
     }
-    if case.mu != 1.0:
-        entry["conditions"] = {"road_friction": case.mu}
+    cond = ({"road_friction": case.mu} if case.mu != 1.0 else {}) | dict(case.conditions)
+    if cond:
+        entry["conditions"] = cond
     return entry
 
 

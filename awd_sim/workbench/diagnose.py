@@ -651,6 +651,26 @@ def _fd(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, floa
     return pts
 
 
+def bounded_step(jac: np.ndarray, r0: np.ndarray, u: np.ndarray, radius: float) -> np.ndarray:
+    """The Gauss-Newton step d minimising |r0 + J d|^2 with u + d in [0, 1] and |d_i| <= ``radius`` (normalised
+    parameters u; ``scipy.optimize.lsq_linear``). Used by the single-log search and the campaign's joint fit."""
+    lo = np.maximum(-u, -radius)
+    hi = np.minimum(1.0 - u, radius)
+    return lsq_linear(jac, -r0, bounds=(lo - 1e-12, hi + 1e-12)).x
+
+
+def evaluator_for(
+    meas: Measurement, vehicle: Vehicle, *, lowpass_hz: float = 5.0, time_offset: float | str | None = "auto",
+    processes: int | None = 2, floor_fraction: float | None = None, floor: str = "model-form",
+) -> Evaluator:  # fmt: skip
+    """The :class:`Evaluator` a diagnosis of ``meas`` uses (module doc, step 1): ``floor`` "model-form" or "noise"."""
+    ff = FLOOR_FRACTION if floor_fraction is None else floor_fraction
+    return Evaluator(
+        meas, vehicle, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes, floor_fraction=ff,
+        noise_only=floor == "noise",
+    )  # fmt: skip
+
+
 def _testable_on(ev: Evaluator, meas: Measurement) -> Callable[[Hypothesis], bool]:
     """Whether a hypothesis is testable on this log: it has an observable in the log; a lateral-only one needs
     steering."""
@@ -833,9 +853,7 @@ class _HypothesisSearch:
         if not np.any(jac):
             return None
         ui = f.u[f.live]
-        lo = np.maximum(-ui, -f.radius)
-        hi = np.minimum(1.0 - ui, f.radius)
-        step = lsq_linear(jac, -r0, bounds=(lo - 1e-12, hi + 1e-12)).x
+        step = bounded_step(jac, r0, ui, f.radius)
         # the next difference step follows the step length: a parameter the log pins down to a small part
         # of its range (a force of +-3000 N known to some 10 N) has a residual that the profiled nuisance
         # terms make sub-quadratic over fd_step, and a secant that long mis-states its slope near the fit
@@ -1431,10 +1449,8 @@ def diagnose(
         if unknown:
             raise KeyError(f"unknown effects {unknown}; the catalogue has {sorted(CATALOGUE)}")
     ff = FLOOR_FRACTION if floor_fraction is None else floor_fraction
-    ev = Evaluator(
-        meas, vehicle, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes, floor_fraction=ff,
-        noise_only=floor == "noise",
-    )  # fmt: skip
+    ev = evaluator_for(meas, vehicle, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes,
+                       floor_fraction=ff, floor=floor)  # fmt: skip
     s = _HypothesisSearch(
         ev, meas, vehicle, effects, fd_step=fd_step, auto_offset=time_offset == "auto", progress=progress
     )
