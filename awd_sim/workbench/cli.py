@@ -477,6 +477,12 @@ def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None
 def cmd_diagnose(args: argparse.Namespace) -> int:
     from awd_sim.workbench.diagnose import apply, diagnose, write_diagnosis
 
+    paths = expand_logs([args.meas, *(getattr(args, "more_meas", None) or [])])
+    if len(paths) > 1:
+        from awd_sim.workbench.campaign_cli import diagnose_campaign_cmd
+
+        return diagnose_campaign_cmd(args, paths)
+    args.meas = str(paths[0])
     meas, veh = _load_inputs(args)
     if getattr(args, "by_part", False):
         return _diagnose_by_part(args, meas, veh)
@@ -684,6 +690,26 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
     return load_checked(args.meas, log_veh, getattr(args, "channels", None), getattr(args, "dbc", None)), log_veh
 
 
+#: file endings of the logs a folder expands to (bag directories: a subfolder with metadata.yaml)
+LOG_SUFFIXES = (".csv", ".mf4", ".mdf", ".log", ".asc", ".blf", ".trc")
+
+
+def expand_logs(paths: Sequence[str | Path]) -> list[Path]:
+    """The logs of a campaign: every path as given, a folder that is not a bag expanded to its logs (files ending in
+    :data:`LOG_SUFFIXES` and bag subfolders, sorted by name). InputError for a folder without any."""
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if not p.is_dir() or (p / "metadata.yaml").is_file():
+            out.append(p)
+            continue
+        found = sorted(c for c in p.iterdir() if (c.is_file() and c.suffix.lower() in LOG_SUFFIXES)
+                       or (c.is_dir() and (c / "metadata.yaml").is_file()))  # fmt: skip
+        if not found:
+            raise InputError(f"{p}: a folder without logs (expected {', '.join(LOG_SUFFIXES)} files or bag folders)")
+        out.extend(found)
+    return out
+
+
 def refuse_conditions(paths: Sequence[str | Path], command: str) -> None:
     """InputError if a log of ``paths`` has a conditions sidecar that ``command`` cannot apply yet (never ignored)."""
     from awd_sim.workbench.conditions import sidecar_for
@@ -814,6 +840,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "diagnose", help="rank the effects that would explain the model-log differences", epilog=_epilog("diagnose")
     )
     _common(p)
+    p.add_argument(
+        "more_meas", nargs="*", metavar="MEAS",
+        help="further logs (or a folder of logs): a campaign, one diagnosis of every log together, each with its "
+        "conditions sidecar (awd_sim.workbench.campaign)",
+    )  # fmt: skip
     p.add_argument("--json", metavar="OUT", help="write the diagnosis as JSON to OUT")
     p.add_argument("--report", metavar="DIR", help="write the HTML report into DIR")
     p.add_argument("--apply", metavar="NEW_PARAMS", help="write the vehicle with the best candidate applied")

@@ -165,7 +165,9 @@ _SEPARATE: list[tuple[set[str], str]] = [
     (
         {"rolling_resistance", "road_grade"},
         "a roll-away on the same slope with the brakes released, or the run driven in both directions: a grade "
-        "acts at standstill and changes sign with the direction, rolling resistance does neither",
+        "acts at standstill and changes sign with the direction, rolling resistance does neither; or the same car "
+        "on a road of known grade (a surveyed flat road, conditions.grade_angle in that log's sidecar) diagnosed "
+        "with this log as a campaign: the stated grade is held there, rolling resistance must explain both",
     ),
     (
         {"aero_drag", "rolling_resistance"},

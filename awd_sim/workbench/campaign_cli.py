@@ -1,0 +1,109 @@
+"""``awd-sim diagnose LOG LOG ... --vehicle V``: the campaign branch of the CLI (awd_sim.workbench.campaign).
+
+Each log is loaded and checked as a single log is (:func:`awd_sim.workbench.cli.load_checked`), against the
+vehicle as driven on it (its sidecar's conditions applied). Exit codes as ``diagnose``'s: 0 consistent or
+confident, 1 unexplained or ambiguous, 2 bad input (naming the file), 3 a model run diverged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from awd_sim.params import Vehicle, load_vehicle, save_vehicle
+from awd_sim.progress import Progress
+from awd_sim.simulation import SimulationError
+from awd_sim.workbench.campaign import Campaign, diagnose_campaign, format_campaign
+from awd_sim.workbench.cli import InputError, load_checked
+from awd_sim.workbench.conditions import Conditions, apply_conditions, conditions_for_log
+from awd_sim.workbench.measurement import Measurement, MeasurementError
+
+__all__ = ["load_campaign", "diagnose_campaign_cmd", "log_names"]
+
+
+def log_names(paths: Sequence[Path]) -> list[str]:
+    """A short unique name per log: its stem, or its parent folder and stem when stems repeat."""
+    stems = [p.stem if p.suffix else p.name for p in paths]
+    return [f"{p.parent.name}/{s}" if stems.count(s) > 1 else s for p, s in zip(paths, stems, strict=True)]
+
+
+def load_campaign(
+    paths: Sequence[Path], vehicle: Vehicle, channels: str | None = None, dbc: Sequence[str] | None = ()
+) -> list[tuple[str, Measurement, Conditions | None]]:
+    """(name, checked measurement, conditions) of every log: its sidecar read, the log checked against the
+    vehicle as driven on it."""
+    out = []
+    for name, p in zip(log_names(paths), paths, strict=True):
+        cond = conditions_for_log(p)
+        out.append((name, load_checked(p, apply_conditions(vehicle, cond), channels, dbc), cond))
+    return out
+
+
+def _refuse_single_log_options(args: argparse.Namespace) -> None:
+    for opt, why in (("by_part", "the part table is in the campaign's output"), ("rank", "no forced candidate"),
+                     ("conditions", "each log's sidecar <log>.conditions.yaml gives its conditions")):  # fmt: skip
+        if getattr(args, opt, None):
+            raise InputError(f"--{opt.replace('_', '-')}: not with several logs ({why})")
+
+
+def diagnose_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
+    """``diagnose`` on several logs: the campaign, its table and verdict; --json, --apply (a confident finding
+    about the car: the vehicle file with it; a test condition is the log's, nothing written), --report."""
+    from awd_sim.workbench.cli import _parse_offset
+
+    _refuse_single_log_options(args)
+    veh = load_vehicle(args.vehicle)
+    logs = load_campaign(paths, veh, getattr(args, "channels", None), getattr(args, "dbc", None))
+    effects = [e.strip() for e in args.effects.split(",") if e.strip()] if args.effects else None
+    bar = Progress("diagnose", args.quiet)
+    try:
+        cp = diagnose_campaign(logs, veh, effects=effects, processes=args.processes, floor=args.floor,
+                               time_offset=_parse_offset(args.time_offset), progress=bar)  # fmt: skip
+    except KeyError as e:  # unknown effect name
+        raise InputError(f"--effects: {e.args[0]}") from e
+    except ValueError as e:  # a log without an excited output signal
+        raise MeasurementError(f"campaign of {len(paths)} logs: {e}") from e
+    except RuntimeError as e:  # the starting vehicle diverges on a log's inputs
+        raise SimulationError(str(e), pd.DataFrame()) from e
+    finally:
+        bar.close()
+    print(f"campaign diagnosis of {veh.name} on {len(logs)} logs")
+    print(format_campaign(cp, args.top))
+    if args.json:
+        p = Path(args.json)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(cp.to_json() + "\n")
+        print(f"json: {p}")
+    if args.apply:
+        _apply(cp, veh, args.apply)
+    if args.report:
+        from awd_sim.workbench.campaign_report import write_campaign_report
+
+        print(f"report: {write_campaign_report(cp, logs, veh, args.report)}")
+    print(f"wall time: diagnose {cp.wall_time_s:.2f} s", file=sys.stderr)
+    return 0 if cp.verdict in ("consistent", "confident") else 1
+
+
+def campaign_vehicle(cp: Campaign, vehicle: Vehicle) -> Vehicle | None:
+    """The vehicle file with the campaign's confident finding about the car, None when there is none (or it is a
+    test condition, which belongs to its logs' sidecars)."""
+    b = cp.best
+    if cp.verdict != "confident" or b is None or b.scope != "shared":
+        return None
+    return b.hypothesis.vehicle(vehicle, [b.values[b.hypothesis.params[0].short]])
+
+
+def _apply(cp: Campaign, vehicle: Vehicle, out: str) -> None:
+    new = campaign_vehicle(cp, vehicle)
+    b = cp.best
+    if new is not None:
+        print(f"applied {b.name}: {save_vehicle(new, out)}")
+    elif cp.verdict == "confident" and b is not None:
+        print(f"{b.name} is a condition of the test ({b.statement()}): it belongs in those logs' sidecars; "
+              f"nothing written to {out}")  # fmt: skip
+    else:
+        print(f"{cp.verdict}: nothing to apply; nothing written to {out}")

@@ -1,0 +1,497 @@
+"""The joint fit and the verdict of a campaign (:mod:`awd_sim.workbench.campaign`, steps 3-4).
+
+Every hypothesis h has normalised coordinates z (u = (x - low) / (high - low)): its primary parameter, one shared
+value or one per free log (a test condition), and in the mass stage one mass factor per log (the nuisance's
+searched part, as in the single-log diagnosis). Log l's run is V_l(z) = m_l(apply_conditions(h(V, x), C_l)),
+evaluated by the log's own :class:`~awd_sim.workbench.nuisance.Evaluator` (its bias, scale and mass nuisance
+profiled out, its time offset and initial speed held). The stacked residual R(z) = [r_1(z); ...; r_L(z)] is
+minimised by bounded Gauss-Newton steps (:func:`~awd_sim.workbench.diagnose.bounded_step`, forward-difference
+Jacobian: a shared column moves every log, a per-log column only its own, so a log's cached run is reused).
+Simulations go through :func:`simulate_batches`, one batch per log (swap it for another executor).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.ndimage import maximum_filter1d
+
+from awd_sim.params import Vehicle
+from awd_sim.workbench import verdict as V
+from awd_sim.workbench.conditions import Conditions, apply_conditions
+from awd_sim.workbench.diagnose import (
+    BOUND_MARGIN,
+    FD_MIN,
+    MASS_TOP_NEAR,
+    MODEL_FORM_WINDOW_S,
+    NUISANCE_CLAIM,
+    OFFSET_MOVE_S,
+    _HypothesisSearch,
+    _mass_factor,
+    _mass_scaled,
+    _mass_u,
+    _owns_mass,
+    _reestimated_offset,
+    bounded_step,
+    evaluator_for,
+)
+from awd_sim.workbench.hypotheses import Hypothesis
+from awd_sim.workbench.measurement import Measurement
+
+__all__ = [
+    "CONDITION_HYPOTHESES", "CampaignLog", "CampaignResult", "JointSearch", "condition_of", "judge", "prepare_log",
+    "simulate_batches",
+]  # fmt: skip
+
+FD_STEP = 0.04  # [u] finite-difference step (normalised), as diagnose's default
+SCREEN_ITERS, KEEP_TOP, TOP_ITERS, MASS_ITERS = 2, 8, 3, 3
+
+
+#: hypotheses about a test condition (fitted per log) -> the condition key that, stated in a sidecar, holds them
+CONDITION_HYPOTHESES = {"road_grade": "grade_angle", "tire.peak_friction": "road_friction"}
+
+
+def condition_of(h: Hypothesis) -> str | None:
+    """The condition key of a per-log hypothesis (:data:`CONDITION_HYPOTHESES`), None for one about the car."""
+    return CONDITION_HYPOTHESES.get(h.name, CONDITION_HYPOTHESES.get(h.name.split(".")[0]))
+
+
+@dataclass
+class CampaignLog:
+    """One log of a campaign: its measurement, conditions, vehicle as driven, evaluator and starting search."""
+
+    name: str
+    meas: Measurement
+    conditions: Conditions | None
+    vehicle: Vehicle  # V_l = apply_conditions(V, C_l)
+    search: _HypothesisSearch  # the single-log search after fit_start: the nuisance terms, held
+    parts: list = field(default_factory=list)  # hierarchy.SubsystemResult per part
+    base_within: tuple = (False, "", 0.0)
+
+    @property
+    def ev(self) -> Any:
+        return self.search.ev
+
+    def states(self, key: str) -> bool:
+        """Whether the log's sidecar states condition ``key``."""
+        return self.conditions is not None and getattr(self.conditions, key, None) is not None
+
+
+def prepare_log(
+    name: str, meas: Measurement, vehicle: Vehicle, conditions: Conditions | None, *, processes: int | None = 1,
+    floor: str = "model-form", time_offset: float | str | None = "auto", parts: bool = True,
+) -> CampaignLog:  # fmt: skip
+    """Step 1 of the module doc for one log (``vehicle`` is the file's; the log's conditions are applied here)."""
+    veh_l = apply_conditions(vehicle, conditions)
+    ev = evaluator_for(meas, veh_l, processes=processes, floor=floor, time_offset=time_offset)
+    s = _HypothesisSearch(ev, meas, veh_l, None, fd_step=0.04, auto_offset=time_offset == "auto", progress=None)
+    s.fit_start(meas)
+    log = CampaignLog(name, meas, conditions, veh_l, s)
+    log.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
+    if parts:
+        from awd_sim.workbench.hierarchy import compare_subsystems
+
+        log.parts = compare_subsystems(meas, veh_l, time_offset=ev.time_offset, vehicle_run=ev.obj.base_table)
+    return log
+
+
+@dataclass
+class CampaignResult:
+    """One hypothesis fitted over the campaign: ``values`` (shared) or ``per_log`` values (SI), the stacked
+    criterion ``ic``, per log its SSR, criterion gain ``gain`` (>= DELTA_SIGNIFICANT: evidence) and whether every
+    signal reaches the floor (``reaches``); 95 % ``interval`` per value (key ``param`` or ``param@log``)."""
+
+    hypothesis: Hypothesis
+    scope: str  # "shared" | "per log"
+    values: dict[str, float] = field(default_factory=dict)
+    per_log: dict[str, dict[str, float]] = field(default_factory=dict)
+    ssr: dict[str, float] = field(default_factory=dict)
+    gain: dict[str, float] = field(default_factory=dict)
+    reaches: dict[str, bool] = field(default_factory=dict)
+    worst: dict[str, tuple[str, float]] = field(default_factory=dict)  # per log: signal, mean e^2 / its limit
+    mass_factor: dict[str, float] = field(default_factory=dict)
+    interval: dict[str, tuple[float, float]] = field(default_factory=dict)
+    ic: float = float("inf")
+    k: int = 0
+    at_bound: bool = False
+
+    @property
+    def name(self) -> str:
+        return self.hypothesis.name
+
+    def evidence(self) -> list[str]:
+        """The logs whose criterion this hypothesis lowers significantly."""
+        return [n for n, g in self.gain.items() if g >= V.DELTA_SIGNIFICANT]
+
+    def contradicted(self) -> list[str]:
+        """The logs that this hypothesis, at its campaign values, leaves above their floor."""
+        return [n for n, ok in self.reaches.items() if not ok]
+
+    def statement(self) -> str:
+        p = self.hypothesis.params[0]
+        if self.scope == "shared":
+            return f"{self.name}: {p.short} = {self.values[p.short]:.4g} {p.unit} (file {p.nominal:.4g})".rstrip()
+        vals = ", ".join(f"{v[p.short]:.4g} on {n}" for n, v in self.per_log.items())
+        return f"{self.name} (a condition of each test): {p.short} = {vals} {p.unit}".rstrip()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name, "scope": self.scope, "statement": self.statement(), "values": self.values,
+            "per_log": self.per_log, "interval95": {k: list(v) for k, v in self.interval.items()},
+            "criterion": self.ic, "k": self.k, "ssr_per_log": self.ssr, "criterion_gain_per_log": self.gain,
+            "reaches_floor_per_log": self.reaches, "worst_per_log": self.worst, "evidence_in": self.evidence(),
+            "at_bound": self.at_bound,
+            "mass_factor_per_log": self.mass_factor, "units": {p.short: p.unit for p in self.hypothesis.params},
+        }  # fmt: skip
+
+
+def simulate_batches(
+    logs: Sequence[CampaignLog], batches: dict[int, list[Vehicle]]
+) -> dict[int, list[pd.DataFrame | None]]:
+    """Every log's batch of vehicles replayed on that log (serially, each batch by the log's evaluator and its
+    worker processes): the one place a campaign runs simulations."""
+    return {l: logs[l].ev.simulate(vehs) for l, vehs in batches.items() if vehs}
+
+
+@dataclass(eq=False)
+class _JFit:
+    """One hypothesis' joint search state: coords ("p", None) shared, ("p", l) per log, ("m", l) a mass factor."""
+
+    h: Hypothesis
+    coords: list[tuple[str, int | None]]
+    z: np.ndarray
+    live: list[int]
+    own_mass: bool
+    radius: float = 0.5
+    fdh: float = FD_STEP
+
+    @property
+    def scope(self) -> str:
+        return "shared" if self.coords[0][1] is None else "per log"
+
+    def n_params(self) -> int:
+        return sum(1 for c in self.coords if c[0] == "p")
+
+
+class JointSearch:
+    """The joint fits of every hypothesis over the campaign's logs (module doc)."""
+
+    def __init__(
+        self, logs: Sequence[CampaignLog], vehicle: Vehicle, hyps: list[tuple[Hypothesis, list[int]]],
+        progress: Callable[[str, int], None] | None = None,
+    ) -> None:  # fmt: skip
+        self.logs, self.vehicle, self.progress = list(logs), vehicle, progress
+        self.fits: list[_JFit] = []
+        for h, free in hyps:
+            coords: list[tuple[str, int | None]] = (
+                [("p", None)] if condition_of(h) is None else [("p", l) for l in free]
+            )
+            u0 = h.params[0].to_u(h.params[0].nominal)
+            self.fits.append(_JFit(h, coords, np.full(len(coords), u0), list(range(len(coords))), _owns_mass(h)))
+        self.cache: list[dict[tuple, Any]] = [{} for _ in self.logs]
+        #: every run by key, re-evaluated when a log's time offset or floor moves (refine_nuisance)
+        self.sims: list[dict[tuple, pd.DataFrame | None]] = [{("base", 1.0): lg.ev.obj.base_table} for lg in self.logs]
+        self.n_eff = [lg.search.n_eff0 for lg in self.logs]
+        self.nv = [lg.ev.n_valid for lg in self.logs]
+        self.q0 = [lg.ev.base.ssr for lg in self.logs]
+        self.stage, self.top = "screening", list(range(len(self.fits)))
+
+    # -- runs and evaluations -------------------------------------------------------------------------------------
+    def point(self, i: int, l: int, z: np.ndarray) -> tuple[float | None, float]:
+        """(log l's primary in u, or None where the hypothesis is held; its mass factor) of fit i at z."""
+        f, pu, mf = self.fits[i], None, 1.0
+        for (kind, lc), zc in zip(f.coords, z, strict=True):
+            if kind == "p" and (lc is None or lc == l):
+                pu = float(zc)
+            elif kind == "m" and lc == l:
+                mf = _mass_factor((zc,))
+        return pu, mf
+
+    def key(self, i: int, l: int, z: np.ndarray) -> tuple:
+        pu, mf = self.point(i, l, z)
+        return ("base", round(mf, 10)) if pu is None else (i, round(pu, 10), round(mf, 10))
+
+    def build(self, i: int, l: int, z: np.ndarray) -> Vehicle:
+        """Log l's vehicle for fit i at z: the hypothesis on the car, then the log's conditions, then its mass."""
+        h, (pu, mf) = self.fits[i].h, self.point(i, l, z)
+        veh = self.logs[l].vehicle if pu is None else apply_conditions(
+            h.vehicle(self.vehicle, [h.params[0].to_x(pu)]), self.logs[l].conditions)  # fmt: skip
+        return _mass_scaled(veh, mf)
+
+    def run(self, jobs: list[tuple[int, np.ndarray]]) -> None:
+        """Simulate and evaluate every (fit, z) not yet cached, batched per log."""
+        need: dict[int, dict[tuple, tuple[int, np.ndarray]]] = {l: {} for l in range(len(self.logs))}
+        for i, z in jobs:
+            for l in range(len(self.logs)):
+                k = self.key(i, l, z)
+                if k not in self.cache[l]:
+                    if k in self.sims[l]:  # the starting model's run, or a run whose evaluation was dropped
+                        self.cache[l][k] = self._evaluate(l, k, self.sims[l][k])
+                    else:
+                        need[l].setdefault(k, (i, z))
+        batches = {l: [self.build(i, l, z) for i, z in d.values()] for l, d in need.items()}
+        for l, sims in simulate_batches(self.logs, batches).items():
+            for k, sim in zip(need[l], sims, strict=True):
+                self.sims[l][k] = sim
+                self.cache[l][k] = self._evaluate(l, k, sim)
+        if self.progress is not None and any(batches.values()):
+            self.progress(self.stage, sum(lg.ev.n_sims for lg in self.logs))
+
+    def _evaluate(self, l: int, k: tuple, sim: pd.DataFrame | None) -> Any:
+        """Log l's profiled residual of the run keyed ``k`` (a hypothesis on the mass replaces the nuisance)."""
+        own = isinstance(k[0], int) and self.fits[k[0]].own_mass
+        return self.logs[l].ev.evaluate(sim, mass=not own, mass_offset=k[-1] - 1.0)
+
+    def refine_nuisance(self) -> None:
+        """Per log, on the best hypothesis' run: the time offset re-estimated (diagnose's _reestimated_offset)
+        and the discretisation floor widened by its own events (Evaluator.widen_floor), the starting model judged
+        before the widening; every run of that log re-evaluated, the KEEP_TOP best stepped once more."""
+        self.stage = "time offset and floor"
+        b = min(self.top, key=self.ic)
+        z = self.fits[b].z
+        for l, lg in enumerate(self.logs):
+            sim = self.sims[l].get(self.key(b, l, z))
+            if sim is None:
+                continue
+            o = _reestimated_offset(lg.ev, sim)
+            if abs(o - lg.ev.time_offset) >= OFFSET_MOVE_S:
+                lg.ev.set_time_offset(o)
+                lg.search.evaluate_base()
+            lg.base_within = V.signals_within(lg.ev.per_signal_floor(lg.ev.base.r))
+            if lg.ev.widen_floor(self.build(b, l, z), sim):
+                lg.search.evaluate_base()
+            self.q0[l] = lg.ev.base.ssr
+            self.cache[l] = {}
+        self.run([(i, f.z) for i, f in enumerate(self.fits)])
+        self.gn(self.top, 1)
+
+    def evals(self, i: int, z: np.ndarray) -> list[Any]:
+        return [self.cache[l][self.key(i, l, z)] for l in range(len(self.logs))]
+
+    def stacked(self, i: int, z: np.ndarray) -> np.ndarray:
+        return np.concatenate([e.r for e in self.evals(i, z)])
+
+    def ssr(self, i: int, z: np.ndarray) -> float:
+        return float(sum(e.ssr for e in self.evals(i, z)))
+
+    def ic(self, i: int, z: np.ndarray | None = None, n_eff: Sequence[float] | None = None) -> float:
+        """IC = sum_l N_eff,l ln(Q_l / N_l) + k ln(sum_l N_eff,l) of fit i at z (default: its best point)."""
+        f = self.fits[i]
+        ne = self.n_eff if n_eff is None else n_eff
+        q = [e.ssr for e in self.evals(i, f.z if z is None else z)]
+        k = f.n_params() + f.h.k_structure
+        return _criterion(q, self.nv, ne) + k * math.log(max(sum(ne), 2.0))
+
+    @property
+    def ic0(self) -> float:
+        return _criterion(self.q0, self.nv, self.n_eff)
+
+    # -- Gauss-Newton ---------------------------------------------------------------------------------------------
+    def gn(self, idx: Sequence[int], iters: int) -> None:
+        """Bounded Gauss-Newton steps on the live coordinates of the fits ``idx`` (all batched together)."""
+        active = [i for i in idx if self.fits[i].live]
+        for _ in range(iters):
+            if not active:
+                return
+            pts = {i: _fd(self.fits[i]) for i in active}
+            self.run([(i, self.fits[i].z) for i in active] + [(i, z) for i in active for _, _, z in pts[i]])
+            steps = {i: z1 for i in active if (z1 := self._step(i, pts[i])) is not None}
+            self.run(list(steps.items()))
+            active = self._accept(steps)
+
+    def _step(self, i: int, pts: list[tuple[int, float, np.ndarray]]) -> np.ndarray | None:
+        f = self.fits[i]
+        r0 = self.stacked(i, f.z)
+        jac = np.column_stack([(self.stacked(i, z) - r0) / h for _, h, z in pts])
+        if not np.any(jac):
+            return None
+        step = bounded_step(jac, r0, f.z[f.live], f.radius)
+        f.fdh = float(np.clip(2.0 * np.max(np.abs(step)), FD_MIN, FD_STEP))
+        if np.max(np.abs(step)) < 2e-4:
+            return None
+        z1 = f.z.copy()
+        z1[f.live] = np.clip(f.z[f.live] + step, 0.0, 1.0)
+        return z1
+
+    def _accept(self, steps: dict[int, np.ndarray]) -> list[int]:
+        """Steps that lower the stacked SSR are taken, the others shrink the trust radius; those to step again."""
+        nxt = []
+        for i, z1 in steps.items():
+            f = self.fits[i]
+            s0, s1 = self.ssr(i, f.z), self.ssr(i, z1)
+            if s1 < s0:
+                f.z = z1
+                if s0 - s1 > 1e-3 * s0:
+                    nxt.append(i)
+            else:
+                f.radius = 0.25 * float(np.max(np.abs(z1 - f.z)))
+                if f.radius > 1e-3:
+                    nxt.append(i)
+        return nxt
+
+    # -- the stages -----------------------------------------------------------------------------------------------
+    def screen(self) -> None:
+        """Every hypothesis from the file's values: SCREEN_ITERS steps; the KEEP_TOP best TOP_ITERS more."""
+        every = list(range(len(self.fits)))
+        self.run([(i, self.fits[i].z) for i in every])
+        self.gn(every, SCREEN_ITERS)
+        self.top = sorted(every, key=self.ic)[:KEEP_TOP]
+        self.stage = "fitting the best"
+        self.gn(self.top, TOP_ITERS)
+
+    def mass_stage(self) -> None:
+        """The best hypotheses (up to MASS_TOP_NEAR within DELTA_SIGNIFICANT of the best, at least two) re-fitted
+        with every log's mass factor free (the nuisance's searched part: a shift a wrong mass moves)."""
+        self.stage = "mass"
+        ranked = sorted(self.top, key=self.ic)
+        near = [i for i in ranked if self.ic(i) - self.ic(ranked[0]) < V.DELTA_SIGNIFICANT]
+        lead = (ranked[:2] + [i for i in near if i not in ranked[:2]])[:MASS_TOP_NEAR]
+        for i in lead:
+            f = self.fits[i]
+            if f.own_mass:
+                continue
+            f.coords += [("m", l) for l in range(len(self.logs))]
+            f.z = np.append(f.z, np.full(len(self.logs), _mass_u(1.0)))
+            f.live, f.radius = list(range(len(f.coords))), max(f.radius, 0.2)
+        self.gn(lead, MASS_ITERS)
+        for i in lead:
+            self.fits[i].live = [j for j, c in enumerate(self.fits[i].coords) if c[0] == "p"]
+
+    # -- results --------------------------------------------------------------------------------------------------
+    def results(self) -> list[CampaignResult]:
+        """Every hypothesis at its fit, its criterion with each log's N_eff from the best one's residual."""
+        b = min(range(len(self.fits)), key=self.ic) if self.fits else None
+        if b is not None:
+            self.n_eff = [lg.ev.n_eff(e.r) for lg, e in zip(self.logs, self.evals(b, self.fits[b].z), strict=True)]
+        return [self._result(i) for i in range(len(self.fits))]
+
+    def _result(self, i: int) -> CampaignResult:
+        f, logs = self.fits[i], self.logs
+        p = f.h.params[0]
+        res = CampaignResult(f.h, f.scope, ic=self.ic(i), k=f.n_params() + f.h.k_structure)
+        for (kind, l), zc in zip(f.coords, f.z, strict=True):
+            if kind == "p" and l is None:
+                res.values = {p.short: p.to_x(zc)}
+            elif kind == "p":
+                res.per_log[logs[l].name] = {p.short: p.to_x(zc)}
+            res.at_bound |= kind == "p" and not BOUND_MARGIN < zc < 1.0 - BOUND_MARGIN
+        for l, e in enumerate(self.evals(i, f.z)):
+            lg = logs[l]
+            res.ssr[lg.name] = e.ssr
+            res.gain[lg.name] = self.n_eff[l] * math.log(max(self.q0[l], 1e-300) / max(e.ssr, 1e-300))
+            ok, worst, ratio = V.signals_within(lg.ev.per_signal_floor(e.r), V.COMPLETE_FACTOR)
+            res.reaches[lg.name], res.worst[lg.name] = ok, (worst, ratio)
+            res.mass_factor[lg.name] = self.point(i, l, f.z)[1]
+        return res
+
+    def intervals(self, results: Sequence[CampaignResult]) -> None:
+        """95 % intervals of ``results``' values: cov = s^2 (J^T J)^-1 N / N_eff of the stacked residual
+        (verdict.interval_covariance) plus the model-form bound (verdict.model_form_bound, levels as diagnose's)."""
+        self.stage = "intervals"
+        idx = [next(i for i, f in enumerate(self.fits) if f.h is r.hypothesis) for r in results]
+        pts = {i: _fd(self.fits[i]) for i in idx}
+        self.run([(i, z) for i in idx for _, _, z in pts[i]])
+        for i, r in zip(idx, results, strict=True):
+            f = self.fits[i]
+            cols = [(self._rows(i, z) - self._rows(i, f.z)) / h for _, h, z in pts[i]]
+            if not cols:
+                continue
+            jac, r0 = np.column_stack(cols), self._rows(i, f.z)
+            nd = sum(lg.ev.n * len(lg.ev.signals) for lg in self.logs)
+            cov = V.interval_covariance(r0, jac, sum(self.nv), sum(self.n_eff))
+            mf = V.model_form_bound(jac, self._levels(i), nd)
+            p = f.h.params[0]
+            span = p.high - p.low
+            for a, (j, _, _) in enumerate(pts[i]):
+                l = f.coords[j][1]
+                x = p.to_x(f.z[j])
+                half = 1.96 * math.sqrt(cov[a, a]) * span + float(mf[a]) * span if np.isfinite(cov[a, a]) else math.inf
+                name = p.short if l is None else f"{p.short}@{self.logs[l].name}"
+                r.interval[name] = (max(p.low, x - half), min(p.high, x + half))
+
+    def _rows(self, i: int, z: np.ndarray) -> np.ndarray:
+        """The stacked residual with every log's data rows first, then every log's prior rows."""
+        ev = [(lg.ev, e.r) for lg, e in zip(self.logs, self.evals(i, z), strict=True)]
+        return np.concatenate([ev_.data_part(r) for ev_, r in ev] + [r[ev_.n * len(ev_.signals) :] for ev_, r in ev])
+
+    def _levels(self, i: int) -> np.ndarray:
+        """Model-form level per data row: max(1, max |e| within +- MODEL_FORM_WINDOW_S) of the fit's residual."""
+        out = []
+        for lg, e in zip(self.logs, self.evals(i, self.fits[i].z), strict=True):
+            ev = lg.ev
+            win = max(1, int(round(MODEL_FORM_WINDOW_S / ev.dt)))
+            left = np.abs(ev.data_part(e.r)).reshape(len(ev.signals), ev.n)
+            out.append(np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel())
+        return np.concatenate(out)
+
+    def baseline_table(self) -> dict[str, dict[str, Any]]:
+        """Per log: its conditions, held nuisance terms and the starting model against its floor."""
+        out = {}
+        for lg in self.logs:
+            ev = lg.ev
+            ok, worst, ratio = lg.base_within
+            out[lg.name] = {
+                "source": lg.meas.source, "conditions": lg.conditions.describe() if lg.conditions else "",
+                "time_offset": ev.time_offset, "initial_speed": ev.obj.scenario.initial_speed,
+                "mass_factor": lg.search.base_factor, "ssr": ev.base.ssr, "n_valid": ev.n_valid,
+                "within_floor": ok, "worst_signal": worst, "worst_signal_ratio": ratio,
+            }  # fmt: skip
+        return out
+
+
+def _criterion(q: Sequence[float], n: Sequence[int], n_eff: Sequence[float]) -> float:
+    """sum_l N_eff,l ln(Q_l / N_l): the data part of the stacked criterion."""
+    return float(sum(ne * math.log(max(qq / max(nn, 1), 1e-300)) for qq, nn, ne in zip(q, n, n_eff, strict=True)))
+
+
+def _fd(f: _JFit) -> list[tuple[int, float, np.ndarray]]:
+    """Forward-difference points (coordinate, step, z + step e_j) of the live coordinates, inwards at 1."""
+    out = []
+    for j in f.live:
+        h = f.fdh if f.z[j] + f.fdh <= 1.0 else -f.fdh
+        z = f.z.copy()
+        z[j] += h
+        out.append((j, h, z))
+    return out
+
+
+def _within_nuisance(r: CampaignResult) -> bool:
+    """A shared base parameter (mass, rolling radius) fitted within diagnose.NUISANCE_CLAIM of its file value."""
+    p = r.hypothesis.params[0]
+    if r.scope != "shared" or p.path not in NUISANCE_CLAIM or r.hypothesis.switch_on or p.nominal == 0:
+        return False
+    return abs(r.values[p.short] / p.nominal - 1.0) <= NUISANCE_CLAIM[p.path]
+
+
+@dataclass
+class _Judged:
+    verdict: str
+    ordered: list[CampaignResult]
+    ambiguous: list[CampaignResult] = field(default_factory=list)
+
+
+def judge(
+    js: JointSearch, results: list[CampaignResult], logs: Sequence[CampaignLog]
+) -> tuple[str, list[CampaignResult], list[CampaignResult]]:
+    """(verdict, results best first, the ambiguous set) of the campaign (campaign module doc, step 4): the
+    hypotheses that explain every log first, by criterion."""
+    ic0 = js.ic0
+    ordered = sorted(results, key=lambda r: r.ic)
+    if all(lg.base_within[0] for lg in logs):
+        return "consistent", ordered, []
+    significant = [r for r in ordered if ic0 - r.ic >= V.DELTA_SIGNIFICANT and not _within_nuisance(r)]
+    explaining = [r for r in significant if all(r.reaches.values())]
+    if not explaining:
+        return "unexplained", ordered, []
+    ordered = explaining + [r for r in ordered if r not in explaining]
+    ref = next((r for r in explaining if not r.at_bound), explaining[0])
+    amb = [r for r in explaining if r is ref or (r.ic - ref.ic < V.DELTA_AMBIGUOUS and not r.at_bound)]
+    if ref is not ordered[0]:
+        ordered.remove(ref)
+        ordered.insert(0, ref)
+    return ("ambiguous" if len(amb) > 1 else "confident"), ordered, amb
