@@ -1,13 +1,14 @@
 """The joint fit and the verdict of a campaign (:mod:`awd_sim.workbench.campaign`, steps 3-4).
 
-Every hypothesis h has normalised coordinates z (u = (x - low) / (high - low)): its primary parameter, one shared
-value or one per free log (a test condition), and in the mass stage one mass factor per log (the nuisance's
-searched part, as in the single-log diagnosis). Log l's run is V_l(z) = m_l(apply_conditions(h(V, x), C_l)),
-evaluated by the log's own :class:`~awd_sim.workbench.nuisance.Evaluator` (its bias, scale and mass nuisance
-profiled out, its time offset and initial speed held). The stacked residual R(z) = [r_1(z); ...; r_L(z)] is
-minimised by bounded Gauss-Newton steps (:func:`~awd_sim.workbench.diagnose.bounded_step`, forward-difference
-Jacobian: a shared column moves every log, a per-log column only its own, so a log's cached run is reused).
-Simulations go through :func:`simulate_batches`, one batch per log (swap it for another executor).
+Every hypothesis h has normalised coordinates z (u = (x - low) / (high - low)): its primary parameter (one shared
+value, or one per free log for a test condition) and in the mass stage the mass factor m (the mass nuisance's
+searched part as in the single-log diagnosis; one for every log: the mass is the car's). Log l's run is
+V_l(z) = m(apply_conditions(h(V, x), C_l)), evaluated by the log's own
+:class:`~awd_sim.workbench.nuisance.Evaluator` (its bias, scale and linear mass nuisance profiled out, its time
+offset and initial speed held, re-estimated on the best fit). The stacked residual R(z) = [r_1(z); ...; r_L(z)] is
+minimised by bounded Gauss-Newton steps (:func:`~awd_sim.workbench.diagnose.bounded_step`; central differences,
+a shared column moves every log, a per-log column only its own, so a log's cached run is reused). Simulations go
+through :func:`simulate_batches`, one batch per log (swap it for another executor).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from awd_sim.workbench.diagnose import (
     MODEL_FORM_WINDOW_S,
     NUISANCE_CLAIM,
     OFFSET_MOVE_S,
+    OFFSET_ROUNDS,
     _HypothesisSearch,
     _mass_factor,
     _mass_scaled,
@@ -160,7 +162,8 @@ def simulate_batches(
 
 @dataclass(eq=False)
 class _JFit:
-    """One hypothesis' joint search state: coords ("p", None) shared, ("p", l) per log, ("m", l) a mass factor."""
+    """One hypothesis' joint search state: coords ("p", None) shared, ("p", l) per log, ("m", None) the mass
+    factor of every log."""
 
     h: Hypothesis
     coords: list[tuple[str, int | None]]
@@ -208,7 +211,7 @@ class JointSearch:
         for (kind, lc), zc in zip(f.coords, z, strict=True):
             if kind == "p" and (lc is None or lc == l):
                 pu = float(zc)
-            elif kind == "m" and lc == l:
+            elif kind == "m" and (lc is None or lc == l):
                 mf = _mass_factor((zc,))
         return pu, mf
 
@@ -248,27 +251,41 @@ class JointSearch:
         return self.logs[l].ev.evaluate(sim, mass=not own, mass_offset=k[-1] - 1.0)
 
     def refine_nuisance(self) -> None:
-        """Per log, on the best hypothesis' run: the time offset re-estimated (diagnose's _reestimated_offset)
-        and the discretisation floor widened by its own events (Evaluator.widen_floor), the starting model judged
-        before the widening; every run of that log re-evaluated, the KEEP_TOP best stepped once more."""
+        """Per log, on the best hypothesis' run: the time offset re-estimated (diagnose's _reestimated_offset; the
+        top hypotheses stepped again at the new offsets, up to OFFSET_ROUNDS times: on a launch the offset trades
+        with a grade), then the discretisation floor widened by its own events (Evaluator.widen_floor), the
+        starting model judged before the widening; every run of a log re-evaluated when its offset or floor moved."""
         self.stage = "time offset and floor"
+        for _ in range(OFFSET_ROUNDS):
+            b = min(self.top, key=self.ic)
+            moved = [l for l, lg in enumerate(self.logs) if self._new_offset(l, b)]
+            if not moved:
+                break
+            self.run([(i, f.z) for i, f in enumerate(self.fits)])
+            self.gn(self.top, 2)
         b = min(self.top, key=self.ic)
-        z = self.fits[b].z
         for l, lg in enumerate(self.logs):
-            sim = self.sims[l].get(self.key(b, l, z))
-            if sim is None:
-                continue
-            o = _reestimated_offset(lg.ev, sim)
-            if abs(o - lg.ev.time_offset) >= OFFSET_MOVE_S:
-                lg.ev.set_time_offset(o)
-                lg.search.evaluate_base()
             lg.base_within = V.signals_within(lg.ev.per_signal_floor(lg.ev.base.r))
-            if lg.ev.widen_floor(self.build(b, l, z), sim):
+            sim = self.sims[l].get(self.key(b, l, self.fits[b].z))
+            if sim is not None and lg.ev.widen_floor(self.build(b, l, self.fits[b].z), sim):
                 lg.search.evaluate_base()
-            self.q0[l] = lg.ev.base.ssr
-            self.cache[l] = {}
+                self.q0[l], self.cache[l] = lg.ev.base.ssr, {}
         self.run([(i, f.z) for i, f in enumerate(self.fits)])
         self.gn(self.top, 1)
+
+    def _new_offset(self, l: int, b: int) -> bool:
+        """Log l's time offset re-estimated on fit b's run; whether it moved (its runs are then re-evaluated)."""
+        lg = self.logs[l]
+        sim = self.sims[l].get(self.key(b, l, self.fits[b].z))
+        if sim is None:
+            return False
+        o = _reestimated_offset(lg.ev, sim)
+        if abs(o - lg.ev.time_offset) < OFFSET_MOVE_S:
+            return False
+        lg.ev.set_time_offset(o)
+        lg.search.evaluate_base()
+        self.q0[l], self.cache[l] = lg.ev.base.ssr, {}
+        return True
 
     def evals(self, i: int, z: np.ndarray) -> list[Any]:
         return [self.cache[l][self.key(i, l, z)] for l in range(len(self.logs))]
@@ -305,15 +322,30 @@ class JointSearch:
             active = self._accept(steps)
 
     def _step(self, i: int, pts: list[tuple[int, float, np.ndarray]]) -> np.ndarray | None:
+        """Fit i's Gauss-Newton step from its difference points (central where both ends are inside the bounds: a
+        grade's residual is far from linear over a forward step); a one-coordinate fit first moves to the better
+        end if that beats its point. None when it does not move."""
         f = self.fits[i]
-        r0 = self.stacked(i, f.z)
-        jac = np.column_stack([(self.stacked(i, z) - r0) / h for _, h, z in pts])
+        z0 = f.z.copy()
+        r0 = self.stacked(i, z0)
+        cols = []
+        for j in f.live:
+            ends = [(h, z) for jj, h, z in pts if jj == j]
+            (h1, z1), *rest = ends
+            cols.append((self.stacked(i, z1) - (self.stacked(i, rest[0][1]) if rest else r0)) / (h1 - (rest[0][0]
+                        if rest else 0.0)))  # fmt: skip
+            if len(f.live) == 1:
+                best = min((z for _, z in ends), key=lambda z: self.ssr(i, z))
+                if self.ssr(i, best) < self.ssr(i, f.z):
+                    f.z = best.copy()
+        jac = np.column_stack(cols)
         if not np.any(jac):
             return None
+        r0 = self.stacked(i, f.z)
         step = bounded_step(jac, r0, f.z[f.live], f.radius)
         f.fdh = float(np.clip(2.0 * np.max(np.abs(step)), FD_MIN, FD_STEP))
         if np.max(np.abs(step)) < 2e-4:
-            return None
+            return None  # (a better end, if any, is taken already)
         z1 = f.z.copy()
         z1[f.live] = np.clip(f.z[f.live] + step, 0.0, 1.0)
         return z1
@@ -346,7 +378,9 @@ class JointSearch:
 
     def mass_stage(self) -> None:
         """The best hypotheses (up to MASS_TOP_NEAR within DELTA_SIGNIFICANT of the best, at least two) re-fitted
-        with every log's mass factor free (the nuisance's searched part: a shift a wrong mass moves)."""
+        with the mass factor free (the nuisance's searched part: a shift a wrong mass moves). One factor for every
+        log: the mass is the car's (a log's payload is its stated condition), and a factor per log would trade
+        with a grade on a launch (short alike_grade: 5 % lighter and the grade 35 % high)."""
         self.stage = "mass"
         ranked = sorted(self.top, key=self.ic)
         near = [i for i in ranked if self.ic(i) - self.ic(ranked[0]) < V.DELTA_SIGNIFICANT]
@@ -355,8 +389,8 @@ class JointSearch:
             f = self.fits[i]
             if f.own_mass:
                 continue
-            f.coords += [("m", l) for l in range(len(self.logs))]
-            f.z = np.append(f.z, np.full(len(self.logs), _mass_u(1.0)))
+            f.coords.append(("m", None))
+            f.z = np.append(f.z, _mass_u(1.0))
             f.live, f.radius = list(range(len(f.coords))), max(f.radius, 0.2)
         self.gn(lead, MASS_ITERS)
         for i in lead:
@@ -394,7 +428,7 @@ class JointSearch:
         (verdict.interval_covariance) plus the model-form bound (verdict.model_form_bound, levels as diagnose's)."""
         self.stage = "intervals"
         idx = [next(i for i, f in enumerate(self.fits) if f.h is r.hypothesis) for r in results]
-        pts = {i: _fd(self.fits[i]) for i in idx}
+        pts = {i: _fd(self.fits[i], central=False) for i in idx}
         self.run([(i, z) for i in idx for _, _, z in pts[i]])
         for i, r in zip(idx, results, strict=True):
             f = self.fits[i]
@@ -449,14 +483,17 @@ def _criterion(q: Sequence[float], n: Sequence[int], n_eff: Sequence[float]) -> 
     return float(sum(ne * math.log(max(qq / max(nn, 1), 1e-300)) for qq, nn, ne in zip(q, n, n_eff, strict=True)))
 
 
-def _fd(f: _JFit) -> list[tuple[int, float, np.ndarray]]:
-    """Forward-difference points (coordinate, step, z + step e_j) of the live coordinates, inwards at 1."""
+def _fd(f: _JFit, central: bool = True) -> list[tuple[int, float, np.ndarray]]:
+    """Difference points (coordinate, step, z + step e_j) of the live coordinates: z + h (inwards at 1) and, with
+    ``central``, z - h too where it is inside the bounds."""
     out = []
     for j in f.live:
         h = f.fdh if f.z[j] + f.fdh <= 1.0 else -f.fdh
-        z = f.z.copy()
-        z[j] += h
-        out.append((j, h, z))
+        for hh in (h, -h) if central else (h,):
+            if 0.0 <= f.z[j] + hh <= 1.0:
+                z = f.z.copy()
+                z[j] += hh
+                out.append((j, hh, z))
     return out
 
 
