@@ -107,3 +107,33 @@ def test_campaign_bad_input_is_one_line_naming_the_file(truth, tmp_path, capsys)
     assert main(["diagnose", str(d / "alike_grade.csv"), str(d / "alike_rolling.csv"), "--vehicle", veh,
                  "--by-part", "--quiet"]) == 2  # fmt: skip
     assert "--by-part" in capsys.readouterr().err
+
+
+def test_calibrate_a_campaign_folder_replays_each_log_under_its_own_conditions(truth, tmp_path, capsys):
+    # alike_grade's slope surveyed (its sidecar states the truth's grade) and the car's launch on the flat: the
+    # car's rolling resistance is then the datasheet's; without the survey the grade leaks into it
+    d, manifest = truth
+    _, grade = _expected(manifest, "alike_grade")
+    truth_rr = load_vehicle(d / "control_launch_flat.vehicle.yaml").value("rolling_resistance", "coefficient")
+    folder = tmp_path / "campaign"
+    folder.mkdir()
+    for case in ("alike_grade", "control_launch_flat"):
+        for f in d.glob(f"{case}.*"):
+            (folder / f.name).write_bytes(f.read_bytes())
+    veh = str(d / "alike_grade.vehicle.yaml")
+    rr = "effects.rolling_resistance.coefficient"
+
+    def calibrated() -> float:
+        out = tmp_path / "c.json"
+        code = main(["calibrate", str(folder), "--vehicle", veh, "--params", rr, "--quiet", "--processes", "1",
+                     "--json", str(out)])  # fmt: skip
+        assert code == 0, capsys.readouterr().out[-2000:]
+        doc = json.loads(out.read_text())
+        assert [p.split("/")[-1] for p in doc["logs"]] == ["alike_grade.csv", "control_launch_flat.csv"]
+        return doc["params"][rr]
+
+    leaked = calibrated()
+    (folder / "alike_grade.conditions.yaml").write_text(f"conditions:\n  grade_angle: {grade!r}\n")
+    surveyed = calibrated()
+    assert abs(surveyed - truth_rr) <= 0.15 * truth_rr, surveyed
+    assert leaked > truth_rr * 1.5, leaked  # the grade taken for rolling resistance

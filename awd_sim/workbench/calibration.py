@@ -6,8 +6,9 @@ in :func:`awd_sim.workbench.fit.knob`: ``body.mass``, ``tire.cornering_stiffness
 :class:`awd_sim.workbench.fit.Objective` (one per log, its own time offset profiled) are stacked and minimised
 by :func:`awd_sim.workbench.fit.least_squares_fd` (bounded trf, finite-difference Jacobian batched over the logs'
 variants). Uncertainty: :func:`awd_sim.workbench.fit.covariance` of the stacked residual (inflated by N / N_eff).
-The per-log, per-signal NRMSE before and after is reported: what the calibrated model still misses on its
-reference runs is the model-form floor a later diagnosis has to live with.
+Each log is replayed with its test conditions (its sidecar, :mod:`awd_sim.workbench.conditions`); a folder
+expands to its logs (a campaign). The per-log, per-signal NRMSE before and after is reported: what the
+calibrated model still misses on its reference runs is the model-form floor a later diagnosis has to live with.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from awd_sim.params import Vehicle
+from awd_sim.workbench.conditions import Conditions, apply_conditions
 from awd_sim.workbench.fit import Objective, at_bounds, bound_message, covariance, knob, least_squares_fd
 from awd_sim.workbench.measurement import Measurement
 
@@ -64,8 +66,11 @@ def calibrate(
     max_nfev: int = 10,
     fd_step: float = 0.02,
     processes: int | None = 2,
+    conditions: Sequence[Conditions | None] | None = None,
 ) -> Calibration:
-    """Fit ``params`` of ``vehicle`` to every log in ``measurements`` together (module doc)."""
+    """Fit ``params`` of ``vehicle`` to every log in ``measurements`` together (module doc). ``conditions``: each
+    log's test conditions (its sidecar), applied to the vehicle replayed on that log; the calibrated vehicle is
+    the car's, without them."""
     if not params:
         raise ValueError("calibrate: no parameter given (--params P1 P2 ...)")
     if not measurements:
@@ -75,7 +80,9 @@ def calibrate(
         parts = kn.path.split(".")
         if parts[0] == "effects" and not vehicle.on(parts[1]):
             raise ValueError(f"calibrate: effect {parts[1]!r} is disabled in {vehicle.source or vehicle.name}")
-    objs = [Objective(m, vehicle, processes=processes) for m in measurements]
+    conds = list(conditions) if conditions is not None else [None] * len(measurements)
+    pairs = zip(measurements, conds, strict=True)
+    objs = [Objective(m, apply_conditions(vehicle, c), processes=processes) for m, c in pairs]
     x0 = np.array([kn.get(vehicle) for kn in knobs])
     u0 = np.clip([kn.to_u(x) for kn, x in zip(knobs, x0, strict=True)], 0.0, 1.0)
 
@@ -87,12 +94,12 @@ def calibrate(
 
     def evaluate(us: list[np.ndarray]) -> list[np.ndarray]:
         vehs = [build(u) for u in us]
-        per_log = [o.residuals(vehs) for o in objs]
+        per_log = [o.residuals([apply_conditions(v, c) for v in vehs]) for o, c in zip(objs, conds, strict=True)]
         return [np.concatenate([r[j] for r in per_log]) for j in range(len(us))]
 
     out = least_squares_fd(evaluate, np.asarray(u0), fd_step=fd_step, max_nfev=max_nfev)
     final = build(out.u)
-    after = [o.residuals([final])[0] for o in objs]
+    after = [o.residuals([apply_conditions(final, c)])[0] for o, c in zip(objs, conds, strict=True)]
     cov = covariance(out.r, out.jac, len(knobs))
     span = np.array([kn.high - kn.low for kn in knobs])
     std = np.sqrt(np.diag(cov)) * span
@@ -124,15 +131,22 @@ def format_calibration(res: Calibration) -> str:
 def cmd_calibrate_params(args: Any) -> int:
     """The ``calibrate --params`` branch of the CLI (awd_sim.workbench.lateral.add_calibrate_command)."""
     from awd_sim.params import load_vehicle
-    from awd_sim.workbench.cli import InputError, load_checked, refuse_conditions
+    from awd_sim.workbench.cli import InputError, expand_logs, load_checked
+    from awd_sim.workbench.conditions import conditions_for_log
 
-    paths = [args.meas, *(getattr(args, "more_meas", None) or [])]
-    refuse_conditions(paths, "calibrate")
+    paths = expand_logs([args.meas, *(getattr(args, "more_meas", None) or [])])
+    if getattr(args, "conditions", None) and len(paths) > 1:
+        raise InputError("--conditions: not with several logs (each log's sidecar <log>.conditions.yaml gives its own)")
     veh = load_vehicle(args.vehicle)
-    meas = [load_checked(p, veh, getattr(args, "channels", None), getattr(args, "dbc", None)) for p in paths]
+    conds = [conditions_for_log(p, getattr(args, "conditions", None)) for p in paths]
+    meas = [load_checked(p, apply_conditions(veh, c), getattr(args, "channels", None), getattr(args, "dbc", None))
+            for p, c in zip(paths, conds, strict=True)]  # fmt: skip
+    for p, c in zip(paths, conds, strict=True):
+        if c is not None and c.describe():
+            print(f"note: {p.name}: {c.describe()}")
     names = [n for p in args.params for n in p.split(",") if n.strip()]
     try:
-        res = calibrate(meas, veh, names, max_nfev=args.max_nfev, processes=args.processes)
+        res = calibrate(meas, veh, names, max_nfev=args.max_nfev, processes=args.processes, conditions=conds)
     except ValueError as e:
         raise InputError(f"{args.vehicle}: {e}") from e
     print(f"calibration of {veh.name} on {len(meas)} reference log(s)")
