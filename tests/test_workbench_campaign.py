@@ -54,8 +54,10 @@ def test_a_campaign_with_the_car_on_a_known_flat_road_finds_the_grade_in_its_own
     # truth: a 3 % grade on alike_grade only; control_launch_flat is the same car on a surveyed flat road (control)
     d, manifest = truth
     path, value = _expected(manifest, "alike_grade")
-    code, doc, text = _diagnose([str(d / "alike_grade.csv"), str(d / "control_launch_flat.csv"), "--vehicle",
-                                 str(d / "alike_grade.vehicle.yaml")], tmp_path, capsys)  # fmt: skip
+    report = tmp_path / "report"
+    logs = [str(d / "alike_grade.csv"), str(d / "control_launch_flat.csv")]
+    args = [*logs, "--vehicle", str(d / "alike_grade.vehicle.yaml"), "--report", str(report)]
+    code, doc, text = _diagnose(args, tmp_path, capsys)
     assert code == 0 and doc["verdict"] == "confident", text[-2500:]
     best = doc["results"][0]
     assert best["name"] == "road_grade" and path == "effects.road_grade.grade_angle"
@@ -66,6 +68,10 @@ def test_a_campaign_with_the_car_on_a_known_flat_road_finds_the_grade_in_its_own
     assert "evidence in alike_grade" in text
     rolling = next(r for r in doc["results"] if r["name"] == "rolling_resistance.coefficient")
     assert best["criterion"] + 10.0 <= rolling["criterion"]  # the shared alternative loses clearly
+    # the one-page report: per log and per part, before and after
+    page = (report / "index.html").read_text()
+    for word in ("alike_grade", "control_launch_flat", "hydraulics", "powertrain", "floors before", "floors after"):
+        assert word in page, word
 
 
 def test_a_campaign_folder_finds_the_cars_rolling_resistance_and_writes_it(truth, tmp_path, capsys):

@@ -148,13 +148,15 @@ def diagnose_campaign(
     """Test every hypothesis about ``vehicle`` against every log at once (module doc). ``measurements``: (name,
     measurement, conditions) per log; ``effects`` restricts the hypotheses as in diagnose."""
     t0 = time.perf_counter()
-    logs = [prepare_log(n, m, vehicle, c, processes=processes, floor=floor, time_offset=time_offset, parts=parts)
+    logs = [prepare_log(n, m, vehicle, c, processes=processes, floor=floor, time_offset=time_offset, parts=False)
             for n, m, c in measurements]  # fmt: skip
     hyps, untestable = _campaign_hypotheses(vehicle, logs, effects)
     js = JointSearch(logs, vehicle, hyps, progress=progress)
     js.screen()
     js.mass_stage()
     js.refine_nuisance()
+    for lg in logs if parts else ():  # the part tables at the offsets the campaign ends with
+        lg.compare_parts()
     results = js.results()
     verdict, ordered, amb = judge(js, results, logs)
     js.intervals([r for r in ordered[:3]])
@@ -196,6 +198,11 @@ def format_campaign(cp: Campaign, top: int = 5) -> str:
             after = f"{w} {r:.2f}" + (" ok" if b.reaches[name] else "") + f", gain {b.gain[name]:.0f}"
         cond = (row["conditions"].split(": ", 1) + [""])[1] or "-"
         lines.append(f"{name:28s} {cond:34s} {before:26s} {after:30s}")
+    for name, rows in cp.parts.items():
+        first = next((r for r in rows if r["status"] == "failing"), None)
+        what = f"first failing part {first['subsystem']} ({', '.join(first['failing_signals'])})" if first else \
+            "no part fails on its own"  # fmt: skip
+        lines.append(f"  {name}: {what}")
     lines.append(f"{'hypothesis':40s} {'scope':8s} {'criterion':>10s}  evidence in / above the floor on")
     for r in cp.results[:top]:
         above = f" / {', '.join(r.contradicted())}" if r.contradicted() else ""

@@ -1,4 +1,4 @@
-"""``awd-sim diagnose LOG LOG ... --vehicle V``: the campaign branch of the CLI (awd_sim.workbench.campaign).
+"""``awd-sim diagnose|loop LOG LOG ... --vehicle V``: the campaign branch of the CLI (awd_sim.workbench.campaign).
 
 Each log is loaded and checked as a single log is (:func:`awd_sim.workbench.cli.load_checked`), against the
 vehicle as driven on it (its sidecar's conditions applied). Exit codes as ``diagnose``'s: 0 consistent or
@@ -17,12 +17,12 @@ import pandas as pd
 from awd_sim.params import Vehicle, load_vehicle, save_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
-from awd_sim.workbench.campaign import Campaign, diagnose_campaign, format_campaign
+from awd_sim.workbench.campaign import Campaign, CampaignResult, condition_of, diagnose_campaign, format_campaign
 from awd_sim.workbench.cli import InputError, load_checked
 from awd_sim.workbench.conditions import Conditions, apply_conditions, conditions_for_log
 from awd_sim.workbench.measurement import Measurement, MeasurementError
 
-__all__ = ["load_campaign", "diagnose_campaign_cmd", "log_names"]
+__all__ = ["load_campaign", "diagnose_campaign_cmd", "loop_campaign_cmd", "log_names", "campaign_vehicle"]
 
 
 def log_names(paths: Sequence[Path]) -> list[str]:
@@ -107,3 +107,69 @@ def _apply(cp: Campaign, vehicle: Vehicle, out: str) -> None:
               f"nothing written to {out}")  # fmt: skip
     else:
         print(f"{cp.verdict}: nothing to apply; nothing written to {out}")
+
+
+def _with_found_conditions(
+    logs: list[tuple[str, Measurement, Conditions | None]], best: CampaignResult, out: Path
+) -> list[tuple[str, Measurement, Conditions | None]]:
+    """The logs with a found test condition (best, per log) as their stated condition from now on; each changed
+    log's sidecar written to ``out`` as ``<log>.conditions.yaml`` (to copy beside the log)."""
+    import dataclasses
+
+    import yaml
+
+    key, p = condition_of(best.hypothesis), best.hypothesis.params[0]
+    new = []
+    for name, meas, cond in logs:
+        if name in best.per_log:
+            base = cond if cond is not None else Conditions(source=str(out / f"{name}.conditions.yaml"))
+            cond = dataclasses.replace(base, **{key: float(best.per_log[name][p.short])})
+            stated = {f.name: getattr(cond, f.name) for f in dataclasses.fields(cond) if f.name != "source"}
+            side = out / f"{Path(name).name}.conditions.yaml"
+            side.write_text(yaml.safe_dump({"conditions": {k: v for k, v in stated.items() if v is not None}}))
+            print(f"  {name}: {key} = {stated[key]:.5g} found; its sidecar: {side}")
+        new.append((name, meas, cond))
+    return new
+
+
+def loop_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
+    """``loop`` on several logs: campaign diagnosis and apply, repeated. A finding about the car goes into the
+    vehicle (``vehicle_round_K.yaml``), a test condition into its logs' conditions (sidecars written to --out);
+    stops at the first round that is not confident. Exit 0 when something was applied, 1 otherwise."""
+    from awd_sim.workbench.campaign_report import write_campaign_report
+    from awd_sim.workbench.cli import _parse_offset, _write_json
+
+    _refuse_single_log_options(args)
+    veh = load_vehicle(args.vehicle)
+    logs = load_campaign(paths, veh, getattr(args, "channels", None), getattr(args, "dbc", None))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    history, bar, cp = [], Progress("loop", args.quiet), None
+    for k in range(1, args.rounds + 1):
+
+        def tick(stage: str, n: int, k: int = k) -> None:
+            bar(f"round {k}/{args.rounds} {stage}", n)
+
+        try:
+            cp = diagnose_campaign(logs, veh, processes=args.processes, floor=args.floor,
+                                   time_offset=_parse_offset(args.time_offset), progress=tick)  # fmt: skip
+        finally:
+            bar.close()
+        (out / f"campaign_{k}.json").write_text(cp.to_json() + "\n")
+        print(f"round {k}:\n{format_campaign(cp, args.top)}")
+        if cp.verdict != "confident":
+            print(f"round {k}: {cp.verdict}; stopping")
+            break
+        b = cp.best
+        if b.scope == "shared":
+            veh = campaign_vehicle(cp, veh)
+            print(f"round {k}: applied {b.name}: {save_vehicle(veh, out / f'vehicle_round_{k}.yaml')}")
+        else:
+            logs = _with_found_conditions(logs, b, out)
+        history.append({"round": k, "hypothesis": b.name, "scope": b.scope, "values": b.values,
+                        "per_log": b.per_log, "evidence_in": b.evidence()})  # fmt: skip
+    _write_json({"logs": [n for n, _, _ in logs], "rounds": history}, str(out / "loop.json"))
+    if cp is not None:
+        print(f"report: {write_campaign_report(cp, logs, veh, out / 'report')}")
+    print(f"loop: {len(history)} finding(s) applied")
+    return 0 if history else 1

@@ -79,6 +79,12 @@ class CampaignLog:
     def ev(self) -> Any:
         return self.search.ev
 
+    def compare_parts(self) -> None:
+        """The log's part table (hierarchy.compare_subsystems) at its current time offset."""
+        from awd_sim.workbench.hierarchy import compare_subsystems
+
+        self.parts = compare_subsystems(self.meas, self.vehicle, time_offset=self.ev.time_offset)
+
     def states(self, key: str) -> bool:
         """Whether the log's sidecar states condition ``key``."""
         return self.conditions is not None and getattr(self.conditions, key, None) is not None
@@ -96,9 +102,7 @@ def prepare_log(
     log = CampaignLog(name, meas, conditions, veh_l, s)
     log.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
     if parts:
-        from awd_sim.workbench.hierarchy import compare_subsystems
-
-        log.parts = compare_subsystems(meas, veh_l, time_offset=ev.time_offset, vehicle_run=ev.obj.base_table)
+        log.compare_parts()
     return log
 
 

@@ -589,6 +589,12 @@ def cmd_loop(args: argparse.Namespace) -> int:
     from awd_sim.workbench.openloop import simulate_open_loop
     from awd_sim.workbench.report import ReportSection, plot_error_vs_iteration, write_report
 
+    paths = expand_logs([args.meas, *(getattr(args, "more_meas", None) or [])])
+    if len(paths) > 1:
+        from awd_sim.workbench.campaign_cli import loop_campaign_cmd
+
+        return loop_campaign_cmd(args, paths)
+    args.meas = str(paths[0])
     meas, veh = _load_inputs(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -868,6 +874,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "loop", help="diagnose, apply, repeat: find missing effects one after another", epilog=_epilog("loop")
     )
     _common(p)
+    p.add_argument("more_meas", nargs="*", metavar="MEAS", help="further logs (or a folder of logs): a campaign")
     p.add_argument("--out", required=True, metavar="DIR", help="vehicle per round, JSON history, report")
     p.add_argument("--rounds", type=int, default=3, help="at most this many diagnose/apply rounds")
     p.add_argument("--top", type=int, default=3, help="print the TOP best candidates per round")

@@ -30,7 +30,9 @@ from awd_sim.conventions import conventions  # noqa: E402
 from awd_sim.workbench.compare import CompareResult  # noqa: E402
 from awd_sim.workbench.where import regime_breakdown  # noqa: E402
 
-__all__ = ["ReportSection", "plot_signal", "plot_regime_heatmap", "plot_error_vs_iteration", "write_report"]
+__all__ = [
+    "ReportSection", "plot_signal", "plot_regime_heatmap", "plot_error_vs_iteration", "write_report", "write_page",
+]  # fmt: skip
 
 _PNG_META = {"Software": None}
 
@@ -280,6 +282,22 @@ def write_report(
             parts.append("<p>No regime signals available.</p>")
     parts += _sections_html(extra_sections, out)
     parts.append("</body></html>\n")
+    index = out / "index.html"
+    index.write_text("\n".join(parts))
+    return index
+
+
+def write_page(out_dir: str | Path, title: str, sections: Sequence[ReportSection], intro_html: str = "") -> Path:
+    """One HTML page ``index.html`` in ``out_dir`` of ``sections`` (tables, figures), the reports' style; a page
+    that is not about one log (a campaign). ``intro_html`` is a trusted fragment. Returns its path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
+        f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>{intro_html}",
+        *_sections_html(sections, out),
+        "</body></html>\n",
+    ]
     index = out / "index.html"
     index.write_text("\n".join(parts))
     return index
