@@ -143,3 +143,19 @@ def test_calibrate_a_campaign_folder_replays_each_log_under_its_own_conditions(t
     surveyed = calibrated()
     assert abs(surveyed - truth_rr) <= 0.15 * truth_rr, surveyed
     assert leaked > truth_rr * 1.5, leaked  # the grade taken for rolling resistance
+
+
+def test_loop_on_a_campaign_writes_the_found_grade_as_its_logs_sidecar(truth, tmp_path, capsys):
+    # the grade is the test's: loop does not put it in the vehicle, it writes alike_grade's conditions sidecar
+    d, manifest = truth
+    _, value = _expected(manifest, "alike_grade")
+    out = tmp_path / "loop"
+    code = main(["loop", str(d / "alike_grade.csv"), str(d / "control_launch_flat.csv"), "--vehicle",
+                 str(d / "alike_grade.vehicle.yaml"), "--out", str(out), "--rounds", "1", "--quiet",
+                 "--processes", "1"])  # fmt: skip
+    assert code == 0, capsys.readouterr().out[-2500:]
+    side = yaml.safe_load((out / "alike_grade.conditions.yaml").read_text())["conditions"]
+    assert set(side) == {"grade_angle"} and abs(side["grade_angle"] - value) <= 0.15 * value
+    assert not (out / "control_launch_flat.conditions.yaml").exists() and not list(out.glob("vehicle_round_*"))
+    rounds = json.loads((out / "loop.json").read_text())["rounds"]
+    assert [r["hypothesis"] for r in rounds] == ["road_grade"] and (out / "report" / "index.html").is_file()
