@@ -13,8 +13,8 @@ the *car*. :func:`diagnose_campaign`:
    car is **shared**: one value x for every log, V_l(x) = apply_conditions(h(V, x), C_l). One about a test
    condition (:data:`CONDITION_HYPOTHESES`: the grade, the road friction) is **per log**: a value x_l of its own on
    each log whose sidecar does not state that condition, held at the stated value elsewhere.
-3. Joint fit (:mod:`awd_sim.workbench.campaign_fit`): bounded Gauss-Newton on the stacked residual
-   R = [r_1; ...; r_L], each log's own nuisance profiled out.
+3. Joint fit (:mod:`awd_sim.workbench.campaign_fit`; a log and a result: :mod:`awd_sim.workbench.campaign_log`):
+   bounded Gauss-Newton on the stacked residual R = [r_1; ...; r_L], each log's own nuisance profiled out.
 4. Criterion IC_h = sum_l N_eff,l ln(Q_h,l / N_l) + k_h ln(sum_l N_eff,l) (k_h: the shared value, or one per free
    log); a log carries evidence for h when N_eff,l ln(Q_0,l / Q_h,l) >= verdict.DELTA_SIGNIFICANT. Verdict:
    **consistent** every log within its floor; h **explains** when IC_0 - IC_h >= DELTA_SIGNIFICANT and every
@@ -33,15 +33,8 @@ from typing import Any
 
 from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.campaign_fit import (
-    CONDITION_HYPOTHESES,
-    CampaignLog,
-    CampaignResult,
-    JointSearch,
-    condition_of,
-    judge,
-    prepare_log,
-)
+from awd_sim.workbench.campaign_fit import JointSearch, judge
+from awd_sim.workbench.campaign_log import CONDITION_HYPOTHESES, CampaignLog, CampaignResult, condition_of, prepare_log
 from awd_sim.workbench.compare import clean_json
 from awd_sim.workbench.conditions import Conditions
 from awd_sim.workbench.diagnose import _testable_on
@@ -72,10 +65,12 @@ class Campaign:
 
     @property
     def best(self) -> CampaignResult | None:
+        """The best hypothesis (explaining ones first), None when none applies."""
         return self.results[0] if self.results else None
 
     @property
     def unexplained(self) -> bool:
+        """Whether nothing is claimed (as Diagnosis.unexplained: every verdict but confident)."""
         return self.verdict != "confident"
 
     def to_dict(self) -> dict[str, Any]:

@@ -44,6 +44,7 @@ def load_campaign(
 
 
 def _refuse_single_log_options(args: argparse.Namespace) -> None:
+    """InputError for an option that only has a meaning on one log."""
     for opt, why in (("by_part", "the part table is in the campaign's output"), ("rank", "no forced candidate"),
                      ("conditions", "each log's sidecar <log>.conditions.yaml gives its conditions")):  # fmt: skip
         if getattr(args, opt, None):
@@ -98,6 +99,7 @@ def campaign_vehicle(cp: Campaign, vehicle: Vehicle) -> Vehicle | None:
 
 
 def _apply(cp: Campaign, vehicle: Vehicle, out: str) -> None:
+    """--apply: the vehicle with a confident finding about the car; a condition or no finding writes nothing."""
     new = campaign_vehicle(cp, vehicle)
     b = cp.best
     if new is not None:

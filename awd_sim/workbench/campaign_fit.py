@@ -24,7 +24,8 @@ from scipy.ndimage import maximum_filter1d
 
 from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.conditions import Conditions, apply_conditions
+from awd_sim.workbench.campaign_log import CampaignLog, CampaignResult, condition_of
+from awd_sim.workbench.conditions import apply_conditions
 from awd_sim.workbench.diagnose import (
     BOUND_MARGIN,
     FD_MIN,
@@ -33,127 +34,19 @@ from awd_sim.workbench.diagnose import (
     NUISANCE_CLAIM,
     OFFSET_MOVE_S,
     OFFSET_ROUNDS,
-    _HypothesisSearch,
     _mass_factor,
     _mass_scaled,
     _mass_u,
     _owns_mass,
     _reestimated_offset,
     bounded_step,
-    evaluator_for,
 )
 from awd_sim.workbench.hypotheses import Hypothesis
-from awd_sim.workbench.measurement import Measurement
 
-__all__ = [
-    "CONDITION_HYPOTHESES", "CampaignLog", "CampaignResult", "JointSearch", "condition_of", "judge", "prepare_log",
-    "simulate_batches",
-]  # fmt: skip
+__all__ = ["JointSearch", "judge", "simulate_batches"]
 
 FD_STEP = 0.04  # [u] finite-difference step (normalised), as diagnose's default
 SCREEN_ITERS, KEEP_TOP, TOP_ITERS, MASS_ITERS = 2, 8, 3, 3
-
-
-#: hypotheses about a test condition (fitted per log) -> the condition key that, stated in a sidecar, holds them
-CONDITION_HYPOTHESES = {"road_grade": "grade_angle", "tire.peak_friction": "road_friction"}
-
-
-def condition_of(h: Hypothesis) -> str | None:
-    """The condition key of a per-log hypothesis (:data:`CONDITION_HYPOTHESES`), None for one about the car."""
-    return CONDITION_HYPOTHESES.get(h.name, CONDITION_HYPOTHESES.get(h.name.split(".")[0]))
-
-
-@dataclass
-class CampaignLog:
-    """One log of a campaign: its measurement, conditions, vehicle as driven, evaluator and starting search."""
-
-    name: str
-    meas: Measurement
-    conditions: Conditions | None
-    vehicle: Vehicle  # V_l = apply_conditions(V, C_l)
-    search: _HypothesisSearch  # the single-log search after fit_start: the nuisance terms, held
-    parts: list = field(default_factory=list)  # hierarchy.SubsystemResult per part
-    base_within: tuple = (False, "", 0.0)
-
-    @property
-    def ev(self) -> Any:
-        return self.search.ev
-
-    def compare_parts(self) -> None:
-        """The log's part table (hierarchy.compare_subsystems) at its current time offset."""
-        from awd_sim.workbench.hierarchy import compare_subsystems
-
-        self.parts = compare_subsystems(self.meas, self.vehicle, time_offset=self.ev.time_offset)
-
-    def states(self, key: str) -> bool:
-        """Whether the log's sidecar states condition ``key``."""
-        return self.conditions is not None and getattr(self.conditions, key, None) is not None
-
-
-def prepare_log(
-    name: str, meas: Measurement, vehicle: Vehicle, conditions: Conditions | None, *, processes: int | None = 1,
-    floor: str = "model-form", time_offset: float | str | None = "auto", parts: bool = True,
-) -> CampaignLog:  # fmt: skip
-    """Step 1 of the module doc for one log (``vehicle`` is the file's; the log's conditions are applied here)."""
-    veh_l = apply_conditions(vehicle, conditions)
-    ev = evaluator_for(meas, veh_l, processes=processes, floor=floor, time_offset=time_offset)
-    s = _HypothesisSearch(ev, meas, veh_l, None, fd_step=0.04, auto_offset=time_offset == "auto", progress=None)
-    s.fit_start(meas)
-    log = CampaignLog(name, meas, conditions, veh_l, s)
-    log.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
-    if parts:
-        log.compare_parts()
-    return log
-
-
-@dataclass
-class CampaignResult:
-    """One hypothesis fitted over the campaign: ``values`` (shared) or ``per_log`` values (SI), the stacked
-    criterion ``ic``, per log its SSR, criterion gain ``gain`` (>= DELTA_SIGNIFICANT: evidence) and whether every
-    signal reaches the floor (``reaches``); 95 % ``interval`` per value (key ``param`` or ``param@log``)."""
-
-    hypothesis: Hypothesis
-    scope: str  # "shared" | "per log"
-    values: dict[str, float] = field(default_factory=dict)
-    per_log: dict[str, dict[str, float]] = field(default_factory=dict)
-    ssr: dict[str, float] = field(default_factory=dict)
-    gain: dict[str, float] = field(default_factory=dict)
-    reaches: dict[str, bool] = field(default_factory=dict)
-    worst: dict[str, tuple[str, float]] = field(default_factory=dict)  # per log: signal, mean e^2 / its limit
-    mass_factor: dict[str, float] = field(default_factory=dict)
-    interval: dict[str, tuple[float, float]] = field(default_factory=dict)
-    ic: float = float("inf")
-    k: int = 0
-    at_bound: bool = False
-
-    @property
-    def name(self) -> str:
-        return self.hypothesis.name
-
-    def evidence(self) -> list[str]:
-        """The logs whose criterion this hypothesis lowers significantly."""
-        return [n for n, g in self.gain.items() if g >= V.DELTA_SIGNIFICANT]
-
-    def contradicted(self) -> list[str]:
-        """The logs that this hypothesis, at its campaign values, leaves above their floor."""
-        return [n for n, ok in self.reaches.items() if not ok]
-
-    def statement(self) -> str:
-        p = self.hypothesis.params[0]
-        if self.scope == "shared":
-            return f"{self.name}: {p.short} = {self.values[p.short]:.4g} {p.unit} (file {p.nominal:.4g})".rstrip()
-        vals = ", ".join(f"{v[p.short]:.4g} on {n}" for n, v in self.per_log.items())
-        return f"{self.name} (a condition of each test): {p.short} = {vals} {p.unit}".rstrip()
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name, "scope": self.scope, "statement": self.statement(), "values": self.values,
-            "per_log": self.per_log, "interval95": {k: list(v) for k, v in self.interval.items()},
-            "criterion": self.ic, "k": self.k, "ssr_per_log": self.ssr, "criterion_gain_per_log": self.gain,
-            "reaches_floor_per_log": self.reaches, "worst_per_log": self.worst, "evidence_in": self.evidence(),
-            "at_bound": self.at_bound,
-            "mass_factor_per_log": self.mass_factor, "units": {p.short: p.unit for p in self.hypothesis.params},
-        }  # fmt: skip
 
 
 def simulate_batches(
@@ -179,9 +72,11 @@ class _JFit:
 
     @property
     def scope(self) -> str:
+        """``shared`` (one value for every log) or "per log" (a test condition)."""
         return "shared" if self.coords[0][1] is None else "per log"
 
     def n_params(self) -> int:
+        """The number of fitted parameters (the mass factor is a nuisance, not counted)."""
         return sum(1 for c in self.coords if c[0] == "p")
 
 
@@ -220,6 +115,7 @@ class JointSearch:
         return pu, mf
 
     def key(self, i: int, l: int, z: np.ndarray) -> tuple:
+        """Log l's cache key of fit i at z: ("base", m) where it is held, else (i, u, m), rounded."""
         pu, mf = self.point(i, l, z)
         return ("base", round(mf, 10)) if pu is None else (i, round(pu, 10), round(mf, 10))
 
@@ -292,12 +188,15 @@ class JointSearch:
         return True
 
     def evals(self, i: int, z: np.ndarray) -> list[Any]:
+        """Every log's evaluation of fit i at z (after run)."""
         return [self.cache[l][self.key(i, l, z)] for l in range(len(self.logs))]
 
     def stacked(self, i: int, z: np.ndarray) -> np.ndarray:
+        """The stacked profiled residual R(z) of fit i, log after log."""
         return np.concatenate([e.r for e in self.evals(i, z)])
 
     def ssr(self, i: int, z: np.ndarray) -> float:
+        """The stacked SSR sum_l Q_l of fit i at z."""
         return float(sum(e.ssr for e in self.evals(i, z)))
 
     def ic(self, i: int, z: np.ndarray | None = None, n_eff: Sequence[float] | None = None) -> float:
@@ -310,6 +209,7 @@ class JointSearch:
 
     @property
     def ic0(self) -> float:
+        """The starting model's criterion (no parameter)."""
         return _criterion(self.q0, self.nv, self.n_eff)
 
     # -- Gauss-Newton ---------------------------------------------------------------------------------------------
@@ -409,6 +309,7 @@ class JointSearch:
         return [self._result(i) for i in range(len(self.fits))]
 
     def _result(self, i: int) -> CampaignResult:
+        """Fit i at its best point as a CampaignResult: values, per-log SSR, gain, floor test, mass factor."""
         f, logs = self.fits[i], self.logs
         p = f.h.params[0]
         res = CampaignResult(f.h, f.scope, ic=self.ic(i), k=f.n_params() + f.h.k_structure)

@@ -33,6 +33,7 @@ def vehicle_after(best: CampaignResult, vehicle: Vehicle, name: str, cond: Condi
 
 
 def _worst(part: dict) -> tuple[str, float]:
+    """(output, floors) of a part row's output farthest from its floor."""
     ratios = {n: d["ratio"] for n, d in part.get("floor_ratio", {}).items()}
     if not ratios:
         return "", float("nan")
@@ -59,6 +60,7 @@ def _part_rows(cp: Campaign, logs: Sequence[tuple[str, Measurement, Conditions |
 
 
 def _log_rows(cp: Campaign) -> list[dict]:
+    """Per log: conditions, held nuisance terms, worst signal before and after the best hypothesis."""
     b, rows = cp.best, []
     for name, row in cp.baseline.items():
         rows.append({
@@ -75,6 +77,7 @@ def _log_rows(cp: Campaign) -> list[dict]:
 
 
 def _hypothesis_rows(cp: Campaign, top: int) -> list[dict]:
+    """The ``top`` hypotheses: scope, criterion against the start, statement, evidence."""
     return [{"hypothesis": r.name, "scope": r.scope, "criterion vs start": r.ic - cp.ic0, "statement": r.statement(),
              "evidence in": ", ".join(r.evidence()), "above the floor on": ", ".join(r.contradicted())}
             for r in cp.results[:top]]  # fmt: skip

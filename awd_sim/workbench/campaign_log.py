@@ -1,0 +1,126 @@
+"""One log of a campaign and one hypothesis' campaign result (:mod:`awd_sim.workbench.campaign`, steps 1-2).
+
+A log: its measurement, its sidecar's conditions C_l, the vehicle as driven on it V_l = apply_conditions(V, C_l),
+the single-log diagnosis' evaluator with the starting model's nuisance terms fitted (initial speed, time offset,
+mass), and its part table. A hypothesis about a test condition (:data:`CONDITION_HYPOTHESES`) is fitted per log.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from awd_sim.params import Vehicle
+from awd_sim.workbench import verdict as V
+from awd_sim.workbench.conditions import Conditions, apply_conditions
+from awd_sim.workbench.diagnose import _HypothesisSearch, evaluator_for
+from awd_sim.workbench.hypotheses import Hypothesis
+from awd_sim.workbench.measurement import Measurement
+
+__all__ = ["CONDITION_HYPOTHESES", "condition_of", "CampaignLog", "prepare_log", "CampaignResult"]
+
+
+#: hypotheses about a test condition (fitted per log) -> the condition key that, stated in a sidecar, holds them
+CONDITION_HYPOTHESES = {"road_grade": "grade_angle", "tire.peak_friction": "road_friction"}
+
+
+def condition_of(h: Hypothesis) -> str | None:
+    """The condition key of a per-log hypothesis (:data:`CONDITION_HYPOTHESES`), None for one about the car."""
+    return CONDITION_HYPOTHESES.get(h.name, CONDITION_HYPOTHESES.get(h.name.split(".")[0]))
+
+
+@dataclass
+class CampaignLog:
+    """One log of a campaign: its measurement, conditions, vehicle as driven, evaluator and starting search."""
+
+    name: str
+    meas: Measurement
+    conditions: Conditions | None
+    vehicle: Vehicle  # V_l = apply_conditions(V, C_l)
+    search: _HypothesisSearch  # the single-log search after fit_start: the nuisance terms, held
+    parts: list = field(default_factory=list)  # hierarchy.SubsystemResult per part
+    base_within: tuple = (False, "", 0.0)
+
+    @property
+    def ev(self) -> Any:
+        """The log's evaluator (nuisance.Evaluator)."""
+        return self.search.ev
+
+    def compare_parts(self) -> None:
+        """The log's part table (hierarchy.compare_subsystems) at its current time offset."""
+        from awd_sim.workbench.hierarchy import compare_subsystems
+
+        self.parts = compare_subsystems(self.meas, self.vehicle, time_offset=self.ev.time_offset)
+
+    def states(self, key: str) -> bool:
+        """Whether the log's sidecar states condition ``key``."""
+        return self.conditions is not None and getattr(self.conditions, key, None) is not None
+
+
+def prepare_log(
+    name: str, meas: Measurement, vehicle: Vehicle, conditions: Conditions | None, *, processes: int | None = 1,
+    floor: str = "model-form", time_offset: float | str | None = "auto", parts: bool = True,
+) -> CampaignLog:  # fmt: skip
+    """Step 1 of the module doc for one log (``vehicle`` is the file's; the log's conditions are applied here)."""
+    veh_l = apply_conditions(vehicle, conditions)
+    ev = evaluator_for(meas, veh_l, processes=processes, floor=floor, time_offset=time_offset)
+    s = _HypothesisSearch(ev, meas, veh_l, None, fd_step=0.04, auto_offset=time_offset == "auto", progress=None)
+    s.fit_start(meas)
+    log = CampaignLog(name, meas, conditions, veh_l, s)
+    log.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
+    if parts:
+        log.compare_parts()
+    return log
+
+
+@dataclass
+class CampaignResult:
+    """One hypothesis fitted over the campaign: ``values`` (shared) or ``per_log`` values (SI), the stacked
+    criterion ``ic``, per log its SSR, criterion gain ``gain`` (>= DELTA_SIGNIFICANT: evidence) and whether every
+    signal reaches the floor (``reaches``); 95 % ``interval`` per value (key ``param`` or ``param@log``)."""
+
+    hypothesis: Hypothesis
+    scope: str  # "shared" | "per log"
+    values: dict[str, float] = field(default_factory=dict)
+    per_log: dict[str, dict[str, float]] = field(default_factory=dict)
+    ssr: dict[str, float] = field(default_factory=dict)
+    gain: dict[str, float] = field(default_factory=dict)
+    reaches: dict[str, bool] = field(default_factory=dict)
+    worst: dict[str, tuple[str, float]] = field(default_factory=dict)  # per log: signal, mean e^2 / its limit
+    mass_factor: dict[str, float] = field(default_factory=dict)
+    interval: dict[str, tuple[float, float]] = field(default_factory=dict)
+    ic: float = float("inf")
+    k: int = 0
+    at_bound: bool = False
+
+    @property
+    def name(self) -> str:
+        """The hypothesis' name."""
+        return self.hypothesis.name
+
+    def evidence(self) -> list[str]:
+        """The logs whose criterion this hypothesis lowers significantly."""
+        return [n for n, g in self.gain.items() if g >= V.DELTA_SIGNIFICANT]
+
+    def contradicted(self) -> list[str]:
+        """The logs that this hypothesis, at its campaign values, leaves above their floor."""
+        return [n for n, ok in self.reaches.items() if not ok]
+
+    def statement(self) -> str:
+        """The finding in words: the fitted value(s), per log for a condition."""
+        p = self.hypothesis.params[0]
+        unit = "" if p.unit in ("", "1") else f" {p.unit}"
+        if self.scope == "shared":
+            return f"{self.name}: {p.short} = {self.values[p.short]:.4g}{unit} (file {p.nominal:.4g})"
+        vals = ", ".join(f"{v[p.short]:.4g} on {n}" for n, v in self.per_log.items())
+        return f"{self.name} (a condition of each test): {p.short} [{p.unit}] = {vals}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name, "scope": self.scope, "statement": self.statement(), "values": self.values,
+            "per_log": self.per_log, "interval95": {k: list(v) for k, v in self.interval.items()},
+            "criterion": self.ic, "k": self.k, "ssr_per_log": self.ssr, "criterion_gain_per_log": self.gain,
+            "reaches_floor_per_log": self.reaches, "worst_per_log": self.worst, "evidence_in": self.evidence(),
+            "at_bound": self.at_bound,
+            "mass_factor_per_log": self.mass_factor, "units": {p.short: p.unit for p in self.hypothesis.params},
+        }  # fmt: skip
