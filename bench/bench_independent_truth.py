@@ -1,11 +1,15 @@
 """The independent-truth test set (truthsim, written without reading awd_sim): per case the hierarchy table
 (each part replayed on its measured boundary) and, with --diagnose, the diagnosis scored strictly.
 
-    python bench/bench_independent_truth.py [--short] [--diagnose] [--cases NAME,NAME] [--out DIR]
+    python bench/bench_independent_truth.py [--short] [--diagnose] [--campaign] [--cases NAME,NAME] [--out DIR]
 
 Strict score (issue 17): missing/parameter/two_effect -> confident, naming an expected parameter, fitted within
 15 % of the truth; alike -> ambiguous naming the alike set, or confident and right; control -> consistent;
 foreign -> unexplained (never confident). Every case is printed, found or not.
+
+--campaign: every alike case diagnosed as a campaign with the manoeuvre that separates the pair, taken from the
+test set by its data: a case of the same truth car (the truth's edits but the road's grade) whose sidecar states
+the grade; scored strictly (confident, the expected parameter within 15 %; a per-log value read on its own log).
 """
 
 from __future__ import annotations
@@ -107,11 +111,47 @@ def _score(case: dict, d) -> tuple[bool, str]:
     return bool(hits) and (cat != "two_effect" or len(hits) == len(exp)), text
 
 
+def _car(case: dict) -> dict:
+    """The truth car of a case: its datasheet edits without the road's grade (a property of the test)."""
+    return {k: v for k, v in case["truth"]["datasheet_edits"].items() if k != "effects.road_grade"}
+
+
+def _campaign(case: dict, manifest: list[dict], out: Path) -> tuple[bool, str]:
+    """``case`` diagnosed with the same car's known-grade log as a campaign, scored strictly."""
+    from awd_sim.workbench.campaign import diagnose_campaign
+
+    partner = next((c for c in manifest if c is not case and _car(c) == _car(case)
+                    and "grade_angle" in c.get("conditions", {})), None)  # fmt: skip
+    if partner is None:
+        return False, "no known-grade log of the same car in the set"
+    veh = load_vehicle(out / case["vehicle"])
+    logs = []
+    for c in (case, partner):
+        cond = conditions_for_log(out / c["log"])
+        logs.append((c["name"], load_measurement(out / c["log"]), cond))
+    t0 = time.perf_counter()
+    cp = diagnose_campaign(logs, veh, processes=2, parts=False)
+    b, exp = cp.best, {e["parameter"]: e["value"] for e in case.get("expected", [])}
+    got = {}
+    if b is not None:
+        p = b.hypothesis.params[0]
+        v = b.values.get(p.short, b.per_log.get(case["name"], {}).get(p.short))
+        got = {p.path: v} if v is not None else {}
+    hits = [k for k in exp if k in got and abs(got[k] - exp[k]) <= 0.15 * abs(exp[k])]
+    text = (
+        f"+ {partner['name']}: {cp.verdict} {b.name if b else '-'} "
+        + ", ".join(f"{k.split('.')[-1]}={got[k]:.4g} (truth {exp[k]:.4g})" for k in got if k in exp)
+        + f" ({time.perf_counter() - t0:.0f} s)"
+    )
+    return cp.verdict == "confident" and bool(hits), text
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--short", action="store_true")
     ap.add_argument("--diagnose", action="store_true", help="the whole-vehicle diagnosis, scored")
     ap.add_argument("--hierarchy", action="store_true", help="the hierarchical diagnosis (parts first), scored")
+    ap.add_argument("--campaign", action="store_true", help="alike cases as a campaign with the separating log")
     ap.add_argument("--cases", default="")
     ap.add_argument("--out", default="out/independent_truth")
     a = ap.parse_args(argv)
@@ -123,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     manifest = yaml.safe_load((out / "cases.yaml").read_text())["cases"]
     want = set(filter(None, a.cases.split(",")))
     print("parts: hydraulics | clutch_pack | powertrain | lateral | vehicle (status, worst output in floors)")
-    right = n = hright = hn = 0
+    right = n = hright = hn = cright = cn = 0
     for case in manifest:
         if want and case["name"] not in want:
             continue
@@ -146,7 +186,13 @@ def main(argv: list[str] | None = None) -> int:
             ok, text = _score_hierarchy(case, hd)
             hright, hn = hright + ok, hn + 1
             line += f"  || by part {'RIGHT' if ok else 'wrong'}: {text} ({time.perf_counter() - t0:.0f} s)"
+        if a.campaign and case["category"] == "alike":
+            ok, text = _campaign(case, manifest, out)
+            cright, cn = cright + ok, cn + 1
+            line += f"  || campaign {'RIGHT' if ok else 'wrong'}: {text}"
         print(line, flush=True)
+    if a.campaign:
+        print(f"alike cases as a campaign strictly right: {cright} of {cn}")
     if a.diagnose:
         print(f"whole-vehicle diagnosis strictly right: {right} of {n}")
     if a.hierarchy:

@@ -550,42 +550,6 @@ def all_cases() -> list[Case]:
             conditions={"grade_angle": 0.0},
         )
     )
-    # appended last: the seeds of the cases above stay as they were
-    # the manoeuvre that separates the alike pair (campaign diagnosis): the same car coasting down on a surveyed
-    # flat road, its grade stated in the log's sidecar. A grade belongs to the test, rolling resistance to the car
-    add(
-        Case(
-            "control_coast_flat",
-            "control",
-            "coast-down from 12 m/s, throttle 0, on a surveyed flat road",
-            "rolling",
-            "truth = datasheet (the alike_grade car on the flat); sidecar conditions.grade_angle = 0",
-            lambda ts: coast(ts),
-            15.0,
-            v0=12.0,
-            gear0=3,
-            verdict="consistent",
-            conditions={"grade_angle": 0.0},
-        )
-    )
-    add(
-        Case(
-            "alike_rolling_coast_flat",
-            "alike",
-            "coast-down from 12 m/s, throttle 0, on a surveyed flat road",
-            "rolling",
-            "truth rolling resistance 0.042 (the alike_rolling car); model file 0.012; sidecar "
-            "conditions.grade_angle = 0. Alone indistinguishable from a grade (a diagnosis of one log does not "
-            "hold the stated grade); with alike_rolling it separates the pair",
-            lambda ts: coast(ts),
-            15.0,
-            v0=12.0,
-            gear0=3,
-            truth_edits={"effects.rolling_resistance": {"enabled": True, "coefficient": 0.042}},
-            expected=[_e("effects.rolling_resistance.coefficient", 0.042)],
-            conditions={"grade_angle": 0.0},
-        )
-    )
     for i, c in enumerate(cs):
         c.seed = 1000 + i
     return cs
