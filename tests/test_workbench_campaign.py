@@ -159,3 +159,19 @@ def test_loop_on_a_campaign_writes_the_found_grade_as_its_logs_sidecar(truth, tm
     assert not (out / "control_launch_flat.conditions.yaml").exists() and not list(out.glob("vehicle_round_*"))
     rounds = json.loads((out / "loop.json").read_text())["rounds"]
     assert [r["hypothesis"] for r in rounds] == ["road_grade"] and (out / "report" / "index.html").is_file()
+
+
+def test_a_flat_log_that_does_not_state_its_grade_leaves_the_pair_ambiguous_and_says_what_separates_it(
+    truth, tmp_path, capsys
+):
+    # the same two rolling-resistance launches, but the flat one's sidecar left out: a grade of its own on each log
+    # fits as well as the car's rolling resistance. Hypotheses restricted to the pair and the mass (test time)
+    d, _ = truth
+    logs = [str(d / "alike_rolling.csv"), str(tmp_path / "flat.csv")]
+    (tmp_path / "flat.csv").write_bytes((d / "alike_rolling_launch_flat.csv").read_bytes())
+    args = [*logs, "--vehicle", str(d / "alike_rolling.vehicle.yaml"), "--effects",
+            "road_grade,rolling_resistance,body.mass"]  # fmt: skip
+    code, doc, text = _diagnose(args, tmp_path, capsys)
+    assert code == 1 and doc["verdict"] == "ambiguous", text[-2500:]
+    assert set(doc["ambiguous"]) == {"road_grade", "rolling_resistance.coefficient"}
+    assert "states its grade_angle" in doc["separating_manoeuvre"]
