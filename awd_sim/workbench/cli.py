@@ -482,7 +482,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         from awd_sim.workbench.campaign_cli import diagnose_campaign_cmd
 
         return diagnose_campaign_cmd(args, paths)
-    args.meas = str(paths[0])
+    if paths[0] != Path(args.meas):  # a folder holding one log; a log given as such stays exactly as given
+        args.meas = str(paths[0])
     meas, veh = _load_inputs(args)
     if getattr(args, "by_part", False):
         return _diagnose_by_part(args, meas, veh)
@@ -594,7 +595,8 @@ def cmd_loop(args: argparse.Namespace) -> int:
         from awd_sim.workbench.campaign_cli import loop_campaign_cmd
 
         return loop_campaign_cmd(args, paths)
-    args.meas = str(paths[0])
+    if paths[0] != Path(args.meas):  # a folder holding one log; a log given as such stays exactly as given
+        args.meas = str(paths[0])
     meas, veh = _load_inputs(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
