@@ -51,6 +51,11 @@ def _found(d) -> tuple[str, dict[str, float]]:
     return b.name, got
 
 
+def _families(names) -> set[str]:
+    """The effects (or parameter groups) of hypothesis names: 'rolling_resistance.coefficient' -> 'rolling_resistance'."""
+    return {n.split(".")[0] for n in names}
+
+
 def _score_hierarchy(case: dict, hd) -> tuple[bool, str]:
     """The strict score of a hierarchical diagnosis: every confident finding, of a part or the vehicle, counts."""
     cat, exp = case["category"], {e["parameter"]: e["value"] for e in case.get("expected", [])}
@@ -84,7 +89,7 @@ def _score_hierarchy(case: dict, hd) -> tuple[bool, str]:
     if cat == "foreign":
         return hd.verdict != "confident", text
     if cat == "alike" and hd.verdict == "ambiguous":
-        return set(case.get("alike", [])) <= set(amb), text
+        return set(case.get("alike", [])) <= _families(amb), text
     hits = [p for p in exp if p in got and abs(got[p] - exp[p]) <= 0.15 * abs(exp[p])]
     ok = hd.verdict == "confident" and bool(hits) and (cat != "two_effect" or len(hits) == len(exp))
     return ok, text
@@ -98,7 +103,7 @@ def _score(case: dict, d) -> tuple[bool, str]:
         return d.verdict != "confident", d.verdict
     if d.verdict == "ambiguous":
         alike = set(case.get("alike", []))
-        return cat == "alike" and bool(alike) and alike <= set(d.ambiguous), "{" + ",".join(d.ambiguous) + "}"
+        return cat == "alike" and bool(alike) and alike <= _families(d.ambiguous), "{" + ",".join(d.ambiguous) + "}"
     if d.verdict != "confident" or d.best is None:
         return False, d.verdict
     b = d.best
