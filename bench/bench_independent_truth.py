@@ -52,7 +52,7 @@ def _found(d) -> tuple[str, dict[str, float]]:
 
 
 def _families(names) -> set[str]:
-    """The effects (or parameter groups) of hypothesis names: 'rolling_resistance.coefficient' -> 'rolling_resistance'."""
+    """The effects (or parameter groups) of hypothesis names ('rolling_resistance.coefficient': its effect)."""
     return {n.split(".")[0] for n in names}
 
 
