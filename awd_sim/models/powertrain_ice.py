@@ -722,40 +722,115 @@ def exchange_spectral_radius(
     return _radius(m11, m12, m21, m22), math.exp(re_max * pt.dt)
 
 
+def _road_damping(v: Vehicle) -> float:
+    """R = r^2 C_kappa / ROAD_SPEED [N*m*s/rad], the weakest tyre damping of the front wheels (static load)."""
+    t = v.tire
+    fz_front = G * v.body.mass * (v.body.wheelbase - v.body.cg_to_front_axle) / v.body.wheelbase
+    c_kappa = t.peak_friction * fz_front * shape_b(t.shape_factor) * t.shape_factor / t.slip_at_peak
+    return v.wheels.radius**2 * c_kappa / ROAD_SPEED
+
+
+@kernel
+def _exchange_column(p, n, eta, a, b, c, d, j_c, damping, road, de, dc):
+    """(engine, carrier) deviation after one co-simulated step from (de, dc): exchange_spectral_radius' loops."""
+    h, x, t_mean = p.h, de, 0.0
+    for _ in range(p.n_sub):
+        t_mean += n * eta * (c * x + d * n * dc) / p.n_sub
+        x += h * (-a * x - b * n * dc) / (p.engine_inertia + h * max(a, 0.0))
+    w = dc
+    for _ in range(p.n_sub):
+        w += h * (t_mean + damping * (w - dc) - road * w) / (j_c - h * damping + h * road)
+    return x, w
+
+
+@kernel
+def _spectral_radii(p, gear, sr, omega_e, wheel_inertia, road):
+    """exchange_spectral_radius (with the Jacobian) compiled: the same arithmetic in the same order on the
+    ICE_PARAMS record ``p``; ``wheel_inertia`` [kg*m^2] I_w, ``road`` [N*m*s/rad] R (:func:`_road_damping`)."""
+    n, eta = p.final_drive * p.gear_ratio[gear - 1], p.gear_efficiency[gear - 1]
+    wt = sr * omega_e
+    dw = 1e-3 * max(omega_e, 1.0)
+    tp0, tt0 = _converter(p, omega_e, wt)
+    tpe, tte = _converter(p, omega_e + dw, wt)
+    tpt, ttt = _converter(p, omega_e, wt + dw)
+    a = (tpe - tp0 - _engine_torque(p, omega_e + dw, 1.0) + _engine_torque(p, omega_e, 1.0)) / dw
+    b, c, d = (tpt - tp0) / dw, (tte - tt0) / dw, (ttt - tt0) / dw
+    j_c = 2 * wheel_inertia + p.gear_inertia[gear - 1] * n * n + p.diff_inertia_front
+    damping = min(n * n * eta * d, 0.0)
+    m11, m21 = _exchange_column(p, n, eta, a, b, c, d, j_c, damping, road, 1.0, 0.0)
+    m12, m22 = _exchange_column(p, n, eta, a, b, c, d, j_c, damping, road, 0.0, 1.0)
+    i_e = p.engine_inertia
+    a11, a12, a21, a22 = -a / i_e, -b * n / i_e, n * eta * c / j_c, (n * n * eta * d - road) / j_c
+    tr, det = a11 + a22, a11 * a22 - a12 * a21
+    disc = tr * tr - 4.0 * det
+    re_max = 0.5 * (tr + math.sqrt(disc)) if disc >= 0.0 else 0.5 * tr
+    tr_m, det_m = m11 + m22, m11 * m22 - m12 * m21
+    disc_m = tr_m * tr_m - 4.0 * det_m
+    if disc_m >= 0.0:
+        rho = max(abs(0.5 * (tr_m + math.sqrt(disc_m))), abs(0.5 * (tr_m - math.sqrt(disc_m))))
+    else:
+        rho = math.sqrt(det_m)
+    return rho, math.exp(re_max * p.dt)
+
+
+@kernel
+def _worst_growth(p_arr, wheel_inertia, road):
+    """(worst rho_cosim - max(rho_exact, 1), its gear, SR index, engine speed index 0-2) over the grid of
+    check_cosim_stability (gears, SR table points but the last, idle / 0.5 max / 0.9 max engine speed)."""
+    p = p_arr[0]
+    worst, gear, i_sr, i_we = -1.0, 0, -1, -1
+    for g in range(1, p.n_gears + 1):
+        for i in range(p.n_tc - 1):
+            for k in range(3):
+                we = p.idle_speed if k == 0 else (0.5 if k == 1 else 0.9) * p.max_speed
+                rho, rho_exact = _spectral_radii(p, g, p.tc_speed_ratio[i], we, wheel_inertia, road)
+                if rho - max(rho_exact, 1.0) > worst:
+                    worst, gear, i_sr, i_we = rho - max(rho_exact, 1.0), g, i, k
+    return worst, gear, i_sr, i_we
+
+
+def _exchange_key(vehicle: Vehicle, cosim_step: float, internal_step: float) -> tuple:
+    """Exactly the inputs of the stability check's answer: the engine map and idle/max speeds, the converter tables,
+    the gear ratios, inertias and efficiencies, the final drive, the carrier inertia's parts, the road damping R
+    (the one number through which the mass, axle position and tyre curve enter) and the steps. The shift schedule,
+    the lock-up, the yaw inertia, the cornering stiffness, the CG height, aero, the coupling do not enter."""
+    return (_ice_part(vehicle.ice), vehicle.value("torque_converter", "capacity_scale"),
+            vehicle.driveline.final_drive_ratio, vehicle.driveline.diff_inertia_front, vehicle.wheels.inertia,
+            _road_damping(vehicle), cosim_step, internal_step)  # fmt: skip
+
+
 def _worst_exchange_growth(vehicle: Vehicle, cosim_step: float, internal_step: float) -> tuple[float, str]:
-    """(worst spurious growth, where) of check_cosim_stability, computed once per distinct set of the parameters
-    it depends on (a batch or a diagnosis builds many vehicles that differ elsewhere)."""
-    # exactly what exchange_spectral_radius reads: a yaw-inertia or cornering-stiffness variant hits the cache
-    t, b, w, d = vehicle.tire, vehicle.body, vehicle.wheels, vehicle.driveline
-    key = (_ice_repr(vehicle.ice), t.peak_friction, t.shape_factor, t.slip_at_peak, b.mass, b.wheelbase,
-           b.cg_to_front_axle, w.inertia, w.radius, d.diff_inertia_front, d.final_drive_ratio,
-           vehicle.value("torque_converter", "capacity_scale"), cosim_step, internal_step)  # fmt: skip
+    """(worst spurious growth, where) of check_cosim_stability, computed (one compiled call, :func:`_worst_growth`)
+    once per distinct :func:`_exchange_key` (a batch or a diagnosis builds many vehicles that differ elsewhere)."""
+    key = _exchange_key(vehicle, cosim_step, internal_step)
     if key not in _GROWTH:
         pt = IcePowertrainModel(vehicle, cosim_step, internal_step, check=False)
-        worst, where = -1.0, ""
-        e = vehicle.ice.engine
-        for g in range(1, len(pt.tr.gear_ratios) + 1):
-            for sr in pt.tc.speed_ratio[:-1]:
-                for we in (e.idle_speed, 0.5 * e.max_speed, 0.9 * e.max_speed):
-                    rho, rho_exact = exchange_spectral_radius(pt, g, sr, we)
-                    if rho - max(rho_exact, 1.0) > worst:
-                        worst = rho - max(rho_exact, 1.0)
-                        where = f"gear {g}, SR {sr:.2f}, engine speed {we:.0f} rad/s"
-        _GROWTH[key] = (worst, where)
+        worst, g, i_sr, i_we = _worst_growth(pt._p, float(vehicle.wheels.inertia), _road_damping(vehicle))
+        where = ""
+        if i_sr >= 0:
+            e = vehicle.ice.engine
+            we = (e.idle_speed, 0.5 * e.max_speed, 0.9 * e.max_speed)[i_we]
+            where = f"gear {g}, SR {pt.tc.speed_ratio[i_sr]:.2f}, engine speed {we:.0f} rad/s"
+        _GROWTH[key] = (float(worst), where)
     return _GROWTH[key]
 
 
 _GROWTH: dict[tuple, tuple[float, str]] = {}
-_LAST_ICE: tuple = (None, "")  # the last IcePowertrain keyed and its repr (a batch's variants share one object)
+_LAST_ICE: tuple = (None, ())  # the last IcePowertrain keyed and its key part (a batch's variants share one object)
 
 
-def _ice_repr(ice) -> str:
-    """repr(ice) (the cache key's powertrain part; 20 us), remembered for the last ``ice`` object (the parameter
-    dataclasses are frozen)."""
+def _ice_part(ice) -> tuple:
+    """The powertrain part of :func:`_exchange_key` (engine map and speeds, converter tables, gears), remembered
+    for the last ``ice`` object (the parameter dataclasses are frozen)."""
     global _LAST_ICE
     last = _LAST_ICE  # one read: another thread may replace it
     if last[0] is not ice:
-        last = _LAST_ICE = (ice, repr(ice))
+        e, tc, tr = ice.engine, ice.torque_converter, ice.transmission
+        engine = (e.inertia, e.idle_speed, e.max_speed, e.idle_gain, *map(tuple, (e.map_speed, e.map_throttle)))
+        tables = tuple(map(tuple, (e.map_torque, tc.speed_ratio, tc.capacity_factor, tc.torque_ratio)))
+        gears = tuple(map(tuple, (tr.gear_ratios, tr.gear_inertias, tr.gear_efficiencies)))
+        part = (engine, tables, tc.coupling_zone, gears)
+        last = _LAST_ICE = (ice, part)
     return last[1]
 
 
