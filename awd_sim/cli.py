@@ -25,12 +25,8 @@ import json
 import sys
 from pathlib import Path
 
-from awd_sim.conventions import conventions, data_dir
-from awd_sim.params import ParamsError, load_scenario, load_vehicle
-from awd_sim.progress import Progress
-from awd_sim.reference import REFERENCE_RUNS, SEED_001_SPLIT_SCENARIO, seed_001_crossval, seed_001_table2_report
-from awd_sim.simulation import SimulationError, simulate, summary
-from awd_sim.table import save_csv
+# the modules a command needs are imported in the command (numpy, pandas, numba, the models, rclpy), so that
+# `awd-sim --help` and `awd-sim <cmd> --help` start at once (bench/bench_startup.py)
 
 
 def _fmt(summary_: dict) -> str:
@@ -38,6 +34,11 @@ def _fmt(summary_: dict) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from awd_sim.params import load_scenario, load_vehicle
+    from awd_sim.progress import Progress
+    from awd_sim.simulation import SimulationError, simulate, summary
+    from awd_sim.table import save_csv
+
     veh, sc = load_vehicle(args.vehicle), load_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -61,6 +62,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_reference(args: argparse.Namespace) -> int:
     """Run every reference scenario (through the node graph unless --in-process) and write a report."""
+    from awd_sim.conventions import data_dir
+    from awd_sim.params import load_scenario, load_vehicle
+    from awd_sim.progress import Progress
+    from awd_sim.reference import REFERENCE_RUNS
+    from awd_sim.simulation import simulate, summary
+    from awd_sim.table import save_csv
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     pdir = data_dir("params")
@@ -115,6 +123,9 @@ def _plot_reference(tables: dict, out: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from awd_sim.conventions import conventions
+    from awd_sim.reference import SEED_001_SPLIT_SCENARIO
+
     groups = {
         "acceleration.png": (("ice_acceleration_2wd", "ice_acceleration_4wd"), ("vx", "ax", "drive_torque_rear")),
         "slalom.png": (("ice_slalom_2wd", "ice_slalom_4wd"), ("ay", "yaw_rate", "drive_torque_rear")),
@@ -141,6 +152,8 @@ def _plot_reference(tables: dict, out: Path) -> list[str]:
 
 
 def _write_reference_report(rows: list[dict], path: Path, figures: list[str] = ()) -> None:
+    from awd_sim.reference import seed_001_crossval, seed_001_table2_report
+
     lines = ["# awd_sim reference scenarios", "", "| vehicle | scenario | figures | output |", "|---|---|---|---|"]
     for r in rows:
         figs = {k: v for k, v in r.items() if k not in ("vehicle", "scenario", "output")}
@@ -155,6 +168,7 @@ def _write_reference_report(rows: list[dict], path: Path, figures: list[str] = (
 
 def cmd_run(args: argparse.Namespace) -> int:
     from awd_sim.launcher import bag_path, graph_env, run
+    from awd_sim.progress import Progress
 
     bag = bag_path(args.vehicle, args.scenario, args.out)
     domain = int(graph_env(args.domain_id)["ROS_DOMAIN_ID"])  # checked, or a free one
@@ -195,6 +209,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     from awd_sim.bag import TruncatedBagWarning, read_metadata
     from awd_sim.launcher import replay_bag
+    from awd_sim.progress import Progress
 
     info = read_metadata(args.bag)  # a missing or broken bag fails here, before any ROS start-up
     bar = Progress("replay", args.quiet)
@@ -416,30 +431,36 @@ def _domain_error(e: BaseException) -> bool:
     return isinstance(e, OSError | UnicodeDecodeError) or type(e).__module__.split(".")[0] == "awd_sim"
 
 
-def main(argv: list[str] | None = None) -> int:
+def _exit_code(e: Exception) -> int | None:
+    """The exit code of a command's error ``e`` (message on stderr), None for a bug (re-raised with its traceback)."""
     from awd_sim.launcher import GraphRunError
+    from awd_sim.params import ParamsError
 
+    if isinstance(e, GraphRunError):
+        print(f"error: {e}", file=sys.stderr)
+        return e.exit_code
+    if isinstance(e, ParamsError) or _domain_error(e):
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
     ap, sub = _parser()
-    from awd_sim.workbench import cli as wb_cli
+    from awd_sim.workbench.commands import add_commands
 
-    wb_cli.add_commands(sub)
+    add_commands(sub)
     args = ap.parse_args(argv)
     try:
         return args.func(args)
     except KeyboardInterrupt:
         print("\nawd-sim: interrupted", file=sys.stderr)
         return 130
-    except GraphRunError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return e.exit_code
-    except ParamsError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
     except Exception as e:
-        if not _domain_error(e):
+        code = _exit_code(e)
+        if code is None:
             raise
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return code
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ from awd_sim.params import ParamsError, Vehicle, load_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.table import TableError, read_csv_text
+from awd_sim.workbench.commands import DIAGNOSE_DIVERGED, EXIT_CODES, _epilog, add_commands  # noqa: F401 (re-exported)
 from awd_sim.workbench.compare import CompareResult, clean_json, compare
 from awd_sim.workbench.hierarchy import compare_subsystems, format_subsystems, subsystem_section
 from awd_sim.workbench.measurement import (
@@ -56,30 +57,6 @@ REQUIRED_INPUTS: tuple[str, ...] = tuple(c for c in INPUT_SIGNALS if c != "awd_p
 LOADER_REQUIRED_INPUTS: tuple[str, ...] = ("steer",)
 
 _BAD_INPUT = (MeasurementError, ParamsError, BagError, ThresholdsError, TableError)
-
-
-EXIT_CODES = {
-    "compare": "0 every compared signal passes and every required signal has data; 1 a signal fails or a required "
-    "signal (thresholds 'required:') has no data",
-    "diagnose": "0 consistent (the model is within its model-form floor; nothing to apply) or confident (one "
-    "hypothesis explains the residual; applied with --apply); 1 unexplained or ambiguous: nothing written unless "
-    "--rank N forces candidate N; 3 the model run diverged on the log's inputs",
-    "loop": "0 at least one effect applied; 1 nothing explained in the first round, nothing applied",
-    "fit": "0 fitted (--apply writes the vehicle)",
-    "calibrate": "0 calibrated (--apply / --out writes the vehicle)",
-}
-DIAGNOSE_DIVERGED = 3  # exit code of ``diagnose`` when the model run diverges (compare, fit, loop: 1)
-_EXIT_COMMON = (
-    "2 bad input: unreadable (binary, not UTF-8, a directory, not a regular file), incomplete or inconsistent log "
-    "(signals that disagree by a unit factor), params or thresholds file, bad bag, unknown effect or parameter, "
-    "unwritable output path; the message names the file and the signal or key."
-)
-
-
-def _epilog(cmd: str) -> str:
-    diverged = "" if cmd == "diagnose" else " 1 also: the model run diverged."
-    bound = " 1 also: a fitted value at its bound (printed, nothing written)." if cmd in ("fit", "calibrate") else ""
-    return f"exit codes: {EXIT_CODES[cmd]}.{diverged}{bound} {_EXIT_COMMON}"
 
 
 class InputError(ValueError):
@@ -686,98 +663,3 @@ def cmd_fit(args: argparse.Namespace) -> int:
     if args.apply:
         print(f"fitted vehicle: {save_vehicle(res.vehicle, args.apply)}")
     return 0
-
-
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "meas", metavar="MEAS",
-        help="measured log: canonical CSV file, rosbag2 bag directory, or with --channels a raw CAN log "
-        "(.log candump, .asc, .blf, .trc), an MDF 3/4 file (.mf4, .mdf) or a CSV with its own channel names",
-    )  # fmt: skip
-    p.add_argument(
-        "--channels", metavar="MAP.yaml",
-        help="channel map: canonical signal <- channel or expression, unit, scale, offset, time base "
-        "(docs/REAL_LOG.md)",
-    )  # fmt: skip
-    p.add_argument("--dbc", action="append", metavar="DBC", help="DBC file to decode a CAN log with (repeatable)")
-    p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
-    p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")
-    p.add_argument(
-        "--time-offset",
-        default="auto",
-        help="'auto' (estimate by cross-correlation, default), 'none', or seconds: measured(t) = sim(t - offset)",
-    )
-    p.add_argument("--quiet", action="store_true", help="no progress line on stderr (it is off anyway when not a TTY)")
-
-
-_FLOOR_HELP = (
-    "residual floor: model-form (default: noise + the model's own discretisation and form error, "
-    "awd_sim.workbench.nuisance) or noise (self-consistency checks only: a log made by this model at its own steps)"
-)
-
-
-def add_commands(sub: argparse._SubParsersAction) -> None:
-    """Add ``compare``, ``diagnose``, ``loop`` and ``fit`` to the ``awd-sim`` subcommands."""
-    p = sub.add_parser(
-        "compare", help="compare the model, driven by a log's inputs, with the log's outputs", epilog=_epilog("compare")
-    )
-    _common(p)
-    p.add_argument("--json", metavar="OUT", help="write the comparison result as JSON to OUT")
-    p.add_argument("--report", metavar="DIR", help="write the HTML report (plots, failing windows) into DIR")
-    p.add_argument(
-        "--follow-speed", action="store_true",
-        help="drive the model along the measured vx (speed-following driver) instead of replaying throttle/brake; "
-        "default: automatic when the log's longitudinal inputs are missing or do not explain its speed",
-    )  # fmt: skip
-    p.add_argument(
-        "--fit-initial-speed", action="store_true",
-        help="start a rolling log's replay from the speed its speed signals agree on (vx, wheel and engine speeds: "
-        "each sensor votes) instead of its first vx sample, which carries the vx sensor's scale error and bias; "
-        "the diagnosis always does",
-    )  # fmt: skip
-    p.set_defaults(func=cmd_compare)
-    p = sub.add_parser(
-        "diagnose", help="rank the effects that would explain the model-log differences", epilog=_epilog("diagnose")
-    )
-    _common(p)
-    p.add_argument("--json", metavar="OUT", help="write the diagnosis as JSON to OUT")
-    p.add_argument("--report", metavar="DIR", help="write the HTML report into DIR")
-    p.add_argument("--apply", metavar="NEW_PARAMS", help="write the vehicle with the best candidate applied")
-    p.add_argument(
-        "--rank",
-        type=int,
-        help="with --apply: apply candidate RANK (0 = best) even if the diagnosis is unexplained",
-    )
-    p.add_argument("--effects", help="comma-separated catalogue effects to consider (default: all applicable)")
-    p.add_argument("--top", type=int, default=5, help="print the TOP best candidates")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
-    p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
-    p.set_defaults(func=cmd_diagnose)
-    p = sub.add_parser(
-        "loop", help="diagnose, apply, repeat: find missing effects one after another", epilog=_epilog("loop")
-    )
-    _common(p)
-    p.add_argument("--out", required=True, metavar="DIR", help="vehicle per round, JSON history, report")
-    p.add_argument("--rounds", type=int, default=3, help="at most this many diagnose/apply rounds")
-    p.add_argument("--top", type=int, default=3, help="print the TOP best candidates per round")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
-    p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
-    p.set_defaults(func=cmd_loop)
-    p = sub.add_parser("fit", help="fit named vehicle/effect parameters to a log", epilog=_epilog("fit"))
-    _common(p)
-    p.add_argument(
-        "--params",
-        required=True,
-        help="comma-separated dotted parameter paths, e.g. tire.cornering_stiffness_front,effects.<effect>.<param>",
-    )
-    p.add_argument("--json", metavar="OUT", help="write the fit result as JSON to OUT")
-    p.add_argument("--apply", metavar="NEW_PARAMS", help="write the vehicle with the fitted values to NEW_PARAMS")
-    p.add_argument("--max-nfev", type=int, default=15, help="at most this many least-squares iterations")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
-    p.set_defaults(func=cmd_fit)
-    from awd_sim.workbench.lateral import add_calibrate_command
-
-    add_calibrate_command(sub, _common, _guarded)
-    from awd_sim.workbench.formats.commands import add_format_commands
-
-    add_format_commands(sub, _guarded)

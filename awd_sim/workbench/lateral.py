@@ -521,32 +521,6 @@ def write_calibrated_vehicle(res: LateralResult, path: str | Path, source: str =
     return p
 
 
-def add_calibrate_command(sub: Any, common: Any, guarded: Any) -> None:
-    """``awd-sim calibrate MEAS --vehicle P [--apply NEW] [--json OUT] [--steer-ratio R] [--max-nfev N]``."""
-    from awd_sim.workbench.cli import _epilog
-
-    p = sub.add_parser(
-        "calibrate",
-        help="lateral calibration on a road log: steer gain, C_f, C_r, I_z, biases",
-        epilog=_epilog("calibrate"),
-    )
-    common(p)
-    p.add_argument("--apply", metavar="NEW_PARAMS", help="write the calibrated vehicle file to NEW_PARAMS")
-    p.add_argument("--json", metavar="OUT", help="write the calibration result as JSON to OUT")
-    p.add_argument("--steer-ratio", type=float, help="steering ratio the log's steer used (default: <log>.meta.json)")
-    p.add_argument("--max-nfev", type=int, default=8, help="at most this many least-squares iterations")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
-    # step 0 of the validation loop (awd_sim.workbench.calibration): named parameters on several reference logs
-    p.add_argument("more_meas", nargs="*", metavar="MEAS", help="with --params: further reference logs")
-    p.add_argument(
-        "--params", nargs="+", metavar="P",
-        help="calibrate these parameters (dotted paths, e.g. body.mass effects.aero_drag.drag_coefficient) on all "
-        "the logs together instead of the lateral calibration (awd_sim.workbench.calibration)",
-    )  # fmt: skip
-    p.add_argument("--out", metavar="NEW_PARAMS", help="with --params: write the calibrated vehicle to NEW_PARAMS")
-    p.set_defaults(func=guarded(_cmd_calibrate))
-
-
 def _cmd_calibrate(args: Any) -> int:
     if getattr(args, "params", None):
         from awd_sim.workbench.calibration import cmd_calibrate_params

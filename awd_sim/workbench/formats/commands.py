@@ -1,4 +1,4 @@
-"""``awd-sim import`` and ``awd-sim export`` (added to the CLI by :func:`add_format_commands`).
+"""``awd-sim import`` and ``awd-sim export`` (added to the CLI by awd_sim.workbench.commands).
 
     awd-sim import LOG --channels MAP.yaml [--dbc DBC ...] --out OUT.csv|BAG_DIR
     awd-sim export BAG|CSV --mf4 OUT.mf4
@@ -14,15 +14,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-__all__ = ["add_format_commands", "cmd_import", "cmd_export"]
-
-_EPILOG = "exit codes: 0 written. 2 bad input: unreadable log, map or DBC, missing channel, unwritable output."
+__all__ = ["cmd_import", "cmd_export"]
 
 
 def _summary(table: pd.DataFrame) -> str:
@@ -71,19 +68,3 @@ def cmd_export(args: argparse.Namespace) -> int:
     out = table_to_mdf(table, args.mf4)
     print(f"{src} -> {out}: {_summary(table)}")
     return 0
-
-
-def add_format_commands(sub: argparse._SubParsersAction, guarded: Callable) -> None:
-    """Add ``import`` and ``export`` to the ``awd-sim`` subcommands (``guarded``: the workbench's error wrapper)."""
-    p = sub.add_parser(
-        "import", help="raw log (CAN + DBC, MDF, CSV) -> canonical CSV or bag, through a channel map", epilog=_EPILOG
-    )
-    p.add_argument("log", metavar="LOG", help="CAN log (.log candump, .asc, .blf, .trc), MDF 3/4 (.mf4, .mdf) or CSV")
-    p.add_argument("--channels", required=True, metavar="MAP.yaml", help="channel map (docs/REAL_LOG.md)")
-    p.add_argument("--dbc", action="append", metavar="DBC", help="DBC file to decode a CAN log with (repeatable)")
-    p.add_argument("--out", required=True, metavar="OUT.csv|BAG_DIR", help="canonical CSV, or a new bag directory")
-    p.set_defaults(func=guarded(cmd_import))
-    p = sub.add_parser("export", help="a run (bag or canonical CSV) -> MDF 4 file", epilog=_EPILOG)
-    p.add_argument("run", metavar="BAG|CSV", help="bag directory or canonical CSV table")
-    p.add_argument("--mf4", required=True, metavar="OUT.mf4", help="MDF 4 file to write (units in channel metadata)")
-    p.set_defaults(func=guarded(cmd_export))
