@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from awd_sim.conventions import TABLE_COLUMNS
+from awd_sim.executor import Executor, as_executor
 from awd_sim.models.awd_controller import AwdController
 from awd_sim.models.chassis import WHEELS, ChassisModel, Energy, NonFiniteStateError
 from awd_sim.models.compiled import record, records
@@ -284,12 +285,15 @@ def parallel_map(fn: Callable, jobs: Sequence, processes: int | None = None) -> 
 
 
 def simulate_batch(
-    vehicles: Sequence[Vehicle], scenario: Scenario, replay: pd.DataFrame | None = None, processes: int | None = None
+    vehicles: Sequence[Vehicle],
+    scenario: Scenario,
+    replay: pd.DataFrame | None = None,
+    processes: int | Executor | None = None,
 ) -> list[SimResult]:
-    """Run N vehicle variants on one scenario on ``processes`` cores (default: all, :func:`parallel_map`); results
-    come back in input order and equal the serial runs exactly; a failed variant raises its SimulationError (the
-    first in input order)."""
-    return parallel_map(_run_one, [(v, scenario, replay) for v in vehicles], processes)
+    """Run N vehicle variants on one scenario on ``processes`` cores (default: all, :func:`parallel_map`) or on an
+    executor (awd_sim.executor: serial, local, Dask); results come back in input order and equal the serial runs
+    exactly; a failed variant raises its SimulationError (the first in input order)."""
+    return as_executor(processes).map(_run_one, [(v, scenario, replay) for v in vehicles])
 
 
 def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> float | None:

@@ -12,7 +12,8 @@ target, with the load average before and after (the machine is shared: a load ab
 figure). ``--converter-points N``: the model and the truth get an N-point converter table (K and TR interpolated
 linearly from the file's; issue 18's user had 41 points), which sets the cost of the co-simulation stability
 check (awd_sim.models.powertrain_ice.check_cosim_stability). Per log the row also gives the check's cache misses
-(distinct parameter sets it computed) and the time they took. Prints figures; asserts nothing.
+(distinct parameter sets it computed) and the time they took, and the cores used (CPU time of this process, its
+threads included, over the wall time). Prints figures; asserts nothing.
 """
 
 from __future__ import annotations
@@ -101,18 +102,20 @@ def run(m: MadeCase, processes: int) -> dict:
     """One timed diagnosis of ``m``'s model on its log; its table row printed, returned as a dict."""
     powertrain_ice._GROWTH.clear()
     timer = powertrain_ice._worst_exchange_growth = CheckTimer()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         d = diagnose(m.measurement, m.case.model, processes=processes)
     finally:
         powertrain_ice._worst_exchange_growth = timer._inner
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     t = m.measurement.table["t"].to_numpy()
     best = d.best.name if d.best is not None else "-"
-    print(f"| {m.case.name} | {t[-1] - t[0]:.0f} | {wall:.2f} | {d.n_simulations} | {timer.misses} | "
-          f"{timer.seconds:.2f} | {d.verdict} | {best} |", flush=True)  # fmt: skip
+    cells = [m.case.name, f"{t[-1] - t[0]:.0f}", f"{wall:.2f}", f"{cpu / wall:.2f}", d.n_simulations, timer.misses,
+             f"{timer.seconds:.2f}", d.verdict, best]  # fmt: skip
+    print("| " + " | ".join(map(str, cells)) + " |", flush=True)
     return {"case": m.case.name, "log_s": float(t[-1] - t[0]), "wall_s": wall, "n_sims": d.n_simulations,
-            "check_misses": timer.misses, "check_s": timer.seconds, "verdict": d.verdict, "best": best}  # fmt: skip
+            "cores_used": cpu / wall, "check_misses": timer.misses, "check_s": timer.seconds, "verdict": d.verdict,
+            "best": best}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -131,8 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     warm = cases(short=True)[0]  # compiles the core and fills the caches outside the timed runs
     diagnose(make_case(replace(warm, scenario=replace(warm.scenario, duration=3.0))).measurement, warm.model)
     print(f"cores: {os.cpu_count()}, processes: {args.processes}, load average before: {load()}")
-    print("| case | log s | wall s | simulations | check misses | check s | verdict | best |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| case | log s | wall s | cores used | simulations | check misses | check s | verdict | best |")
+    print("|---|---|---|---|---|---|---|---|---|")
     pts = args.converter_points
     made = [make_case(with_converter(c, pts)) for c in cases(short=False) if want is None or c.name in want]
     rows = [run(m, args.processes) for m in made]

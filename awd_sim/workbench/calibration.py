@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from awd_sim.executor import Executor, executor_of
 from awd_sim.params import Vehicle
 from awd_sim.workbench.fit import Objective, at_bounds, bound_message, covariance, knob, least_squares_fd
 from awd_sim.workbench.measurement import Measurement
@@ -63,7 +64,7 @@ def calibrate(
     *,
     max_nfev: int = 10,
     fd_step: float = 0.02,
-    processes: int | None = 2,
+    processes: int | Executor | None = 2,
 ) -> Calibration:
     """Fit ``params`` of ``vehicle`` to every log in ``measurements`` together (module doc)."""
     if not params:
@@ -131,7 +132,7 @@ def cmd_calibrate_params(args: Any) -> int:
     meas = [load_checked(p, veh, getattr(args, "channels", None), getattr(args, "dbc", None)) for p in paths]
     names = [n for p in args.params for n in p.split(",") if n.strip()]
     try:
-        res = calibrate(meas, veh, names, max_nfev=args.max_nfev, processes=args.processes)
+        res = calibrate(meas, veh, names, max_nfev=args.max_nfev, processes=executor_of(args))
     except ValueError as e:
         raise InputError(f"{args.vehicle}: {e}") from e
     print(f"calibration of {veh.name} on {len(meas)} reference log(s)")

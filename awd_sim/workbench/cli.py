@@ -33,6 +33,7 @@ import pandas as pd
 
 from awd_sim.bag.errors import BagError
 from awd_sim.conventions import INPUT_SIGNALS
+from awd_sim.executor import executor_of
 from awd_sim.params import ParamsError, Vehicle, load_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
@@ -457,7 +458,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             meas,
             veh,
             effects=effects,
-            processes=args.processes,
+            processes=executor_of(args),
             time_offset=_parse_offset(args.time_offset),
             progress=bar,
             floor=args.floor,
@@ -530,7 +531,7 @@ def cmd_loop(args: argparse.Namespace) -> int:
             diag = diagnose(
                 meas,
                 veh,
-                processes=args.processes,
+                processes=executor_of(args),
                 time_offset=offset,
                 progress=lambda stage, n, k=k: bar(f"round {k}/{args.rounds} {stage}", n),
                 floor=args.floor,
@@ -636,7 +637,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     bar = Progress("fit", args.quiet)
     bar(f"least squares of {', '.join(names)} (up to {args.max_nfev} iterations)")
     try:
-        res = fit(meas, veh, names, max_nfev=args.max_nfev, processes=args.processes)
+        res = fit(meas, veh, names, max_nfev=args.max_nfev, processes=executor_of(args))
     except ValueError as e:  # unknown path, disabled effect, no excited signal: names what is wrong
         raise InputError(f"{args.vehicle}: {e}") from e
     except RuntimeError as e:  # the starting vehicle diverges on the measured inputs

@@ -49,13 +49,27 @@ def _deferred(target: str, guard: bool = False) -> Callable[[argparse.Namespace]
             from awd_sim.workbench.cli import _guarded
 
             fn = _guarded(fn)
-        return fn(args)
+        try:
+            return fn(args)
+        finally:
+            if getattr(args, "_executor", None) is not None:  # a Dask client (awd_sim.executor.executor_of)
+                args._executor.close()
 
     run.__name__ = run.__qualname__ = name
     return run
 
 
 _FORMATS_EPILOG = "exit codes: 0 written. 2 bad input: unreadable log, map or DBC, missing channel, unwritable output."
+
+
+def _executor_options(p: argparse.ArgumentParser) -> None:
+    """``--processes N`` and the Dask back ends (awd_sim.executor) of a command that runs batches of simulations."""
+    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--scheduler", metavar="ADDR", help="run the simulations on a Dask cluster, e.g. tcp://host:8786")
+    g.add_argument(
+        "--dask-local", type=int, metavar="N", help="run the simulations on a local Dask cluster of N processes"
+    )
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -120,7 +134,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--effects", help="comma-separated catalogue effects to consider (default: all applicable)")
     p.add_argument("--top", type=int, default=5, help="print the TOP best candidates")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
+    _executor_options(p)
     p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
     p.set_defaults(func=_deferred("awd_sim.workbench.cli:cmd_diagnose"))
     p = sub.add_parser(
@@ -130,7 +144,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="vehicle per round, JSON history, report")
     p.add_argument("--rounds", type=int, default=3, help="at most this many diagnose/apply rounds")
     p.add_argument("--top", type=int, default=3, help="print the TOP best candidates per round")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
+    _executor_options(p)
     p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
     p.set_defaults(func=_deferred("awd_sim.workbench.cli:cmd_loop"))
     p = sub.add_parser("fit", help="fit named vehicle/effect parameters to a log", epilog=_epilog("fit"))
@@ -143,7 +157,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", metavar="OUT", help="write the fit result as JSON to OUT")
     p.add_argument("--apply", metavar="NEW_PARAMS", help="write the vehicle with the fitted values to NEW_PARAMS")
     p.add_argument("--max-nfev", type=int, default=15, help="at most this many least-squares iterations")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
+    _executor_options(p)
     p.set_defaults(func=_deferred("awd_sim.workbench.cli:cmd_fit"))
     _add_calibrate_command(sub)
     _add_format_commands(sub)
@@ -161,7 +175,7 @@ def _add_calibrate_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", metavar="OUT", help="write the calibration result as JSON to OUT")
     p.add_argument("--steer-ratio", type=float, help="steering ratio the log's steer used (default: <log>.meta.json)")
     p.add_argument("--max-nfev", type=int, default=8, help="at most this many least-squares iterations")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
+    _executor_options(p)
     # step 0 of the validation loop (awd_sim.workbench.calibration): named parameters on several reference logs
     p.add_argument("more_meas", nargs="*", metavar="MEAS", help="with --params: further reference logs")
     p.add_argument(

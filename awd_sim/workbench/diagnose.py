@@ -53,6 +53,7 @@ from scipy.optimize import lsq_linear
 
 from awd_sim.conventions import OUTPUT_SIGNALS
 from awd_sim.effects import CATALOGUE, Effect, EffectParam
+from awd_sim.executor import Executor
 from awd_sim.params import Vehicle, save_vehicle, with_effect
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.compare import clean_json, compare
@@ -1381,7 +1382,7 @@ def diagnose(
     refine_top: int = 3,
     fd_step: float = 0.04,
     threshold: float = EXPLAINED_THRESHOLD,
-    processes: int | None = 2,
+    processes: int | Executor | None = 2,
     lowpass_hz: float = 5.0,
     time_offset: float | str | None = "auto",
     screen_iters: int = SCREEN_ITERS,

@@ -52,6 +52,7 @@ from scipy.signal import butter, lfilter_zi
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.effects import CATALOGUE
+from awd_sim.executor import Executor
 from awd_sim.models.compiled import array_kernel
 from awd_sim.params import Vehicle, with_effect
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
@@ -294,7 +295,7 @@ class Objective:
         signals: Sequence[str] | None = None,
         lowpass_hz: float = 5.0,
         time_offset: float | str | None = "auto",
-        processes: int | None = 2,
+        processes: int | Executor | None = 2,
         min_speed: float = 1.0,
         max_offset_s: float = 0.5,
         profile_offset: bool = True,
@@ -575,7 +576,7 @@ def fit(
     objective: Objective | None = None,
     max_nfev: int = 15,
     fd_step: float = 0.02,
-    processes: int | None = 2,
+    processes: int | Executor | None = 2,
 ) -> FitResult:
     """Calibrate ``params`` (dotted paths, see module doc) of ``vehicle`` against ``measured``.
 

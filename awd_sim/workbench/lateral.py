@@ -59,8 +59,9 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
+from awd_sim.executor import Executor, as_executor, executor_of
 from awd_sim.params import Vehicle
-from awd_sim.simulation import SimulationError, parallel_map, simulate
+from awd_sim.simulation import SimulationError, simulate
 from awd_sim.workbench.fit import _lowpass, at_bounds, bound_message, effective_samples
 from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.metrics import signal_metrics
@@ -241,7 +242,9 @@ class LateralResult:
 class _Problem:
     """Simulations (cached by the vehicle parameters) and the normalised residual of module doc."""
 
-    def __init__(self, meas: pd.DataFrame, vehicle: Vehicle, lowpass_hz: float, min_speed: float, processes: int):
+    def __init__(
+        self, meas: pd.DataFrame, vehicle: Vehicle, lowpass_hz: float, min_speed: float, processes: int | Executor
+    ):
         self.meas, self.vehicle, self.processes = meas, vehicle, processes
         self.t = meas["t"].to_numpy(dtype=float)
         self.fs = 1.0 / float(np.median(np.diff(self.t)))
@@ -270,7 +273,7 @@ class _Problem:
             rep["steer"] = rep["steer"] * steer_gain
         jobs = [(_with(self.vehicle, dict(zip(SIM_PARAMS, x, strict=True))), self.scenario, rep, self.t0) for x in xs]
         self.n_sims += len(jobs)
-        return parallel_map(_run, jobs, max(self.processes, 1))  # 0 or 1: serial
+        return as_executor(self.processes).map(_run, jobs)  # 0 or 1: serial
 
     def lowpassed(self, sim: pd.DataFrame | None) -> dict[str, np.ndarray] | None:
         if sim is None:
@@ -332,7 +335,7 @@ def calibrate_lateral(
     min_speed: float = 5.0,
     fd_step: float = 0.03,
     max_nfev: int = 8,
-    processes: int = 2,
+    processes: int | Executor = 2,
     prior_sigma: float = math.log(1.5),
 ) -> LateralResult:
     """Fit steer gain, C_f, C_r, I_z and the yaw-rate / a_y biases to ``measured`` (module doc).
@@ -535,7 +538,7 @@ def _cmd_calibrate(args: Any) -> int:
     meas = load_checked(args.meas, veh, channels, getattr(args, "dbc", None))
     ratio = args.steer_ratio if args.steer_ratio is not None else log_steer_ratio(args.meas, channels=channels)
     try:
-        res = calibrate_lateral(meas, veh, log_ratio=ratio, max_nfev=args.max_nfev, processes=args.processes)
+        res = calibrate_lateral(meas, veh, log_ratio=ratio, max_nfev=args.max_nfev, processes=executor_of(args))
     except ValueError as e:
         raise MeasurementError(f"{meas.source}: {e}") from e
     print(f"lateral calibration of {veh.name} on {meas.source}")

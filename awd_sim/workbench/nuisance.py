@@ -41,6 +41,7 @@ import pandas as pd
 from scipy.ndimage import maximum_filter1d
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
+from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
 from awd_sim.workbench.fit import (
     EXCLUDED_SIGNALS,
@@ -135,7 +136,7 @@ class Evaluator:
         *,
         lowpass_hz: float = 5.0,
         time_offset: float | str | None = "auto",
-        processes: int | None = 2,
+        processes: int | Executor | None = 2,
         floor_fraction: float = FLOOR_FRACTION,
         mass_nuisance: bool = True,
         discretisation_floor: bool = True,

@@ -34,8 +34,9 @@ import numpy as np
 import pandas as pd
 
 from awd_sim.conventions import INPUT_SIGNALS
+from awd_sim.executor import LOCAL_MIN_STEPS, Executor, SerialExecutor, as_executor
 from awd_sim.params import Scenario, Vehicle
-from awd_sim.simulation import SimulationError, logged_start, parallel_map, simulate
+from awd_sim.simulation import SimulationError, logged_start, simulate
 from awd_sim.workbench.measurement import Measurement, MeasurementError
 
 STANDSTILL_SPEED = 0.2  # [m/s]
@@ -347,33 +348,33 @@ def simulate_open_loop(
     return out
 
 
-#: below this many steps in all (variants x log rows, ~0.2 s) a batch runs serially: spreading it over cores
-#: costs more than it saves
-POOL_MIN_STEPS = 40_000
+#: below this many steps in all (variants x log rows) a batch runs serially on the local back end: spreading it
+#: over cores costs more than it saves (awd_sim.executor.LOCAL_MIN_STEPS, measured by bench/bench_pool.py)
+POOL_MIN_STEPS = LOCAL_MIN_STEPS
 
 
 def open_loop_batch(
     measured: pd.DataFrame | Measurement,
     vehicles: Sequence[Vehicle],
     *,
-    processes: int | None = 2,
+    processes: int | Executor | None = 2,
     scenario: Scenario | None = None,
     replay: pd.DataFrame | None = None,
 ) -> list[pd.DataFrame | None]:
-    """Open-loop tables of many vehicle variants on ``processes`` cores (awd_sim.simulation.parallel_map; results
-    in input order, equal to serial runs; serial for small batches, POOL_MIN_STEPS); None for a variant whose run
-    failed (non-finite state, overflow). ``replay``: :func:`replay_table` of ``measured`` for ``scenario`` if the
-    caller has it already (a fit simulates hundreds of batches of one log)."""
+    """Open-loop tables of many vehicle variants on ``processes`` cores or on an executor (awd_sim.executor; results
+    in input order, equal to serial runs; serial for batches below the executor's ``min_steps``); None for a
+    variant whose run failed (non-finite state, overflow). ``replay``: :func:`replay_table` of ``measured`` for
+    ``scenario`` if the caller has it already (a fit simulates hundreds of batches of one log)."""
     tab = _table(measured)
     sc = scenario or replay_scenario(tab)
     rep = replay_table(tab, _follow(sc)) if replay is None else replay
     t0 = float(tab["t"].iloc[0])
     jobs = [(v, sc, rep, t0) for v in vehicles]
-    if processes is not None and processes <= 1 or len(vehicles) * len(tab) < POOL_MIN_STEPS:
+    ex = as_executor(processes)
+    if isinstance(ex, SerialExecutor) or len(vehicles) < 2 or len(vehicles) * len(tab) < ex.min_steps:
         return [_safe_table(j) for j in jobs]
-    # each job catches its own failure: a SimulationError does not unpickle (its __init__ needs 'partial'), which
-    # would hang the worker processes of parallel_map under NUMBA_DISABLE_JIT
-    return parallel_map(_safe_table, jobs, processes)
+    # each job catches its own failure: a failed run comes back as None from any back end
+    return ex.map(_safe_table, jobs)
 
 
 def _safe_table(job: tuple[Vehicle, Scenario, pd.DataFrame, float]) -> pd.DataFrame | None:

@@ -1,0 +1,169 @@
+"""One interface for batches of simulations: ``Executor.map(fn, jobs) -> list`` (issue 18).
+
+Back ends:
+
+* :class:`SerialExecutor`: ``[fn(job) for job in jobs]`` in this thread.
+* :class:`LocalExecutor` (the default): :func:`awd_sim.simulation.parallel_map` on ``processes`` cores of this
+  machine (threads of this process, since the compiled loop releases the GIL; worker processes under
+  NUMBA_DISABLE_JIT).
+* :class:`DaskExecutor`: the tasks of a ``dask.distributed.Client``, either of a running scheduler
+  (``--scheduler tcp://host:8786``) or of a LocalCluster it starts (``--dask-local N``: N worker processes of one
+  thread each).
+
+Every back end returns ``[fn(job) for job in jobs]`` in input order, bit for bit (the simulation is deterministic
+and the same compiled code runs everywhere); an exception of ``fn`` is raised here (the first in input order for
+the local back ends). ``fn`` must be a module-level function and the jobs picklable for the Dask back end.
+
+The compiled kernels on a Dask worker: each worker process imports awd_sim and loads numba's on-disk cache from
+``awd_sim.models.compiled.CACHE_DIR`` (``~/.cache/awd_sim/kernels-<hash of models/*.py>``, or
+``$NUMBA_CACHE_DIR``). Workers of a LocalCluster and workers on machines that share the home directory (or a
+``NUMBA_CACHE_DIR`` on a shared filesystem, set in the workers' environment) load the code this process compiled.
+A worker with its own disk compiles once and keeps the result in its own cache: :meth:`DaskExecutor.warm` runs
+:func:`awd_sim.simulation.compile_kernels` on every worker (``awd-sim sweep`` does before its grid), so that no
+task pays the compile time and the first batch is not slowed by every worker compiling at once. The workers need
+the same awd_sim source (the same hash), and an effect plug-in's file at the same path.
+
+Small batches: a pool costs time to hand the jobs out. ``min_steps`` is the work (variants x co-simulation steps)
+below which a caller (awd_sim.workbench.openloop.open_loop_batch) runs the batch serially instead; for the local
+back end it is :data:`LOCAL_MIN_STEPS`, measured by bench/bench_pool.py.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+__all__ = [
+    "Executor",
+    "SerialExecutor",
+    "LocalExecutor",
+    "DaskExecutor",
+    "LOCAL_MIN_STEPS",
+    "as_executor",
+    "executor_of",
+]
+
+#: local back end: below this many steps in all (variants x log rows) a batch runs serially. Measured with
+#: bench/bench_pool.py (2 cores, load 12): the pool (two threads) starts and hands out its jobs in 0.25 ms, one
+#: open-loop run costs 6.6 us per row (15 ms for a 23 s log), so the pool's cost is below 5 % of the work from
+#: 0.25 ms / (0.05 x 6.6 us) ~ 760 steps on; rounded up. (It was 40 000: every batch of <= 17 variants of a 23 s
+#: log ran serially, 0.64 of 2 cores used.)
+LOCAL_MIN_STEPS = 1_000
+
+
+class Executor:
+    """``map(fn, jobs)`` = ``[fn(j) for j in jobs]`` on some back end (module doc); ``min_steps``: the work below
+    which a caller had better run a batch serially."""
+
+    min_steps: int = 0
+    workers: int = 1
+
+    def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the back end's resources (a Dask LocalCluster); the executor is unusable after it."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class SerialExecutor(Executor):
+    """Every job in this thread, one after another."""
+
+    def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
+        return [fn(j) for j in jobs]
+
+    def __repr__(self) -> str:
+        return "SerialExecutor()"
+
+
+class LocalExecutor(Executor):
+    """:func:`awd_sim.simulation.parallel_map` on ``processes`` cores (None: all)."""
+
+    min_steps = LOCAL_MIN_STEPS
+
+    def __init__(self, processes: int | None = None):
+        import os
+
+        self.processes = processes
+        self.workers = max(1, processes or os.cpu_count() or 1)
+
+    def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
+        from awd_sim.simulation import parallel_map
+
+        return parallel_map(fn, jobs, self.processes)
+
+    def __repr__(self) -> str:
+        return f"LocalExecutor(processes={self.processes})"
+
+
+class DaskExecutor(Executor):
+    """The tasks of a ``dask.distributed.Client``: of the scheduler at ``scheduler`` (``tcp://host:8786``), or of a
+    LocalCluster of ``local_workers`` processes (one thread each) started here and closed by :meth:`close`."""
+
+    def __init__(self, scheduler: str | None = None, local_workers: int | None = None, client: Any = None):
+        from dask.distributed import Client, LocalCluster
+
+        self._cluster = None
+        if client is not None:
+            self.client = client
+        elif scheduler:
+            self.client = Client(scheduler)
+        else:
+            n = local_workers or 2
+            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            self.client = Client(self._cluster)
+        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+        self._warm: set[tuple] = set()
+
+    def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
+        if not jobs:
+            return []
+        futures = self.client.map(fn, list(jobs), pure=False)
+        return self.client.gather(futures)
+
+    def warm(self, vehicle: Any, scenario: Any) -> None:
+        """Compile or load the kernels of ``vehicle`` on ``scenario`` on every worker (module doc), once each."""
+        key = (id(vehicle), id(scenario))
+        if key in self._warm:
+            return
+        from awd_sim.simulation import compile_kernels
+
+        self.client.run(compile_kernels, vehicle, scenario)
+        self._warm.add(key)
+
+    def close(self) -> None:
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def __repr__(self) -> str:
+        return f"DaskExecutor({self.client.scheduler.address}, {self.workers} workers)"
+
+
+def as_executor(processes: int | Executor | None) -> Executor:
+    """``processes`` as an executor: an Executor as is, 0 or 1 serial, else :class:`LocalExecutor` (None: all
+    cores). The batch functions take either, so a diagnosis passes its executor through as ``processes``."""
+    if isinstance(processes, Executor):
+        return processes
+    if processes is not None and processes <= 1:
+        return SerialExecutor()
+    return LocalExecutor(processes)
+
+
+def executor_of(args: Any) -> int | Executor:
+    """The back end a command's options name: a :class:`DaskExecutor` for ``--scheduler ADDR`` or ``--dask-local
+    N`` (made once per ``args`` and kept on it; awd_sim.workbench.commands closes it after the command), else
+    ``--processes`` (0 or 1 serial, else the local back end)."""
+    ex = getattr(args, "_executor", None)
+    if ex is not None:
+        return ex
+    scheduler, local = getattr(args, "scheduler", None), getattr(args, "dask_local", None)
+    if not scheduler and not local:
+        return getattr(args, "processes", 2)
+    args._executor = DaskExecutor(scheduler=scheduler, local_workers=local)
+    return args._executor

@@ -1,0 +1,56 @@
+"""One executor interface for batches (awd_sim.executor): every back end returns the serial results bit for bit."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from awd_sim.executor import DaskExecutor, LocalExecutor, SerialExecutor, as_executor
+from awd_sim.simulation import simulate, simulate_batch
+from awd_sim.workbench.openloop import open_loop_batch
+from tests.conftest import scenario
+
+
+def _variants(v, n: int = 3):
+    return [
+        dataclasses.replace(v, body=dataclasses.replace(v.body, mass=v.body.mass * (1 + 0.05 * i))) for i in range(n)
+    ]
+
+
+@pytest.fixture(scope="module")
+def dask_executor():
+    pytest.importorskip("dask.distributed")
+    ex = DaskExecutor(local_workers=2)  # a LocalCluster of 2 worker processes (processes=True), one thread each
+    yield ex
+    ex.close()
+
+
+def test_simulate_batch_is_bitwise_equal_on_serial_local_and_dask_back_ends(ice, dask_executor):
+    sc = scenario("ice_slalom_4wd", duration=1.5)
+    vehicles = _variants(ice)
+    tables = {
+        name: [r.table.to_numpy() for r in simulate_batch(vehicles, sc, processes=ex)]
+        for name, ex in (("serial", SerialExecutor()), ("local", LocalExecutor(2)), ("dask", dask_executor))
+    }
+    direct = [simulate(v, sc).table.to_numpy() for v in vehicles]
+    for name, got in tables.items():
+        assert len(got) == len(direct), name
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(got, direct, strict=True)), name
+
+
+def test_open_loop_batch_is_bitwise_equal_on_every_back_end(ice, dask_executor):
+    log = simulate(ice, scenario("ice_acceleration_4wd", duration=4.0)).table  # 3 x 401 rows > LOCAL_MIN_STEPS
+    vehicles = _variants(ice)
+    serial = open_loop_batch(log, vehicles, processes=1)
+    for ex in (LocalExecutor(2), dask_executor):
+        got = open_loop_batch(log, vehicles, processes=ex)
+        assert all(np.array_equal(a.to_numpy(), b.to_numpy(), equal_nan=True) for a, b in zip(got, serial, strict=True))
+
+
+def test_processes_count_maps_to_serial_or_local_back_end():
+    assert isinstance(as_executor(1), SerialExecutor) and isinstance(as_executor(0), SerialExecutor)
+    assert isinstance(as_executor(2), LocalExecutor) and isinstance(as_executor(None), LocalExecutor)
+    ex = SerialExecutor()
+    assert as_executor(ex) is ex
