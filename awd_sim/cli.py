@@ -2,6 +2,8 @@
 
     awd-sim simulate --vehicle PARAMS --scenario PARAMS --out DIR     in-process run: table CSV + summary
     awd-sim reference [--out DIR] [--in-process]                       the reference scenarios (main job)
+    awd-sim sweep --vehicle PARAMS --scenario PARAMS --grid PATH=LO:HI:N,... --out OUT.parquet|OUT.csv
+        [--processes N | --scheduler tcp://HOST:8786 | --dask-local N]  full-factorial grid, one row per point
     awd-sim run --vehicle PARAMS --scenario PARAMS --out DIR           through the ROS 2 node graph; bag in
         [--exclude NODE] [--domain-id N] [--overwrite] [--wait-for NODE|TOPIC[:count]]  DIR/<vehicle>__<scenario>
     awd-sim replay BAG [--rate R] [--domain-id N]                      publish a bag with /clock
@@ -57,6 +59,42 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     sm = summary(res.table, sc)
     (out / f"{sc.name}.summary.json").write_text(json.dumps(sm, indent=2))
     print(f"{veh.name} / {sc.name}: {_fmt(sm)}  -> {csv}  ({sc.duration / res.wall_time:.0f}x real time)")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Full-factorial grid over vehicle, effect and scenario parameters (awd_sim.sweep): one row per point in OUT."""
+    from tqdm import tqdm
+
+    from awd_sim.executor import close_executor_of, executor_of
+    from awd_sim.params import load_scenario, load_vehicle
+    from awd_sim.sweep import GridError, parse_grid, sweep, write_table
+
+    veh, sc = load_vehicle(args.vehicle), load_scenario(args.scenario)
+    try:
+        axes = parse_grid(args.grid, veh, sc)
+        if Path(args.out).suffix not in (".parquet", ".csv"):
+            raise GridError(f"{args.out}: expected an output file ending in .parquet or .csv")
+    except GridError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    n = 1
+    for ax in axes:
+        n *= len(ax.values)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # before the runs: an unwritable path fails now
+    ex = executor_of(args)
+    bar = tqdm(total=n, desc="sweep", unit="point", file=sys.stderr, disable=args.quiet or not sys.stderr.isatty())
+    try:
+        table = sweep(veh, sc, axes, ex, progress=bar.update)
+    except GridError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    finally:
+        bar.close()
+        close_executor_of(args)
+    out = write_table(table, args.out)
+    failed = int((table["error"] != "").sum())
+    print(f"{veh.name} / {sc.name}: {len(table)} points ({failed} failed) -> {out}")
     return 0
 
 
@@ -300,6 +338,8 @@ DOMAIN_HELP = (
 
 
 def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
+    from awd_sim.executor import add_executor_options
+
     fmt = argparse.RawDescriptionHelpFormatter
     ap = argparse.ArgumentParser(
         prog="awd-sim",
@@ -320,6 +360,26 @@ def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_simulate)
+    p = sub.add_parser(
+        "sweep",
+        help="full-factorial grid over vehicle, effect and scenario parameters, one row of figures per point",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+        description="Simulate every combination of the grid (in-process, on the chosen back end) and write one row "
+        "per point: the parameter values, the scenario's summary figures, and 'error' (empty if the run succeeded).",
+    )
+    p.add_argument("--vehicle", required=True, metavar="PARAMS", help="vehicle params file (ROS 2 params YAML)")
+    p.add_argument("--scenario", required=True, metavar="PARAMS", help="scenario params file (ROS 2 params YAML)")
+    p.add_argument(
+        "--grid", required=True, metavar="SPEC",
+        help="PATH=LOW:HIGH:N[,PATH=...]: N values from LOW to HIGH per dotted parameter path (vehicle, "
+        "effects.<effect>.<param> or scenario.<field>), e.g. 'scenario.torque_split_front=0.3:0.7:5,"
+        "tire.peak_friction=0.4:1.0:4,scenario.target_speed=10:25:4' (PATH=VALUE: one value)",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, metavar="OUT.parquet|OUT.csv", help="table to write (Parquet or CSV)")
+    add_executor_options(p, processes_default=None, what="the points")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
     p = sub.add_parser(
         "reference",
         help="run the reference scenarios and write a report",

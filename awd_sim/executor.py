@@ -41,6 +41,8 @@ __all__ = [
     "LOCAL_MIN_STEPS",
     "as_executor",
     "executor_of",
+    "add_executor_options",
+    "close_executor_of",
 ]
 
 #: local back end: below this many steps in all (variants x log rows) a batch runs serially. Measured with
@@ -167,3 +169,39 @@ def executor_of(args: Any) -> int | Executor:
         return getattr(args, "processes", 2)
     args._executor = DaskExecutor(scheduler=scheduler, local_workers=local)
     return args._executor
+
+
+def _positive_int(text: str) -> int:
+    import argparse
+
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return n
+
+
+def add_executor_options(p: Any, processes_default: int | None = 2, what: str = "the simulations") -> None:
+    """Add ``--processes N`` and the mutually exclusive Dask back ends ``--scheduler ADDR`` / ``--dask-local N`` to
+    the argparse parser ``p`` (the one place they are defined: every command that runs batches reuses it, then
+    runs them on :func:`executor_of` its args and calls :func:`close_executor_of` when done)."""
+    cores = "all cores" if processes_default is None else str(processes_default)
+    p.add_argument(
+        "--processes", type=int, default=processes_default, metavar="N",
+        help=f"cores of this machine for {what} (0 or 1: serially; default {cores})",
+    )  # fmt: skip
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--scheduler", metavar="ADDR", help=f"run {what} on a Dask cluster, e.g. tcp://host:8786")
+    g.add_argument(
+        "--dask-local", type=_positive_int, metavar="N", help=f"run {what} on a local Dask cluster of N processes"
+    )
+
+
+def close_executor_of(args: Any) -> None:
+    """Close the Dask client (and LocalCluster) that :func:`executor_of` made for ``args``, if any."""
+    ex = getattr(args, "_executor", None)
+    if ex is not None:
+        args._executor = None
+        ex.close()

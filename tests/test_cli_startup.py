@@ -10,7 +10,7 @@ HEAVY = ("numpy", "pandas", "scipy", "numba", "matplotlib", "rclpy", "awd_sim.mo
 _PROBE = """
 import contextlib, io, sys
 from awd_sim.cli import main
-for argv in ([], ["simulate"], ["diagnose"], ["calibrate"], ["import"], ["bag", "info"]):
+for argv in ([], ["simulate"], ["diagnose"], ["calibrate"], ["import"], ["bag", "info"], ["sweep"]):
     with contextlib.redirect_stdout(io.StringIO()) as out:
         try:
             main([*argv, "--help"])

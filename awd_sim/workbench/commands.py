@@ -52,8 +52,9 @@ def _deferred(target: str, guard: bool = False) -> Callable[[argparse.Namespace]
         try:
             return fn(args)
         finally:
-            if getattr(args, "_executor", None) is not None:  # a Dask client (awd_sim.executor.executor_of)
-                args._executor.close()
+            from awd_sim.executor import close_executor_of
+
+            close_executor_of(args)  # a Dask client that awd_sim.executor.executor_of made
 
     run.__name__ = run.__qualname__ = name
     return run
@@ -63,13 +64,10 @@ _FORMATS_EPILOG = "exit codes: 0 written. 2 bad input: unreadable log, map or DB
 
 
 def _executor_options(p: argparse.ArgumentParser) -> None:
-    """``--processes N`` and the Dask back ends (awd_sim.executor) of a command that runs batches of simulations."""
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--scheduler", metavar="ADDR", help="run the simulations on a Dask cluster, e.g. tcp://host:8786")
-    g.add_argument(
-        "--dask-local", type=int, metavar="N", help="run the simulations on a local Dask cluster of N processes"
-    )
+    """``--processes N`` and the Dask back ends of a command that runs batches (awd_sim.executor)."""
+    from awd_sim.executor import add_executor_options
+
+    add_executor_options(p)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
