@@ -82,6 +82,11 @@ def _common(p: argparse.ArgumentParser) -> None:
         "(docs/REAL_LOG.md)",
     )  # fmt: skip
     p.add_argument("--dbc", action="append", metavar="DBC", help="DBC file to decode a CAN log with (repeatable)")
+    p.add_argument(
+        "--conditions", metavar="FILE",
+        help="test conditions of the log (road friction, grade, payload, air density; default: the sidecar "
+        "<log stem>.conditions.yaml if it exists; awd_sim.workbench.conditions)",
+    )  # fmt: skip
     p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
     p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")
     p.add_argument(
@@ -134,6 +139,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--top", type=int, default=5, help="print the TOP best candidates")
     _executor_options(p)
     p.add_argument("--floor", choices=("model-form", "noise"), default="model-form", help=_FLOOR_HELP)
+    p.add_argument(
+        "--by-part", action="store_true",
+        help="hierarchical: each failing part (hydraulics, clutch pack, powertrain, lateral) diagnosed on its "
+        "measured boundary first, then the whole vehicle without the outputs of parts left unexplained "
+        "(awd_sim.workbench.diagnose_hierarchy)",
+    )  # fmt: skip
     p.set_defaults(func=_deferred("awd_sim.workbench.cli:cmd_diagnose"))
     p = sub.add_parser(
         "loop", help="diagnose, apply, repeat: find missing effects one after another", epilog=_epilog("loop")
