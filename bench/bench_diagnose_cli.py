@@ -1,0 +1,141 @@
+"""CLI wall time of one diagnosis per log length (issue 18: a 20-25 s log in <= 5 s, start-up included).
+
+    .venv/bin/python bench/bench_diagnose_cli.py [--set testset|truthsim|both] [--cases NAME,...] [--all]
+        [--truth-dir DIR] [--processes N]
+
+Each row is ``python -m awd_sim.cli diagnose LOG --vehicle VEHICLE --json OUT --quiet`` as a subprocess, timed
+from process start to exit (imports, numba cache load, log reading, the diagnosis and the JSON included). Logs:
+
+* testset: the diagnosis test set (awd_sim.workbench.testset.cases at full length; by default one case per
+  manoeuvre and length, ``--all`` every case without a plug-in), each written as its measured CSV and the
+  case's model vehicle file (generation not timed);
+* truthsim: the independent-truth set (``python -m truthsim.make_cases DIR --short``: logs our model did not
+  make), made in a temporary folder unless ``--truth-dir`` names one already made; its conditions sidecars are
+  picked up by the CLI as a user's would be.
+
+A first diagnosis (not in the table) loads or compiles the kernels' on-disk cache, as a user's first run does.
+Per row: log length [s], wall [s], exit code, verdict, simulations; summary: the max wall over the 20-25 s logs
+against the 5 s target, with the load average before and after (the machine is shared: a load above the core
+count slows every figure). Prints figures; asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+TARGET_S = 5.0
+#: the default testset selection: one case per manoeuvre and length (20 s acceleration, coast, slalom, step-steer,
+#: tip-in, pressure steps, accel-brake; a control case)
+DEFAULT_CASES = (
+    "mass+8%/accel", "aero_drag/coast", "control/accel", "shift_dynamics/accel", "control/slalom",
+    "cornering_stiffness_rear+25%/step-steer", "torque_converter/tip-in", "hydraulic_lag/pressure-steps",
+    "cg_height+20%/accel-brake",
+)  # fmt: skip
+
+
+def load() -> str:
+    return "/".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def diagnose_cli(log: Path, vehicle: Path, processes: int, out: Path) -> dict:
+    """One timed CLI diagnosis: wall [s], exit code, verdict and simulation count from its JSON."""
+    cmd = [sys.executable, "-m", "awd_sim.cli", "diagnose", str(log), "--vehicle", str(vehicle), "--json", str(out),
+           "--quiet", "--processes", str(processes)]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+    wall = time.perf_counter() - t0
+    doc = json.loads(out.read_text()) if out.exists() else {}
+    err = p.stderr.strip().splitlines()[-1] if p.returncode not in (0, 1) and p.stderr.strip() else ""
+    return {"wall": wall, "rc": p.returncode, "verdict": doc.get("verdict", err[:60]), "sims": doc.get("n_simulations")}
+
+
+def testset_logs(tmp: Path, names: set[str] | None) -> list[tuple[str, float, Path, Path]]:
+    """(name, log length, CSV, vehicle file) of the chosen test-set cases, generated into ``tmp``."""
+    from awd_sim.params import save_vehicle
+    from awd_sim.table import save_csv
+    from awd_sim.workbench.testset import cases, make_case
+
+    out = []
+    for i, c in enumerate(cases()):
+        if (names is not None and c.name not in names) or any(s.plugin for s in c.model.effects.values()):
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            made = make_case(c)
+        csv = save_csv(made.generated.measured, tmp / f"case{i}.csv")
+        out.append(
+            (c.name, float(made.generated.measured["t"].iloc[-1]), csv, save_vehicle(c.model, tmp / f"v{i}.yaml"))
+        )
+    return out
+
+
+def truthsim_logs(folder: Path | None, tmp: Path) -> list[tuple[str, float, Path, Path]]:
+    """(name, log length, CSV, vehicle file) of the independent-truth set (made in ``tmp`` unless ``folder``)."""
+    import yaml
+
+    if folder is None:
+        folder = tmp / "truthsim"
+        cmd = [sys.executable, "-m", "truthsim.make_cases", str(folder), "--short"]
+        subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    manifest = yaml.safe_load((folder / "cases.yaml").read_text())["cases"]
+    return [(c["name"], float(c["duration"]), folder / c["log"], folder / c["vehicle"]) for c in manifest]
+
+
+def table(label: str, logs: list[tuple[str, float, Path, Path]], processes: int, tmp: Path) -> list[tuple]:
+    print(f"\n{label} (load average before {load()})")
+    print("| log | length s | wall s | exit | verdict | simulations |")
+    print("|---|---|---|---|---|---|")
+    rows = []
+    for name, length, csv, veh in logs:
+        r = diagnose_cli(csv, veh, processes, tmp / f"{abs(hash(name))}.json")
+        rows.append((label, name, length, r["wall"]))
+        print(f"| {name} | {length:.1f} | {r['wall']:.2f} | {r['rc']} | {r['verdict']} | {r['sims']} |", flush=True)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", choices=("testset", "truthsim", "both"), default="both")
+    ap.add_argument("--cases", help="comma-separated test-set case names (default: DEFAULT_CASES)")
+    ap.add_argument("--all", action="store_true", help="every test-set case (without a plug-in)")
+    ap.add_argument("--truth-dir", type=Path, help="an independent-truth set already made (default: made here)")
+    ap.add_argument("--processes", type=int, default=2, help="the CLI's --processes (default 2)")
+    args = ap.parse_args(argv)
+    names = None if args.all else set(args.cases.split(",") if args.cases else DEFAULT_CASES)
+    print(f"load average at start: {load()} on {os.cpu_count()} cores; target: a 20-25 s log <= {TARGET_S:g} s")
+    rows: list[tuple] = []
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        logs = {}
+        if args.set in ("testset", "both"):
+            logs["testset"] = testset_logs(tmp, names)
+        if args.set in ("truthsim", "both"):
+            logs["truthsim"] = truthsim_logs(args.truth_dir, tmp)
+        first = next(iter(logs.values()))[0]
+        warm = diagnose_cli(first[2], first[3], args.processes, tmp / "warm.json")
+        print(f"first diagnosis (kernel cache load or compile, not in the tables): {warm['wall']:.2f} s")
+        for label, sel in logs.items():
+            rows += table(label, sel, args.processes, tmp)
+    for label in logs:
+        mine = [r for r in rows if r[0] == label]
+        long = [r[3] for r in mine if 20.0 <= r[2] <= 25.0]
+        worst = f"max {max(long):.2f} s over {len(long)} logs of 20-25 s" if long else "no log of 20-25 s"
+        print(f"{label}: {worst}; max {max(r[3] for r in mine):.2f} s over all {len(mine)} logs")
+    print(f"load average after: {load()}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
