@@ -116,3 +116,14 @@ def test_bad_output_suffix_is_exit_2(tmp_path, capsys):
             "--grid", "body.mass=1800", "--out", str(tmp_path / "g.xlsx")]  # fmt: skip
     assert main(argv) == 2
     assert "g.xlsx" in capsys.readouterr().err
+
+
+def test_sweep_command_on_a_scheduler_address_equals_the_serial_command(tmp_path):
+    dd = pytest.importorskip("dask.distributed")
+    base = ["sweep", "--vehicle", str(PARAMS / "ice_suv.yaml"), "--scenario", str(_short_scenario(tmp_path)),
+            "--grid", "body.mass=1800:2200:3", "--quiet"]  # fmt: skip
+    with dd.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert main([*base, "--out", str(tmp_path / "d.parquet"), "--scheduler", cluster.scheduler_address]) == 0
+    assert main([*base, "--out", str(tmp_path / "s.parquet"), "--processes", "1"]) == 0
+    got, want = pd.read_parquet(tmp_path / "d.parquet"), pd.read_parquet(tmp_path / "s.parquet")
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
