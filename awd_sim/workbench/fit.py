@@ -48,13 +48,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
-from scipy.signal import butter, lfilter_zi
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.effects import CATALOGUE
 from awd_sim.executor import Executor
 from awd_sim.models.compiled import array_kernel
 from awd_sim.params import Vehicle, with_effect
+from awd_sim.workbench.dsp import butter2, lfilter_zi
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
 from awd_sim.workbench.openloop import open_loop_batch, replay_scenario, replay_table
 from awd_sim.workbench.time_offset import estimate_time_offset
@@ -179,7 +179,7 @@ def knob(path: str, vehicle: Vehicle, bounds: tuple[float, float] | None = None)
 def _butter2(wn: float) -> tuple[np.ndarray, np.ndarray]:
     """Second-order Butterworth low-pass (b, a) at normalised cut-off ``wn`` (designed once: a diagnosis filters
     thousands of signals at the same few cut-offs)."""
-    return butter(2, wn)
+    return butter2(wn)  # scipy.signal.butter(2, wn) bit for bit, without importing scipy.signal (dsp)
 
 
 def _lowpass(y: np.ndarray, fs: float, fc: float) -> np.ndarray:

@@ -41,9 +41,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.signal import butter, fftconvolve, sosfiltfilt
 
 from awd_sim.models.compiled import array_kernel
+from awd_sim.workbench.dsp import butter2_filtfilt, fftconvolve_full
 
 __all__ = ["IsoParams", "IsoRating", "iso18571", "phase_shift", "dtw_path", "smoothed_derivative", "rating_class"]
 
@@ -114,7 +114,7 @@ def phase_shift(c: np.ndarray, t: np.ndarray, max_shift: int) -> tuple[int, floa
     max_shift = int(min(max_shift, n - 2))
     lags = np.arange(-max_shift, max_shift + 1)
     # sum_i C[i] T[i+m] for every m via one FFT correlation; windowed sums via cumulative sums.
-    full = fftconvolve(t, c[::-1], mode="full")  # index n-1+m  ->  sum_i C[i] T[i+m]
+    full = fftconvolve_full(t, c[::-1])  # index n-1+m  ->  sum_i C[i] T[i+m]
     sct = full[n - 1 + lags]
     cc = np.concatenate([[0.0], np.cumsum(c)])
     cc2 = np.concatenate([[0.0], np.cumsum(c * c)])
@@ -245,8 +245,7 @@ def iso18571(measured: np.ndarray, simulated: np.ndarray, dt: float, params: Iso
         raise ValueError("iso18571 needs at least 4 finite samples in both signals")
     p = params
     if p.prefilter_hz is not None and p.prefilter_hz < 0.5 / dt and c.size > 15:
-        sos = butter(2, p.prefilter_hz, fs=1.0 / dt, output="sos")
-        c, t = sosfiltfilt(sos, c), sosfiltfilt(sos, t)
+        c, t = butter2_filtfilt(c, p.prefilter_hz, 1.0 / dt), butter2_filtfilt(t, p.prefilter_hz, 1.0 / dt)
     z = _corridor(c, t, p)
     lim = p.eps_p * c.size  # maximum allowable shift eps_p * N [samples], not rounded
     if np.ptp(c) == 0.0 or np.ptp(t) == 0.0:

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.signal import fftconvolve
 
 from awd_sim.conventions import OUTPUT_SIGNALS
+from awd_sim.workbench.dsp import fftconvolve_full
 from awd_sim.workbench.measurement import resample_table, uniform_grid
 
 __all__ = ["OffsetEstimate", "estimate_time_offset", "apply_time_offset", "DEFAULT_OFFSET_SIGNALS"]
@@ -57,7 +57,7 @@ def _xcorr(m: np.ndarray, s: np.ndarray, max_lag: int) -> np.ndarray:
     idx = n - 1 + np.arange(-max_lag, max_lag + 1)
 
     def corr(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # sum_n a[n+k] b[n]
-        return fftconvolve(a, b[::-1], mode="full")[idx]
+        return fftconvolve_full(a, b[::-1])[idx]
 
     cnt = np.maximum(np.round(corr(mvf, svf)), 1.0)
     sm, ss = corr(m0, svf), corr(mvf, s0)
