@@ -20,7 +20,9 @@ The compiled kernels on a Dask worker: each worker process imports awd_sim and l
 ``NUMBA_CACHE_DIR`` on a shared filesystem, set in the workers' environment) load the code this process compiled.
 A worker with its own disk compiles once and keeps the result in its own cache: :meth:`DaskExecutor.warm` runs
 :func:`awd_sim.simulation.compile_kernels` on every worker (``awd-sim sweep`` does before its grid), so that no
-task pays the compile time and the first batch is not slowed by every worker compiling at once. The workers need
+task pays the compile time and the first batch is not slowed by every worker compiling at once; it returns each
+worker's (kernels loaded from the cache, kernels compiled), so a caller can see which workers compiled
+(tests/test_executor.py: a LocalCluster's workers compile none). The workers need
 the same awd_sim source (the same hash), and an effect plug-in's file at the same path.
 
 Small batches: a pool costs time to hand the jobs out. ``min_steps`` is the work (variants x co-simulation steps)
@@ -43,6 +45,7 @@ __all__ = [
     "executor_of",
     "add_executor_options",
     "close_executor_of",
+    "kernel_cache_counts",
 ]
 
 #: local back end: below this many steps in all (variants x log rows) a batch runs serially. Measured with
@@ -120,7 +123,7 @@ class DaskExecutor(Executor):
             self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
             self.client = Client(self._cluster)
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
-        self._warm: set[tuple] = set()
+        self._warm: dict[tuple, dict[str, tuple[int, int]]] = {}
 
     def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
         if not jobs:
@@ -128,15 +131,13 @@ class DaskExecutor(Executor):
         futures = self.client.map(fn, list(jobs), pure=False)
         return self.client.gather(futures)
 
-    def warm(self, vehicle: Any, scenario: Any) -> None:
-        """Compile or load the kernels of ``vehicle`` on ``scenario`` on every worker (module doc), once each."""
+    def warm(self, vehicle: Any, scenario: Any) -> dict[str, tuple[int, int]]:
+        """Compile or load the kernels of ``vehicle`` on ``scenario`` on every worker (module doc), once each;
+        {worker address: (kernels loaded from the on-disk cache, kernels compiled)} (:func:`kernel_cache_counts`)."""
         key = (id(vehicle), id(scenario))
-        if key in self._warm:
-            return
-        from awd_sim.simulation import compile_kernels
-
-        self.client.run(compile_kernels, vehicle, scenario)
-        self._warm.add(key)
+        if key not in self._warm:
+            self._warm[key] = self.client.run(_warm_worker, vehicle, scenario)
+        return self._warm[key]
 
     def close(self) -> None:
         self.client.close()
@@ -145,6 +146,29 @@ class DaskExecutor(Executor):
 
     def __repr__(self) -> str:
         return f"DaskExecutor({self.client.scheduler.address}, {self.workers} workers)"
+
+
+def kernel_cache_counts() -> tuple[int, int]:
+    """(loaded from numba's on-disk cache, compiled) over this process' compiled awd_sim kernels so far."""
+    import sys
+
+    from numba.core.registry import CPUDispatcher
+
+    hits = misses = 0
+    for name, module in list(sys.modules.items()):
+        if name.startswith("awd_sim") and module is not None:
+            for obj in list(vars(module).values()):
+                if isinstance(obj, CPUDispatcher):
+                    hits += sum(obj.stats.cache_hits.values())
+                    misses += sum(obj.stats.cache_misses.values())
+    return hits, misses
+
+
+def _warm_worker(vehicle: Any, scenario: Any) -> tuple[int, int]:
+    from awd_sim.simulation import compile_kernels
+
+    compile_kernels(vehicle, scenario)
+    return kernel_cache_counts()
 
 
 def as_executor(processes: int | Executor | None) -> Executor:

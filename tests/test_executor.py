@@ -54,3 +54,13 @@ def test_processes_count_maps_to_serial_or_local_back_end():
     assert isinstance(as_executor(2), LocalExecutor) and isinstance(as_executor(None), LocalExecutor)
     ex = SerialExecutor()
     assert as_executor(ex) is ex
+
+
+def test_dask_workers_load_the_kernels_from_the_on_disk_cache_and_compile_none(ice, dask_executor):
+    from awd_sim.simulation import compile_kernels
+
+    sc = scenario("ice_acceleration_2wd", duration=1.0)
+    compile_kernels(ice, sc)  # this process: the cache exists on disk
+    counts = dask_executor.warm(ice, sc)
+    assert len(counts) == 2
+    assert all(hits > 0 and compiled == 0 for hits, compiled in counts.values()), counts
