@@ -65,10 +65,11 @@ def main() -> int:
         t0 = time.perf_counter()
         with DaskExecutor(local_workers=2) as ex:
             started = time.perf_counter() - t0
-            ex.warm(v, sc)
+            counts = ex.warm(v, sc)
             warmed = time.perf_counter() - t0 - started
             row("dask LocalCluster", ex, 2, v, sc, axes, n * n, args.repeat)
-        print(f"dask: cluster start {started:.2f} s, kernel warm-up on the workers (cache load) {warmed:.2f} s")
+        print(f"dask: cluster start {started:.2f} s, kernel warm-up on the workers {warmed:.2f} s; per worker "
+              f"(kernels loaded from the cache, compiled): {sorted(counts.values())}")  # fmt: skip
     print(f"load average after: {load()}")
     return 0
 
