@@ -14,9 +14,10 @@ from process start to exit (imports, numba cache load, log reading, the diagnosi
   picked up by the CLI as a user's would be.
 
 A first diagnosis (not in the table) loads or compiles the kernels' on-disk cache, as a user's first run does.
-Per row: log length [s], wall [s], exit code, verdict, simulations; summary: the max wall over the 20-25 s logs
-against the 5 s target, with the load average before and after (the machine is shared: a load above the core
-count slows every figure). Prints figures; asserts nothing.
+Per row: log length [s], wall [s], CPU [s] of the process (user + system, its threads summed: the part that the
+other loads of a shared machine do not inflate), exit code, verdict, simulations; summary: the max wall and CPU
+over the 20-25 s logs against the 5 s target, with the load average before and after (a load above the core
+count slows every wall figure). Prints figures; asserts nothing.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -53,12 +55,16 @@ def diagnose_cli(log: Path, vehicle: Path, processes: int, out: Path) -> dict:
     cmd = [sys.executable, "-m", "awd_sim.cli", "diagnose", str(log), "--vehicle", str(vehicle), "--json", str(out),
            "--quiet", "--processes", str(processes)]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
     wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     doc = json.loads(out.read_text()) if out.exists() else {}
     err = p.stderr.strip().splitlines()[-1] if p.returncode not in (0, 1) and p.stderr.strip() else ""
-    return {"wall": wall, "rc": p.returncode, "verdict": doc.get("verdict", err[:60]), "sims": doc.get("n_simulations")}
+    verdict = doc.get("verdict", err[:60])
+    return {"wall": wall, "cpu": cpu, "rc": p.returncode, "verdict": verdict, "sims": doc.get("n_simulations")}
 
 
 def testset_logs(tmp: Path, names: set[str] | None) -> list[tuple[str, float, Path, Path]]:
@@ -95,13 +101,14 @@ def truthsim_logs(folder: Path | None, tmp: Path) -> list[tuple[str, float, Path
 
 def table(label: str, logs: list[tuple[str, float, Path, Path]], processes: int, tmp: Path) -> list[tuple]:
     print(f"\n{label} (load average before {load()})")
-    print("| log | length s | wall s | exit | verdict | simulations |")
-    print("|---|---|---|---|---|---|")
+    print("| log | length s | wall s | CPU s | exit | verdict | simulations |")
+    print("|---|---|---|---|---|---|---|")
     rows = []
     for name, length, csv, veh in logs:
         r = diagnose_cli(csv, veh, processes, tmp / f"{abs(hash(name))}.json")
-        rows.append((label, name, length, r["wall"]))
-        print(f"| {name} | {length:.1f} | {r['wall']:.2f} | {r['rc']} | {r['verdict']} | {r['sims']} |", flush=True)
+        rows.append((label, name, length, r["wall"], r["cpu"]))
+        cells = [name, f"{length:.1f}", f"{r['wall']:.2f}", f"{r['cpu']:.2f}", r["rc"], r["verdict"], r["sims"]]
+        print("| " + " | ".join(str(c) for c in cells) + " |", flush=True)
     return rows
 
 
@@ -130,9 +137,12 @@ def main(argv: list[str] | None = None) -> int:
             rows += table(label, sel, args.processes, tmp)
     for label in logs:
         mine = [r for r in rows if r[0] == label]
-        long = [r[3] for r in mine if 20.0 <= r[2] <= 25.0]
-        worst = f"max {max(long):.2f} s over {len(long)} logs of 20-25 s" if long else "no log of 20-25 s"
-        print(f"{label}: {worst}; max {max(r[3] for r in mine):.2f} s over all {len(mine)} logs")
+        long = [r for r in mine if 20.0 <= r[2] <= 25.0]
+        worst = (
+            f"max wall {max(r[3] for r in long):.2f} s, max CPU {max(r[4] for r in long):.2f} s over {len(long)} logs "
+            "of 20-25 s" if long else "no log of 20-25 s"
+        )  # fmt: skip
+        print(f"{label}: {worst}; max wall {max(r[3] for r in mine):.2f} s over all {len(mine)} logs")
     print(f"load average after: {load()}")
     return 0
 
