@@ -48,7 +48,7 @@ awd.step(1e6)
 awd.outputs()
 ac.AwdController(ice, scenario("ice_slalom_4wd", awd_mode="auto")).outputs((30.0, 30.0, 29.0, 29.0))
 ev.EvPowertrainModel(load_vehicle(PARAMS / "vf8.yaml"), 0.01, 0.0025).outputs(0.5, (30.0,) * 4)
-kernels = {n: getattr(m, n) for n in ("_outputs", "_commit", "_engine_torque", "_converter")}
+kernels = {n: getattr(m, n) for n in ("_outputs", "_commit", "_worst_growth")}  # the stability check's entry
 kernels.update(coupling_step=cp._step, coupling_outputs=cp._outputs, ev=ev.axle_torques, awd=ac.pressure_command)
 print(json.dumps({n: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
                   for n, k in kernels.items()}))
