@@ -12,6 +12,7 @@ from setuptools import find_packages, setup
 NAME = "awd_sim"
 ROOT = Path(__file__).resolve().parent
 NODES = ("driver", "powertrain", "awd_module", "awd_controller", "chassis", "recorder")
+VIEWERS = ("live_view",)  # started by `awd-sim run --foxglove`, not by the launch file
 
 
 def tree(folder: str) -> list[tuple[str, list[str]]]:
@@ -32,7 +33,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{NAME}"]),
         (f"share/{NAME}", ["package.xml"]),
-        (f"share/{NAME}/launch", ["launch/awd_sim.launch.py"]),
+        (f"share/{NAME}/launch", ["launch/awd_sim.launch.py", "launch/foxglove_layout.json"]),
         *tree("msg_conventions"),
         *tree("params"),
     ],
@@ -44,7 +45,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            *(f"{node} = {NAME}.nodes.{node}:main" for node in NODES),
+            *(f"{node} = {NAME}.nodes.{node}:main" for node in (*NODES, *VIEWERS)),
             f"awd-sim = {NAME}.cli:main",
         ]
     },

@@ -39,7 +39,7 @@ from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.table import TableError, read_csv_text
 from awd_sim.workbench.commands import DIAGNOSE_DIVERGED, EXIT_CODES, _epilog, add_commands  # noqa: F401 (re-exported)
-from awd_sim.workbench.compare import CompareResult, clean_json, compare
+from awd_sim.workbench.compare import CompareResult, clean_json, compare, verdict_word
 from awd_sim.workbench.hierarchy import compare_subsystems, format_subsystems, subsystem_section
 from awd_sim.workbench.measurement import (
     Measurement,
@@ -48,6 +48,7 @@ from awd_sim.workbench.measurement import (
     load_measurement,
     measurement_from_table,
 )
+from awd_sim.workbench.sensors import Sensors, apply_sensors, sensors_for_log
 from awd_sim.workbench.thresholds import ThresholdsError
 
 __all__ = ["add_commands", "load_any_measurement", "compare_log", "format_result", "LogComparison"]
@@ -77,12 +78,15 @@ def load_any_measurement(
     channels: str | Path | None = None,
     dbc: Sequence[str | Path] | None = (),
     vehicle: Vehicle | None = None,
+    sensors: Sensors | None = None,
 ) -> Measurement:
     """Load a measured log: a bag directory (has ``metadata.yaml``), a canonical CSV file, or, read through the
     channel map ``channels`` (awd_sim.workbench.formats), a raw CAN log (with its ``dbc`` files), an MDF 3/4 file or
-    a CSV with other channel names. An MDF file written by ``awd-sim export --mf4`` needs no map. With ``vehicle``,
-    its signals are checked against each other (units, signs: :func:`awd_sim.workbench.measurement.check_consistency`)
-    before any simulation. Every workbench command loads its logs here.
+    a CSV with other channel names. An MDF file written by ``awd-sim export --mf4`` needs no map. ``sensors`` (the
+    logger setup's calibration, :func:`awd_sim.workbench.sensors.sensors_for_log`) corrects the measured signals
+    (:func:`awd_sim.workbench.sensors.apply_sensors`). With ``vehicle``, the signals are then checked against each
+    other (units, signs: :func:`awd_sim.workbench.measurement.check_consistency`) before any simulation. Every
+    workbench command loads its logs here.
 
     Raises MeasurementError (CSV/table/map problems, naming the file and signal) or BagError (bag problems)."""
     p = Path(path)
@@ -94,7 +98,7 @@ def load_any_measurement(
         from awd_sim.workbench.formats import load_log_table
 
         table = load_log_table(p, channels, dbc or ())
-        return measurement_from_table(table, str(p), required_inputs=LOADER_REQUIRED_INPUTS)
+        return apply_sensors(measurement_from_table(table, str(p), required_inputs=LOADER_REQUIRED_INPUTS), sensors)
     if dbc:
         raise MeasurementError(f"{p}: --dbc is for a raw CAN log read with --channels MAP.yaml")
     if p.is_dir():
@@ -106,6 +110,7 @@ def load_any_measurement(
     else:
         read_csv_text(p)  # binary / non-UTF-8 file -> TableError naming the file and what was expected
         meas = load_measurement(p, required_inputs=LOADER_REQUIRED_INPUTS)
+    meas = apply_sensors(meas, sensors)
     if vehicle is not None:
         check_consistency(meas, vehicle)
     return meas
@@ -160,8 +165,10 @@ def compare_log(
     channels: str | Path | None = None,
     dbc: Sequence[str | Path] | None = (),
     conditions: str | Path | None = None,
+    sensors: str | Path | None = None,
 ) -> LogComparison:
-    """Load ``meas_path`` (through the channel map ``channels`` and ``dbc`` files for a raw log), run ``vehicle``
+    """Load ``meas_path`` (through the channel map ``channels`` and ``dbc`` files for a raw log; corrected by the
+    sensors file ``sensors`` or the campaign's, :func:`awd_sim.workbench.sensors.sensors_for_log`), run ``vehicle``
     open loop with its inputs, compare (the ``compare`` command's work); ``progress(stage)`` is told each stage."""
     step = progress or (lambda stage: None)
     step("loading the log")
@@ -172,16 +179,19 @@ def compare_log(
     veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     cond = conditions_for_log(meas_path, conditions)
     veh = apply_conditions(veh, cond)
+    sens = sensors_for_log(meas_path, sensors)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        meas = load_any_measurement(meas_path, channels, dbc, veh)
+        meas = load_any_measurement(meas_path, channels, dbc, veh, sens)
     msgs = [str(w.message) for w in caught]
     t1 = time.perf_counter()
     timings["load"] = t1 - t0
     step("simulating the model open loop")
     sim = _open_loop(meas, veh, longitudinal, initial_speed)
-    if cond is not None and cond.describe():
-        sim.attrs["replay_notes"] = [cond.describe(), *sim.attrs.get("replay_notes", [])]
+    first = [cond.describe()] if cond is not None and cond.describe() else []
+    first += [sens.describe(tuple(meas.table.columns))] if sens is not None else []
+    if first:
+        sim.attrs["replay_notes"] = [*first, *sim.attrs.get("replay_notes", [])]
     msgs += sim.attrs.get("replay_notes", [])
     t2 = time.perf_counter()
     timings["simulate"] = t2 - t1
@@ -214,7 +224,7 @@ def _verdict_text(s) -> str:
         flat = " (flat)" if s.status == "flat" else ""
         return f"PASS{flat}" if s.passed else f"FAIL{flat} (" + ", ".join(failed) + ")"
     ratio = f"{s.error_to_noise:.1f}x noise"
-    return f"{'PASS' if s.passed else 'FAIL'} ({s.status}: {ratio})"
+    return f"{verdict_word(s.passed)} ({s.status}: {ratio})"
 
 
 def format_result(result: CompareResult) -> str:
@@ -335,7 +345,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             args.meas, args.vehicle, args.thresholds, time_offset=_parse_offset(args.time_offset),
             longitudinal="follow_speed" if args.follow_speed else "auto", progress=bar,
             initial_speed="fit" if args.fit_initial_speed else "logged", channels=args.channels, dbc=args.dbc,
-            conditions=args.conditions,
+            conditions=args.conditions, sensors=args.sensors,
         )  # fmt: skip
     finally:
         bar.close()
@@ -421,6 +431,8 @@ def format_diagnosis(diag, top: int = 5) -> str:
 
 
 def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None) -> list:
+    """The diagnosis in the HTML report: the verdict first, the candidates, every 95 % interval, the residual
+    signature of the starting model (correlations and lags), the error before/after."""
     from awd_sim.workbench.report import ReportSection, plot_error_vs_iteration
 
     rows = [
@@ -435,19 +447,65 @@ def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None
         }
         for i, c in enumerate(diag.effects)
     ]
-    verdict = format_diagnosis(diag, top=0).splitlines()[-1]
+    word = (diag.verdict or ("unexplained" if diag.unexplained else "confident")).upper()
+    lines = format_diagnosis(diag, top=0).splitlines()[1:]  # after the ranking's header: offset, verdict, signature
+    text = "".join(f"<li>{_html(line.strip())}</li>" for line in lines)
     figures = []
     if after is not None:
         results = [before, after]
         labels = ["model", f"+ {diag.best.name}"]
         figures = [("diagnosis_nrmse.png", lambda p: plot_error_vs_iteration(results, p, labels=labels))]
+    intervals = pd.DataFrame(_interval_rows(diag))
+    tables = [("Candidate effects", pd.DataFrame(rows))]
+    if len(intervals):
+        tables.append(("95 % intervals (every candidate with a fitted parameter; an applied pair's)", intervals))
+    tables += _signature_tables(diag.residual_signature)
+    note = "" if len(intervals) else "<p>No candidate has a 95 % interval (nothing was fitted).</p>"
+    html = f"<p class='verdict'>Verdict: <b>{_html(word)}</b></p><ul>{text}</ul>{note}"
+    return [ReportSection("Diagnosis", html=html, tables=tables, figures=figures)]
+
+
+def _param_units(c) -> dict[str, str]:
+    """Unit per parameter name of a candidate (a hypothesis' short names, or the catalogue effect's)."""
+    h = getattr(c, "hypothesis", None)
+    params = h.params if h is not None else c.effect.params
+    return {getattr(p, "short", None) or p.name: p.unit for p in params}
+
+
+def _interval_rows(diag) -> list[dict]:
+    """One row per (candidate, parameter with a 95 % interval): value, unit, bounds; then an applied pair's."""
+    rows = []
+    for i, c in enumerate(diag.effects):
+        units = _param_units(c)
+        for k, (lo, hi) in getattr(c, "interval", {}).items():
+            rows.append({"rank": i, "effect": c.name, "parameter": k, "unit": units.get(k, ""),
+                         "value": c.values.get(k, float("nan")), "95 % low": lo, "95 % high": hi})  # fmt: skip
+    pair = diag.pair or {}
+    for path, (lo, hi) in (pair.get("intervals") or {}).items():  # {dotted path: (lo, hi)}
+        rows.append({"rank": "pair", "effect": " + ".join(pair.get("names", [])), "parameter": path, "unit": "",
+                     "value": (pair.get("values") or {}).get(path, float("nan")), "95 % low": lo,
+                     "95 % high": hi})  # fmt: skip
+    return rows
+
+
+def _signature_tables(sig: dict) -> list[tuple[str, pd.DataFrame]]:
+    """The residual signature of the starting model as tables: correlation per signal and regressor, lags."""
+    if not sig:
+        return []
+    corr = pd.DataFrame.from_dict(sig.get("correlation", {}), orient="index")
+    corr.insert(0, "signal", corr.index)
+    lag = sig.get("lag_s", {})
+    lags = pd.DataFrame(
+        {
+            "signal": list(lag),
+            "lag [s]": list(lag.values()),
+            "residual removed by the shift": [sig.get("lag_residual_gain", {}).get(c, float("nan")) for c in lag],
+            "delayed": ["yes" if c in sig.get("delayed_signals", {}) else "no" for c in lag],
+        }
+    )
     return [
-        ReportSection(
-            "Diagnosis",
-            html=f"<p>{_html(verdict)}</p>",
-            tables=[("Candidate effects", pd.DataFrame(rows))],
-            figures=figures,
-        )
+        ("Residual signature: correlation of measured - simulated with each regressor (starting model)", corr),
+        ("Residual signature: lag of each signal behind the model (starting model)", lags),
     ]
 
 
@@ -516,8 +574,10 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         index = write_report(
             before,
             args.report,
-            [_measurement_section(lc), *_diagnosis_sections(diag, before, after)],
+            [_measurement_section(lc)],
             title="awd_sim diagnosis report",
+            first_sections=_diagnosis_sections(diag, before, after),
+            overall="The starting model against the log",
         )
         print(f"report: {index}")
     print(f"wall time: diagnose {wall:.2f} s", file=sys.stderr)
@@ -649,8 +709,9 @@ def _write_json(obj: object, out: str) -> None:
 
 
 def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
-    """The log and the vehicle as driven on it (its test conditions applied; ``args.file_vehicle`` and
-    ``args.log_conditions`` keep the file's vehicle and the conditions for writing a result, :func:`_save_vehicle`)."""
+    """The log, corrected by its sensor calibration (``--sensors`` or the campaign's ``sensors.yaml``), and the vehicle
+    as driven on it (its test conditions applied; ``args.file_vehicle`` and ``args.log_conditions`` keep the file's
+    vehicle and the conditions for writing a result, :func:`_save_vehicle`)."""
     from awd_sim.workbench.conditions import apply_conditions, conditions_for_log
 
     veh = load_vehicle(args.vehicle)
@@ -659,7 +720,9 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
     if cond is not None and cond.describe():
         print(f"note: {cond.describe()}")
     log_veh = apply_conditions(veh, cond)
-    return load_checked(args.meas, log_veh, getattr(args, "channels", None), getattr(args, "dbc", None)), log_veh
+    sens = sensors_for_log(args.meas, getattr(args, "sensors", None))
+    meas = load_checked(args.meas, log_veh, getattr(args, "channels", None), getattr(args, "dbc", None), sens)
+    return meas, log_veh
 
 
 def refuse_conditions(paths: Sequence[str | Path], command: str) -> None:
@@ -682,15 +745,22 @@ def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> P
 
 
 def load_checked(
-    path: str | Path, vehicle: Vehicle, channels: str | Path | None = None, dbc: Sequence[str | Path] | None = ()
+    path: str | Path,
+    vehicle: Vehicle,
+    channels: str | Path | None = None,
+    dbc: Sequence[str | Path] | None = (),
+    sensors: Sensors | None = None,
 ) -> Measurement:
-    """:func:`load_any_measurement` checked against ``vehicle``, its warnings printed as one ``warning:`` line each
-    (a damaged bag's TruncatedBagWarning included, not Python's warning format)."""
+    """:func:`load_any_measurement` (corrected by ``sensors``, announced as a ``note:`` line) checked against
+    ``vehicle``, its warnings printed as one ``warning:`` line each (a damaged bag's TruncatedBagWarning included,
+    not Python's warning format)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        meas = load_any_measurement(path, channels, dbc, vehicle)
+        meas = load_any_measurement(path, channels, dbc, vehicle, sensors)
     for w in caught:
         _warn(str(w.message))
+    if sensors is not None:
+        print(f"note: {sensors.describe(tuple(meas.table.columns))}")
     return meas
 
 

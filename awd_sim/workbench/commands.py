@@ -22,7 +22,8 @@ EXIT_CODES = {
     "--rank N forces candidate N; 3 the model run diverged on the log's inputs",
     "loop": "0 at least one effect applied; 1 nothing explained in the first round, nothing applied",
     "fit": "0 fitted (--apply writes the vehicle)",
-    "calibrate": "0 calibrated (--apply / --out writes the vehicle)",
+    "calibrate": "0 calibrated (--apply / --out writes the vehicle; the lateral calibration's --apply NEW also "
+    "its sensors file NEW.sensors.yaml)",
 }
 DIAGNOSE_DIVERGED = 3  # exit code of ``diagnose`` when the model run diverges (compare, fit, loop: 1)
 _EXIT_COMMON = (
@@ -86,6 +87,11 @@ def _common(p: argparse.ArgumentParser) -> None:
         "--conditions", metavar="FILE",
         help="test conditions of the log (road friction, grade, payload, air density; default: the sidecar "
         "<log stem>.conditions.yaml if it exists; awd_sim.workbench.conditions)",
+    )  # fmt: skip
+    p.add_argument(
+        "--sensors", metavar="FILE",
+        help="sensor calibration of the logger setup: per-signal scale and bias, steer scale (default: sensors.yaml "
+        "in the log's folder if it exists; written by calibrate --apply; awd_sim.workbench.sensors)",
     )  # fmt: skip
     p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
     p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")
@@ -180,7 +186,7 @@ def _add_calibrate_command(sub: argparse._SubParsersAction) -> None:
         epilog=_epilog("calibrate"),
     )
     _common(p)
-    p.add_argument("--apply", metavar="NEW_PARAMS", help="write the calibrated vehicle file to NEW_PARAMS")
+    p.add_argument("--apply", metavar="NEW_PARAMS", help="write the calibrated vehicle file to NEW_PARAMS (both modes)")
     p.add_argument("--json", metavar="OUT", help="write the calibration result as JSON to OUT")
     p.add_argument("--steer-ratio", type=float, help="steering ratio the log's steer used (default: <log>.meta.json)")
     p.add_argument("--max-nfev", type=int, default=8, help="at most this many least-squares iterations")
@@ -192,7 +198,7 @@ def _add_calibrate_command(sub: argparse._SubParsersAction) -> None:
         help="calibrate these parameters (dotted paths, e.g. body.mass effects.aero_drag.drag_coefficient) on all "
         "the logs together instead of the lateral calibration (awd_sim.workbench.calibration)",
     )  # fmt: skip
-    p.add_argument("--out", metavar="NEW_PARAMS", help="with --params: write the calibrated vehicle to NEW_PARAMS")
+    p.add_argument("--out", metavar="NEW_PARAMS", help="deprecated alias of --apply (warns; use --apply)")
     p.set_defaults(func=_deferred("awd_sim.workbench.lateral:_cmd_calibrate", guard=True))
 
 
