@@ -2,6 +2,8 @@
 
     awd-sim simulate --vehicle PARAMS --scenario PARAMS --out DIR     in-process run: table CSV + summary
     awd-sim reference [--out DIR] [--in-process]                       the reference scenarios (main job)
+    awd-sim sweep --vehicle PARAMS --scenario PARAMS --grid PATH=LO:HI:N,... --out OUT.parquet|OUT.csv
+        [--processes N | --scheduler tcp://HOST:8786 | --dask-local N]  full-factorial grid, one row per point
     awd-sim run --vehicle PARAMS --scenario PARAMS --out DIR           through the ROS 2 node graph; bag in
         [--exclude NODE] [--domain-id N] [--overwrite] [--wait-for NODE|TOPIC[:count]]  DIR/<vehicle>__<scenario>
     awd-sim replay BAG [--rate R] [--domain-id N]                      publish a bag with /clock
@@ -26,16 +28,8 @@ import signal
 import sys
 from pathlib import Path
 
-try:  # Ctrl-C while numba, pandas and rclpy load (the first ~3 s) ends in one line, not a traceback
-    from awd_sim.conventions import conventions, data_dir
-    from awd_sim.params import ParamsError, load_scenario, load_vehicle
-    from awd_sim.progress import Progress
-    from awd_sim.reference import REFERENCE_RUNS, SEED_001_SPLIT_SCENARIO, seed_001_crossval, seed_001_table2_report
-    from awd_sim.simulation import SimulationError, simulate, summary
-    from awd_sim.table import save_csv
-except KeyboardInterrupt:
-    sys.stderr.write("\nawd-sim: interrupted\n")
-    raise SystemExit(130) from None
+# the modules a command needs are imported in the command (numpy, pandas, numba, the models, rclpy), so that
+# `awd-sim --help` and `awd-sim <cmd> --help` start at once (bench/bench_startup.py)
 
 
 def _fmt(summary_: dict) -> str:
@@ -43,6 +37,11 @@ def _fmt(summary_: dict) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from awd_sim.params import load_scenario, load_vehicle
+    from awd_sim.progress import Progress
+    from awd_sim.simulation import SimulationError, simulate, summary
+    from awd_sim.table import save_csv
+
     veh, sc = load_vehicle(args.vehicle), load_scenario(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -64,8 +63,51 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Full-factorial grid over vehicle, effect and scenario parameters (awd_sim.sweep): one row per point in OUT."""
+    from tqdm import tqdm
+
+    from awd_sim.executor import close_executor_of, executor_of
+    from awd_sim.params import load_scenario, load_vehicle
+    from awd_sim.sweep import GridError, parse_grid, sweep, write_table
+
+    veh, sc = load_vehicle(args.vehicle), load_scenario(args.scenario)
+    try:
+        axes = parse_grid(args.grid, veh, sc)
+        if Path(args.out).suffix not in (".parquet", ".csv"):
+            raise GridError(f"{args.out}: expected an output file ending in .parquet or .csv")
+    except GridError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    n = 1
+    for ax in axes:
+        n *= len(ax.values)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # before the runs: an unwritable path fails now
+    ex = executor_of(args)
+    bar = tqdm(total=n, desc="sweep", unit="point", file=sys.stderr, disable=args.quiet or not sys.stderr.isatty())
+    try:
+        table = sweep(veh, sc, axes, ex, progress=bar.update)
+    except GridError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    finally:
+        bar.close()
+        close_executor_of(args)
+    out = write_table(table, args.out)
+    failed = int((table["error"] != "").sum())
+    print(f"{veh.name} / {sc.name}: {len(table)} points ({failed} failed) -> {out}")
+    return 0
+
+
 def cmd_reference(args: argparse.Namespace) -> int:
     """Run every reference scenario (through the node graph unless --in-process) and write a report."""
+    from awd_sim.conventions import data_dir
+    from awd_sim.params import load_scenario, load_vehicle
+    from awd_sim.progress import Progress
+    from awd_sim.reference import REFERENCE_RUNS
+    from awd_sim.simulation import simulate, summary
+    from awd_sim.table import save_csv
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     pdir = data_dir("params")
@@ -120,6 +162,9 @@ def _plot_reference(tables: dict, out: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from awd_sim.conventions import conventions
+    from awd_sim.reference import SEED_001_SPLIT_SCENARIO
+
     groups = {
         "acceleration.png": (("ice_acceleration_2wd", "ice_acceleration_4wd"), ("vx", "ax", "drive_torque_rear")),
         "slalom.png": (("ice_slalom_2wd", "ice_slalom_4wd"), ("ay", "yaw_rate", "drive_torque_rear")),
@@ -146,6 +191,8 @@ def _plot_reference(tables: dict, out: Path) -> list[str]:
 
 
 def _write_reference_report(rows: list[dict], path: Path, figures: list[str] = ()) -> None:
+    from awd_sim.reference import seed_001_crossval, seed_001_table2_report
+
     lines = ["# awd_sim reference scenarios", "", "| vehicle | scenario | figures | output |", "|---|---|---|---|"]
     for r in rows:
         figs = {k: v for k, v in r.items() if k not in ("vehicle", "scenario", "output")}
@@ -174,6 +221,7 @@ def _on_terminate(signum: int, frame: object) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from awd_sim.launcher import bag_path, graph_env, run
+    from awd_sim.progress import Progress
 
     for s in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(s, _on_terminate)
@@ -228,6 +276,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     from awd_sim.bag import TruncatedBagWarning, read_metadata
     from awd_sim.launcher import replay_bag
+    from awd_sim.progress import Progress
 
     info = read_metadata(args.bag)  # a missing or broken bag fails here, before any ROS start-up
     view = _replay_view(args, info.topics)
@@ -259,6 +308,7 @@ def _replay_view(args: argparse.Namespace, topics: list[str]):
     """The Foxglove server of ``replay --foxglove`` (None without it), after its client if ``--foxglove-wait``."""
     if args.foxglove is None:
         return None
+    from awd_sim.conventions import conventions
     from awd_sim.nodes.live_view import FoxgloveView, LiveViewError
 
     view = FoxgloveView([t for t in topics if t in conventions().topics], port=args.foxglove)
@@ -365,6 +415,8 @@ DOMAIN_HELP = (
 
 
 def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
+    from awd_sim.executor import add_executor_options
+
     fmt = argparse.RawDescriptionHelpFormatter
     ap = argparse.ArgumentParser(
         prog="awd-sim",
@@ -385,6 +437,26 @@ def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_simulate)
+    p = sub.add_parser(
+        "sweep",
+        help="full-factorial grid over vehicle, effect and scenario parameters, one row of figures per point",
+        epilog=EXIT_CODES,
+        formatter_class=fmt,
+        description="Simulate every combination of the grid (in-process, on the chosen back end) and write one row "
+        "per point: the parameter values, the scenario's summary figures, and 'error' (empty if the run succeeded).",
+    )
+    p.add_argument("--vehicle", required=True, metavar="PARAMS", help="vehicle params file (ROS 2 params YAML)")
+    p.add_argument("--scenario", required=True, metavar="PARAMS", help="scenario params file (ROS 2 params YAML)")
+    p.add_argument(
+        "--grid", required=True, metavar="SPEC",
+        help="PATH=LOW:HIGH:N[,PATH=...]: N values from LOW to HIGH per dotted parameter path (vehicle, "
+        "effects.<effect>.<param> or scenario.<field>), e.g. 'scenario.torque_split_front=0.3:0.7:5,"
+        "tire.peak_friction=0.4:1.0:4,scenario.target_speed=10:25:4' (PATH=VALUE: one value)",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, metavar="OUT.parquet|OUT.csv", help="table to write (Parquet or CSV)")
+    add_executor_options(p, processes_default=None, what="the points")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
     p = sub.add_parser(
         "reference",
         help="run the reference scenarios and write a report",
@@ -498,32 +570,40 @@ def _domain_error(e: BaseException) -> bool:
     return isinstance(e, OSError | UnicodeDecodeError) or type(e).__module__.split(".")[0] == "awd_sim"
 
 
+def _exit_code(e: Exception) -> int | None:
+    """The exit code of a command's error ``e`` (message on stderr), None for a bug (re-raised with its traceback)."""
+    from awd_sim.launcher import GraphRunError
+    from awd_sim.params import ParamsError
+
+    if isinstance(e, GraphRunError):
+        print(f"error: {e}", file=sys.stderr)
+        return e.exit_code
+    if isinstance(e, ParamsError) or _domain_error(e):
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
-    try:  # the imports take seconds (rclpy, numba): Ctrl-C there is one line too
-        from awd_sim.launcher import GraphRunError
-        from awd_sim.workbench import cli as wb_cli
+    try:  # the parser imports little, but Ctrl-C at start-up must be one line too
+        from awd_sim.workbench.commands import add_commands
+
+        ap, sub = _parser()
+        add_commands(sub)
     except KeyboardInterrupt:
         print("\nawd-sim: interrupted", file=sys.stderr)
         return 130
-    ap, sub = _parser()
-    wb_cli.add_commands(sub)
     args = ap.parse_args(argv)
     try:
         return args.func(args)
     except KeyboardInterrupt:
         print("\nawd-sim: interrupted", file=sys.stderr)
         return 130
-    except GraphRunError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return e.exit_code
-    except ParamsError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
     except Exception as e:
-        if not _domain_error(e):
+        code = _exit_code(e)
+        if code is None:
             raise
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return code
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from awd_sim.executor import Executor, executor_of
 from awd_sim.params import Vehicle
 from awd_sim.workbench.conditions import Conditions, apply_conditions
 from awd_sim.workbench.fit import Objective, at_bounds, bound_message, covariance, knob, least_squares_fd
@@ -65,7 +66,7 @@ def calibrate(
     *,
     max_nfev: int = 10,
     fd_step: float = 0.02,
-    processes: int | None = 2,
+    processes: int | Executor | None = 2,
     conditions: Sequence[Conditions | None] | None = None,
 ) -> Calibration:
     """Fit ``params`` of ``vehicle`` to every log in ``measurements`` together (module doc). ``conditions``: each
@@ -149,7 +150,7 @@ def cmd_calibrate_params(args: Any) -> int:
             print(f"note: {p.name}: {c.describe()}")
     names = [n for p in args.params for n in p.split(",") if n.strip()]
     try:
-        res = calibrate(meas, veh, names, max_nfev=args.max_nfev, processes=args.processes, conditions=conds)
+        res = calibrate(meas, veh, names, max_nfev=args.max_nfev, processes=executor_of(args), conditions=conds)
     except ValueError as e:
         raise InputError(f"{args.vehicle}: {e}") from e
     print(f"calibration of {veh.name} on {len(meas)} reference log(s)")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from awd_sim.executor import executor_of
 from awd_sim.params import Vehicle, load_vehicle, save_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
@@ -68,7 +69,7 @@ def diagnose_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> in
     effects = [e.strip() for e in args.effects.split(",") if e.strip()] if args.effects else None
     bar = Progress("diagnose", args.quiet)
     try:
-        cp = diagnose_campaign(logs, veh, effects=effects, processes=args.processes, floor=args.floor,
+        cp = diagnose_campaign(logs, veh, effects=effects, processes=executor_of(args), floor=args.floor,
                                time_offset=_parse_offset(args.time_offset), progress=bar)  # fmt: skip
     except KeyError as e:  # unknown effect name
         raise InputError(f"--effects: {e.args[0]}") from e
@@ -160,7 +161,7 @@ def loop_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
             bar(f"round {k}/{args.rounds} {stage}", n)
 
         try:
-            cp = diagnose_campaign(logs, veh, processes=args.processes, floor=args.floor,
+            cp = diagnose_campaign(logs, veh, processes=executor_of(args), floor=args.floor,
                                    time_offset=_parse_offset(args.time_offset), progress=tick)  # fmt: skip
         finally:
             bar.close()

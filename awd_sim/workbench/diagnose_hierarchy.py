@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
 from awd_sim.workbench.diagnose import Diagnosis, apply, diagnose
 from awd_sim.workbench.hierarchy import SubsystemResult, compare_subsystems, format_subsystems
@@ -87,7 +88,7 @@ def diagnose_hierarchy(
     measured: Measurement,
     vehicle: Vehicle,
     *,
-    processes: int | None = 2,
+    processes: int | Executor | None = 2,
     progress: Callable[[str, int], None] | None = None,
     **diagnose_kw: Any,
 ) -> HierarchicalDiagnosis:

@@ -48,12 +48,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
-from scipy.signal import butter, lfilter_zi
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.effects import CATALOGUE
+from awd_sim.executor import Executor
 from awd_sim.models.compiled import array_kernel
 from awd_sim.params import Vehicle, with_effect
+from awd_sim.workbench.dsp import butter2, lfilter_zi
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
 from awd_sim.workbench.openloop import open_loop_batch, replay_scenario, replay_table
 from awd_sim.workbench.time_offset import estimate_time_offset
@@ -178,7 +179,7 @@ def knob(path: str, vehicle: Vehicle, bounds: tuple[float, float] | None = None)
 def _butter2(wn: float) -> tuple[np.ndarray, np.ndarray]:
     """Second-order Butterworth low-pass (b, a) at normalised cut-off ``wn`` (designed once: a diagnosis filters
     thousands of signals at the same few cut-offs)."""
-    return butter(2, wn)
+    return butter2(wn)  # scipy.signal.butter(2, wn) bit for bit, without importing scipy.signal (dsp)
 
 
 def _lowpass(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
@@ -294,7 +295,7 @@ class Objective:
         signals: Sequence[str] | None = None,
         lowpass_hz: float = 5.0,
         time_offset: float | str | None = "auto",
-        processes: int | None = 2,
+        processes: int | Executor | None = 2,
         min_speed: float = 1.0,
         max_offset_s: float = 0.5,
         profile_offset: bool = True,
@@ -575,7 +576,7 @@ def fit(
     objective: Objective | None = None,
     max_nfev: int = 15,
     fd_step: float = 0.02,
-    processes: int | None = 2,
+    processes: int | Executor | None = 2,
 ) -> FitResult:
     """Calibrate ``params`` (dotted paths, see module doc) of ``vehicle`` against ``measured``.
 

@@ -59,8 +59,9 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
+from awd_sim.executor import Executor, as_executor, executor_of
 from awd_sim.params import Vehicle
-from awd_sim.simulation import SimulationError, parallel_map, simulate
+from awd_sim.simulation import SimulationError, simulate
 from awd_sim.workbench.fit import _lowpass, at_bounds, bound_message, effective_samples
 from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.metrics import signal_metrics
@@ -242,7 +243,9 @@ class LateralResult:
 class _Problem:
     """Simulations (cached by the vehicle parameters) and the normalised residual of module doc."""
 
-    def __init__(self, meas: pd.DataFrame, vehicle: Vehicle, lowpass_hz: float, min_speed: float, processes: int):
+    def __init__(
+        self, meas: pd.DataFrame, vehicle: Vehicle, lowpass_hz: float, min_speed: float, processes: int | Executor
+    ):
         self.meas, self.vehicle, self.processes = meas, vehicle, processes
         self.t = meas["t"].to_numpy(dtype=float)
         self.fs = 1.0 / float(np.median(np.diff(self.t)))
@@ -271,7 +274,7 @@ class _Problem:
             rep["steer"] = rep["steer"] * steer_gain
         jobs = [(_with(self.vehicle, dict(zip(SIM_PARAMS, x, strict=True))), self.scenario, rep, self.t0) for x in xs]
         self.n_sims += len(jobs)
-        return parallel_map(_run, jobs, max(self.processes, 1))  # 0 or 1: serial
+        return as_executor(self.processes).map(_run, jobs)  # 0 or 1: serial
 
     def lowpassed(self, sim: pd.DataFrame | None) -> dict[str, np.ndarray] | None:
         if sim is None:
@@ -333,7 +336,7 @@ def calibrate_lateral(
     min_speed: float = 5.0,
     fd_step: float = 0.03,
     max_nfev: int = 8,
-    processes: int = 2,
+    processes: int | Executor = 2,
     prior_sigma: float = math.log(1.5),
 ) -> LateralResult:
     """Fit steer gain, C_f, C_r, I_z and the yaw-rate / a_y biases to ``measured`` (module doc).
@@ -548,33 +551,6 @@ def write_calibrated_sensors(res: LateralResult, start: Sensors | None, path: st
     return write_sensors(sens, path, head)
 
 
-def add_calibrate_command(sub: Any, common: Any, guarded: Any) -> None:
-    """``awd-sim calibrate MEAS --vehicle P [--apply NEW] [--json OUT] [--steer-ratio R] [--max-nfev N]``; with
-    ``--params P ...`` the named-parameter calibration on several logs, written by the same ``--apply``."""
-    from awd_sim.workbench.cli import _epilog
-
-    p = sub.add_parser(
-        "calibrate",
-        help="lateral calibration on a road log: steer gain, C_f, C_r, I_z, biases",
-        epilog=_epilog("calibrate"),
-    )
-    common(p)
-    p.add_argument("--apply", metavar="NEW_PARAMS", help="write the calibrated vehicle file to NEW_PARAMS (both modes)")
-    p.add_argument("--json", metavar="OUT", help="write the calibration result as JSON to OUT")
-    p.add_argument("--steer-ratio", type=float, help="steering ratio the log's steer used (default: <log>.meta.json)")
-    p.add_argument("--max-nfev", type=int, default=8, help="at most this many least-squares iterations")
-    p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
-    # step 0 of the validation loop (awd_sim.workbench.calibration): named parameters on several reference logs
-    p.add_argument("more_meas", nargs="*", metavar="MEAS", help="with --params: further reference logs")
-    p.add_argument(
-        "--params", nargs="+", metavar="P",
-        help="calibrate these parameters (dotted paths, e.g. body.mass effects.aero_drag.drag_coefficient) on all "
-        "the logs together instead of the lateral calibration (awd_sim.workbench.calibration)",
-    )  # fmt: skip
-    p.add_argument("--out", metavar="NEW_PARAMS", help="deprecated alias of --apply (warns; use --apply)")
-    p.set_defaults(func=guarded(_cmd_calibrate))
-
-
 def _output_option(args: Any) -> None:
     """``--apply`` is calibrate's one output option (as in diagnose and fit); ``--out`` is its deprecated alias:
     a warning, then ``args.apply`` set from it (both given and different: bad input)."""
@@ -609,7 +585,7 @@ def _cmd_calibrate(args: Any) -> int:
     if ratio is not None and start is not None and "steer" in start.signals:
         ratio *= start.signals["steer"].scale  # the ratio of the corrected steer
     try:
-        res = calibrate_lateral(meas, veh, log_ratio=ratio, max_nfev=args.max_nfev, processes=args.processes)
+        res = calibrate_lateral(meas, veh, log_ratio=ratio, max_nfev=args.max_nfev, processes=executor_of(args))
     except ValueError as e:
         raise MeasurementError(f"{meas.source}: {e}") from e
     print(f"lateral calibration of {veh.name} on {meas.source}")
