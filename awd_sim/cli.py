@@ -355,7 +355,7 @@ def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
         epilog=EXIT_CODES,
         formatter_class=fmt,
         description="Start the node graph as processes and record OUT/<vehicle>__<scenario>/ (rosbag2 MCAP); "
-        "node logs in OUT/<vehicle>__<scenario>.logs/.",
+        "node logs in OUT/<vehicle>__<scenario>.logs/<run id>/; a second run on the same folder exits 2.",
     )
     p.add_argument("--vehicle", required=True, metavar="PARAMS", help="vehicle params file (ROS 2 params YAML)")
     p.add_argument("--scenario", required=True, metavar="PARAMS", help="scenario params file (ROS 2 params YAML)")

@@ -16,7 +16,12 @@ RTPS spec 9.6.1.1) a larger id needs UDP ports above 65535 on Linux. The nodes o
 namespace of their own (``/awd_sim_run_<run id>``; topics stay absolute), so every node can tell this run's
 publishers from a foreign one's (:class:`awd_sim.nodes.lockstep.PublisherGuard`): two runs on one domain
 fail with :class:`DomainCollisionError` instead of mixing their messages. Node logs go to
-``<bag_dir>.logs/<node>.log``.
+``<bag_dir>.logs/<run id>/<node>.log`` (run id: launcher pid and a random suffix, also the namespace's suffix), so
+no two runs ever write the same log file.
+
+One folder, one run: a run claims ``bag_dir`` atomically (an exclusive ``flock`` on ``<bag_dir>.logs/lock``,
+inherited by its nodes, then a create-exclusive ``mkdir``); a second run on the same folder, even with
+``overwrite``, fails at once with :class:`RunInputError` naming the folder, before it starts a process.
 
 Errors: :class:`GraphRunError` (a node failed or the run timed out; ``exit_code`` 1) and its subclasses for
 bad input, :class:`RunInputError` (unknown node, existing bag, bad domain id, bad ``wait_for``) and
@@ -25,6 +30,7 @@ bad input, :class:`RunInputError` (unknown node, existing bag, bad domain id, ba
 
 from __future__ import annotations
 
+import fcntl
 import os
 import re
 import secrets
@@ -287,6 +293,54 @@ def _prepare_bag_dir(bag_dir: Path, overwrite: bool = False) -> None:
         shutil.rmtree(bag_dir)
 
 
+#: name of the lock file in ``<bag_dir>.logs/`` that a run holds (flock) while it records into ``bag_dir``
+LOCK_NAME = "lock"
+
+
+def _claim_bag_dir(bag_dir: Path, overwrite: bool = False) -> int:
+    """Claim ``bag_dir`` for this run, atomically: an exclusive ``flock`` on ``<bag_dir>.logs/lock`` (held until
+    this process and the nodes it starts, which inherit the descriptor, have all exited; the kernel releases it
+    even after SIGKILL), then :func:`_prepare_bag_dir` and a create-exclusive ``mkdir`` of ``bag_dir``. Returns the
+    lock's file descriptor (close it when the run is over). A second run on the same folder gets
+    :class:`RunInputError` (exit 2) naming the folder and the pid holding it, before it starts any process."""
+    log_root = bag_dir.with_name(bag_dir.name + ".logs")
+    try:
+        log_root.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RunInputError(f"{log_root}: cannot create the log folder: {e.strerror}", "") from None
+    lock = log_root / LOCK_NAME
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+        os.close(fd)
+        raise RunInputError(
+            f"{bag_dir}: another awd-sim run (pid {holder}) is recording there; not touched (give another --out, "
+            "or wait for that run to end)",
+            "",
+        ) from None
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        _prepare_bag_dir(bag_dir, overwrite)
+        try:
+            bag_dir.mkdir()  # create-exclusive: nothing else may have made it since the check
+        except FileExistsError:
+            raise RunInputError(f"{bag_dir}: created by another process meanwhile; not touched", "") from None
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def _remove_if_empty(path: Path) -> None:
+    try:
+        path.rmdir()
+    except OSError:
+        pass
+
+
 def _recorder_progress(log: Path) -> float | None:
     """The latest ``progress t = <s>`` the recorder logged [s], or None."""
     try:
@@ -327,20 +381,20 @@ def run(
     vehicle_path, scenario_path, bag_dir = Path(vehicle_path), Path(scenario_path), Path(bag_dir)
     scenario = _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeout, discovery_timeout)
     timeout = 120.0 + 20.0 * scenario.duration if timeout is None else timeout
-    _prepare_bag_dir(bag_dir, overwrite)
     env = graph_env(domain_id)
     env[PARENT_PID_ENV] = str(os.getpid())  # the nodes end with this process (die_with_parent)
-    if on_start is not None:
-        on_start(int(env["ROS_DOMAIN_ID"]))
-    bag_dir.parent.mkdir(parents=True, exist_ok=True)
-    log_dir = bag_dir.with_name(bag_dir.name + ".logs")
-    log_dir.mkdir(parents=True, exist_ok=True)
+    lock_fd = _claim_bag_dir(bag_dir, overwrite)
+    run_id = f"{os.getpid()}_{secrets.token_hex(3)}"
+    log_dir = bag_dir.with_name(bag_dir.name + ".logs") / run_id  # this run's own log files
     sim = [n for n in SIM_NODES if n not in exclude]
-    namespace = f"{RUN_NS_PREFIX}{os.getpid()}_{secrets.token_hex(3)}"
+    namespace = f"{RUN_NS_PREFIX}{run_id}"
     procs: dict[str, subprocess.Popen] = {}
     logs: dict = {}
     t0 = time.monotonic()
     try:
+        log_dir.mkdir(parents=True)
+        if on_start is not None:
+            on_start(int(env["ROS_DOMAIN_ID"]))
         extra = _node_params(bag_dir, exclude, wait_for, step_timeout, discovery_timeout)
         for name in ["recorder", *sim]:
             logs[name] = (log_dir / f"{name}.log").open("w")
@@ -350,16 +404,20 @@ def run(
                 stdout=logs[name],
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
+                pass_fds=(lock_fd,),  # the claim lasts as long as any node of this run
             )
         failed = _supervise(procs, sim, log_dir, bag_dir, scenario.duration, timeout, t0, progress)
         if failed:
             raise _failure(procs, sim, log_dir, bag_dir, env["ROS_DOMAIN_ID"])
     except BaseException:
         _stop(procs, [n for n in procs])
+        if not procs:
+            _remove_if_empty(bag_dir)  # nothing started: leave no empty bag folder behind
         raise
     finally:
         for f in logs.values():
             f.close()
+        os.close(lock_fd)
     if progress is not None:
         progress(1.0)
     return RunInfo(

@@ -200,9 +200,9 @@ def test_ctrl_c_during_a_run_prints_one_line_exits_130_and_leaves_a_readable_bag
         text=True,
     )
     bag = tmp_path / "ice_suv__ice_slalom_4wd"
-    log = tmp_path / "ice_suv__ice_slalom_4wd.logs" / "recorder.log"
+    logs = tmp_path / "ice_suv__ice_slalom_4wd.logs"
     deadline = time.monotonic() + 90
-    while not (log.is_file() and "progress" in log.read_text()):
+    while not ((log := next(logs.glob("*/recorder.log"), None)) and "progress" in log.read_text()):
         assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)

@@ -107,8 +107,8 @@ def test_a_run_started_while_another_runs_on_its_domain_fails_with_exit_2_and_th
     a = awd_sim_run(sa, tmp_path / "a", "--domain-id", str(DOMAIN))
     deadline = time.monotonic() + 60
     while (
-        not list((tmp_path / "a").glob("*.logs/recorder.log"))
-        or "progress" not in next((tmp_path / "a").glob("*.logs/recorder.log")).read_text()
+        not list((tmp_path / "a").glob("*.logs/*/recorder.log"))
+        or "progress" not in next((tmp_path / "a").glob("*.logs/*/recorder.log")).read_text()
     ):
         assert time.monotonic() < deadline and a.poll() is None, a.communicate()[1]
         time.sleep(0.1)

@@ -46,14 +46,16 @@ def _start(tmp_path: Path, salt: int) -> tuple[subprocess.Popen, Path, Path]:
     argv = [sys.executable, "-m", "awd_sim.cli", "run", "--vehicle", str(VEHICLE), "--scenario", str(sc)]
     argv += ["--out", str(out), "--domain-id", str(pick_domain_id(salt)), "--quiet"]
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    log = out / "ice_suv__ice_slalom_4wd.logs" / "recorder.log"
+    logs = out / "ice_suv__ice_slalom_4wd.logs"
     deadline = time.monotonic() + 90
+    log = None
     while time.monotonic() < deadline and proc.poll() is None:
-        if log.is_file() and "progress t =" in log.read_text():
+        log = next(logs.glob("*/recorder.log"), None)
+        if log is not None and "progress t =" in log.read_text():
             break
         time.sleep(0.2)
     assert proc.poll() is None, proc.communicate()
-    assert log.is_file() and "progress t =" in log.read_text(), "the run never started recording"
+    assert log is not None and "progress t =" in log.read_text(), "the run never started recording"
     return proc, sc, out / "ice_suv__ice_slalom_4wd"
 
 
