@@ -6,6 +6,7 @@
         [--exclude NODE] [--domain-id N] [--overwrite] [--wait-for NODE|TOPIC[:count]]  DIR/<vehicle>__<scenario>
     awd-sim replay BAG [--rate R] [--domain-id N]                      publish a bag with /clock
     awd-sim bag info BAG                                               topics, counts, rates, QoS, time span
+    awd-sim bag repair BAG                                             close a bag whose recorder was killed
     awd-sim topic echo|hz TOPIC [--domain-id N]                        watch a running graph
     awd-sim compare MEAS --vehicle PARAMS [--json OUT] [--report DIR]
     awd-sim diagnose MEAS --vehicle PARAMS [--json OUT] [--report DIR] [--apply NEW_PARAMS]
@@ -255,6 +256,21 @@ def cmd_bag_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bag_repair(args: argparse.Namespace) -> int:
+    from awd_sim.bag.repair import close_bag
+
+    done = close_bag(args.bag)
+    if not done.repaired:
+        print(f"{done.path}: complete already (MCAP with footer); nothing done")
+        return 0
+    topics = ", ".join(f"{t} {n}" for t, n in sorted(done.per_topic.items())) or "none"
+    print(
+        f"{done.path}: closed: {done.messages} messages of the complete chunks kept (per topic: {topics}); "
+        f"{done.dropped_bytes} bytes of an incomplete chunk dropped; footer, summary and metadata.yaml written"
+    )
+    return 0
+
+
 def cmd_topic(args: argparse.Namespace) -> int:
     from awd_sim.nodes import tools
 
@@ -409,11 +425,20 @@ def _parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
     )
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_replay)
-    p = sub.add_parser("bag", help="inspect a bag (like ros2 bag info)", epilog=EXIT_CODES, formatter_class=fmt)
+    p = sub.add_parser(
+        "bag", help="inspect or repair a bag (like ros2 bag info)", epilog=EXIT_CODES, formatter_class=fmt
+    )
     bsub = p.add_subparsers(dest="bag_cmd", required=True)
     q = bsub.add_parser("info", help="topics, types, counts, rates, QoS, time span and storage of a bag")
     q.add_argument("bag", metavar="BAG", help="bag directory (metadata.yaml + MCAP)")
     q.set_defaults(func=cmd_bag_info)
+    q = bsub.add_parser(
+        "repair",
+        help="close a bag whose recorder was killed: keep every complete chunk, write footer, summary and "
+        "metadata.yaml (counts and QoS as in the MCAP) so that rosbag2 and rosbags open it",
+    )
+    q.add_argument("bag", metavar="BAG", help="bag directory (metadata.yaml + MCAP)")
+    q.set_defaults(func=cmd_bag_repair)
     p = sub.add_parser(
         "topic",
         help="echo or measure a topic of a running graph (like ros2 topic)",

@@ -51,7 +51,10 @@ def table_to_bag(
             cols += [(s.name, nan) for s in absent if codec.parse_field(s.name, s.field).kind in ("path", "yaw")]
         if cols or topic == clock:
             plan.append((topic, cols))
-    with BagWriter(bag_dir, compression=compression, chunk_size=chunk_size, flush_interval_s=None) as writer:
+    # offline: chunks of chunk_size bytes (no per-message-count chunks, no timed flushes)
+    with BagWriter(
+        bag_dir, compression=compression, chunk_size=chunk_size, chunk_messages=None, flush_interval_s=None
+    ) as writer:
         templates = {topic: msgtypes.new_message(conv.topics[topic].type) for topic, _ in plan}
         for i, ns in enumerate(stamps):
             for topic, cols in plan:

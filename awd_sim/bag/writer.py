@@ -10,13 +10,20 @@ Robustness:
 - ``write_cdr`` only appends to a queue (one atomic ``deque.append``); a background thread does all
   MCAP and file work. Signal handlers and the exceptions they raise (KeyboardInterrupt,
   SystemExit) run in the main thread, so they can never interrupt a half-written record.
+- Small chunks: the chunk in progress is finished and handed to the OS (``write`` + ``flush``, no
+  fsync) every ``chunk_messages`` messages and every ``flush_interval_s`` of wall time, whichever comes
+  first, so a process killed hard loses at most the messages of one chunk (256 messages by default,
+  about 20 steps of the 13 convention topics).
 - ``metadata.yaml`` is written when the bag is opened, when a topic is added, every
   ``flush_interval_s`` of wall time (right after the pending chunk is flushed to the file, so its
-  counts never exceed what is on disk) and on close; always atomically (temp file + rename).
+  counts never exceed what is on disk; between two refreshes the file may hold more than it says)
+  and on close; always atomically (temp file + rename).
 - :meth:`BagWriter.close` is idempotent and safe to call from a SIGINT/SIGTERM handler (it only
   sets a flag and waits for the thread). It is also registered with ``atexit``.
 - A process killed hard (SIGKILL) leaves an MCAP without footer; :func:`awd_sim.bag.reader.read_bag`
-  recovers every complete chunk (at most ``flush_interval_s`` of data is lost).
+  recovers every complete chunk (at most one chunk is lost), and :func:`awd_sim.bag.repair.close_bag`
+  finishes such a bag (footer, summary, ``metadata.yaml`` from what was recovered) so that rosbag2 and
+  ``rosbags`` open it too.
 """
 
 from __future__ import annotations
@@ -38,12 +45,16 @@ from awd_sim.bag.errors import BagError, TopicTypeMismatchError, UnknownMessageT
 from awd_sim.bag.qos import DEFAULT_QOS, offered_qos_profiles, qos_yaml, topic_qos
 from awd_sim.conventions import conventions
 
-__all__ = ["BagWriter", "METADATA_VERSION"]
+__all__ = ["BagWriter", "CHUNK_MESSAGES", "FLUSH_INTERVAL_S", "METADATA_VERSION", "bag_metadata", "metadata_yaml"]
 
 METADATA_VERSION = 9
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 _MAX_PENDING = 200_000  # queued messages before write_cdr waits for the writer thread
+#: messages per chunk at most (a killed writer loses at most one chunk): about 20 steps of the 13 convention topics
+CHUNK_MESSAGES = 256
+#: [s wall] between chunk flushes and metadata.yaml refreshes
+FLUSH_INTERVAL_S = 0.5
 
 
 @dataclass
@@ -59,9 +70,9 @@ class BagWriter:
     """Write a rosbag2 MCAP bag into the new (or empty) directory ``bag_dir``.
 
     ``compression``: chunk compression ``zstd`` | ``lz4`` | ``none``; ``chunk_size`` [bytes] of
-    uncompressed chunk data; ``flush_interval_s`` [s wall time] between chunk flushes and
-    ``metadata.yaml`` refreshes (``None``: only on close). Thread-safe; messages are written in
-    the order ``write_cdr`` is called.
+    uncompressed chunk data at most; ``chunk_messages``: messages per chunk at most (``None``: no
+    limit); ``flush_interval_s`` [s wall time] between chunk flushes and ``metadata.yaml`` refreshes
+    (``None``: only on close). Thread-safe; messages are written in the order ``write_cdr`` is called.
     """
 
     def __init__(
@@ -70,7 +81,8 @@ class BagWriter:
         *,
         compression: str = "zstd",
         chunk_size: int = 1 << 20,
-        flush_interval_s: float | None = 1.0,
+        chunk_messages: int | None = CHUNK_MESSAGES,
+        flush_interval_s: float | None = FLUSH_INTERVAL_S,
     ) -> None:
         self.path = Path(bag_dir)
         if compression not in _COMPRESSION:
@@ -81,7 +93,9 @@ class BagWriter:
         self.mcap_path = self.path / f"{self.path.name}_0.mcap"
         self.metadata_path = self.path / "metadata.yaml"
         self._flush_interval = flush_interval_s
+        self._chunk_messages = chunk_messages if chunk_messages and chunk_messages > 0 else 0
         self._next_flush = float("inf")
+        self._in_chunk = 0  # messages in the chunk in progress (writer thread only)
         self._lock = threading.Lock()  # guards topic registration by callers
         self._queue: deque = deque()
         self._stop = threading.Event()
@@ -94,6 +108,7 @@ class BagWriter:
         self._file = self.mcap_path.open("xb")
         self._mcap = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression])
         self._mcap.start(profile="ros2", library="awd_sim.bag (mcap-python)")
+        self._file.flush()  # magic and header on disk: even a writer killed now leaves an MCAP prefix
         self._write_metadata()
         self._thread = threading.Thread(target=self._run, name=f"BagWriter {self.path.name}", daemon=True)
         self._thread.start()
@@ -211,6 +226,7 @@ class BagWriter:
     def _run(self) -> None:
         queue, mcap = self._queue, self._mcap
         self._next_flush = time.monotonic() + self._flush_interval if self._flush_interval else float("inf")
+        per_chunk = self._chunk_messages
         try:
             while True:
                 if queue:
@@ -220,6 +236,10 @@ class BagWriter:
                         continue
                     mcap.add_message(entry.channel_id, arg, data, arg, entry.count)
                     entry.count += 1
+                    self._in_chunk += 1
+                    if self._in_chunk == per_chunk:  # finish the chunk: on disk, safe from a SIGKILL
+                        mcap.flush()
+                        self._in_chunk = 0
                     if self._start_ns is None or arg < self._start_ns:
                         self._start_ns = arg
                     if self._end_ns is None or arg > self._end_ns:
@@ -266,56 +286,77 @@ class BagWriter:
 
     def _flush(self) -> None:
         self._mcap.flush()
+        self._in_chunk = 0
         self._write_metadata()
         if self._flush_interval:
             self._next_flush = time.monotonic() + self._flush_interval
 
     def _metadata(self) -> dict[str, Any]:
-        topics = [t for t in list(self._topics.values()) if t.channel_id]
-        count = sum(t.count for t in topics)
-        start = self._start_ns or 0
-        duration = (self._end_ns - self._start_ns) if self._start_ns is not None else 0
-        name = self.mcap_path.name
-        return {
-            "version": METADATA_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": count,
-            "topics_with_message_count": [
-                {
-                    "topic_metadata": {
-                        "name": t.name,
-                        "type": t.msgtype,
-                        "serialization_format": "cdr",
-                        "offered_qos_profiles": t.qos,
-                        "type_description_hash": msgtypes.type_hash(t.msgtype),
-                    },
-                    "message_count": t.count,
-                }
-                for t in topics
-            ],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [name],
-            "files": [
-                {
-                    "path": name,
-                    "starting_time": {"nanoseconds_since_epoch": start},
-                    "duration": {"nanoseconds": duration},
-                    "message_count": count,
-                }
-            ],
-            "custom_data": None,
-            "ros_distro": msgtypes.ROS_DISTRO,
-        }
+        topics = [(t.name, t.msgtype, t.qos, t.count) for t in list(self._topics.values()) if t.channel_id]
+        return bag_metadata(self.mcap_path.name, topics, self._start_ns, self._end_ns)
 
     def _metadata_yaml(self, wrapped: bool = True) -> str:
-        info = self._metadata()
-        data = {"rosbag2_bagfile_information": info} if wrapped else info
-        return yaml.dump(data, Dumper=_Dumper, default_flow_style=False, sort_keys=False)
+        return metadata_yaml(self._metadata(), wrapped)
 
     def _write_metadata(self) -> None:
-        tmp = self.metadata_path.with_name("metadata.yaml.tmp")
-        tmp.write_text(self._metadata_yaml(), encoding="utf-8")
-        os.replace(tmp, self.metadata_path)
+        write_metadata_file(self.path, self._metadata())
+
+
+def bag_metadata(
+    mcap_name: str,
+    topics: list[tuple[str, str, list[dict[str, Any]], int]],
+    start_ns: int | None,
+    end_ns: int | None,
+) -> dict[str, Any]:
+    """rosbag2 metadata (version 9) of one MCAP file ``mcap_name``: ``topics`` as ``(name, type, offered QoS
+    profiles, message count)``, ``start_ns`` / ``end_ns`` [ns] the first and last log time (None: no message)."""
+    count = sum(t[3] for t in topics)
+    start = start_ns or 0
+    duration = (end_ns - start_ns) if start_ns is not None and end_ns is not None else 0
+    return {
+        "version": METADATA_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": count,
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": name,
+                    "type": msgtype,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": qos,
+                    "type_description_hash": msgtypes.type_hash(msgtype),
+                },
+                "message_count": n,
+            }
+            for name, msgtype, qos, n in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [mcap_name],
+        "files": [
+            {
+                "path": mcap_name,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": {"nanoseconds": duration},
+                "message_count": count,
+            }
+        ],
+        "custom_data": None,
+        "ros_distro": msgtypes.ROS_DISTRO,
+    }
+
+
+def metadata_yaml(info: dict[str, Any], wrapped: bool = True) -> str:
+    """``info`` (:func:`bag_metadata`) as the YAML text of metadata.yaml (``wrapped``: under
+    ``rosbag2_bagfile_information``) or, unwrapped, of the MCAP's ``rosbag2`` metadata record."""
+    data = {"rosbag2_bagfile_information": info} if wrapped else info
+    return yaml.dump(data, Dumper=_Dumper, default_flow_style=False, sort_keys=False)
+
+
+def write_metadata_file(bag_dir: Path, info: dict[str, Any]) -> None:
+    """Write ``<bag_dir>/metadata.yaml`` atomically (temp file + rename)."""
+    tmp = bag_dir / "metadata.yaml.tmp"
+    tmp.write_text(metadata_yaml(info), encoding="utf-8")
+    os.replace(tmp, bag_dir / "metadata.yaml")
