@@ -341,6 +341,27 @@ def _remove_if_empty(path: Path) -> None:
         pass
 
 
+def _close_bag_left_open(bag_dir: Path) -> str:
+    """Close the bag if the recorder died without closing it (SIGKILL, crash): footer, summary and a
+    metadata.yaml agreeing with the MCAP (:func:`awd_sim.bag.repair.close_bag`). Returns a note for the run's
+    error ("" if there was nothing to do). Never raises: the run's own error matters more."""
+    from awd_sim.bag.repair import close_bag, mcap_file
+
+    try:
+        if mcap_file(bag_dir) is None:
+            _remove_if_empty(bag_dir)  # the recorder died before it opened the bag: leave none
+            return ""
+        done = close_bag(bag_dir)
+    except Exception as e:  # noqa: BLE001 - a damaged bag stays as it is; say so
+        return f"the recorder left the bag unclosed and it could not be closed: {e}"
+    if not done.repaired:
+        return ""
+    return (
+        f"the recorder left the bag unclosed; the launcher closed it ({done.messages} messages of the complete "
+        f"chunks kept, {done.dropped_bytes} bytes of an incomplete chunk dropped)"
+    )
+
+
 def _recorder_progress(log: Path) -> float | None:
     """The latest ``progress t = <s>`` the recorder logged [s], or None."""
     try:
@@ -376,7 +397,9 @@ def run(
     within ``discovery_timeout`` [s], for that node or that many subscriptions outside the run on the topic.
     ``progress(fraction)`` is called about twice a second with the recorded share of the scenario.
     ``on_start(domain_id)`` is called once every input is checked, just before the nodes start.
-    Raises GraphRunError naming the node to blame; the bag written until then stays readable.
+    Raises GraphRunError naming the node to blame; the bag written until then stays readable: a bag the recorder
+    left unclosed (killed, crashed) is closed by the launcher (:func:`awd_sim.bag.repair.close_bag`), an empty
+    bag folder removed.
     """
     vehicle_path, scenario_path, bag_dir = Path(vehicle_path), Path(scenario_path), Path(bag_dir)
     scenario = _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeout, discovery_timeout)
@@ -409,10 +432,14 @@ def run(
         failed = _supervise(procs, sim, log_dir, bag_dir, scenario.duration, timeout, t0, progress)
         if failed:
             raise _failure(procs, sim, log_dir, bag_dir, env["ROS_DOMAIN_ID"])
-    except BaseException:
+    except BaseException as exc:
         _stop(procs, [n for n in procs])
         if not procs:
             _remove_if_empty(bag_dir)  # nothing started: leave no empty bag folder behind
+        elif procs["recorder"].poll() is not None:
+            note = _close_bag_left_open(bag_dir)
+            if note and isinstance(exc, GraphRunError) and exc.args:
+                exc.args = (f"{exc.args[0]}\n{note}", *exc.args[1:])
         raise
     finally:
         for f in logs.values():
