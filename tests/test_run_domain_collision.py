@@ -6,16 +6,20 @@ import socket
 import subprocess
 import sys
 import time
+import warnings
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import yaml
 
-from awd_sim.bag import bag_to_table, seconds_to_ns
+from awd_sim.bag import TruncatedBagWarning, bag_to_table, read_bag, read_metadata, seconds_to_ns
+from awd_sim.bag.repair import is_closed, mcap_file
 from awd_sim.launcher import domain_in_use, free_domain_id, graph_env
 from awd_sim.params import load_scenario, load_vehicle
 from awd_sim.simulation import simulate
+from tests.test_bag_repair import rosbags_counts
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / "params"
@@ -102,6 +106,19 @@ def bag_to_table_rows(bag: Path) -> int:
         return 0
 
 
+def assert_closed_or_absent(bag: Path) -> None:
+    """The losing run's bag: none at all, or a closed one (MCAP footer) that rosbags and read_bag read alike."""
+    if not bag.exists():
+        return
+    mcap = mcap_file(bag)
+    assert mcap is not None and is_closed(mcap), sorted(p.name for p in bag.iterdir())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TruncatedBagWarning)
+        ours = Counter(topic for topic, _, _ in read_bag(bag, raw=True))
+    assert rosbags_counts(bag) == dict(ours)
+    assert sum(read_metadata(bag).message_counts.values()) == sum(ours.values())
+
+
 def test_a_run_started_while_another_runs_on_its_domain_fails_with_exit_2_and_the_first_is_unharmed(tmp_path):
     sa, sb = slalom(tmp_path, "coll_a", 40.0, 4.0), slalom(tmp_path, "coll_b", 1.0, 9.0)  # A steps while B starts
     a = awd_sim_run(sa, tmp_path / "a", "--domain-id", str(DOMAIN))
@@ -121,6 +138,7 @@ def test_a_run_started_while_another_runs_on_its_domain_fails_with_exit_2_and_th
     bag_a = tmp_path / "a" / "ice_suv__coll_a"
     assert assert_only_own_rows(bag_a, sa) == round(40.0 / load_scenario(sa).cosim_step) + 1
     bag_b = tmp_path / "b" / "ice_suv__coll_b"
+    assert_closed_or_absent(bag_b)
     if (bag_b / "metadata.yaml").is_file() and bag_to_table_rows(bag_b):
         assert_only_own_rows(bag_b, sb)
 

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 import warnings
+from collections import Counter
 from pathlib import Path
 
 import yaml
@@ -52,20 +53,32 @@ def kill_recorder_after(out: Path, marker: str, proc: subprocess.Popen, t_min: f
         time.sleep(0.01)
 
 
-def test_a_killed_recorder_leaves_a_closed_bag_with_90_percent_of_its_steps_on_every_topic(tmp_path):
+def start_run(tmp_path: Path, salt: int) -> tuple[subprocess.Popen, Path, Path]:
+    """``awd-sim run`` of a 120 s slalom on a free domain; returns the process, its scenario file and --out."""
     sc = scenario_file(tmp_path, 120.0)
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "awd_sim.cli", "run", "--vehicle", str(VEHICLE), "--scenario", str(sc)]
-    argv += ["--out", str(out), "--domain-id", str(free_domain_id(100 + pick_domain_id(71))), "--quiet"]
+    argv += ["--out", str(out), "--domain-id", str(free_domain_id(100 + pick_domain_id(salt))), "--quiet"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), sc, out
+
+
+def finish(proc: subprocess.Popen) -> str:
+    """stderr of the run once it ended (killed if still running after 120 s)."""
     try:
-        t_kill = kill_recorder_after(out, str(sc), proc, 3.0)
-        _, err = proc.communicate(timeout=120)
+        return proc.communicate(timeout=120)[1]
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+
+
+def test_a_killed_recorder_leaves_a_closed_bag_with_90_percent_of_its_steps_on_every_topic(tmp_path):
+    proc, sc, out = start_run(tmp_path, 71)
+    try:
+        t_kill = kill_recorder_after(out, str(sc), proc, 3.0)
+    finally:
+        err = finish(proc)
     assert proc.returncode == 1, err
     assert "node 'recorder' exited with code -9" in err and "the launcher closed it" in err, err
     dt = load_scenario(sc).cosim_step
@@ -88,3 +101,23 @@ def test_a_killed_recorder_leaves_a_closed_bag_with_90_percent_of_its_steps_on_e
     table = bag_to_table(bag)
     assert len(table) >= 0.9 * steps and "note" not in table.attrs
     assert table[["vx", "vy", "yaw_rate", "ax", "x", "wheel_speed_fl"]].iloc[:-1].notna().all().all()
+
+
+def test_a_recorder_killed_as_it_opens_the_bag_leaves_a_closed_bag_that_rosbags_opens(tmp_path):
+    proc, sc, out = start_run(tmp_path, 73)
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / BAG).glob("*.mcap")):  # the recorder's BagWriter has just created its file
+            assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
+            time.sleep(0.005)
+        os.kill(recorder_pid(str(sc)), signal.SIGKILL)
+    finally:
+        err = finish(proc)
+    assert proc.returncode == 1 and "node 'recorder' exited with code -9" in err, err
+    bag = out / BAG
+    assert sorted(p.name for p in bag.iterdir()) == [f"{BAG}_0.mcap", "metadata.yaml"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TruncatedBagWarning)
+        kept = Counter(topic for topic, _, _ in read_bag(bag, raw=True))
+    assert rosbags_counts(bag) == dict(kept)  # it may hold the first messages, or none
+    print(f"killed as the bag opened: {sum(kept.values())} messages kept")
