@@ -199,6 +199,8 @@ def _stop(procs: dict[str, subprocess.Popen], names: Iterable[str], grace_s: flo
         for n in names:
             if procs[n].poll() is None:
                 procs[n].send_signal(sig)
+                if sig != signal.SIGKILL and procs[n].poll() is None:
+                    procs[n].send_signal(signal.SIGCONT)  # a stopped node handles the signal (closes its bag)
         deadline = time.monotonic() + wait
         while time.monotonic() < deadline and any(procs[n].poll() is None for n in names):
             time.sleep(0.02)
@@ -238,15 +240,44 @@ def _missing_external(tail: str, procs: dict[str, subprocess.Popen]) -> str | No
     return named[0] if named else None
 
 
+def _stopped(proc: subprocess.Popen) -> bool:
+    """True if the process is stopped (SIGSTOP, SIGTSTP, a tracer): state T or t in /proc/<pid>/stat."""
+    try:
+        stat = Path(f"/proc/{proc.pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rindex(")") + 2 :][:1] in ("T", "t")
+
+
 def _root_cause(
-    procs: dict[str, subprocess.Popen], log_dir: Path, names: Sequence[str], settle_s: float = 0.3
-) -> tuple[str, str, str]:
-    """``(blamed, reporter, what)`` once some node failed, after a short settle time. A foreign participant
-    (exit 2) comes first, then a crash (another reason than a timeout), then the step timeout at the earliest
-    step: the blamed node is the publisher its reporter waited for, followed along the chain of waits (a
-    powertrain waiting for the driver while the chassis waits for the powertrain blames the driver), or the
-    publisher a node found missing at discovery."""
+    procs: dict[str, subprocess.Popen],
+    log_dir: Path,
+    names: Sequence[str],
+    settle_s: float = 0.3,
+    chain_s: float = 2.0,
+) -> tuple[str, str, str, list[str]]:
+    """``(blamed, reporter, what, chain)`` once some node failed, after a short settle time: see
+    :func:`_rank_failures`. A chain of waits that ends at a node still running (neither stopped nor failed) is
+    read again for up to ``chain_s`` [s wall]: that node is most likely waiting itself and about to time out."""
     time.sleep(settle_s)
+    deadline = time.monotonic() + chain_s
+    while True:
+        blamed, reporter, what, chain = _rank_failures(procs, log_dir, names)
+        proc = procs.get(blamed)
+        running = proc is not None and proc.poll() is None and not _stopped(proc)
+        if what != "timeout" or not running or time.monotonic() > deadline:
+            return blamed, reporter, what, chain
+        time.sleep(0.1)
+
+
+def _rank_failures(
+    procs: dict[str, subprocess.Popen], log_dir: Path, names: Sequence[str]
+) -> tuple[str, str, str, list[str]]:
+    """A foreign participant (exit 2) comes first, then a crash (another reason than a timeout), then the step
+    timeout at the earliest step: the blamed node is the publisher its reporter waited for, followed along the
+    chain of waits (a powertrain waiting for the driver while the chassis waits for the powertrain blames the
+    driver; the reporter is then the powertrain, the node that waited for the blamed one, and ``chain`` is
+    ``[chassis, powertrain, driver]``), or the publisher a node found missing at discovery."""
     ranked = []
     waits: dict[str, tuple[str, int, str]] = {}
     for order, name in enumerate(["recorder", *names]):
@@ -260,18 +291,18 @@ def _root_cause(
         ranked.append((kind, int(m.group(2)) if m else 0, order, name))
     kind, _, _, reporter = min(ranked)
     if kind == 2:  # follow the waits: who did not publish
-        blamed, step, seen = reporter, waits[reporter][1], {reporter}
-        while blamed in waits and waits[blamed][1] <= step:
-            topic, step, publisher = waits[blamed]
-            blamed = publisher
-            if blamed in seen:
+        chain, step = [reporter], waits[reporter][1]
+        while chain[-1] in waits and waits[chain[-1]][1] <= step:
+            topic, step, publisher = waits[chain[-1]]
+            if publisher in chain:
                 break
-            seen.add(blamed)
-        return blamed, reporter, "timeout"
+            chain.append(publisher)
+        waiter = chain[-2] if len(chain) > 1 else reporter
+        return chain[-1], waiter, "timeout", chain
     absent = _missing_external(_tail(log_dir / f"{reporter}.log", 3), procs)
     if absent:  # an excluded node that never came
-        return absent, reporter, "missing"
-    return reporter, reporter, "collision" if kind == 0 else "crash"
+        return absent, reporter, "missing", [reporter, absent]
+    return reporter, reporter, "collision" if kind == 0 else "crash", [reporter]
 
 
 def _prepare_bag_dir(bag_dir: Path, overwrite: bool = False) -> None:
@@ -524,10 +555,11 @@ def _supervise(procs, sim, log_dir, bag_dir, duration, timeout, t0, progress) ->
 
 def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
     """The error for a failed run, blaming the node whose message was missing; stops the other nodes."""
-    blamed, reporter, what = _root_cause(procs, log_dir, sim)
-    rc = procs[reporter].returncode
+    blamed, reporter, what, chain = _root_cause(procs, log_dir, sim)
+    state = _state(procs, blamed)  # before the others are stopped (a stopped node would end "exited -9")
     _stop(procs, [n for n in sim if n != reporter])
     _stop(procs, ["recorder"])
+    rc = procs[reporter].returncode
     log = log_dir / f"{reporter}.log"
     tail = _tail(log)
     if what == "collision":
@@ -539,15 +571,10 @@ def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
             bag_dir,
         )
     if what in ("timeout", "missing"):
-        if blamed not in procs:
-            state = "external: not started by this run"
-        elif procs[blamed].poll() is None:
-            state = "still running (hung?)"
-        else:
-            state = f"exited {procs[blamed].returncode}"
         verb = "did not publish in time" if what == "timeout" else "never appeared"
+        via = f" (chain of waits: {' -> '.join(chain)})" if len(chain) > 2 else ""
         return GraphRunError(
-            f"node {blamed!r} ({state}) {verb}: node {reporter!r} exited with code {rc} waiting for it; "
+            f"node {blamed!r} ({state}) {verb}: node {reporter!r} exited with code {rc} waiting for it{via}; "
             f"the other nodes were stopped; bag so far in {bag_dir}; log {log}:\n{tail}",
             blamed,
             bag_dir,
@@ -559,6 +586,17 @@ def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
         reporter,
         bag_dir,
     )
+
+
+def _state(procs: dict[str, subprocess.Popen], name: str) -> str:
+    """How the blamed node ``name`` is doing, for the run's error message."""
+    if name not in procs:
+        return "external: not started by this run"
+    if procs[name].poll() is not None:
+        return f"exited {procs[name].returncode}"
+    if _stopped(procs[name]):
+        return "stopped by SIGSTOP or a debugger, not running"
+    return "still running (hung?)"
 
 
 def bag_path(vehicle_path: str | Path, scenario_path: str | Path, out_dir: str | Path) -> Path:

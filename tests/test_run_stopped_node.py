@@ -1,0 +1,59 @@
+"""A node stopped by SIGSTOP mid-run (issue 20): the run fails (exit 1) naming the stopped node as the one whose
+message was missing, says it is stopped (not "exited -9": it is read before the other nodes are stopped), names
+the node that waited for it directly (the chain of waits, when the first to time out waited for someone else),
+and attaches that node's log, whose last line names the stopped node."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from awd_sim.launcher import free_domain_id, pick_domain_id
+from tests.test_graph_launcher import ROOT, VEHICLE, scenario_file
+from tests.test_run_lifecycle import _gone_within, _node_pids
+
+BAG = "ice_suv__ice_slalom_4wd"
+
+
+def node_pid(marker: str, node: str) -> int:
+    for pid in _node_pids(marker):
+        if f"awd_sim.nodes.{node}".encode() in open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0"):
+            return pid
+    raise AssertionError(f"no {node} process of {marker}")
+
+
+def test_a_node_stopped_by_sigstop_is_named_as_the_missing_publisher_with_its_waiters_log(tmp_path):
+    sc = scenario_file(tmp_path, 120.0)
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "awd_sim.cli", "run", "--vehicle", str(VEHICLE), "--scenario", str(sc)]
+    argv += ["--out", str(out), "--domain-id", str(free_domain_id(100 + pick_domain_id(75))), "--quiet"]
+    argv += ["--step-timeout", "5"]  # 5 s: a healthy node on a loaded 2-core machine never misses it
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not ((log := next((out / f"{BAG}.logs").glob("*/recorder.log"), None)) and "progress" in log.read_text()):
+            assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
+            time.sleep(0.05)
+        os.kill(node_pid(str(sc), "driver"), signal.SIGSTOP)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        left = _gone_within(str(sc), 10.0)  # the stopped driver too: the launcher continues it to stop it
+        for pid in left:
+            os.kill(pid, signal.SIGKILL)
+    assert proc.returncode == 1, err
+    first, *rest = err.strip().splitlines()
+    # the powertrain waits for /driver/command; the chassis waits for the powertrain (so it may time out first)
+    assert first.startswith(
+        "error: node 'driver' (stopped by SIGSTOP or a debugger, not running) did not publish in time: "
+        "node 'powertrain' exited with code 1 waiting for it"
+    ), first
+    assert first.endswith("/powertrain.log:"), first
+    assert "expected from node 'driver'" in rest[-1] and "no message on /driver/command" in rest[-1], rest
+    assert left == [], "a node outlived the run"
