@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
 import sys
@@ -24,7 +25,9 @@ from tests.test_bag_repair import rosbags_counts
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / "params"
 VEHICLE = PARAMS / "ice_suv.yaml"
-DOMAIN = 161  # this file's domain (tests use 150-169)
+# this file's domain: a free one from 170 on (a fixed id collided with the same test run from another checkout
+# on this host: its run A failed with "foreign participant on ROS domain 161" before its run B started)
+DOMAIN = free_domain_id(170 + os.getpid() % 30)
 
 
 def slalom(tmp_path: Path, name: str, duration: float, amplitude_deg: float) -> Path:
@@ -86,7 +89,7 @@ def test_two_concurrent_runs_on_one_domain_never_record_a_foreign_message(tmp_pa
     for proc, err, sc, out in ((a, err_a, sa, tmp_path / "a"), (b, err_b, sb, tmp_path / "b")):
         assert proc.returncode in (0, 2), err
         if proc.returncode == 2:  # failed cleanly, naming the collision and the foreign node
-            assert "another participant uses this run's topics on ROS domain 161" in err, err
+            assert f"another participant uses this run's topics on ROS domain {DOMAIN}" in err, err
             assert "foreign participant" in err and "/awd_sim_run_" in err, err
             assert "Traceback" not in err
         bag = out / f"ice_suv__coll_{out.name}"
@@ -133,7 +136,7 @@ def test_a_run_started_while_another_runs_on_its_domain_fails_with_exit_2_and_th
     _, err_b = b.communicate(timeout=300)
     _, err_a = a.communicate(timeout=300)
     assert b.returncode == 2, err_b
-    assert "foreign participant on ROS domain 161" in err_b and "/awd_sim_run_" in err_b
+    assert f"foreign participant on ROS domain {DOMAIN}" in err_b and "/awd_sim_run_" in err_b
     assert a.returncode == 0, err_a
     bag_a = tmp_path / "a" / "ice_suv__coll_a"
     assert assert_only_own_rows(bag_a, sa) == round(40.0 / load_scenario(sa).cosim_step) + 1
