@@ -18,7 +18,7 @@ import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from awd_sim.bag import CorruptBagError, TruncatedBagWarning, read_bag
+from awd_sim.bag import CorruptBagError, TruncatedBagWarning, UnknownMessageTypeError, read_bag
 from awd_sim.bag.repair import close_bag, is_closed, mcap_file
 from awd_sim.conventions import conventions
 from tests.test_bag_damaged import damaged_bag
@@ -152,3 +152,22 @@ def test_bag_repair_command_closes_a_killed_bag_and_exits_2_on_a_missing_one(tmp
     missing = subprocess.run([*cmd, str(tmp_path / "nope")], env=env, capture_output=True, text=True, timeout=120)
     assert missing.returncode == 2 and "Traceback" not in missing.stderr
     assert missing.stderr.strip().splitlines() == [missing.stderr.strip()] and "nope" in missing.stderr
+
+
+def test_close_bag_names_a_channel_of_an_unknown_type_and_leaves_the_bag_as_it_was(tmp_path):
+    from mcap.writer import Writer
+
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    mcap = bag / "bag_0.mcap"
+    with mcap.open("wb") as f:  # a foreign writer's bag cut before its footer, with a custom type
+        w = Writer(f)
+        w.start(profile="ros2")
+        sid = w.register_schema("my_pkg/msg/Foo", "ros2msg", b"int32 a")
+        cid = w.register_channel("/foo", "cdr", sid, {"offered_qos_profiles": ""})
+        w.add_message(cid, 1, b"\x00\x01\x00\x00\x01\x00\x00\x00", 1)
+        w.flush()
+    data = mcap.read_bytes()
+    with pytest.raises(UnknownMessageTypeError, match="/foo.*my_pkg/msg/Foo"):
+        close_bag(bag)
+    assert mcap.read_bytes() == data and [p.name for p in bag.iterdir()] == ["bag_0.mcap"]

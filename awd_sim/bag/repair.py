@@ -23,7 +23,8 @@ import yaml
 from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
 
-from awd_sim.bag.errors import BagError, CorruptBagError, MissingMetadataError
+from awd_sim.bag import msgtypes
+from awd_sim.bag.errors import BagError, CorruptBagError, MissingMetadataError, UnknownMessageTypeError
 from awd_sim.bag.reader import MCAP_MAGIC, _Damaged, _records, _Truncated
 from awd_sim.bag.writer import bag_metadata, metadata_yaml, write_metadata_file
 
@@ -73,7 +74,7 @@ def is_closed(mcap: Path) -> bool:
 def close_bag(bag_dir: str | Path) -> Repaired:
     """Finish the bag at ``bag_dir`` if its MCAP has no footer (see the module doc); returns what it did.
     Errors: :class:`MissingMetadataError` (no bag there), :class:`CorruptBagError` (not MCAP, or damaged in the
-    middle)."""
+    middle), :class:`UnknownMessageTypeError` (a channel of a type outside the ROS 2 Kilted type store)."""
     path = Path(bag_dir)
     mcap = mcap_file(path)
     if mcap is None:
@@ -82,7 +83,11 @@ def close_bag(bag_dir: str | Path) -> Repaired:
     if is_closed(mcap):
         return Repaired(path, False)
     schemas, channels, messages, dropped = _recover(mcap)
+    for c in channels.values():  # metadata.yaml needs each type's hash: only known types can be closed
+        if not msgtypes.is_known(schemas[c.schema_id].name):
+            raise UnknownMessageTypeError(mcap, c.topic, schemas[c.schema_id].name)
     tmp = mcap.with_name(mcap.name + ".repair")
+    tmp.unlink(missing_ok=True)  # left by a repair that was itself interrupted
     try:
         per_topic, span = _rewrite(tmp, schemas, channels, messages)
         os.replace(tmp, mcap)
