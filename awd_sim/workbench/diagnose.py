@@ -289,8 +289,9 @@ class Diagnosis:
             ]
         if self.verdict == "ambiguous":
             return [
-                f"verdict: AMBIGUOUS - the log cannot separate {', '.join(self.ambiguous)} (within "
-                f"{V.DELTA_AMBIGUOUS:.0f} of the best criterion)",
+                f"verdict: AMBIGUOUS - the log cannot separate {', '.join(self.ambiguous)} (each explains it "
+                f"to its floor; within {V.DELTA_AMBIGUOUS:.0f} of the best criterion, or alike by physics on a log "
+                "without the manoeuvre below)",
                 f"  to separate them: {self.separating}",
             ]
         lines = [
@@ -1292,10 +1293,13 @@ class _Verdict:
 
 def _judge(
     s: _HypothesisSearch, results: list[HypothesisResult], ordered: list[HypothesisResult], ic0: float, n_eff: float,
-    base_ok: bool,
+    base_ok: bool, suspect: Callable[[Hypothesis], bool] = lambda h: False,
+    separable: Callable[[set[str]], bool] = lambda fam: True,
 ) -> _Verdict:  # fmt: skip
     """consistent / confident / ambiguous / unexplained from the single fits (``ordered``, re-ordered when a pair's
-    lead is not the best alone) and, when no single one reaches the floor, from pairs."""
+    lead is not the best alone) and, when no single one reaches the floor, from pairs. ``suspect(h)``: whether
+    ``h`` lives in a part that fails on its own measured boundary (not claimed when the start is within its floor).
+    ``separable(families)``: whether the log holds the manoeuvre that separates a pair alike by physics."""
     ev = s.ev
 
     def reaches(r_vec: np.ndarray) -> bool:
@@ -1313,13 +1317,14 @@ def _judge(
             base_ok, within = True, {best.hypothesis.params[0].path: _within_nuisance(best)}
     if base_ok:
         verdict, ambiguous = "consistent", []
-        start_within = _leads_within_floor(ordered, significant, best)
+        start_within = _leads_within_floor(ordered, significant, best) and not suspect(best.hypothesis)
         verdict = "confident" if start_within else verdict
     elif explaining and explaining[0] is best:
         # a best fit pinned at its bound wants a value outside its range: it may stand in for another effect, so
         # the ambiguous set is counted from the best fit inside its range
         ref = next((r for r in explaining if not _at_bound(r)), best) if _at_bound(best) else best
         ambiguous = [r for r in explaining if r is best or r.bic - ref.bic < V.DELTA_AMBIGUOUS]
+        ambiguous += [r for r in explaining if r not in ambiguous and not separable({best.name, r.name})]
         verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
     else:
         # no single hypothesis reaches the floor: do two together? a pair that does is confident and applied whole
@@ -1351,14 +1356,52 @@ def _judge(
     return _Verdict(ordered, best, verdict, ambiguous, pair, complete, within, start_within)
 
 
+def _interval_holds_start(r: HypothesisResult) -> bool:
+    """Whether the 95 % interval of a fitted parameter of ``r`` holds that parameter's starting value."""
+    start = {p.short: p.nominal for p in r.hypothesis.params}
+    return any(lo <= start[k] <= hi for k, (lo, hi) in r.interval.items() if k in start)
+
+
+def _in_failing_part(meas: Measurement, vehicle: Vehicle, h: Hypothesis) -> bool:
+    """Whether ``h`` lives in a part that fails on its own measured boundary (awd_sim.workbench.hierarchy): its
+    model form is then in doubt, and a residual within the whole vehicle's floor is no evidence for its parameter
+    (truthsim's rolling control: a converter capacity 1.22 for a lock-up law that is not the truth's)."""
+    from awd_sim.workbench.hierarchy import compare_subsystems
+    from awd_sim.workbench.part_diagnosis import belongs
+    from awd_sim.workbench.subsystems import SUBSYSTEMS
+
+    parts = tuple(sub.name for sub in SUBSYSTEMS if sub.level != "system")
+    rows = compare_subsystems(meas, vehicle, names=parts)
+    return any(r.status == "failing" and belongs(h, r.subsystem) for r in rows)
+
+
+#: a change claimed although the starting model is within its floor must exceed this many model-form bounds
+WITHIN_FLOOR_MODEL_FORM = 2.0
+
+
+def _beyond_model_form(r: HypothesisResult) -> bool:
+    """Whether every fitted parameter of ``r`` moved from its start by more than WITHIN_FLOOR_MODEL_FORM times its
+    model-form bound (the largest shift a model-form error at the floor can cause): a starting model within its
+    floor leaves a residual at the model-form level, which a change of that size explains as well as the truth."""
+    start = {p.short: p.nominal for p in r.hypothesis.params}
+    for k, parts in r.interval_parts.items():
+        if k in start and abs(r.values[k] - start[k]) <= WITHIN_FLOOR_MODEL_FORM * parts.get("model_form_bound", 0.0):
+            return False
+    return True
+
+
 def _leads_within_floor(
     ordered: list[HypothesisResult], significant: list[HypothesisResult], best: HypothesisResult | None
 ) -> bool:
     """Whether, although the starting model is within its floor, the best hypothesis fits significantly better
     than both the starting model and the runner-up (issue 17: "consistent" must not discard a clear hit such as a
     drag coefficient 30 ahead in the criterion): it is then claimed, and the diagnosis says the start was within
-    its floor. Not for a fit pinned at its bound or a nuisance-sized base parameter change."""
+    its floor. Not for a fit pinned at its bound or a nuisance-sized base parameter change, nor for a change of a
+    parameter the model has whose 95 % interval holds its starting value (the data do not show a change) or that
+    is within WITHIN_FLOOR_MODEL_FORM model-form bounds of it."""
     if best is None or not significant or significant[0] is not best or _at_bound(best):
+        return False
+    if best.was_enabled and (_interval_holds_start(best) or not _beyond_model_form(best)):
         return False
     runner = next((r for r in ordered if r is not best), None)
     return runner is None or runner.bic - best.bic >= V.DELTA_SIGNIFICANT
@@ -1472,7 +1515,9 @@ def _diagnosis(
     results = s.results(q0, n_eff)
     rank = sorted(range(len(s.hyps)), key=lambda i: (results[i].bic, -results[i].explained_fraction))
     s.intervals(results, rank[: max(refine_top, 3)])
-    out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok)
+    out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok,
+                 suspect=lambda h: _in_failing_part(meas, s.vehicle, h),
+                 separable=lambda names: V.separable_on(names, meas.table))  # fmt: skip
     best = out.best
     s.stage = "confirming"
     s.tick()
@@ -1631,7 +1676,8 @@ def apply(
 ) -> Vehicle:
     """``vehicle`` with hypothesis ``rank`` (0 = best) applied at its fitted values; saved to ``path`` if given.
 
-    Raises ValueError when the verdict is not ``confident`` and ``force`` is false (nothing confident to apply),
+    Raises ValueError when the verdict is not ``confident`` and ``force`` is false (nothing confident to apply;
+    the message says so without naming ``force``, since the CLI shows it: its way round is ``--rank N``),
     or when ``rank`` is not a hypothesis' rank.
     """
     if not diagnosis.effects:
@@ -1642,7 +1688,7 @@ def apply(
         what = diagnosis.verdict or "unexplained"
         raise ValueError(
             f"apply: the diagnosis is {what}, not confident (unexplained by a single hypothesis; best "
-            f"{diagnosis.effects[0].name!r}); pass force=True"
+            f"{diagnosis.effects[0].name!r})"
         )
     new = diagnosis.effects[rank].vehicle(vehicle)
     if rank == 0 and diagnosis.pair.get("applied"):  # the best and its partner, both at the pair's values

@@ -5,7 +5,11 @@
     index.html          summary table, failing windows, per-signal plots, regime heat map, extra sections
     result.json         CompareResult.to_json()
     signal_<name>.png   measured vs simulated, residual with its tolerance corridor, failing windows shaded
-    regimes.png/.csv    NRMSE per (regime x signal), see awd_sim.workbench.where
+    regimes.png/.csv    NRMSE per (regime x signal), see awd_sim.workbench.where (no .png for a log with one
+                        regime per kind: a uniform map compares nothing)
+
+One vocabulary: a signal or the comparison is PASS or FAIL (``verdict`` in the JSON, the summary's ``verdict``
+column, the plot titles, the CLI); a check that failed without deciding (the noise regime) has its own column.
 
 Later steps (diagnosis, apply loop) add content through :class:`ReportSection`: an HTML fragment, tables
 and figures; a figure is ``(file_name, writer)`` where ``writer(path)`` saves a PNG to ``path``, e.g.
@@ -27,7 +31,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from awd_sim.conventions import conventions  # noqa: E402
-from awd_sim.workbench.compare import CompareResult  # noqa: E402
+from awd_sim.workbench.compare import CompareResult, SignalResult, verdict_word  # noqa: E402
 from awd_sim.workbench.where import regime_breakdown  # noqa: E402
 
 __all__ = ["ReportSection", "plot_signal", "plot_regime_heatmap", "plot_error_vs_iteration", "write_report"]
@@ -65,12 +69,16 @@ def plot_signal(result: CompareResult, name: str, path: str | Path) -> Path:
     ax0.plot(t, s, color="tab:orange", lw=1.0, label="simulated")
     ax1.plot(t, s - y, color="tab:blue", lw=0.8, label="residual sim - meas")
     ax1.fill_between(t, -sr.tolerance, sr.tolerance, color="tab:green", alpha=0.15, label="tolerance corridor")
+    if sr.centre:  # the log fails everywhere: its windows are where it leaves its median +- the half-width
+        for k, edge in enumerate((sr.centre - sr.tolerance, sr.centre + sr.tolerance)):
+            label = "corridor about the log-wide offset" if k == 0 else None
+            ax1.axhline(edge, color="tab:red", ls="--", lw=0.8, label=label)
     for k, w in enumerate(sr.windows):
         for ax in (ax0, ax1):
             ax.axvspan(w.t_start, w.t_end, color="tab:red", alpha=0.15, label="failing window" if k == 0 else None)
     m = sr.metrics
     ax0.set_title(
-        f"{name}  [{'PASS' if sr.passed else 'FAIL'}]  r={_fmt(m.r)}  NRMSE={_fmt(m.nrmse, 3)}  "
+        f"{name}  [{verdict_word(sr.passed)}]  r={_fmt(m.r)}  NRMSE={_fmt(m.nrmse, 3)}  "
         f"fit={_fmt(m.fit_percent, 3)} %  ISO={_fmt(m.iso18571.total, 3)}"
     )
     unit = _unit(name)
@@ -110,7 +118,8 @@ def plot_regime_heatmap(breakdown: pd.DataFrame, path: str | Path) -> Path:
                 if np.isfinite(grid[i, j]):
                     colour = "k" if grid[i, j] > 0.6 * vmax else "w"
                     ax.text(j, i, f"{grid[i, j]:.2g}", ha="center", va="center", fontsize=6, color=colour)
-    fig.colorbar(im, ax=ax, label="NRMSE (RMSE / range of measured over the run)")
+    # on two lines: on one, the label is longer than a heat map of a few rows is tall and was cut at both ends
+    fig.colorbar(im, ax=ax).set_label("NRMSE (RMSE / range\nof measured over the run)", fontsize=8)
     ax.set_title("Error by operating regime")
     fig.tight_layout()
     path = Path(path)
@@ -170,7 +179,7 @@ def _summary_table(result: CompareResult) -> pd.DataFrame:
             {
                 "signal": n,
                 "unit": _unit(n),
-                "pass": "PASS" if s.passed else "FAIL",
+                "verdict": verdict_word(s.passed),
                 "status": s.status,
                 "noise floor": s.noise.sigma if s.noise.measurable else float("nan"),
                 "rmse / noise": s.error_to_noise,
@@ -185,10 +194,78 @@ def _summary_table(result: CompareResult) -> pd.DataFrame:
                 "ISO magnitude": m.iso18571.magnitude,
                 "ISO slope": m.iso18571.slope,
                 "ISO total": m.iso18571.total,
-                "failed checks": ", ".join(k for k, c in s.checks.items() if not c["pass"]),
+                "failed decisive checks": ", ".join(k for k, c in s.checks.items() if _decisive_fail(c)),
+                "failed, not decisive (noise regime)": ", ".join(
+                    k for k, c in s.checks.items() if not c["pass"] and c.get("decisive") is False
+                ),
             }
         )
     return pd.DataFrame(rows)
+
+
+def _decisive_fail(check: dict) -> bool:
+    """A failed check that decides the verdict (in the noise regime only ``noise_k`` decides)."""
+    return not check["pass"] and check.get("decisive", True) is not False
+
+
+def one_regime(breakdown: pd.DataFrame) -> bool:
+    """True when every regime kind of the log has a single regime: a heat map would be one uniform row per kind,
+    comparing nothing with anything (the summary table says the same)."""
+    return bool(len(breakdown)) and bool((breakdown.groupby("regime_kind")["regime"].nunique() <= 1).all())
+
+
+def _offset_note(s: SignalResult) -> str:
+    """Why a signal that fails everywhere has its windows about its median, in one sentence (HTML)."""
+    unit = html.escape(_unit(s.name))
+    rest = "its windows are where it leaves that offset" if s.windows else "it never leaves that offset"
+    return (
+        f"<li>{html.escape(s.name)}: outside its corridor (+-{s.tolerance:.4g} {unit}) over "
+        f"{100 * s.outside_fraction:.0f} % of the log, about a log-wide offset of {s.centre:+.4g} {unit} (the "
+        f"median residual); {rest} +- {s.tolerance:.4g} {unit}.</li>"
+    )
+
+
+def _windows_html(result: CompareResult) -> list[str]:
+    """The failing windows of the failing signals: where the residual leaves its corridor (where.py)."""
+    failing = [s for s in result.signals.values() if not s.passed]
+    parts = ["<h2>Failing time windows (of the failing signals)</h2>"]
+    if not failing:
+        return [*parts, "<p>None: no signal fails.</p>"]
+    offsets = [_offset_note(s) for s in failing if s.centre]
+    if offsets:
+        parts.append(f"<ul class='offsets'>{''.join(offsets)}</ul>")
+    wins = [{**w.to_dict(), "corridor centre": s.centre} for s in failing for w in s.windows]
+    if wins:
+        parts.append(_table_html(pd.DataFrame(wins)))
+    inside = [s.name for s in failing if not s.windows and not s.centre]
+    if inside:
+        parts.append(
+            f"<p>{html.escape(', '.join(inside))}: in their corridors sample by sample; they fail on their "
+            "overall metrics.</p>"
+        )
+    return parts
+
+
+def _regimes_html(result: CompareResult, out: Path) -> list[str]:
+    """The error by operating regime: regimes.csv, and a heat map unless the log has one regime per kind."""
+    br = regime_breakdown(result.measured, result.simulated, list(result.signals))
+    br.to_csv(out / "regimes.csv", index=False)
+    parts = ["<h2>Error by operating regime</h2>"]
+    if not len(br):
+        return [*parts, "<p>No regime signals available.</p>"]
+    if one_regime(br):
+        kinds = ", ".join(f"{k}: {r}" for k, r in dict.fromkeys(zip(br["regime_kind"], br["regime"], strict=True)))
+        return [
+            *parts,
+            f"<p class='one-regime'>One regime per kind only ({html.escape(kinds)}): no heat map, the summary above "
+            "is that regime. Table: <a href='regimes.csv'>regimes.csv</a>.</p>",
+        ]
+    plot_regime_heatmap(br, out / "regimes.png")
+    return [
+        *parts,
+        "<img src='regimes.png' alt='regime heat map'>",
+        "<p>Table: <a href='regimes.csv'>regimes.csv</a> (n, RMSE, bias, NRMSE per regime and signal).</p>",
+    ]
 
 
 def _table_html(df: pd.DataFrame) -> str:
@@ -222,18 +299,20 @@ def write_report(
     title: str = "awd_sim validation report",
     regimes: bool = True,
     first_sections: Sequence[ReportSection] = (),
+    overall: str = "Overall",
 ) -> Path:
     """Write plots, ``result.json`` and ``index.html`` into ``out_dir``; returns the HTML path. ``first_sections``
-    come before the whole-vehicle summary (the per-subsystem table), ``extra_sections`` after the signals."""
+    come before the whole-vehicle summary (the per-subsystem table, a diagnosis), ``extra_sections`` after the
+    signals; ``overall`` names what the comparison's PASS/FAIL line judges."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "result.json").write_text(result.to_json() + "\n")
-    verdict = "PASS" if result.passed else "FAIL"
+    verdict = verdict_word(result.passed)
     offset = "not estimated" if result.time_offset is None else f"{result.time_offset:.4f} s"
     parts = [
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
         f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>",
-        f"<p>Overall: <b class='{verdict.lower()}'>{verdict}</b>. Time span {result.t[0]:.3f} .. "
+        f"<p>{html.escape(overall)}: <b class='{verdict.lower()}'>{verdict}</b>. Time span {result.t[0]:.3f} .. "
         f"{result.t[-1]:.3f} s, grid {result.dt:.4g} s, time offset {offset} "
         f"(measured(t) = simulated(t - offset)). Thresholds: {html.escape(result.thresholds.source)}. "
         "Data: <a href='result.json'>result.json</a>.</p>",
@@ -250,34 +329,13 @@ def write_report(
             }
         )
         parts += ["<h3>Signals without data (not compared)</h3>", _table_html(skipped)]
-    failing = [n for n, s in result.signals.items() if not s.passed]
-    wins = [w.to_dict() for n in failing for w in result.signals[n].windows]
-    parts.append("<h2>Failing time windows (of the failing signals)</h2>")
-    if wins:
-        parts.append(_table_html(pd.DataFrame(wins)))
-    elif failing:
-        parts.append(
-            f"<p>The failing signals ({html.escape(', '.join(failing))}) stay in their corridors sample by "
-            "sample; they fail on their overall metrics.</p>"
-        )
-    else:
-        parts.append("<p>None: no signal fails.</p>")
+    parts += _windows_html(result)
     parts.append("<h2>Signals</h2>")
     for n in result.signals:
         png = plot_signal(result, n, out / f"signal_{n}.png")
         parts.append(f"<h3>{html.escape(n)}</h3><img src='{png.name}' alt='{html.escape(n)}'>")
     if regimes:
-        br = regime_breakdown(result.measured, result.simulated, list(result.signals))
-        br.to_csv(out / "regimes.csv", index=False)
-        parts.append("<h2>Error by operating regime</h2>")
-        if len(br):
-            plot_regime_heatmap(br, out / "regimes.png")
-            parts += [
-                "<img src='regimes.png' alt='regime heat map'>",
-                "<p>Table: <a href='regimes.csv'>regimes.csv</a> (n, RMSE, bias, NRMSE per regime and signal).</p>",
-            ]
-        else:
-            parts.append("<p>No regime signals available.</p>")
+        parts += _regimes_html(result, out)
     parts += _sections_html(extra_sections, out)
     parts.append("</body></html>\n")
     index = out / "index.html"
