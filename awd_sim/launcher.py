@@ -260,7 +260,10 @@ def _root_cause(
 ) -> tuple[str, str, str, list[str]]:
     """``(blamed, reporter, what, chain)`` once some node failed, after a short settle time: see
     :func:`_rank_failures`. A chain of waits that ends at a node still running (neither stopped nor failed) is
-    read again for up to ``chain_s`` [s wall]: that node is most likely waiting itself and about to time out."""
+    read again for up to ``chain_s`` [s wall]: that node is most likely waiting itself and about to time out.
+    A node of the run found stopped (SIGSTOP) while another one crashed or timed out waiting for someone else
+    is blamed (``what`` "stopped"): a stopped recorder, say, acknowledges nothing, and the chassis then fails to
+    publish."""
     time.sleep(settle_s)
     deadline = time.monotonic() + chain_s
     while True:
@@ -268,8 +271,12 @@ def _root_cause(
         proc = procs.get(blamed)
         running = proc is not None and proc.poll() is None and not _stopped(proc)
         if what != "timeout" or not running or time.monotonic() > deadline:
-            return blamed, reporter, what, chain
+            break
         time.sleep(0.1)
+    stopped = [n for n, p in procs.items() if p.poll() is None and _stopped(p)]
+    if what in ("timeout", "crash") and stopped and blamed not in stopped:
+        return stopped[0], reporter, "stopped", [reporter, stopped[0]]
+    return blamed, reporter, what, chain
 
 
 def _rank_failures(
@@ -616,6 +623,14 @@ def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
         return GraphRunError(
             f"node {blamed!r} ({state}) {verb}: node {reporter!r} exited with code {rc} waiting for it{via}; "
             f"the other nodes were stopped; bag so far in {bag_dir}; log {log}:\n{tail}",
+            blamed,
+            bag_dir,
+            reporter,
+        )
+    if what == "stopped":
+        return GraphRunError(
+            f"node {blamed!r} ({state}) took no part in the run: node {reporter!r} exited with code {rc} "
+            f"meanwhile; the other nodes were stopped; bag so far in {bag_dir}; log {log}:\n{tail}",
             blamed,
             bag_dir,
             reporter,

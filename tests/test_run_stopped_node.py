@@ -1,7 +1,8 @@
 """A node stopped by SIGSTOP mid-run (issue 20): the run fails (exit 1) naming the stopped node as the one whose
 message was missing, says it is stopped (not "exited -9": it is read before the other nodes are stopped), names
 the node that waited for it directly (the chain of waits, when the first to time out waited for someone else),
-and attaches that node's log, whose last line names the stopped node."""
+and attaches that node's log, whose last line names the stopped node; a stopped recorder (which only reads) is
+named too, when the node whose publish it blocked fails."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import sys
 import time
 
 from awd_sim.launcher import free_domain_id, pick_domain_id
+from tests.test_bag_repair import rosbags_counts
 from tests.test_graph_launcher import ROOT, VEHICLE, scenario_file
 from tests.test_run_lifecycle import _gone_within, _node_pids
 
@@ -25,11 +27,13 @@ def node_pid(marker: str, node: str) -> int:
     raise AssertionError(f"no {node} process of {marker}")
 
 
-def test_a_node_stopped_by_sigstop_is_named_as_the_missing_publisher_with_its_waiters_log(tmp_path):
+def stop_mid_run(tmp_path, node: str, salt: int) -> tuple[subprocess.Popen, str, list[int]]:
+    """``awd-sim run`` (step timeout 5 s) with ``node`` SIGSTOPped once the recorder logged progress; returns the
+    ended run, its stderr and the nodes still alive 10 s after it ended (killed then)."""
     sc = scenario_file(tmp_path, 120.0)
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "awd_sim.cli", "run", "--vehicle", str(VEHICLE), "--scenario", str(sc)]
-    argv += ["--out", str(out), "--domain-id", str(free_domain_id(100 + pick_domain_id(75))), "--quiet"]
+    argv += ["--out", str(out), "--domain-id", str(free_domain_id(100 + pick_domain_id(salt))), "--quiet"]
     argv += ["--step-timeout", "5"]  # 5 s: a healthy node on a loaded 2-core machine never misses it
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -38,15 +42,20 @@ def test_a_node_stopped_by_sigstop_is_named_as_the_missing_publisher_with_its_wa
         while not ((log := next((out / f"{BAG}.logs").glob("*/recorder.log"), None)) and "progress" in log.read_text()):
             assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
             time.sleep(0.05)
-        os.kill(node_pid(str(sc), "driver"), signal.SIGSTOP)
+        os.kill(node_pid(str(sc), node), signal.SIGSTOP)
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-        left = _gone_within(str(sc), 10.0)  # the stopped driver too: the launcher continues it to stop it
+        left = _gone_within(str(sc), 10.0)  # the stopped node too: the launcher continues it to stop it
         for pid in left:
             os.kill(pid, signal.SIGKILL)
+    return proc, err, left
+
+
+def test_a_node_stopped_by_sigstop_is_named_as_the_missing_publisher_with_its_waiters_log(tmp_path):
+    proc, err, left = stop_mid_run(tmp_path, "driver", 75)
     assert proc.returncode == 1, err
     first, *rest = err.strip().splitlines()
     # the powertrain waits for /driver/command; the chassis waits for the powertrain (so it may time out first)
@@ -57,3 +66,16 @@ def test_a_node_stopped_by_sigstop_is_named_as_the_missing_publisher_with_its_wa
     assert first.endswith("/powertrain.log:"), first
     assert "expected from node 'driver'" in rest[-1] and "no message on /driver/command" in rest[-1], rest
     assert left == [], "a node outlived the run"
+
+
+def test_a_stopped_recorder_is_named_and_its_bag_is_closed(tmp_path):
+    """A stopped recorder acknowledges nothing: a lockstep node's publish fails (history full) and that node
+    exits 1; the stopped recorder is the one named, and once continued it closes its bag."""
+    proc, err, left = stop_mid_run(tmp_path, "recorder", 77)
+    assert proc.returncode == 1, err
+    first = err.strip().splitlines()[0]
+    assert first.startswith(
+        "error: node 'recorder' (stopped by SIGSTOP or a debugger, not running) took no part in the run: node '"
+    ), first
+    assert left == [], "a node outlived the run"
+    assert rosbags_counts(tmp_path / "out" / BAG)["/vehicle/twist"] > 0
