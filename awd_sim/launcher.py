@@ -16,7 +16,12 @@ RTPS spec 9.6.1.1) a larger id needs UDP ports above 65535 on Linux. The nodes o
 namespace of their own (``/awd_sim_run_<run id>``; topics stay absolute), so every node can tell this run's
 publishers from a foreign one's (:class:`awd_sim.nodes.lockstep.PublisherGuard`): two runs on one domain
 fail with :class:`DomainCollisionError` instead of mixing their messages. Node logs go to
-``<bag_dir>.logs/<node>.log``.
+``<bag_dir>.logs/<run id>/<node>.log`` (run id: launcher pid and a random suffix, also the namespace's suffix), so
+no two runs ever write the same log file.
+
+One folder, one run: a run claims ``bag_dir`` atomically (an exclusive ``flock`` on ``<bag_dir>.logs/lock``,
+inherited by its nodes, then a create-exclusive ``mkdir``); a second run on the same folder, even with
+``overwrite``, fails at once with :class:`RunInputError` naming the folder, before it starts a process.
 
 Errors: :class:`GraphRunError` (a node failed or the run timed out; ``exit_code`` 1) and its subclasses for
 bad input, :class:`RunInputError` (unknown node, existing bag, bad domain id, bad ``wait_for``) and
@@ -25,6 +30,7 @@ bad input, :class:`RunInputError` (unknown node, existing bag, bad domain id, ba
 
 from __future__ import annotations
 
+import fcntl
 import os
 import re
 import secrets
@@ -195,6 +201,8 @@ def _stop(procs: dict[str, subprocess.Popen], names: Iterable[str], grace_s: flo
         for n in names:
             if procs[n].poll() is None:
                 procs[n].send_signal(sig)
+                if sig != signal.SIGKILL and procs[n].poll() is None:
+                    procs[n].send_signal(signal.SIGCONT)  # a stopped node handles the signal (closes its bag)
         deadline = time.monotonic() + wait
         while time.monotonic() < deadline and any(procs[n].poll() is None for n in names):
             time.sleep(0.02)
@@ -234,15 +242,51 @@ def _missing_external(tail: str, procs: dict[str, subprocess.Popen]) -> str | No
     return named[0] if named else None
 
 
+def _stopped(proc: subprocess.Popen) -> bool:
+    """True if the process is stopped (SIGSTOP, SIGTSTP, a tracer): state T or t in /proc/<pid>/stat."""
+    try:
+        stat = Path(f"/proc/{proc.pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rindex(")") + 2 :][:1] in ("T", "t")
+
+
 def _root_cause(
-    procs: dict[str, subprocess.Popen], log_dir: Path, names: Sequence[str], settle_s: float = 0.3
-) -> tuple[str, str, str]:
-    """``(blamed, reporter, what)`` once some node failed, after a short settle time. A foreign participant
-    (exit 2) comes first, then a crash (another reason than a timeout), then the step timeout at the earliest
-    step: the blamed node is the publisher its reporter waited for, followed along the chain of waits (a
-    powertrain waiting for the driver while the chassis waits for the powertrain blames the driver), or the
-    publisher a node found missing at discovery."""
+    procs: dict[str, subprocess.Popen],
+    log_dir: Path,
+    names: Sequence[str],
+    settle_s: float = 0.3,
+    chain_s: float = 2.0,
+) -> tuple[str, str, str, list[str]]:
+    """``(blamed, reporter, what, chain)`` once some node failed, after a short settle time: see
+    :func:`_rank_failures`. A chain of waits that ends at a node still running (neither stopped nor failed) is
+    read again for up to ``chain_s`` [s wall]: that node is most likely waiting itself and about to time out.
+    A node of the run found stopped (SIGSTOP) while another one crashed or timed out waiting for someone else
+    is blamed (``what`` "stopped"): a stopped recorder, say, acknowledges nothing, and the chassis then fails to
+    publish."""
     time.sleep(settle_s)
+    deadline = time.monotonic() + chain_s
+    while True:
+        blamed, reporter, what, chain = _rank_failures(procs, log_dir, names)
+        proc = procs.get(blamed)
+        running = proc is not None and proc.poll() is None and not _stopped(proc)
+        if what != "timeout" or not running or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    stopped = [n for n, p in procs.items() if p.poll() is None and _stopped(p)]
+    if what in ("timeout", "crash") and stopped and blamed not in stopped:
+        return stopped[0], reporter, "stopped", [reporter, stopped[0]]
+    return blamed, reporter, what, chain
+
+
+def _rank_failures(
+    procs: dict[str, subprocess.Popen], log_dir: Path, names: Sequence[str]
+) -> tuple[str, str, str, list[str]]:
+    """A foreign participant (exit 2) comes first, then a crash (another reason than a timeout), then the step
+    timeout at the earliest step: the blamed node is the publisher its reporter waited for, followed along the
+    chain of waits (a powertrain waiting for the driver while the chassis waits for the powertrain blames the
+    driver; the reporter is then the powertrain, the node that waited for the blamed one, and ``chain`` is
+    ``[chassis, powertrain, driver]``), or the publisher a node found missing at discovery."""
     ranked = []
     waits: dict[str, tuple[str, int, str]] = {}
     for order, name in enumerate(["recorder", *names]):
@@ -256,18 +300,18 @@ def _root_cause(
         ranked.append((kind, int(m.group(2)) if m else 0, order, name))
     kind, _, _, reporter = min(ranked)
     if kind == 2:  # follow the waits: who did not publish
-        blamed, step, seen = reporter, waits[reporter][1], {reporter}
-        while blamed in waits and waits[blamed][1] <= step:
-            topic, step, publisher = waits[blamed]
-            blamed = publisher
-            if blamed in seen:
+        chain, step = [reporter], waits[reporter][1]
+        while chain[-1] in waits and waits[chain[-1]][1] <= step:
+            topic, step, publisher = waits[chain[-1]]
+            if publisher in chain:
                 break
-            seen.add(blamed)
-        return blamed, reporter, "timeout"
+            chain.append(publisher)
+        waiter = chain[-2] if len(chain) > 1 else reporter
+        return chain[-1], waiter, "timeout", chain
     absent = _missing_external(_tail(log_dir / f"{reporter}.log", 3), procs)
     if absent:  # an excluded node that never came
-        return absent, reporter, "missing"
-    return reporter, reporter, "collision" if kind == 0 else "crash"
+        return absent, reporter, "missing", [reporter, absent]
+    return reporter, reporter, "collision" if kind == 0 else "crash", [reporter]
 
 
 def _prepare_bag_dir(bag_dir: Path, overwrite: bool = False) -> None:
@@ -287,6 +331,75 @@ def _prepare_bag_dir(bag_dir: Path, overwrite: bool = False) -> None:
                 "",
             )
         shutil.rmtree(bag_dir)
+
+
+#: name of the lock file in ``<bag_dir>.logs/`` that a run holds (flock) while it records into ``bag_dir``
+LOCK_NAME = "lock"
+
+
+def _claim_bag_dir(bag_dir: Path, overwrite: bool = False) -> int:
+    """Claim ``bag_dir`` for this run, atomically: an exclusive ``flock`` on ``<bag_dir>.logs/lock`` (held until
+    this process and the nodes it starts, which inherit the descriptor, have all exited; the kernel releases it
+    even after SIGKILL), then :func:`_prepare_bag_dir` and a create-exclusive ``mkdir`` of ``bag_dir``. Returns the
+    lock's file descriptor (close it when the run is over). A second run on the same folder gets
+    :class:`RunInputError` (exit 2) naming the folder and the pid holding it, before it starts any process."""
+    log_root = bag_dir.with_name(bag_dir.name + ".logs")
+    try:
+        log_root.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RunInputError(f"{log_root}: cannot create the log folder: {e.strerror}", "") from None
+    lock = log_root / LOCK_NAME
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+        os.close(fd)
+        raise RunInputError(
+            f"{bag_dir}: another awd-sim run (pid {holder}) is recording there; not touched (give another --out, "
+            "or wait for that run to end)",
+            "",
+        ) from None
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        _prepare_bag_dir(bag_dir, overwrite)
+        try:
+            bag_dir.mkdir()  # create-exclusive: nothing else may have made it since the check
+        except FileExistsError:
+            raise RunInputError(f"{bag_dir}: created by another process meanwhile; not touched", "") from None
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def _remove_if_empty(path: Path) -> None:
+    try:
+        path.rmdir()
+    except OSError:
+        pass
+
+
+def _close_bag_left_open(bag_dir: Path) -> str:
+    """Close the bag if the recorder died without closing it (SIGKILL, crash): footer, summary and a
+    metadata.yaml agreeing with the MCAP (:func:`awd_sim.bag.repair.close_bag`). Returns a note for the run's
+    error ("" if there was nothing to do). Never raises: the run's own error matters more."""
+    from awd_sim.bag.repair import close_bag, mcap_file
+
+    try:
+        if mcap_file(bag_dir) is None:
+            _remove_if_empty(bag_dir)  # the recorder died before it opened the bag: leave none
+            return ""
+        done = close_bag(bag_dir)
+    except Exception as e:  # noqa: BLE001 - a damaged bag stays as it is; say so
+        return f"the recorder left the bag unclosed and it could not be closed: {e}"
+    if not done.repaired:
+        return ""
+    return (
+        f"the recorder left the bag unclosed; the launcher closed it ({done.messages} messages of the complete "
+        f"chunks kept, {done.dropped_bytes} bytes of an incomplete chunk dropped)"
+    )
 
 
 def _recorder_progress(log: Path) -> float | None:
@@ -329,27 +442,29 @@ def run(
     Foxglove WebSocket protocol on that port (the simulation nodes wait for its readers); with ``foxglove_wait``
     step 0 waits (within ``discovery_timeout``) for a Foxglove client. Its closing line is ``RunInfo.live_view``.
     ``on_start(domain_id)`` is called once every input is checked, just before the nodes start.
-    Raises GraphRunError naming the node to blame; the bag written until then stays readable.
+    Raises GraphRunError naming the node to blame; the bag written until then stays readable: a bag the recorder
+    left unclosed (killed, crashed) is closed by the launcher (:func:`awd_sim.bag.repair.close_bag`), an empty
+    bag folder removed.
     """
     vehicle_path, scenario_path, bag_dir = Path(vehicle_path), Path(scenario_path), Path(bag_dir)
     scenario = _check_run_inputs(vehicle_path, scenario_path, exclude, wait_for, step_timeout, discovery_timeout)
     timeout = 120.0 + 20.0 * scenario.duration if timeout is None else timeout
     if foxglove_port is not None:
         check_port_free(foxglove_port)
-    _prepare_bag_dir(bag_dir, overwrite)
     env = graph_env(domain_id)
     env[PARENT_PID_ENV] = str(os.getpid())  # the nodes end with this process (die_with_parent)
-    if on_start is not None:
-        on_start(int(env["ROS_DOMAIN_ID"]))
-    bag_dir.parent.mkdir(parents=True, exist_ok=True)
-    log_dir = bag_dir.with_name(bag_dir.name + ".logs")
-    log_dir.mkdir(parents=True, exist_ok=True)
+    lock_fd = _claim_bag_dir(bag_dir, overwrite)
+    run_id = f"{os.getpid()}_{secrets.token_hex(3)}"
+    log_dir = bag_dir.with_name(bag_dir.name + ".logs") / run_id  # this run's own log files
     sim = [n for n in SIM_NODES if n not in exclude]
-    namespace = f"{RUN_NS_PREFIX}{os.getpid()}_{secrets.token_hex(3)}"
+    namespace = f"{RUN_NS_PREFIX}{run_id}"
     procs: dict[str, subprocess.Popen] = {}
     logs: dict = {}
     t0 = time.monotonic()
     try:
+        log_dir.mkdir(parents=True)
+        if on_start is not None:
+            on_start(int(env["ROS_DOMAIN_ID"]))
         extra = _node_params(bag_dir, exclude, wait_for, step_timeout, discovery_timeout, foxglove_port, foxglove_wait)
         aux = ["recorder", *(["live_view"] if foxglove_port is not None else [])]
         for name in [*aux, *sim]:
@@ -360,16 +475,24 @@ def run(
                 stdout=logs[name],
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
+                pass_fds=(lock_fd,),  # the claim lasts as long as any node of this run
             )
         failed = _supervise(procs, sim, log_dir, bag_dir, scenario.duration, timeout, t0, progress)
         if failed:
             raise _failure(procs, sim, log_dir, bag_dir, env["ROS_DOMAIN_ID"])
-    except BaseException:
+    except BaseException as exc:
         _stop(procs, [n for n in procs])
+        if not procs:
+            _remove_if_empty(bag_dir)  # nothing started: leave no empty bag folder behind
+        elif procs["recorder"].poll() is not None:
+            note = _close_bag_left_open(bag_dir)
+            if note and isinstance(exc, GraphRunError) and exc.args:
+                exc.args = (f"{exc.args[0]}\n{note}", *exc.args[1:])
         raise
     finally:
         for f in logs.values():
             f.close()
+        os.close(lock_fd)
     if progress is not None:
         progress(1.0)
     return RunInfo(
@@ -479,10 +602,11 @@ def _supervise(procs, sim, log_dir, bag_dir, duration, timeout, t0, progress) ->
 
 def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
     """The error for a failed run, blaming the node whose message was missing; stops the other nodes."""
-    blamed, reporter, what = _root_cause(procs, log_dir, [n for n in procs if n != "recorder"])
-    rc = procs[reporter].returncode
+    blamed, reporter, what, chain = _root_cause(procs, log_dir, [n for n in procs if n != "recorder"])
+    state = _state(procs, blamed)  # before the others are stopped (a stopped node would end "exited -9")
     _stop(procs, [n for n in procs if n != reporter and n != "recorder"])
     _stop(procs, ["recorder"])
+    rc = procs[reporter].returncode
     log = log_dir / f"{reporter}.log"
     tail = _tail(log)
     if what == "collision":
@@ -494,16 +618,19 @@ def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
             bag_dir,
         )
     if what in ("timeout", "missing"):
-        if blamed not in procs:
-            state = "external: not started by this run"
-        elif procs[blamed].poll() is None:
-            state = "still running (hung?)"
-        else:
-            state = f"exited {procs[blamed].returncode}"
         verb = "did not publish in time" if what == "timeout" else "never appeared"
+        via = f" (chain of waits: {' -> '.join(chain)})" if len(chain) > 2 else ""
         return GraphRunError(
-            f"node {blamed!r} ({state}) {verb}: node {reporter!r} exited with code {rc} waiting for it; "
+            f"node {blamed!r} ({state}) {verb}: node {reporter!r} exited with code {rc} waiting for it{via}; "
             f"the other nodes were stopped; bag so far in {bag_dir}; log {log}:\n{tail}",
+            blamed,
+            bag_dir,
+            reporter,
+        )
+    if what == "stopped":
+        return GraphRunError(
+            f"node {blamed!r} ({state}) took no part in the run: node {reporter!r} exited with code {rc} "
+            f"meanwhile; the other nodes were stopped; bag so far in {bag_dir}; log {log}:\n{tail}",
             blamed,
             bag_dir,
             reporter,
@@ -514,6 +641,17 @@ def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
         reporter,
         bag_dir,
     )
+
+
+def _state(procs: dict[str, subprocess.Popen], name: str) -> str:
+    """How the blamed node ``name`` is doing, for the run's error message."""
+    if name not in procs:
+        return "external: not started by this run"
+    if procs[name].poll() is not None:
+        return f"exited {procs[name].returncode}"
+    if _stopped(procs[name]):
+        return "stopped by SIGSTOP or a debugger, not running"
+    return "still running (hung?)"
 
 
 def bag_path(vehicle_path: str | Path, scenario_path: str | Path, out_dir: str | Path) -> Path:

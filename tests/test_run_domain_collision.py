@@ -2,25 +2,32 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
 import sys
 import time
+import warnings
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import yaml
 
-from awd_sim.bag import bag_to_table, seconds_to_ns
+from awd_sim.bag import TruncatedBagWarning, bag_to_table, read_bag, read_metadata, seconds_to_ns
+from awd_sim.bag.repair import is_closed, mcap_file
 from awd_sim.launcher import domain_in_use, free_domain_id, graph_env
 from awd_sim.params import load_scenario, load_vehicle
 from awd_sim.simulation import simulate
+from tests.test_bag_repair import rosbags_counts
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / "params"
 VEHICLE = PARAMS / "ice_suv.yaml"
-DOMAIN = 161  # this file's domain (tests use 150-169)
+# this file's domain: a free one from 170 on (a fixed id collided with the same test run from another checkout
+# on this host: its run A failed with "foreign participant on ROS domain 161" before its run B started)
+DOMAIN = free_domain_id(170 + os.getpid() % 30)
 
 
 def slalom(tmp_path: Path, name: str, duration: float, amplitude_deg: float) -> Path:
@@ -82,7 +89,7 @@ def test_two_concurrent_runs_on_one_domain_never_record_a_foreign_message(tmp_pa
     for proc, err, sc, out in ((a, err_a, sa, tmp_path / "a"), (b, err_b, sb, tmp_path / "b")):
         assert proc.returncode in (0, 2), err
         if proc.returncode == 2:  # failed cleanly, naming the collision and the foreign node
-            assert "another participant uses this run's topics on ROS domain 161" in err, err
+            assert f"another participant uses this run's topics on ROS domain {DOMAIN}" in err, err
             assert "foreign participant" in err and "/awd_sim_run_" in err, err
             assert "Traceback" not in err
         bag = out / f"ice_suv__coll_{out.name}"
@@ -102,13 +109,26 @@ def bag_to_table_rows(bag: Path) -> int:
         return 0
 
 
+def assert_closed_or_absent(bag: Path) -> None:
+    """The losing run's bag: none at all, or a closed one (MCAP footer) that rosbags and read_bag read alike."""
+    if not bag.exists():
+        return
+    mcap = mcap_file(bag)
+    assert mcap is not None and is_closed(mcap), sorted(p.name for p in bag.iterdir())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TruncatedBagWarning)
+        ours = Counter(topic for topic, _, _ in read_bag(bag, raw=True))
+    assert rosbags_counts(bag) == dict(ours)
+    assert sum(read_metadata(bag).message_counts.values()) == sum(ours.values())
+
+
 def test_a_run_started_while_another_runs_on_its_domain_fails_with_exit_2_and_the_first_is_unharmed(tmp_path):
     sa, sb = slalom(tmp_path, "coll_a", 40.0, 4.0), slalom(tmp_path, "coll_b", 1.0, 9.0)  # A steps while B starts
     a = awd_sim_run(sa, tmp_path / "a", "--domain-id", str(DOMAIN))
     deadline = time.monotonic() + 60
     while (
-        not list((tmp_path / "a").glob("*.logs/recorder.log"))
-        or "progress" not in next((tmp_path / "a").glob("*.logs/recorder.log")).read_text()
+        not list((tmp_path / "a").glob("*.logs/*/recorder.log"))
+        or "progress" not in next((tmp_path / "a").glob("*.logs/*/recorder.log")).read_text()
     ):
         assert time.monotonic() < deadline and a.poll() is None, a.communicate()[1]
         time.sleep(0.1)
@@ -116,11 +136,12 @@ def test_a_run_started_while_another_runs_on_its_domain_fails_with_exit_2_and_th
     _, err_b = b.communicate(timeout=300)
     _, err_a = a.communicate(timeout=300)
     assert b.returncode == 2, err_b
-    assert "foreign participant on ROS domain 161" in err_b and "/awd_sim_run_" in err_b
+    assert f"foreign participant on ROS domain {DOMAIN}" in err_b and "/awd_sim_run_" in err_b
     assert a.returncode == 0, err_a
     bag_a = tmp_path / "a" / "ice_suv__coll_a"
     assert assert_only_own_rows(bag_a, sa) == round(40.0 / load_scenario(sa).cosim_step) + 1
     bag_b = tmp_path / "b" / "ice_suv__coll_b"
+    assert_closed_or_absent(bag_b)
     if (bag_b / "metadata.yaml").is_file() and bag_to_table_rows(bag_b):
         assert_only_own_rows(bag_b, sb)
 
