@@ -283,6 +283,9 @@ class Vehicle:
     ev: EvPowertrain | None = None
     coupling: Coupling | None = None
     source: str = ""
+    #: catalogue effects a log's test conditions fix (a surveyed grade; awd_sim.workbench.conditions): a diagnosis
+    #: does not test them; never written to a params file
+    stated: tuple[str, ...] = ()
 
     def on(self, name: str) -> bool:
         """Whether effect ``name`` is enabled (a registered plug-in the vehicle does not list is off)."""
@@ -647,6 +650,7 @@ def vehicle_to_dict(veh: Vehicle) -> dict:
         for n, s in d.pop("effects").items()
     }
     d.pop("source")
+    d.pop("stated")
     d = {k: v for k, v in d.items() if v is not None}
     return {"/**": {"ros__parameters": {"vehicle": d, "effects": effects}}}
 

@@ -62,3 +62,19 @@ def test_compare_replays_a_low_friction_log_on_its_road_from_the_sidecar(tmp_pat
     # a 0.27 g launch stays below both roads' limits, but the wheels slip as the surface says: on the logged
     # mu 0.4 the model's slips are closer to the log's than on a dry road (measured 0.037 vs 0.060)
     assert with_sidecar < 0.8 * dry, (with_sidecar, dry)
+
+
+def test_a_surveyed_grade_is_not_a_hypothesis_and_never_reaches_the_vehicle_file(ice, tmp_path):
+    """A grade the log's sidecar states is measured, not diagnosed: no road_grade hypothesis on that log, and a
+    vehicle written after it carries neither the grade nor the mark."""
+    from awd_sim.params import load_vehicle, save_vehicle
+    from awd_sim.workbench.conditions import Conditions, apply_conditions, remove_conditions
+    from awd_sim.workbench.hypotheses import hypotheses
+
+    cond = Conditions(grade_angle=0.0)
+    on_log = apply_conditions(ice, cond)
+    assert not [h for h in hypotheses(on_log) if h.name.startswith("road_grade")]
+    assert [h for h in hypotheses(ice) if h.name.startswith("road_grade")]
+    back = remove_conditions(on_log, ice, cond)
+    assert back.stated == () and back.on("road_grade") == ice.on("road_grade")
+    assert load_vehicle(save_vehicle(back, tmp_path / "v.yaml")).stated == ()

@@ -17,6 +17,7 @@ calibrated or diagnosed vehicle file is written without the conditions (they bel
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -101,6 +102,7 @@ def apply_conditions(vehicle: Vehicle, cond: Conditions | None) -> Vehicle:
         v = set_value(v, "tire.peak_friction", cond.road_friction)
     if cond.grade_angle is not None:
         v = with_effect(v, "road_grade", True, grade_angle=cond.grade_angle)
+        v = dataclasses.replace(v, stated=(*v.stated, "road_grade"))  # surveyed: not a hypothesis on this log
     if cond.payload is not None:
         v = set_value(v, "body.mass", v.body.mass + cond.payload)
     if cond.air_density is not None:
@@ -128,4 +130,4 @@ def remove_conditions(new: Vehicle, file_vehicle: Vehicle, cond: Conditions | No
         v = set_value(v, "body.mass", new.body.mass - cond.payload)
     if cond.air_density is not None:
         v = set_value(v, "effects.aero_drag.air_density", file_vehicle.value("aero_drag", "air_density"))
-    return v
+    return dataclasses.replace(v, stated=file_vehicle.stated)

@@ -185,7 +185,7 @@ def hypotheses(vehicle: Vehicle, only: typing.Iterable[str] | None = None) -> li
     out: list[Hypothesis] = []
     ptype = vehicle.powertrain_type
     for name, e in CATALOGUE.items():
-        if ptype not in e.applies_to:
+        if ptype not in e.applies_to or name in vehicle.stated:  # stated: fixed by the log's test conditions
             continue
         if not vehicle.on(name):
             prim = e.primary_param
