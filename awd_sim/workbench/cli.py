@@ -24,7 +24,8 @@ import json
 import sys
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -529,23 +530,11 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     bar = Progress("diagnose", args.quiet)
     try:
-        diag = diagnose(
-            meas,
-            veh,
-            effects=effects,
-            processes=executor_of(args),
-            time_offset=_parse_offset(args.time_offset),
-            progress=bar,
-            floor=args.floor,
-        )
+        with _diagnosis_errors(meas, bar):
+            diag = diagnose(meas, veh, effects=effects, processes=executor_of(args),
+                            time_offset=_parse_offset(args.time_offset), progress=bar, floor=args.floor)  # fmt: skip
     except KeyError as e:  # unknown effect name
         raise InputError(f"--effects: {e.args[0]}") from e
-    except ValueError as e:  # no excited output signal
-        raise MeasurementError(f"{meas.source}: {e}") from e
-    except RuntimeError as e:  # the starting vehicle diverges on the measured inputs
-        raise SimulationError(str(e), pd.DataFrame()) from e
-    finally:
-        bar.close()
     wall = time.perf_counter() - t0
     print(f"diagnosis of {veh.name} against {meas.source}")
     print(format_diagnosis(diag, args.top))
@@ -591,6 +580,20 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     return status
 
 
+@contextmanager
+def _diagnosis_errors(meas: Measurement, bar: Progress) -> Iterator[None]:
+    """A diagnosis' errors as the CLI's: no excited output signal (ValueError) -> MeasurementError naming the log, a
+    starting vehicle that diverges on the measured inputs (RuntimeError) -> SimulationError; the bar closed."""
+    try:
+        yield
+    except ValueError as e:
+        raise MeasurementError(f"{meas.source}: {e}") from e
+    except RuntimeError as e:
+        raise SimulationError(str(e), pd.DataFrame()) from e
+    finally:
+        bar.close()
+
+
 def _diagnose_by_part(args: argparse.Namespace, meas: Measurement, veh: Vehicle) -> int:
     """``diagnose --by-part``: the hierarchical diagnosis, its table and verdict; --apply writes every confident
     finding; exit codes as the whole-vehicle diagnosis'."""
@@ -600,15 +603,9 @@ def _diagnose_by_part(args: argparse.Namespace, meas: Measurement, veh: Vehicle)
         if getattr(args, opt, None) is not None:
             raise InputError(f"--{opt}: not with --by-part (the parts choose their own hypotheses)")
     bar = Progress("diagnose", args.quiet)
-    try:
+    with _diagnosis_errors(meas, bar):
         hd = diagnose_hierarchy(meas, veh, processes=executor_of(args), progress=bar, floor=args.floor,
                                 time_offset=_parse_offset(args.time_offset))  # fmt: skip
-    except ValueError as e:  # no excited output signal
-        raise MeasurementError(f"{meas.source}: {e}") from e
-    except RuntimeError as e:  # the starting vehicle diverges on the measured inputs
-        raise SimulationError(str(e), pd.DataFrame()) from e
-    finally:
-        bar.close()
     print(f"diagnosis of {veh.name} against {meas.source}, part by part")
     print(format_hierarchical(hd))
     if args.json:
