@@ -91,7 +91,11 @@ def _score_hierarchy(case: dict, hd) -> tuple[bool, str]:
     if cat == "alike" and hd.verdict == "ambiguous":
         return set(case.get("alike", [])) <= _families(amb), text
     hits = [p for p in exp if p in got and abs(got[p] - exp[p]) <= 0.15 * abs(exp[p])]
-    ok = hd.verdict == "confident" and bool(hits) and (cat != "two_effect" or len(hits) == len(exp))
+    # a confident finding about something the truth did not change (another parameter of an expected effect, such
+    # as a switched-on effect's fixed ones, is not one)
+    fam = {".".join(p.split(".")[:2]) if p.startswith("effects.") else p for p in exp}
+    extra = [p for p in got if (".".join(p.split(".")[:2]) if p.startswith("effects.") else p) not in fam]
+    ok = hd.verdict == "confident" and bool(hits) and not extra and (cat != "two_effect" or len(hits) == len(exp))
     return ok, text
 
 
