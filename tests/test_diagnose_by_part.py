@@ -31,6 +31,7 @@ def test_a_hidden_hydraulic_lag_is_found_in_the_hydraulics_with_its_dead_time(tr
     assert d["verdict"] == "confident"
     (hyd,) = [p for p in d["part_verdicts"] if p["subsystem"] == "hydraulics"]
     assert hyd["verdict"] == "confident" and hyd["fits"][0]["hypothesis"] == "hydraulic_lag"
+    assert min(hyd["held_out_gains"]) > 100.0  # fitted on either half, it predicts the other far better
     vals = hyd["fits"][0]["values"]
     assert abs(vals["effects.hydraulic_lag.time_constant"] - 0.12) <= 0.15 * 0.12
     assert abs(vals["effects.hydraulic_lag.dead_time"] - 0.03) <= 0.01
@@ -41,3 +42,21 @@ def test_a_hidden_hydraulic_lag_is_found_in_the_hydraulics_with_its_dead_time(tr
     assert fixed.on("hydraulic_lag") and fixed.value("hydraulic_lag", "time_constant") == pytest.approx(
         vals["effects.hydraulic_lag.time_constant"]
     )
+
+
+def test_a_part_claim_that_does_not_predict_the_other_half_of_the_log_is_not_made(tmp_path, capsys):
+    """Issue 17, 5: a confident claim must predict data it was not fitted on. On truthsim's flat-road launch (the
+    datasheet car: nothing to find) the powertrain part fails on the truth's shift law, and an engine inertia
+    brought it within its floors on the whole log; fitted on either half it predicts the other worse than the
+    file's value, so the part is unexplained and nothing is claimed about the car."""
+    from truthsim.make_cases import main as make
+
+    make([str(tmp_path), "--short", "--only", "control_launch_flat"])
+    out = tmp_path / "d.json"
+    log, veh = tmp_path / "control_launch_flat.csv", tmp_path / "control_launch_flat.vehicle.yaml"
+    main(["diagnose", str(log), "--vehicle", str(veh), "--by-part", "--quiet", "--json", str(out)])
+    d = json.loads(out.read_text())
+    (pt,) = [p for p in d["part_verdicts"] if p["subsystem"] == "powertrain"]
+    assert pt["verdict"] == "unexplained" and pt["held_out_gains"], pt
+    assert min(pt["held_out_gains"]) <= 0.0
+    assert d["verdict"] != "confident"

@@ -84,6 +84,10 @@ class PartVerdict:
     ambiguous: list[str]
     start_ssr: float
     start_worst: float
+    #: the best fit's held-out gains [criterion units], one per fold (fitted on one half of the log, judged on the
+    #: other); empty when no hypothesis explains the part
+    held_out: list[float] = field(default_factory=list)
+    held_out_hypothesis: str = ""
 
     @property
     def best(self) -> PartFit | None:
@@ -97,13 +101,19 @@ class PartVerdict:
                    f"{self.best.worst:.1f} floors"  # fmt: skip
         if self.verdict == "ambiguous":
             return f"{name}: AMBIGUOUS - {{{', '.join(self.ambiguous)}}} explain it alike"
+        if self.held_out:
+            gains = ", ".join(f"{g:.1f}" for g in self.held_out)
+            return (f"{name}: UNEXPLAINED - {self.held_out_hypothesis} brings it within {FLOOR_OK:g} floors but "
+                    f"does not predict a half of the log it was not fitted on better than the start "
+                    f"(gains {gains})")  # fmt: skip
         return f"{name}: UNEXPLAINED - no hypothesis of this part brings it within {FLOOR_OK:g} floors " \
                f"(best {self.best.hypothesis.name + f' {self.best.worst:.1f}' if self.best else 'none'})"  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         return {"subsystem": self.subsystem.name, "verdict": self.verdict, "ambiguous": self.ambiguous,
                 "start_ssr": self.start_ssr, "start_worst_floor": self.start_worst,
-                "fits": [f.to_dict() for f in self.fits]}  # fmt: skip
+                "fits": [f.to_dict() for f in self.fits], "held_out_gains": self.held_out,
+                "held_out_hypothesis": self.held_out_hypothesis}  # fmt: skip
 
 
 def _residuals(tab: pd.DataFrame, sim: pd.DataFrame | None, names: list[str], latency: float) -> list[np.ndarray]:
@@ -176,4 +186,32 @@ def diagnose_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, ve
     if close:
         return PartVerdict(sub, "ambiguous", fits, [best.hypothesis.name, *[f.hypothesis.name for f in close]],
                            float(r0 @ r0), start_worst)  # fmt: skip
-    return PartVerdict(sub, "confident", fits, [], float(r0 @ r0), start_worst)
+    gains = held_out_gains(sub, tab, vehicle, best.hypothesis, names, nuisance)
+    verdict = "confident" if all(g > 0.0 for g in gains) else "unexplained"
+    return PartVerdict(sub, verdict, fits, [], float(r0 @ r0), start_worst, gains, best.hypothesis.name)
+
+
+def held_out_gains(sub: Subsystem, tab: pd.DataFrame, vehicle: Vehicle, h: Hypothesis, names: list[str],
+                   nuisance: dict) -> list[float]:  # fmt: skip
+    """Issue 17, 5: a claim must predict data it was not fitted on better than the starting model. The log is cut
+    in two halves in time; ``h`` is fitted on each half and judged on the other, each half replayed from its own
+    logged start: per fold N_eff ln(SSR_start / SSR_fit) on the held-out half (> 0: it predicts better). A part's
+    model-form error that one parameter absorbs on one stretch of the log (a converter capacity standing in for a
+    shift law) does not carry over to the other."""
+    t = tab["t"].to_numpy()
+    mid = 0.5 * (t[0] + t[-1])
+    halves = [tab[t < mid].reset_index(drop=True), tab[t >= mid].reset_index(drop=True)]
+    gains = []
+    for fit_on, judge_on in ((0, 1), (1, 0)):
+        a, b = halves[fit_on], halves[judge_on]
+        r0a = _residual(a, _run(sub, a, vehicle, nuisance), names, 0.0)
+        values = _fit(sub, a, vehicle, h, names, nuisance, r0a.size).values if r0a.size else {}
+        start = _run(sub, b, vehicle, nuisance)
+        fitted = _run(sub, b, h.vehicle(vehicle, list(values.values())), nuisance)
+        r0, r1 = _residual(b, start, names, 0.0), _residual(b, fitted, names, 0.0)
+        if not values or not r0.size or r1.size != r0.size:
+            gains.append(0.0)  # nothing to fit or to judge on this half: no evidence it carries over
+            continue
+        n_eff = sum(effective_samples(e) for e in _residuals(b, fitted, names, 0.0))
+        gains.append(float(n_eff * math.log(max(float(r0 @ r0), 1e-300) / max(float(r1 @ r1), 1e-300))))
+    return gains
