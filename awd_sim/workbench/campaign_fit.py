@@ -8,7 +8,7 @@ V_l(z) = m(apply_conditions(h(V, x), C_l)), evaluated by the log's own
 offset and initial speed held, re-estimated on the best fit). The stacked residual R(z) = [r_1(z); ...; r_L(z)] is
 minimised by bounded Gauss-Newton steps (:func:`~awd_sim.workbench.diagnose.bounded_step`; central differences,
 a shared column moves every log, a per-log column only its own, so a log's cached run is reused). Simulations go
-through :func:`simulate_batches`, one batch per log (swap it for another executor).
+through :func:`simulate_batches`: every log's batch of a step in one map of the campaign's executor.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import maximum_filter1d
 
+from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_log import CampaignLog, CampaignResult, condition_of
@@ -42,6 +43,7 @@ from awd_sim.workbench.diagnose import (
     bounded_step,
 )
 from awd_sim.workbench.hypotheses import Hypothesis
+from awd_sim.workbench.openloop import run_open_loop_jobs
 
 __all__ = ["JointSearch", "judge", "simulate_batches"]
 
@@ -50,11 +52,22 @@ SCREEN_ITERS, KEEP_TOP, TOP_ITERS, MASS_ITERS = 2, 8, 3, 3
 
 
 def simulate_batches(
-    logs: Sequence[CampaignLog], batches: dict[int, list[Vehicle]]
+    logs: Sequence[CampaignLog], batches: dict[int, list[Vehicle]], processes: int | Executor | None = None
 ) -> dict[int, list[pd.DataFrame | None]]:
-    """Every log's batch of vehicles replayed on that log (serially, each batch by the log's evaluator and its
-    worker processes): the one place a campaign runs simulations."""
-    return {l: logs[l].ev.simulate(vehs) for l, vehs in batches.items() if vehs}
+    """Every log's batch of vehicles replayed on that log, all logs' jobs in ONE executor map (the one place a
+    campaign's search runs simulations): each log's evaluator hands out its jobs (and counts them), the tables come
+    back split per log in input order. ``processes``: the back end (default: the first log's objective's, which a
+    campaign gives every log)."""
+    spans: dict[int, tuple[int, int]] = {}
+    jobs: list = []
+    for l, vehs in batches.items():
+        if vehs:
+            spans[l] = (len(jobs), len(jobs) + len(vehs))
+            jobs += logs[l].ev.jobs(vehs)
+    if not jobs:
+        return {}
+    sims = run_open_loop_jobs(jobs, logs[0].ev.obj.processes if processes is None else processes)
+    return {l: sims[a:b] for l, (a, b) in spans.items()}
 
 
 @dataclass(eq=False)

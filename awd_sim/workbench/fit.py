@@ -56,7 +56,7 @@ from awd_sim.models.compiled import array_kernel
 from awd_sim.params import Vehicle, with_effect
 from awd_sim.workbench.dsp import butter2, lfilter_zi
 from awd_sim.workbench.measurement import Measurement, measurement_from_table
-from awd_sim.workbench.openloop import open_loop_batch, replay_scenario, replay_table
+from awd_sim.workbench.openloop import OpenLoopJob, open_loop_jobs, replay_scenario, replay_table, run_open_loop_jobs
 from awd_sim.workbench.time_offset import estimate_time_offset
 
 __all__ = ["Knob", "knob", "Objective", "FitResult", "fit", "least_squares_fd", "EXCLUDED_SIGNALS"]
@@ -364,11 +364,15 @@ class Objective:
         self.base_residual = self.residual(self.base_table)
 
     # -- simulation --------------------------------------------------------------------------
-    def simulate(self, vehicles: Sequence[Vehicle]) -> list[pd.DataFrame | None]:
+    def jobs(self, vehicles: Sequence[Vehicle]) -> list[OpenLoopJob]:
+        """The open-loop jobs of ``vehicles`` on this log (counted in :attr:`n_sims`), to run in one
+        :func:`~awd_sim.workbench.openloop.run_open_loop_jobs` with other logs' jobs (a campaign)."""
         self.n_sims += len(vehicles)
-        return open_loop_batch(
-            self.table, vehicles, processes=self.processes, scenario=self.scenario, replay=self.replay
-        )
+        return open_loop_jobs(self.table, vehicles, scenario=self.scenario, replay=self.replay)
+
+    def simulate(self, vehicles: Sequence[Vehicle]) -> list[pd.DataFrame | None]:
+        """The open-loop tables of ``vehicles`` on this log (None where a run failed), on :attr:`processes`."""
+        return run_open_loop_jobs(self.jobs(vehicles), self.processes)
 
     def offset_for(self, sim: pd.DataFrame) -> float:
         """Time offset [s] that best aligns ``sim`` with the measurement (cross-correlation, time_offset module)."""

@@ -54,7 +54,7 @@ from awd_sim.workbench.fit import (
     effective_samples,
 )
 from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.openloop import open_loop_batch
+from awd_sim.workbench.openloop import OpenLoopJob, open_loop_batch
 
 __all__ = ["FLOOR_FRACTION", "BIAS_PRIOR", "SCALE_PRIOR", "MASS_PRIOR", "Evaluator", "Evaluation", "n_effective"]
 
@@ -258,6 +258,13 @@ class Evaluator:
 
     def simulate(self, vehicles: Sequence[Vehicle]) -> list[pd.DataFrame | None]:
         out = self.obj.simulate(vehicles)
+        self.n_sims = self.obj.n_sims
+        return out
+
+    def jobs(self, vehicles: Sequence[Vehicle]) -> list[OpenLoopJob]:
+        """The open-loop jobs of ``vehicles`` on this log, counted as :meth:`simulate` counts them (fit.Objective.jobs;
+        a campaign runs every log's jobs in one executor map)."""
+        out = self.obj.jobs(vehicles)
         self.n_sims = self.obj.n_sims
         return out
 

@@ -68,6 +68,8 @@ __all__ = [
     "initial_speed",
     "simulate_open_loop",
     "open_loop_batch",
+    "open_loop_jobs",
+    "run_open_loop_jobs",
 ]
 
 
@@ -353,6 +355,37 @@ def simulate_open_loop(
 POOL_MIN_STEPS = LOCAL_MIN_STEPS
 
 
+#: one open-loop run: (vehicle, scenario, replay table, t0 [s] of the log), run by :func:`run_open_loop_jobs`
+OpenLoopJob = tuple[Vehicle, Scenario, pd.DataFrame, float]
+
+
+def open_loop_jobs(
+    measured: pd.DataFrame | Measurement,
+    vehicles: Sequence[Vehicle],
+    *,
+    scenario: Scenario | None = None,
+    replay: pd.DataFrame | None = None,
+) -> list[OpenLoopJob]:
+    """The jobs of :func:`open_loop_batch` (one per vehicle), to run with other logs' jobs in one
+    :func:`run_open_loop_jobs` (a campaign's batch over all its logs)."""
+    tab = _table(measured)
+    sc = scenario or replay_scenario(tab)
+    rep = replay_table(tab, _follow(sc)) if replay is None else replay
+    t0 = float(tab["t"].iloc[0])
+    return [(v, sc, rep, t0) for v in vehicles]
+
+
+def run_open_loop_jobs(jobs: Sequence[OpenLoopJob], processes: int | Executor | None = 2) -> list[pd.DataFrame | None]:
+    """The shifted open-loop table of every job (None where a run failed), in input order, on ``processes`` cores
+    or an executor; serial below the executor's ``min_steps`` (the jobs' log rows in all)."""
+    ex = as_executor(processes)
+    steps = sum(len(j[2]) for j in jobs)
+    if isinstance(ex, SerialExecutor) or len(jobs) < 2 or steps < ex.min_steps:
+        return [_safe_table(j) for j in jobs]
+    # each job catches its own failure: a failed run comes back as None from any back end
+    return ex.map(_safe_table, jobs)
+
+
 def open_loop_batch(
     measured: pd.DataFrame | Measurement,
     vehicles: Sequence[Vehicle],
@@ -365,16 +398,7 @@ def open_loop_batch(
     in input order, equal to serial runs; serial for batches below the executor's ``min_steps``); None for a
     variant whose run failed (non-finite state, overflow). ``replay``: :func:`replay_table` of ``measured`` for
     ``scenario`` if the caller has it already (a fit simulates hundreds of batches of one log)."""
-    tab = _table(measured)
-    sc = scenario or replay_scenario(tab)
-    rep = replay_table(tab, _follow(sc)) if replay is None else replay
-    t0 = float(tab["t"].iloc[0])
-    jobs = [(v, sc, rep, t0) for v in vehicles]
-    ex = as_executor(processes)
-    if isinstance(ex, SerialExecutor) or len(vehicles) < 2 or len(vehicles) * len(tab) < ex.min_steps:
-        return [_safe_table(j) for j in jobs]
-    # each job catches its own failure: a failed run comes back as None from any back end
-    return ex.map(_safe_table, jobs)
+    return run_open_loop_jobs(open_loop_jobs(measured, vehicles, scenario=scenario, replay=replay), processes)
 
 
 def _safe_table(job: tuple[Vehicle, Scenario, pd.DataFrame, float]) -> pd.DataFrame | None:

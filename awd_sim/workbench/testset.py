@@ -37,6 +37,7 @@ import dataclasses
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -57,6 +58,7 @@ __all__ = [
     "tip_in",
     "coast_down",
     "accelerate_brake",
+    "campaign_logs",
 ]
 
 REFINE = 10
@@ -816,3 +818,43 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
         r_true = {s: tm.signals[s].metrics.r for s in r_after if s in tm.signals}
     return Score(case.name, cat, verdicts, named, statements, right, values, covered, within, nrmse, r_after, wall,
                  n_sims, parts, detectable, gain, ambiguous, found, case.alike, r_true, gap)  # fmt: skip
+
+
+#: the campaign car's truth-model variant seed (campaign_logs); its logs' sensors are seeded from it + 1 on
+CAMPAIGN_SEED = 100
+
+
+def _campaign_replay(k: int, duration: float) -> tuple[Scenario, pd.DataFrame]:
+    """The k-th replay of :func:`campaign_logs`, ``duration`` [s] long."""
+    if k % 4 == 0:
+        return tip_in(duration=duration, v0=8.0)
+    if k % 4 == 1:
+        return step_steer(duration=duration)
+    if k % 4 == 2:
+        return coast_down(duration=duration)
+    return tip_in(duration=duration, v0=14.0, t_step=2.0)
+
+
+def campaign_logs(out: str | Path, n: int, duration: float = 6.0) -> tuple[list[Path], Path]:
+    """A campaign of one car (bench/bench_campaign.py, tests): ``n`` logs of ``duration`` [s] as ``<out>/log_KK.csv``,
+    each with a sidecar stating a flat track (grade_angle 0); (the logs, the model's vehicle file). The car: the ICE
+    SUV with the truth-model variant of :data:`CAMPAIGN_SEED` at :data:`REFINE`; each log its own sensors
+    (:func:`sensors_for`); the model lacks its aero drag. The replays cycle through tip-in at 8 m/s, step steer
+    at 20 m/s, coast-down from 30 m/s and tip-in at 14 m/s."""
+    from awd_sim.params import save_vehicle
+    from awd_sim.table import save_csv
+
+    ice = load_vehicle(data_dir("params") / "ice_suv.yaml")
+    truth, _ = truth_variant(ice, CAMPAIGN_SEED)
+    model = _off(ice, "aero_drag")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for k in range(n):
+        sc, inputs = _campaign_replay(k, duration)
+        sc = dataclasses.replace(sc, name=f"log_{k:02d}")
+        g = generate(truth, sc, sensors_for(CAMPAIGN_SEED + 1 + k), refine=REFINE, inputs=inputs)
+        p = save_csv(g.measured, out / f"log_{k:02d}.csv")
+        (out / f"log_{k:02d}.conditions.yaml").write_text("conditions:\n  grade_angle: 0.0\n")
+        paths.append(p)
+    return paths, save_vehicle(model, out / "model.vehicle.yaml")
