@@ -1,0 +1,83 @@
+"""Campaign scaling: a 20-log campaign diagnosis on the serial, local and Dask back ends (issue 18).
+
+    .venv/bin/python bench/bench_campaign.py [--logs N] [--duration S] [--out DIR]
+
+The logs: one car, the ICE SUV of params/ice_suv.yaml as the proving ground ran it (the truth: the file's car with
+the test set's truth-model variant), measured by the test set's imperfect sensors, a seed per log; the model under
+diagnosis lacks its aero drag: :func:`awd_sim.workbench.testset.campaign_logs`, N logs (default 20) of S seconds
+(default 6) cycling through tip-in at 8 m/s, step steer at 20 m/s, coast-down from 30 m/s, tip-in at 14 m/s, each
+sidecar stating the surveyed flat track (grade_angle 0: the grade held, the road friction fitted per log).
+
+``awd-sim diagnose LOG ... --vehicle V --json`` runs with ``--processes 1`` (serial), ``--processes 2`` (the local
+back end, threads) and ``--dask-local 2`` (a LocalCluster of 2 worker processes; its start-up is in the wall
+time). Prints per back end the wall time, this process' CPU time (the Dask workers' is not in it), the speed-up
+over serial, the load average, and whether the campaign's JSON equals the serial one exactly (every number but
+the wall time). Asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from awd_sim.workbench.testset import campaign_logs  # noqa: E402
+
+
+def load() -> str:
+    return "/".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def run(name: str, logs: list[Path], veh: Path, backend: list[str], out: Path) -> tuple[float, float, dict]:
+    """(wall s, CPU s of this process, the campaign's JSON without its wall time) of one back end."""
+    from awd_sim.cli import main
+
+    js = out / f"{name}.json"
+    args = ["diagnose", *map(str, logs), "--vehicle", str(veh), "--quiet", *backend, "--json", str(js)]
+    w0, c0 = time.perf_counter(), time.process_time()
+    with contextlib.redirect_stdout(io.StringIO()):  # the campaign's table: in the JSON
+        main(args)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    doc = json.loads(js.read_text())
+    doc.pop("wall_time_s")
+    return wall, cpu, doc
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--logs", type=int, default=20, help="logs in the campaign (default 20)")
+    ap.add_argument("--duration", type=float, default=6.0, help="seconds per log (default 6)")
+    ap.add_argument("--out", help="folder for the logs and results (default: a temporary one)")
+    args = ap.parse_args()
+    out = Path(args.out or tempfile.mkdtemp(prefix="bench_campaign_"))
+    logs, veh = campaign_logs(out, args.logs, args.duration)
+    main_cli = [("serial", ["--processes", "1"], 1), ("local", ["--processes", "2"], 2),
+                ("dask LocalCluster", ["--dask-local", "2"], 2)]  # fmt: skip
+    run("warm-up", logs[:1], veh, ["--processes", "1"], out)  # the kernels compiled or loaded before timing
+    print(f"{args.logs} logs of {args.duration:g} s, one car ({veh.name}); load average before {load()} on "
+          f"{os.cpu_count()} cores; {out}")  # fmt: skip
+    print("| back end | workers | wall s | CPU s (this process) | speed-up | load after | identical to serial |")
+    print("|---|---|---|---|---|---|---|")
+    ref = None
+    for name, backend, workers in main_cli:
+        wall, cpu, doc = run(name.split()[0], logs, veh, backend, out)
+        ref = ref or (wall, doc)
+        same = "yes" if doc == ref[1] else "NO"
+        print(f"| {name} | {workers} | {wall:.1f} | {cpu:.1f} | {ref[0] / wall:.2f}x | {load()} | {same} |",
+              flush=True)  # fmt: skip
+    d = ref[1]
+    print(f"verdict {d['verdict']}, best {d['results'][0]['name'] if d['results'] else '-'}, "
+          f"{d['n_simulations']} simulations")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
