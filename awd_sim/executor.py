@@ -32,6 +32,8 @@ back end it is :data:`LOCAL_MIN_STEPS`, measured by bench/bench_pool.py.
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -41,6 +43,7 @@ __all__ = [
     "LocalExecutor",
     "DaskExecutor",
     "LOCAL_MIN_STEPS",
+    "DASK_CHUNKS_PER_WORKER",
     "as_executor",
     "executor_of",
     "add_executor_options",
@@ -54,6 +57,9 @@ __all__ = [
 #: 0.25 ms / (0.05 x 6.6 us) ~ 760 steps on; rounded up. (It was 40 000: every batch of <= 17 variants of a 23 s
 #: log ran serially, 0.64 of 2 cores used.)
 LOCAL_MIN_STEPS = 1_000
+#: Dask back end: a map is split into up to this many tasks per worker (consecutive jobs each); more tasks balance
+#: uneven jobs better, fewer cost fewer round trips (bench/bench_campaign.py)
+DASK_CHUNKS_PER_WORKER = 4
 
 
 class Executor:
@@ -126,10 +132,16 @@ class DaskExecutor(Executor):
         self._warm: dict[tuple, dict[str, tuple[int, int]]] = {}
 
     def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
+        """``[fn(j) for j in jobs]`` as up to :data:`DASK_CHUNKS_PER_WORKER` tasks per worker, each a run of
+        consecutive jobs (one task per job costs a scheduler round trip and a pickled copy of every shared
+        argument, e.g. a log's replay table, per job; a chunk pickles a shared object once)."""
         if not jobs:
             return []
-        futures = self.client.map(fn, list(jobs), pure=False)
-        return self.client.gather(futures)
+        jobs = list(jobs)
+        size = max(1, math.ceil(len(jobs) / (DASK_CHUNKS_PER_WORKER * self.workers)))
+        chunks = [jobs[a : a + size] for a in range(0, len(jobs), size)]
+        futures = self.client.map(functools.partial(_run_chunk, fn), chunks, pure=False)
+        return [r for part in self.client.gather(futures) for r in part]
 
     def warm(self, vehicle: Any, scenario: Any) -> dict[str, tuple[int, int]]:
         """Compile or load the kernels of ``vehicle`` on ``scenario`` on every worker (module doc), once each;
@@ -146,6 +158,11 @@ class DaskExecutor(Executor):
 
     def __repr__(self) -> str:
         return f"DaskExecutor({self.client.scheduler.address}, {self.workers} workers)"
+
+
+def _run_chunk(fn: Callable[[Any], Any], chunk: Sequence) -> list:
+    """``[fn(j) for j in chunk]``: one Dask task of :meth:`DaskExecutor.map`."""
+    return [fn(j) for j in chunk]
 
 
 def kernel_cache_counts() -> tuple[int, int]:

@@ -49,6 +49,13 @@ def test_open_loop_batch_is_bitwise_equal_on_every_back_end(ice, dask_executor):
         assert all(np.array_equal(a.to_numpy(), b.to_numpy(), equal_nan=True) for a, b in zip(got, serial, strict=True))
 
 
+def test_a_dask_map_of_many_jobs_comes_back_whole_and_in_input_order(dask_executor):
+    # 37 jobs on 2 workers: 8 chunks of 5 consecutive jobs (the last of 2), flattened back in order
+    jobs = list(range(-20, 17))
+    assert dask_executor.map(abs, jobs) == [abs(j) for j in jobs]
+    assert dask_executor.map(abs, jobs[:3]) == [20, 19, 18] and dask_executor.map(abs, []) == []
+
+
 def test_processes_count_maps_to_serial_or_local_back_end():
     assert isinstance(as_executor(1), SerialExecutor) and isinstance(as_executor(0), SerialExecutor)
     assert isinstance(as_executor(2), LocalExecutor) and isinstance(as_executor(None), LocalExecutor)
