@@ -41,6 +41,7 @@ from awd_sim.workbench.diagnose import (
     _owns_mass,
     _reestimated_offset,
     bounded_step,
+    trust_update,
 )
 from awd_sim.workbench.hypotheses import Hypothesis
 from awd_sim.workbench.openloop import run_open_loop_jobs
@@ -272,15 +273,9 @@ class JointSearch:
         nxt = []
         for i, z1 in steps.items():
             f = self.fits[i]
-            s0, s1 = self.ssr(i, f.z), self.ssr(i, z1)
-            if s1 < s0:
-                f.z = z1
-                if s0 - s1 > 1e-3 * s0:
-                    nxt.append(i)
-            else:
-                f.radius = 0.25 * float(np.max(np.abs(z1 - f.z)))
-                if f.radius > 1e-3:
-                    nxt.append(i)
+            f.z, f.radius, again = trust_update(f.z, z1, self.ssr(i, f.z), self.ssr(i, z1), f.radius)
+            if again:
+                nxt.append(i)
         return nxt
 
     # -- the stages -----------------------------------------------------------------------------------------------

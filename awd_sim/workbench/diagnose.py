@@ -653,6 +653,18 @@ def _fd(u: np.ndarray, live: Sequence[int], step: float) -> list[tuple[int, floa
     return pts
 
 
+def trust_update(
+    u0: np.ndarray, u1: np.ndarray, ssr0: float, ssr1: float, radius: float
+) -> tuple[np.ndarray, float, bool]:
+    """One trust-region decision: a step that lowers the SSR is taken (the radius kept), one that does not shrinks
+    the radius to a quarter of its length. (the point kept, the radius, whether to step again: the SSR fell by more
+    than 0.1 %, or the radius is still above 1e-3)."""
+    if ssr1 < ssr0:
+        return u1, radius, ssr0 - ssr1 > 1e-3 * ssr0
+    shrunk = 0.25 * float(np.max(np.abs(u1 - u0)))
+    return u0, shrunk, shrunk > 1e-3
+
+
 def bounded_step(jac: np.ndarray, r0: np.ndarray, u: np.ndarray, radius: float) -> np.ndarray:
     """The Gauss-Newton step d minimising |r0 + J d|^2 with u + d in [0, 1] and |d_i| <= ``radius`` (normalised
     parameters u; ``scipy.optimize.lsq_linear``). Used by the single-log search and the campaign's joint fit."""
@@ -871,15 +883,9 @@ class _HypothesisSearch:
         nxt = []
         for i, u1 in steps.items():
             f = self.fits[i]
-            s0, s1 = self.ev_of(i, f.u).ssr, self.ev_of(i, u1).ssr
-            if s1 < s0:
-                f.u = u1
-                if s0 - s1 > 1e-3 * s0:
-                    nxt.append(i)
-            else:
-                f.radius = 0.25 * float(np.max(np.abs(u1 - f.u)))
-                if f.radius > 1e-3:
-                    nxt.append(i)
+            f.u, f.radius, again = trust_update(f.u, u1, self.ev_of(i, f.u).ssr, self.ev_of(i, u1).ssr, f.radius)
+            if again:
+                nxt.append(i)
         return nxt
 
     # -- the stages -----------------------------------------------------------------------------------------------
