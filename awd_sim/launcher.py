@@ -587,7 +587,15 @@ def _supervise(procs, sim, log_dir, bag_dir, duration, timeout, t0, progress) ->
             sim_done_at = now
         if sim_done_at is not None and now - sim_done_at > 10.0:
             late = [n for n in names if n not in sim and procs[n].poll() is None]
+            stopped = [n for n in late if _stopped(procs[n])]  # read before _stop continues it
             _stop(procs, late, grace_s=10.0)  # recorder / live view should have ended by themselves; close the bag
+            if stopped:  # a stopped recorder need not block the publishers: the run ends without it
+                raise GraphRunError(
+                    f"node {stopped[0]!r} (stopped by SIGSTOP or a debugger, not running) took no part in the run: "
+                    f"node {sim[-1]!r} and the other simulation nodes ended meanwhile; bag so far in {bag_dir}",
+                    stopped[0],
+                    bag_dir,
+                )
             continue
         if now - t0 > timeout:
             running = [n for n in names if procs[n].poll() is None]

@@ -15,7 +15,8 @@ Only messages of this run's publishers are recorded (:class:`awd_sim.nodes.locks
 ``external_nodes`` as for the lockstep nodes): a message of a foreign publisher (another run on the same ROS
 domain) is dropped, the bag is closed and the recorder exits 2 naming the foreign node.
 
-Progress: about every 0.5 s [wall] it logs ``awd_sim recorder: progress t = <s>`` (the latest stamp written),
+Progress: about every 0.5 s [wall] it logs ``awd_sim recorder: progress t = <s>`` (every topic seen so far is
+written up to t: the minimum over topics of the latest stamp written),
 which ``awd-sim run`` reads to show progress.
 
 The recorder is off the lockstep's critical path (no node waits for it within a step), so it runs at a
@@ -94,20 +95,21 @@ def run(argv: Sequence[str]) -> None:
         waiting = {t for t, tp in conv.topics.items() if conv.qos[tp.qos]["history"] == "keep_all"}
     count = 0
     cpu0 = time.process_time()
-    latest, shown_at = None, time.monotonic()
+    latest: dict[str, int] = {}  # the latest stamp written per topic [ns]
+    shown_at = time.monotonic()
     try:
         while not stop["flag"] and (final_ns is None or waiting):
             for topic, data in taker.take(0.1):
                 ns = cdr_stamp_ns(data)
                 writer.write_cdr(topic, ns, data)
                 count += 1
-                latest = ns if latest is None or ns > latest else latest
+                latest[topic] = max(ns, latest.get(topic, ns))
                 if ns == final_ns:
                     waiting.discard(topic)
             if taker.refused:
                 raise guard.error(NAME, guard.foreign(conv.topics))
-            if latest is not None and time.monotonic() - shown_at > 0.5:
-                sys.stderr.write(f"awd_sim {NAME}: progress t = {latest / 1e9:.6f}\n")
+            if latest and time.monotonic() - shown_at > 0.5:  # every topic written up to t (the slowest one's)
+                sys.stderr.write(f"awd_sim {NAME}: progress t = {min(latest.values()) / 1e9:.6f}\n")
                 shown_at = time.monotonic()
         quiet_since = time.monotonic()
         while time.monotonic() - quiet_since < drain_s:
