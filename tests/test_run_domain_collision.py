@@ -143,7 +143,7 @@ def test_a_run_started_while_another_runs_on_its_domain_fails_with_exit_2_and_th
     bag_b = tmp_path / "b" / "ice_suv__coll_b"
     assert_closed_or_absent(bag_b)
     if (bag_b / "metadata.yaml").is_file() and bag_to_table_rows(bag_b):
-        assert_only_own_rows(bag_b, sb)
+        assert_only_own_rows(bag_b, sb, partial=True)  # cut short by the collision: some topics may be missing
 
 
 def test_free_domain_id_skips_a_domain_with_a_participant_on_this_host():
