@@ -715,10 +715,7 @@ def exchange_spectral_radius(
     b, c, d = (tpt - tp0) / dw, (tte - tt0) / dw, (ttt - tt0) / dw
     j_c = 2 * v.wheels.inertia + pt.tr.gear_inertias[gear - 1] * n * n + v.driveline.diff_inertia_front
     damping = min(n * n * eta * d, 0.0) if jacobian else 0.0
-    t = v.tire
-    fz_front = G * v.body.mass * (v.body.wheelbase - v.body.cg_to_front_axle) / v.body.wheelbase
-    c_kappa = t.peak_friction * fz_front * shape_b(t.shape_factor) * t.shape_factor / t.slip_at_peak
-    road = v.wheels.radius**2 * c_kappa / ROAD_SPEED  # [N*m*s/rad]
+    road = _road_damping(v)  # [N*m*s/rad]
     cols = []
     for de, dc in ((1.0, 0.0), (0.0, 1.0)):
         x, t_mean = de, 0.0
