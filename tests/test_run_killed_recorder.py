@@ -100,7 +100,8 @@ def test_a_killed_recorder_leaves_a_closed_bag_with_90_percent_of_its_steps_on_e
     assert {e["topic_metadata"]["name"]: e["message_count"] for e in meta["topics_with_message_count"]} == kept
     table = bag_to_table(bag)
     assert len(table) >= 0.9 * steps and "note" not in table.attrs
-    assert table[["vx", "vy", "yaw_rate", "ax", "x", "wheel_speed_fl"]].iloc[:-1].notna().all().all()
+    # every row up to the shortest topic's last step is complete (the lost last chunk ends topics a few steps apart)
+    assert table[["vx", "vy", "yaw_rate", "ax", "x", "wheel_speed_fl"]].iloc[: min(kept.values())].notna().all().all()
 
 
 def test_a_recorder_killed_as_it_opens_the_bag_leaves_a_closed_bag_that_rosbags_opens(tmp_path):
