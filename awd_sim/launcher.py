@@ -260,7 +260,9 @@ def _root_cause(
 ) -> tuple[str, str, str, list[str]]:
     """``(blamed, reporter, what, chain)`` once some node failed, after a short settle time: see
     :func:`_rank_failures`. A chain of waits that ends at a node still running (neither stopped nor failed) is
-    read again for up to ``chain_s`` [s wall]: that node is most likely waiting itself and about to time out.
+    read again for up to ``chain_s`` [s wall]: that node is most likely waiting itself and times out within its
+    step timeout (on a loaded machine the nodes waiting for one stopped node time out seconds apart: with 2 s
+    here a CI run blamed the stopped driver as "took no part" with the awd_controller as reporter).
     A node of the run found stopped (SIGSTOP) while another one crashed or timed out waiting for someone else
     is blamed (``what`` "stopped"): a stopped recorder, say, acknowledges nothing, and the chassis then fails to
     publish."""
@@ -479,7 +481,7 @@ def run(
             )
         failed = _supervise(procs, sim, log_dir, bag_dir, scenario.duration, timeout, t0, progress)
         if failed:
-            raise _failure(procs, sim, log_dir, bag_dir, env["ROS_DOMAIN_ID"])
+            raise _failure(procs, sim, log_dir, bag_dir, env["ROS_DOMAIN_ID"], step_timeout)
     except BaseException as exc:
         _stop(procs, [n for n in procs])
         if not procs:
@@ -608,9 +610,11 @@ def _supervise(procs, sim, log_dir, bag_dir, duration, timeout, t0, progress) ->
         time.sleep(0.02)
 
 
-def _failure(procs, sim, log_dir, bag_dir, domain) -> GraphRunError:
-    """The error for a failed run, blaming the node whose message was missing; stops the other nodes."""
-    blamed, reporter, what, chain = _root_cause(procs, log_dir, [n for n in procs if n != "recorder"])
+def _failure(procs, sim, log_dir, bag_dir, domain, step_timeout: float = 10.0) -> GraphRunError:
+    """The error for a failed run, blaming the node whose message was missing; stops the other nodes.
+    ``step_timeout`` [s]: the nodes' own; a chain of waits ending at a running node is read again that long."""
+    names = [n for n in procs if n != "recorder"]
+    blamed, reporter, what, chain = _root_cause(procs, log_dir, names, chain_s=step_timeout + 2.0)
     state = _state(procs, blamed)  # before the others are stopped (a stopped node would end "exited -9")
     _stop(procs, [n for n in procs if n != reporter and n != "recorder"])
     _stop(procs, ["recorder"])

@@ -567,13 +567,22 @@ class Lockstep:
             for info in self.node.get_subscriptions_info_by_topic(t)
         )
 
+    def _outside_readers(self, topics: Iterable[str]) -> list[str]:
+        """Names of the nodes outside the standard graph (not a graph node, the recorder or the live view) that
+        read one of ``topics``: a ``wait_for`` subscriber or a user's node, which the recorder's departure says
+        nothing about (it may still miss messages that only a resend brings)."""
+        known = {*graph.NODES, RECORDER_NAME, "live_view", _UNKNOWN_NAME}
+        return sorted({info.node_name for t in topics for info in self.node.get_subscriptions_info_by_topic(t)} - known)
+
     def finish(self) -> None:
         """Keep the publishers alive until their data is delivered, log stats, shut down.
 
-        Delivered means: every reader acknowledged every message (reliable QoS), or the recorder left
-        the graph (it leaves only after it has the final step of every lockstep topic, and every node
-        published its final step only after taking the inputs it needed). The second condition avoids
-        waiting for Fast DDS's periodic heartbeat (up to 3 s) that triggers the last acknowledgements.
+        Delivered means: every reader acknowledged every message (reliable QoS), or, when no node outside the
+        standard graph reads (see :meth:`_outside_readers`; such a reader gets ``step_timeout`` to acknowledge,
+        then a warning), the recorder left the graph (it leaves only after it has the final step of every
+        lockstep topic, and every node published its final step only after taking the inputs it needed).
+        The second condition avoids waiting for Fast DDS's periodic heartbeat (up to 3 s) that triggers the
+        last acknowledgements.
         It asks for the recorder by name: a peer that closed first lowers a topic's reader count too, and
         taking that for the recorder's departure let a node close with messages the recorder had not yet
         received (lost for good: a bag with the driver's last rows missing from a run whose nodes all exited 0).
@@ -593,9 +602,16 @@ class Lockstep:
             pending = [t for t, pub in self.pubs.items() if not pub.wait_for_all_acked(now)]
             if not pending:
                 break
-            if self.with_recorder and not self._recorder_reads(pending):
+            outside = self._outside_readers(pending)
+            if self.with_recorder and not outside and not self._recorder_reads(pending):
                 break
             if time.monotonic() > deadline:
+                if outside and not self._recorder_reads(pending):  # the run's own readers have it all
+                    sys.stderr.write(
+                        f"awd_sim {self.name}: warning: reader(s) {outside} outside the run did not acknowledge "
+                        f"every message of {pending[0]} within {self.step_timeout:g} s; closing\n"
+                    )
+                    break
                 raise GraphError(
                     f"{self.name}: readers of {pending[0]} did not acknowledge within {self.step_timeout:g} s"
                 )
