@@ -51,9 +51,50 @@ def _found(d) -> tuple[str, dict[str, float]]:
     return b.name, got
 
 
+def _claimed(d) -> dict[str, float]:
+    """The values the confident finding claims: those of _found but a secondary parameter whose 95 % interval spans
+    at least 90 % of its range (the diagnosis states nothing about it: a missing lag's dead time at [0, 0.2] s)."""
+    b, got = d.best, _found(d)[1]
+    for p in b.hypothesis.params[1:]:
+        lo, hi = b.interval.get(p.short, (p.low, p.high))
+        if p.path in got and hi - lo >= 0.9 * (p.high - p.low) and not d.pair.get("applied"):
+            del got[p.path]
+    return got
+
+
 def _families(names) -> set[str]:
     """The effects (or parameter groups) of hypothesis names ('rolling_resistance.coefficient': its effect)."""
     return {n.split(".")[0] for n in names}
+
+
+def _family(p: str) -> str:
+    """An effect's parameters are one family (a switched-on effect's fixed ones are not a wrong claim)."""
+    return ".".join(p.split(".")[:2]) if p.startswith("effects.") else p
+
+
+def _false_claim(case: dict, got: dict[str, float]) -> bool:
+    """Whether confident findings ``got`` ({parameter path: value}) claim something false: anything on a control
+    or a foreign log; else a parameter the truth did not change, or an expected one more than 15 % off (a right
+    but incomplete claim, one of two effects, is not false)."""
+    if not got:
+        return False
+    cat, exp = case["category"], {e["parameter"]: e["value"] for e in case.get("expected", [])}
+    if cat in ("control", "foreign"):
+        return True
+    fam = {_family(p) for p in exp}
+    off = [p for p in got if p in exp and abs(got[p] - exp[p]) > 0.15 * abs(exp[p])]
+    return bool(off) or any(_family(p) not in fam for p in got)
+
+
+def _hierarchy_claims(hd) -> dict[str, float]:
+    """Every confident finding of a hierarchical diagnosis, of a part or the vehicle: {parameter path: value}."""
+    got: dict[str, float] = {}
+    for pv in hd.part_verdicts:
+        if pv.verdict == "confident":
+            got.update(pv.best.values)
+    if hd.system is not None and hd.system.verdict == "confident":
+        got.update(_claimed(hd.system))
+    return got
 
 
 def _score_hierarchy(case: dict, hd) -> tuple[bool, str]:
@@ -93,8 +134,8 @@ def _score_hierarchy(case: dict, hd) -> tuple[bool, str]:
     hits = [p for p in exp if p in got and abs(got[p] - exp[p]) <= 0.15 * abs(exp[p])]
     # a confident finding about something the truth did not change (another parameter of an expected effect, such
     # as a switched-on effect's fixed ones, is not one)
-    fam = {".".join(p.split(".")[:2]) if p.startswith("effects.") else p for p in exp}
-    extra = [p for p in got if (".".join(p.split(".")[:2]) if p.startswith("effects.") else p) not in fam]
+    fam = {_family(p) for p in exp}
+    extra = [p for p in got if _family(p) not in fam]
     ok = hd.verdict == "confident" and bool(hits) and not extra and (cat != "two_effect" or len(hits) == len(exp))
     return ok, text
 
@@ -172,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     manifest = yaml.safe_load((out / "cases.yaml").read_text())["cases"]
     want = set(filter(None, a.cases.split(",")))
     print("parts: hydraulics | clutch_pack | powertrain | lateral | vehicle (status, worst output in floors)")
-    right = n = hright = hn = cright = cn = 0
+    right = n = hright = hn = cright = cn = wrong = hwrong = 0
     for case in manifest:
         if want and case["name"] not in want:
             continue
@@ -186,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
             d = diagnose(meas, veh, processes=2)
             ok, text = _score(case, d)
             right, n = right + ok, n + 1
+            false = d.verdict == "confident" and _false_claim(case, _claimed(d))
+            wrong += false
+            text += " [FALSE CLAIM]" if false else ""
             line += f"  || {'RIGHT' if ok else 'wrong'}: {text} ({time.perf_counter() - t0:.0f} s)"
         if a.hierarchy:
             from awd_sim.workbench.diagnose_hierarchy import diagnose_hierarchy
@@ -194,6 +238,9 @@ def main(argv: list[str] | None = None) -> int:
             hd = diagnose_hierarchy(meas, veh, processes=2)
             ok, text = _score_hierarchy(case, hd)
             hright, hn = hright + ok, hn + 1
+            false = _false_claim(case, _hierarchy_claims(hd))
+            hwrong += false
+            text += " [FALSE CLAIM]" if false else ""
             line += f"  || by part {'RIGHT' if ok else 'wrong'}: {text} ({time.perf_counter() - t0:.0f} s)"
         if a.campaign and case["category"] == "alike":
             ok, text = _campaign(case, manifest, out)
@@ -203,9 +250,9 @@ def main(argv: list[str] | None = None) -> int:
     if a.campaign:
         print(f"alike cases as a campaign strictly right: {cright} of {cn}")
     if a.diagnose:
-        print(f"whole-vehicle diagnosis strictly right: {right} of {n}")
+        print(f"whole-vehicle diagnosis strictly right: {right} of {n}; false confident claims: {wrong}")
     if a.hierarchy:
-        print(f"hierarchical diagnosis strictly right: {hright} of {hn}")
+        print(f"hierarchical diagnosis strictly right: {hright} of {hn}; false confident claims: {hwrong}")
     return 0
 
 

@@ -198,6 +198,8 @@ class Diagnosis:
     #: confident although the starting model was within its floor: the best fits significantly better than both it
     #: and the runner-up (issue 17's "consistent; X fits significantly better")
     start_within_floor: bool = False
+    #: the part that contradicts the whole vehicle's claim on its own boundary (awd_sim.workbench.part_check), or {}
+    part_check: dict[str, Any] = field(default_factory=dict)
 
     @property
     def best(self) -> Candidate | None:
@@ -226,6 +228,7 @@ class Diagnosis:
                 "pair": self.pair,
                 "untestable": self.untestable,
                 "start_within_floor": self.start_within_floor,
+                "part_check": self.part_check,
             }
         )
 
@@ -287,6 +290,12 @@ class Diagnosis:
                 f"verdict: CONFIDENT - {best.statement()}; {iv}",
                 f"  explains {100 * best.explained_fraction:.1f} % of the residual{extra}; {rest}",
                 *lead,
+            ]
+        if self.verdict == "ambiguous" and self.part_check:
+            return [
+                f"verdict: AMBIGUOUS - the whole vehicle points to {', '.join(self.part_check['claimed'])}, but "
+                f"{self.part_check['text']}: the whole-vehicle fit takes up what else differs",
+                "  to separate them: diagnose --by-part (the part's own finding first, then the whole vehicle)",
             ]
         if self.verdict == "ambiguous":
             return [
@@ -1541,6 +1550,7 @@ def _diagnosis(
     out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok,
                  suspect=lambda h: _in_failing_part(meas, s.vehicle, h),
                  separable=lambda names: V.separable_on(names, meas.table))  # fmt: skip
+    contradiction = _part_contradiction(meas, s.vehicle, out, results)
     best = out.best
     s.stage = "confirming"
     s.tick()
@@ -1579,7 +1589,25 @@ def _diagnosis(
         pair=out.pair,
         untestable=s.untestable,
         start_within_floor=out.start_within_floor,
+        part_check=contradiction,
     )  # fmt: skip
+
+
+def _part_contradiction(meas: Measurement, vehicle: Vehicle, out: _Verdict, results: list[HypothesisResult]) -> dict:
+    """A confident claim whose part, on its own boundary, is explained by something else (part_check): the
+    verdict becomes ambiguous between the claim and the part's finding (``out`` changed in place); the part's
+    finding, or {}."""
+    from awd_sim.workbench.part_check import part_contradiction
+
+    if out.verdict != "confident" or out.best is None:
+        return {}
+    claimed = list(out.pair["names"]) if out.pair.get("applied") else [out.best.name]
+    found = part_contradiction(meas, vehicle, claimed)
+    if found:
+        named = [out.best, *[r for r in results if r.name in found["found"] and r is not out.best]]
+        out.verdict, out.ambiguous, out.start_within_floor = "ambiguous", named, False
+        out.pair = {}
+    return found
 
 
 def _pairs(

@@ -1,7 +1,8 @@
 """Hierarchical diagnosis: parts first, on their measured boundaries, then the whole vehicle (issue 17).
 
 1. :func:`awd_sim.workbench.hierarchy.compare_subsystems` replays every part on the log's boundary signals;
-2. every failing part is diagnosed in its own replay (:func:`awd_sim.workbench.part_diagnosis.diagnose_part`);
+2. every failing part is diagnosed in its own replay (:func:`awd_sim.workbench.part_diagnosis.diagnose_part`),
+   and every part within its floors by that function's stricter rule (a fix to within one floor);
    its confident finding is applied to the vehicle (components before subsystems, as in ASME V&V 10);
 3. the whole-vehicle diagnosis (:func:`awd_sim.workbench.diagnose.diagnose`) then tests every hypothesis that
    lives in no part diagnosed in step 2 (body and longitudinal chassis: mass, drag, rolling resistance, grade, CG,
@@ -98,9 +99,11 @@ def diagnose_hierarchy(
     rows = compare_subsystems(meas, vehicle)
     fixed, verdicts, findings = vehicle, [], []
     for r in rows:
-        if r.status != "failing" or r.subsystem.level == "system":
+        if r.status not in ("failing", "consistent") or r.subsystem.level == "system" or not r.floors:
             continue
         pv = diagnose_part(r, meas, fixed)
+        if pv.verdict == "consistent":  # within its floors and nothing claimed: its hypotheses stay for the vehicle
+            continue
         verdicts.append(pv)
         if pv.verdict == "confident" and pv.best is not None:
             fixed = pv.best.hypothesis.vehicle(fixed, list(pv.best.values.values()))

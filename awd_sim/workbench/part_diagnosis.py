@@ -18,6 +18,19 @@ scale, held at the starting model's), and judges (each fit re-judged with the hi
   summed over the outputs) -- the criterion of the whole-vehicle verdict (:mod:`awd_sim.workbench.verdict`);
 * **ambiguous**: several explain within that lead (the set is named); **unexplained**: none explains (a model-form
   error of the part that no hypothesis covers: its outputs are then kept out of the whole-vehicle diagnosis).
+
+Two parameters of one part at once: the best fit is refitted together with each of the next ``PAIR_TRY``
+hypotheses of the part; the pair replaces it when it leads it by ``DELTA_SIGNIFICANT`` plus the BIC price of the
+extra parameters, ln(N_eff) each, and predicts the half of the log it was not fitted on better than the best alone
+(a hydraulic lag 0.10 s with a dead time 0.04 s: the time constant alone takes 0.121 s, the dead time alone
+0.064 s).
+
+A part **within its floors** (``FLOOR_OK``) is diagnosed too, more strictly: a hypothesis must bring every output
+within ``FLOOR_TIGHT`` floors (the start was above it), lead the start by ``DELTA_SIGNIFICANT`` and pass the
+held-out check; otherwise the verdict is **consistent** (its hypotheses stay in the whole-vehicle search). On the
+23 truthsim logs the only parts this claims are the ones whose truth differs there (the lateral part of a tyre
+relaxation log and of a cornering-stiffness log, the hydraulics of a lag + dead time log); a powertrain whose
+shift law differs from the truth's, within 2 floors, takes an engine inertia to 1.9-2.0 floors, never to 1.
 """
 
 from __future__ import annotations
@@ -39,10 +52,23 @@ from awd_sim.workbench.measurement import Measurement
 from awd_sim.workbench.subsystems import Subsystem, replay_subsystem
 from awd_sim.workbench.verdict import DELTA_SIGNIFICANT
 
-__all__ = ["PartFit", "PartVerdict", "diagnose_part", "part_hypotheses", "belongs"]
+__all__ = ["PartFit", "PartVerdict", "diagnose_part", "part_hypotheses", "belongs", "joint", "FLOOR_TIGHT"]
 
 MAX_NFEV = {"hydraulics": 40, "clutch_pack": 30, "powertrain": 16, "lateral": 10}
 DIFF_STEP = 0.02  # finite-difference step in the [0, 1]-scaled parameters
+#: a part within FLOOR_OK floors is claimed only for a fix that brings every output within this many floors
+FLOOR_TIGHT = 1.0
+PAIR_TRY = 2  # hypotheses after the best that are refitted together with it
+
+
+def joint(a: Hypothesis, b: Hypothesis) -> Hypothesis | None:
+    """``a`` and ``b`` as one hypothesis (every parameter of both fitted together), or None when each switches a
+    different effect on."""
+    if a.switch_on and b.switch_on and a.switch_on != b.switch_on:
+        return None
+    obs = tuple(dict.fromkeys((*a.observables, *b.observables)))
+    return Hypothesis(f"{a.name} + {b.name}", a.kind, (*a.params, *b.params), a.switch_on or b.switch_on, obs,
+                      f"{a.text} and {b.text}")  # fmt: skip
 
 
 def belongs(h: Hypothesis, sub: Subsystem) -> bool:
@@ -101,6 +127,9 @@ class PartVerdict:
                    f"{self.best.worst:.1f} floors"  # fmt: skip
         if self.verdict == "ambiguous":
             return f"{name}: AMBIGUOUS - {{{', '.join(self.ambiguous)}}} explain it alike"
+        if self.verdict == "consistent":
+            return f"{name}: consistent ({self.start_worst:.1f} floors); no hypothesis of this part brings it within " \
+                   f"{FLOOR_TIGHT:g} floor and predicts both halves of the log better"  # fmt: skip
         if self.held_out:
             gains = ", ".join(f"{g:.1f}" for g in self.held_out)
             return (f"{name}: UNEXPLAINED - {self.held_out_hypothesis} brings it within {FLOOR_OK:g} floors but "
@@ -167,37 +196,76 @@ def _fit(sub: Subsystem, tab: pd.DataFrame, base: Vehicle, h: Hypothesis, names:
     return PartFit(h, values, float(r @ r), worst, max(n_eff, 1.0), at_bound, sim is None)
 
 
+def _lead(a: PartFit, b: PartFit) -> float:
+    """N_eff ln(SSR_b / SSR_a) with a's N_eff: how far fit a leads fit b [criterion units]."""
+    return a.n_eff * math.log(max(b.ssr, 1e-300) / max(a.ssr, 1e-300))
+
+
 def diagnose_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, vehicle: Vehicle) -> PartVerdict:
-    """Fit and judge every hypothesis of the failing part ``row`` (module doc)."""
+    """Fit and judge every hypothesis of the part ``row``, failing or within its floors (module doc)."""
     sub = row.subsystem
     tab = measured.table if isinstance(measured, Measurement) else measured
     names = [c for c in row.floors if c not in NOT_ON_FLOOR]
     nuisance = dict(row.simulated.attrs.get("nuisance", {})) if row.simulated is not None else {}
     r0 = _residual(tab, row.simulated, names, 0.0)
+    q0 = float(r0 @ r0)
     start_worst = max(fr[0] for fr in row.floors.values())
+    within = start_worst <= FLOOR_OK
+    if start_worst <= FLOOR_TIGHT:
+        return PartVerdict(sub, "consistent", [], [], q0, start_worst)
     fits = [_fit(sub, tab, vehicle, h, names, nuisance, r0.size) for h in part_hypotheses(sub, vehicle)]
     fits.sort(key=lambda f: f.ssr)
-    explaining = [f for f in fits if f.worst <= FLOOR_OK and not f.failed]
+    limit = FLOOR_TIGHT if within else FLOOR_OK
+    explaining = [f for f in fits if f.worst <= limit and not f.failed]
+    if within:
+        explaining = [f for f in explaining if f.n_eff * math.log(max(q0, 1e-300) / max(f.ssr, 1e-300))
+                      >= DELTA_SIGNIFICANT]  # fmt: skip
     if not explaining:
-        return PartVerdict(sub, "unexplained", fits, [], float(r0 @ r0), start_worst)
+        return PartVerdict(sub, "consistent" if within else "unexplained", fits, [], q0, start_worst)
     best = explaining[0]
-    close = [f for f in explaining[1:] if best.n_eff * math.log(max(f.ssr, 1e-300) / max(best.ssr, 1e-300))
-             < DELTA_SIGNIFICANT]  # fmt: skip
+    close = [f for f in explaining[1:] if _lead(best, f) < DELTA_SIGNIFICANT]
     if close:
         return PartVerdict(sub, "ambiguous", fits, [best.hypothesis.name, *[f.hypothesis.name for f in close]],
-                           float(r0 @ r0), start_worst)  # fmt: skip
+                           q0, start_worst)  # fmt: skip
+    pair = _best_pair(sub, tab, vehicle, best, fits, names, nuisance, r0.size)
+    if pair is not None:
+        best = pair
+        fits = [pair, *fits]
     gains = held_out_gains(sub, tab, vehicle, best.hypothesis, names, nuisance)
-    verdict = "confident" if all(g > 0.0 for g in gains) else "unexplained"
-    return PartVerdict(sub, verdict, fits, [], float(r0 @ r0), start_worst, gains, best.hypothesis.name)
+    verdict = "confident" if all(g > 0.0 for g in gains) else ("consistent" if within else "unexplained")
+    return PartVerdict(sub, verdict, fits, [], q0, start_worst, gains, best.hypothesis.name)
+
+
+def _best_pair(sub: Subsystem, tab: pd.DataFrame, vehicle: Vehicle, best: PartFit, fits: list[PartFit],
+               names: list[str], nuisance: dict, n0: int) -> PartFit | None:  # fmt: skip
+    """The best fit together with one of the next PAIR_TRY of the part, when that pair leads it by
+    DELTA_SIGNIFICANT plus ln(N_eff) per extra parameter, explains the part as well, and predicts each half of the
+    log it was not fitted on better than the best alone (held_out_gains against it: an engine inertia that takes up
+    a shift law's error beside a converter capacity does not); else None."""
+    out = None
+    for other in [f for f in fits if f is not best and not f.failed][:PAIR_TRY]:
+        h = joint(best.hypothesis, other.hypothesis)
+        if h is None:
+            continue
+        f = _fit(sub, tab, vehicle, h, names, nuisance, n0)
+        price = math.log(max(f.n_eff, 2.0)) * (len(h.params) - len(best.hypothesis.params))
+        if f.failed or f.worst > best.worst or _lead(f, best) < DELTA_SIGNIFICANT + price:
+            continue
+        if (out is None or f.ssr < out.ssr) and all(
+            g > 0.0 for g in held_out_gains(sub, tab, vehicle, h, names, nuisance, against=best.hypothesis)
+        ):
+            out = f
+    return out
 
 
 def held_out_gains(sub: Subsystem, tab: pd.DataFrame, vehicle: Vehicle, h: Hypothesis, names: list[str],
-                   nuisance: dict) -> list[float]:  # fmt: skip
+                   nuisance: dict, against: Hypothesis | None = None) -> list[float]:  # fmt: skip
     """Issue 17, 5: a claim must predict data it was not fitted on better than the starting model. The log is cut
     in two halves in time; ``h`` is fitted on each half and judged on the other, each half replayed from its own
     logged start: per fold N_eff ln(SSR_start / SSR_fit) on the held-out half (> 0: it predicts better). A part's
     model-form error that one parameter absorbs on one stretch of the log (a converter capacity standing in for a
-    shift law) does not carry over to the other."""
+    shift law) does not carry over to the other. ``against``: judged against that hypothesis fitted on the same
+    half instead of the start (a pair against its best member alone: does the second parameter carry over?)."""
     t = tab["t"].to_numpy()
     mid = 0.5 * (t[0] + t[-1])
     halves = [tab[t < mid].reset_index(drop=True), tab[t >= mid].reset_index(drop=True)]
@@ -206,7 +274,12 @@ def held_out_gains(sub: Subsystem, tab: pd.DataFrame, vehicle: Vehicle, h: Hypot
         a, b = halves[fit_on], halves[judge_on]
         r0a = _residual(a, _run(sub, a, vehicle, nuisance), names, 0.0)
         values = _fit(sub, a, vehicle, h, names, nuisance, r0a.size).values if r0a.size else {}
-        start = _run(sub, b, vehicle, nuisance)
+        ref = vehicle
+        if against is not None and r0a.size:
+            ref = against.vehicle(
+                vehicle, list(_fit(sub, a, vehicle, against, names, nuisance, r0a.size).values.values())
+            )
+        start = _run(sub, b, ref, nuisance)
         fitted = _run(sub, b, h.vehicle(vehicle, list(values.values())), nuisance)
         r0, r1 = _residual(b, start, names, 0.0), _residual(b, fitted, names, 0.0)
         if not values or not r0.size or r1.size != r0.size:

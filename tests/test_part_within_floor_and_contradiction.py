@@ -1,0 +1,75 @@
+"""A part within its floors still holds a finding, and a whole-vehicle claim its part contradicts is not made
+(issue 17, 4 and 5), on truthsim's lag + dead time + return spring log (truth tau 0.10 s, dead time 0.04 s, preload
+2600 N; the model file 0.06 s, 0.02 s, 1500 N). truthsim was written without reading awd_sim."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from awd_sim.cli import main
+from awd_sim.params import load_vehicle
+from awd_sim.workbench.hierarchy import compare_subsystems
+from awd_sim.workbench.hypotheses import hypotheses
+from awd_sim.workbench.measurement import load_measurement
+from awd_sim.workbench.part_diagnosis import FLOOR_TIGHT, diagnose_part, joint
+
+CASE = "two_effect_lag_spring"
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    from truthsim.make_cases import main as make
+
+    out = tmp_path_factory.mktemp("truthsim")
+    make([str(out), "--short", "--only", CASE])
+    return out / f"{CASE}.csv", out / f"{CASE}.vehicle.yaml"
+
+
+def test_joint_hypothesis_sets_every_parameter_of_both(ice):
+    hs = {h.name: h for h in hypotheses(ice)}
+    a, b = hs["hydraulic_lag.time_constant"], hs["hydraulic_lag.dead_time"]
+    j = joint(a, b)
+    veh = j.vehicle(ice, [0.11, 0.045])
+    assert veh.value("hydraulic_lag", "time_constant") == 0.11 and veh.value("hydraulic_lag", "dead_time") == 0.045
+    assert set(j.observables) == set(a.observables) | set(b.observables)
+
+
+def test_hydraulics_within_its_floors_is_explained_by_time_constant_and_dead_time_together(case):
+    log, veh_file = case
+    meas, veh = load_measurement(log), load_vehicle(veh_file)
+    (row,) = [r for r in compare_subsystems(meas, veh) if r.subsystem.name == "hydraulics"]
+    assert row.status == "consistent" and row.worst()[1] > FLOOR_TIGHT  # within 3 floors, not within 1
+    pv = diagnose_part(row, meas, veh)
+    assert pv.verdict == "confident", pv.text()
+    vals = pv.best.values
+    # each alone takes up the other: tau alone 0.12 s, dead time alone 0.064 s; together the truth's values
+    assert vals["effects.hydraulic_lag.time_constant"] == pytest.approx(0.10, rel=0.05)
+    assert vals["effects.hydraulic_lag.dead_time"] == pytest.approx(0.04, rel=0.10)
+    assert pv.best.worst <= FLOOR_TIGHT and min(pv.held_out) > 0.0
+
+
+def test_whole_vehicle_dead_time_alone_is_not_claimed_when_the_hydraulics_part_says_otherwise(case, tmp_path, capsys):
+    log, veh_file = case
+    out = tmp_path / "d.json"
+    code = main(["diagnose", str(log), "--vehicle", str(veh_file), "--quiet", "--json", str(out)])
+    d = json.loads(out.read_text())
+    text = capsys.readouterr().out
+    assert d["verdict"] == "ambiguous", text[-2000:]
+    assert code != 0
+    pc = d["part_check"]
+    assert pc["part"] == "hydraulics" and set(pc["found"]) == {"hydraulic_lag.time_constant", "hydraulic_lag.dead_time"}
+    assert "hydraulic_lag.dead_time" in d["ambiguous"] and "hydraulic_lag.time_constant" in d["ambiguous"]
+
+
+def test_by_part_finds_the_lag_in_the_hydraulics_although_the_part_is_within_its_floors(case, tmp_path):
+    log, veh_file = case
+    out = tmp_path / "d.json"
+    main(["diagnose", str(log), "--vehicle", str(veh_file), "--by-part", "--quiet", "--json", str(out)])
+    d = json.loads(out.read_text())
+    (hyd,) = [p for p in d["part_verdicts"] if p["subsystem"] == "hydraulics"]
+    assert hyd["verdict"] == "confident"
+    vals = hyd["fits"][0]["values"]
+    assert vals["effects.hydraulic_lag.time_constant"] == pytest.approx(0.10, rel=0.05)
+    assert vals["effects.hydraulic_lag.dead_time"] == pytest.approx(0.04, rel=0.10)
