@@ -5,7 +5,8 @@ signals measured: :mod:`awd_sim.workbench.hierarchy`) is fitted again in that pa
 other hypothesis of the part (:func:`awd_sim.workbench.part_diagnosis.diagnose_part`, pairs included). When the part,
 on its own boundary, is confidently explained by something the claim does not contain (another parameter, or the
 claimed one together with another), the whole vehicle's fit has absorbed what else differs into the claimed value:
-the claim is **contradicted** and the diagnosis is not confident (truthsim's lag + dead time + spring log: the whole
+the claim is **contradicted** when, fitted alone in the part, it does not explain it by the part's own rule, and
+the diagnosis is then not confident (truthsim's lag + dead time + spring log: the whole
 vehicle fitted a dead time of 0.098 s alone; the hydraulics replay, command to pressure, is explained by time constant
 0.100 s and dead time 0.040 s together, the truth's 0.10 and 0.04).
 """
@@ -16,19 +17,28 @@ from collections.abc import Sequence
 from typing import Any
 
 from awd_sim.params import Vehicle
-from awd_sim.workbench.hierarchy import compare_subsystems
+from awd_sim.workbench.hierarchy import FLOOR_OK, compare_subsystems
 from awd_sim.workbench.hypotheses import hypotheses
 from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.part_diagnosis import belongs, diagnose_part
+from awd_sim.workbench.part_diagnosis import FLOOR_TIGHT, PartVerdict, belongs, diagnose_part
 from awd_sim.workbench.subsystems import SUBSYSTEMS
 
 __all__ = ["part_contradiction"]
 
 
+def _explains(pv: PartVerdict, name: str) -> bool:
+    """Whether hypothesis ``name``, fitted alone in the part, explains it by the part's own rule (FLOOR_TIGHT for a
+    part within its floors, FLOOR_OK for a failing one): then the part's finding only adds to the claim."""
+    fit = next((f for f in pv.fits if f.hypothesis.name == name), None)
+    limit = FLOOR_TIGHT if pv.start_worst <= FLOOR_OK else FLOOR_OK
+    return fit is not None and not fit.failed and fit.worst <= limit
+
+
 def part_contradiction(meas: Measurement, vehicle: Vehicle, claimed: Sequence[str]) -> dict[str, Any]:
-    """{} when every part that holds one of the ``claimed`` hypothesis names agrees with the claim (or has no
-    confident finding of its own on this log), else {part, claimed, found, values, text} of the first part whose
-    confident finding on its own boundary holds a hypothesis the claim lacks (module doc)."""
+    """{} when every part that holds one of the ``claimed`` hypothesis names agrees with the claim (has no
+    confident finding of its own on this log, or one within the claim, or the claim alone explains it too), else
+    {part, claimed, found, values, text} of the first part whose confident finding on its own boundary holds a
+    hypothesis the claim lacks while the claim alone does not explain the part (module doc)."""
     catalogue = {h.name: h for h in hypotheses(vehicle)}
     parts = tuple(sub.name for sub in SUBSYSTEMS if sub.level != "system")
     for row in compare_subsystems(meas, vehicle, names=parts):
@@ -39,7 +49,7 @@ def part_contradiction(meas: Measurement, vehicle: Vehicle, claimed: Sequence[st
         if pv.verdict != "confident" or pv.best is None:
             continue
         found = pv.best.hypothesis.name.split(" + ")
-        if set(found) <= set(claimed):
+        if set(found) <= set(claimed) or _explains(pv, " + ".join(mine)):
             continue
         vals = ", ".join(f"{p.split('.')[-1]} = {v:.4g}" for p, v in pv.best.values.items())
         return {
