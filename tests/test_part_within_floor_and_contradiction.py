@@ -73,3 +73,23 @@ def test_by_part_finds_the_lag_in_the_hydraulics_although_the_part_is_within_its
     vals = hyd["fits"][0]["values"]
     assert vals["effects.hydraulic_lag.time_constant"] == pytest.approx(0.10, rel=0.05)
     assert vals["effects.hydraulic_lag.dead_time"] == pytest.approx(0.04, rel=0.10)
+
+
+def test_a_part_that_cannot_separate_two_hypotheses_leaves_them_to_the_whole_vehicle(tmp_path):
+    """truthsim's road friction 0.85 (model file 1.0) on a slalom with a launch: on the lateral part's boundary
+    (steer and measured vx) a road friction and a lateral friction scale explain it alike; the whole log (the
+    longitudinal slip too) separates them, so both stay in the whole-vehicle search and the road friction is found."""
+    from truthsim.make_cases import main as make
+
+    make([str(tmp_path), "--short", "--only", "param_peak_friction"])
+    out = tmp_path / "d.json"
+    log, veh = tmp_path / "param_peak_friction.csv", tmp_path / "param_peak_friction.vehicle.yaml"
+    main(["diagnose", str(log), "--vehicle", str(veh), "--by-part", "--quiet", "--json", str(out)])
+    d = json.loads(out.read_text())
+    (lat,) = [p for p in d["part_verdicts"] if p["subsystem"] == "lateral"]
+    assert lat["verdict"] == "ambiguous"
+    assert {"tire.peak_friction", "tire_lateral_saturation.lateral_friction_scale"} <= set(lat["ambiguous"])
+    assert "ay" not in d["excluded_signals"]  # an ambiguous part is explained: its outputs stay
+    best = d["system"]["effects"][0]
+    assert d["system"]["verdict"] == "confident" and best["name"] == "tire.peak_friction", d["system"]["verdict"]
+    assert best["parameters"]["peak_friction"] == pytest.approx(0.85, rel=0.05)

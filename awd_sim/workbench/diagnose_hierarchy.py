@@ -7,11 +7,11 @@
 3. the whole-vehicle diagnosis (:func:`awd_sim.workbench.diagnose.diagnose`) then tests every hypothesis that
    lives in no part diagnosed in step 2 (body and longitudinal chassis: mass, drag, rolling resistance, grade, CG,
    load transfer, tyre slip; and those of a part that is consistent on its own boundary or that the log does not
-   excite), on the log **without the outputs of a part that stays unexplained** (a powertrain whose shift law is
-   not the truth's): one part's model-form error can then neither veto nor be absorbed into another part's
-   finding. A part consistent within its 3 floors may still hold a parameter error the whole log shows
-   significantly (a front cornering stiffness 15 % off on a slalom: the lateral part at 1.3 floors), so its
-   hypotheses stay in the whole-vehicle search.
+   excite, and the ambiguous set of a part whose boundary cannot separate them), on the log **without the outputs
+   of a part that stays unexplained** (a powertrain whose shift law is not the truth's): one part's model-form
+   error can then neither veto nor be absorbed into another part's finding. A part within its 3 floors and
+   with no finding of its own keeps its hypotheses in the whole-vehicle search (a parameter error the whole
+   log shows significantly: a front cornering stiffness 15 % off on a slalom, the lateral part at 1.3 floors).
 
 Overall verdict: ``confident`` when a part or the vehicle has a confident finding (each listed with where it was
 found), else ``ambiguous``, else ``unexplained`` (a part or the vehicle left unexplained), else ``consistent``.
@@ -72,9 +72,12 @@ def _without(meas: Measurement, signals: list[str]) -> Measurement:
 
 
 def _system_hypotheses(diagnosed: list[PartVerdict], vehicle: Vehicle) -> list[str]:
-    """The hypotheses of no part diagnosed on its own boundary (module doc, step 3)."""
+    """The hypotheses of no part diagnosed on its own boundary (module doc, step 3), and those of a part's
+    ambiguous set: the whole log may separate what the part's boundary cannot (a road friction and a lateral
+    friction scale explain a lateral replay alike; the longitudinal slip tells them apart)."""
     judged = [p.subsystem for p in diagnosed]
-    return [h.name for h in hypotheses(vehicle) if not any(belongs(h, sub) for sub in judged)]
+    alike = {n for p in diagnosed if p.verdict == "ambiguous" for n in p.ambiguous}
+    return [h.name for h in hypotheses(vehicle) if h.name in alike or not any(belongs(h, sub) for sub in judged)]
 
 
 def _verdict(part_verdicts: list[PartVerdict], system: Diagnosis | None) -> str:
@@ -109,7 +112,7 @@ def diagnose_hierarchy(
             fixed = pv.best.hypothesis.vehicle(fixed, list(pv.best.values.values()))
             findings.append(pv.text())
     after = compare_subsystems(meas, fixed) if findings else rows
-    unexplained = {p.subsystem.name for p in verdicts if p.verdict != "confident"}
+    unexplained = {p.subsystem.name for p in verdicts if p.verdict == "unexplained"}
     excluded = [c for r in after if r.subsystem.name in unexplained for c in r.subsystem.outputs]
     names = _system_hypotheses(verdicts, fixed)
     system = None

@@ -239,7 +239,8 @@ def diagnose_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, ve
 def _best_pair(sub: Subsystem, tab: pd.DataFrame, vehicle: Vehicle, best: PartFit, fits: list[PartFit],
                names: list[str], nuisance: dict, n0: int) -> PartFit | None:  # fmt: skip
     """The best fit together with one of the next PAIR_TRY of the part, when that pair leads it by
-    DELTA_SIGNIFICANT plus ln(N_eff) per extra parameter, explains the part as well, and predicts each half of the
+    DELTA_SIGNIFICANT plus ln(N_eff) per extra parameter, explains the part as well, has no parameter at its bound
+    (a friction scale pinned at its lower end beside a cornering stiffness), and predicts each half of the
     log it was not fitted on better than the best alone (held_out_gains against it: an engine inertia that takes up
     a shift law's error beside a converter capacity does not); else None."""
     out = None
@@ -249,7 +250,7 @@ def _best_pair(sub: Subsystem, tab: pd.DataFrame, vehicle: Vehicle, best: PartFi
             continue
         f = _fit(sub, tab, vehicle, h, names, nuisance, n0)
         price = math.log(max(f.n_eff, 2.0)) * (len(h.params) - len(best.hypothesis.params))
-        if f.failed or f.worst > best.worst or _lead(f, best) < DELTA_SIGNIFICANT + price:
+        if f.failed or f.at_bound or f.worst > best.worst or _lead(f, best) < DELTA_SIGNIFICANT + price:
             continue
         if (out is None or f.ssr < out.ssr) and all(
             g > 0.0 for g in held_out_gains(sub, tab, vehicle, h, names, nuisance, against=best.hypothesis)
