@@ -160,6 +160,11 @@ class Case:
     #: the test conditions the log's sidecar states (what the test team measured, e.g. a surveyed flat road:
     #: {"grade_angle": 0.0}); written as <case>.conditions.yaml with the road friction when mu != 1
     conditions: dict = field(default_factory=dict)
+    #: the truth simulator: "truthsim" (this package's own, on the datasheet) or "commonroad" (CommonRoad's
+    #: multi-body model with its own tyre and BMW 320i parameter set, truthsim/commonroad.py; the vehicle file under
+    #: test is then the translation truthsim/commonroad_bmw320i.yaml with ``model_edits``, ``gear0`` the gear of the
+    #: throttle front-end, ``extras.road_friction`` the truth's road)
+    truth: str = "truthsim"
 
 
 def _e(path, value):
@@ -550,6 +555,126 @@ def all_cases() -> list[Case]:
             conditions={"grade_angle": 0.0},
         )
     )
+    cs.extend(commonroad_cases())
     for i, c in enumerate(cs):
         c.seed = 1000 + i
     return cs
+
+
+# ---------------------------------------------------------------------------- third-party truth: CommonRoad MB
+def _cr_translation() -> dict:
+    """The translated BMW 320i (truthsim/commonroad_bmw320i.yaml, vehicle fields by their expected-path names)."""
+    from pathlib import Path
+
+    from .params import load_raw
+
+    veh = load_raw(Path(__file__).resolve().parent / "commonroad_bmw320i.yaml")["/**"]["ros__parameters"]["vehicle"]
+    return {f"{g}.{k}": v for g in ("body", "tire", "wheels") for k, v in veh[g].items()}
+
+
+def cr_steer_program(ts, v, steer_fn):
+    """Speed hold (feed-forward: the 6th-gear throttle of zero engine torque at 25 m/s) and a steer program; the BMW
+    320i has no AWD coupling, nothing is commanded."""
+    hold = SpeedHold(lambda t: v, ff=0.075)
+
+    def prog(t, meas):
+        thr, brk = hold(t, meas)
+        return thr, brk, steer_fn(t), 0.0
+
+    return prog
+
+
+def commonroad_cases() -> list[Case]:
+    """Lateral cases whose truth is CommonRoad's multi-body model (vehicle_dynamics_mb, PAC2002 tyre, BMW 320i) at
+    25 m/s in the throttle front-end's 6th gear; the vehicle file under test is the translation with model_edits."""
+    tr = _cr_translation()
+    v, common = 25.0, {"v0": 25.0, "gear0": 6, "t_pre": 2.0, "truth": "commonroad"}
+    sweep_text = "sine sweep 0.2-1.5 Hz, 0.012 rad at 25 m/s (ay < 3 m/s^2), speed hold"
+    step_text = "step steer +-0.015 rad at 25 m/s (0.2 rad/s ramps, ay ~3.7 m/s^2), speed hold"
+
+    def sweep_prog(ts):
+        return cr_steer_program(ts, v, sweep(ts, 0.012, 0.2, 1.5, t_end=12.0))
+
+    def step_prog(ts):
+        return cr_steer_program(ts, v, step_steer(ts, 0.015, t1=1.0, t2=5.0, rate=0.2))
+
+    out = [
+        Case(
+            "cr_control_sweep",
+            "control",
+            sweep_text,
+            "rolling",
+            "truth CommonRoad MB BMW 320i; model file = its translation (truthsim/commonroad_bmw320i.yaml)",
+            sweep_prog,
+            12.0,
+            verdict="consistent",
+            **common,
+        ),
+        Case(
+            "cr_control_step",
+            "control",
+            step_text,
+            "rolling",
+            "truth CommonRoad MB BMW 320i; model file = its translation",
+            step_prog,
+            9.0,
+            verdict="consistent",
+            **common,
+        ),
+    ]
+    iz, cr, a = tr["body.yaw_inertia"], tr["tire.cornering_stiffness_rear"], tr["body.cg_to_front_axle"]
+    out += [
+        Case(
+            "cr_param_yaw_inertia",
+            "parameter",
+            sweep_text,
+            "rolling",
+            f"truth CommonRoad MB BMW 320i, yaw inertia {iz:.0f} kg m^2; model file +25 % ({1.25 * iz:.0f})",
+            sweep_prog,
+            12.0,
+            model_edits={"vehicle.body.yaw_inertia": round(1.25 * iz, 3)},
+            expected=[_e("body.yaw_inertia", iz)],
+            **common,
+        ),
+        Case(
+            "cr_param_cornering_stiffness_rear",
+            "parameter",
+            sweep_text,
+            "rolling",
+            f"truth CommonRoad MB BMW 320i, rear axle cornering stiffness {cr:.0f} N/rad (PAC2002 at the static load); "
+            f"model file -20 % ({0.8 * cr:.0f})",
+            sweep_prog,
+            12.0,
+            model_edits={"vehicle.tire.cornering_stiffness_rear": round(0.8 * cr, 3)},
+            expected=[_e("tire.cornering_stiffness_rear", cr)],
+            **common,
+        ),
+        Case(
+            "cr_param_cg_position",
+            "parameter",
+            step_text,
+            "rolling",
+            f"truth CommonRoad MB BMW 320i, CG {a:.3f} m behind the front axle; model file 0.15 m further back "
+            f"({a + 0.15:.3f})",
+            step_prog,
+            9.0,
+            model_edits={"vehicle.body.cg_to_front_axle": round(a + 0.15, 6)},
+            expected=[_e("body.cg_to_front_axle", a)],
+            **common,
+        ),
+        Case(
+            "cr_param_road_friction",
+            "parameter",
+            "limit slalom 0.5 Hz, 0.04 rad at 25 m/s on a wet road (truth mu 0.7), speed hold",
+            "rolling",
+            "truth CommonRoad MB BMW 320i on a road of friction 0.7 (PAC2002 lambda_mu: p_dx1, p_dy1 x 0.7, cornering "
+            f"stiffness unchanged), not stated to the workbench; model file peak friction {tr['tire.peak_friction']} "
+            "(dry, p_dy1); the tyre-road peak of the truth is 0.7 p_dy1",
+            lambda ts: cr_steer_program(ts, v, slalom(ts, 0.04, 0.5)),
+            12.0,
+            extras={"road_friction": 0.7},
+            expected=[_e("tire.peak_friction", round(0.7 * tr["tire.peak_friction"], 6))],
+            **common,
+        ),
+    ]
+    return out

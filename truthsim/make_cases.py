@@ -40,6 +40,10 @@ def _plain(v):
 def run_case(case: Case, short: bool = False, dt: float = 1e-3) -> tuple[dict, dict]:
     """Simulate one case; return (true 100 Hz arrays, logged 100 Hz arrays with sensor errors)."""
     ts = 0.6 if short else 1.0
+    if case.truth == "commonroad":
+        from .commonroad import run_case as run_commonroad  # imports vehiclemodels (requirements-dev.txt)
+
+        return run_commonroad(case, short)
     raw_truth = apply_edits(load_raw(), case.truth_edits)
     extras = dict(case.extras)
     extras.setdefault("road_friction", case.mu)
@@ -79,6 +83,9 @@ def manifest_entry(case: Case, short: bool) -> dict:
             "sensor_seed": case.seed,
         },
     }
+    if case.truth != "truthsim":
+        entry["truth"]["simulator"] = case.truth
+        entry["truth"]["model_file_base"] = "truthsim/commonroad_bmw320i.yaml"
     cond = ({"road_friction": case.mu} if case.mu != 1.0 else {}) | dict(case.conditions)
     if cond:
         entry["conditions"] = cond
@@ -95,14 +102,22 @@ def _tcu_conventions(raw: dict) -> None:
         sd["downshift_dip"] = 0.0
 
 
+def _commonroad_raw() -> dict:
+    """The translated CommonRoad BMW 320i (the model-file base of the commonroad cases)."""
+    return load_raw(Path(__file__).resolve().parent / "commonroad_bmw320i.yaml")
+
+
 def write_case(case: Case, out: Path, short: bool) -> dict:
     _, logged = run_case(case, short)
     cols = [c for c in table_columns() if c in logged]
     pd.DataFrame({c: logged[c] for c in cols}).to_csv(out / f"{case.name}.csv", index=False, float_format="%.7g")
-    model_raw = apply_edits(load_raw(), case.model_edits)
+    base, base_name = (
+        (load_raw(), "datasheet") if case.truth == "truthsim" else (_commonroad_raw(), "commonroad_bmw320i")
+    )
+    model_raw = apply_edits(base, case.model_edits)
     _tcu_conventions(model_raw)
     with open(out / f"{case.name}.vehicle.yaml", "w") as fh:
-        fh.write(f"# vehicle file under test for truth case {case.name} (datasheet + {list(case.model_edits)})\n")
+        fh.write(f"# vehicle file under test for truth case {case.name} ({base_name} + {list(case.model_edits)})\n")
         yaml.safe_dump(_plain(model_raw), fh, sort_keys=False, default_flow_style=None, width=110)
     entry = manifest_entry(case, short)
     if "conditions" in entry:  # the log's test conditions, in the sidecar the workbench reads beside a log
