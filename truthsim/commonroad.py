@@ -32,6 +32,13 @@ Road friction (a truth condition, ``road_friction``): PAC2002's friction scaling
 p_dx1 and p_dy1 x mu (the cornering and slip stiffness K = p_k1 Fz are unchanged, as in PAC2002).
 
 Translation into the datasheet schema (``translate``; the committed file ``commonroad_bmw320i.yaml``) -- see there.
+
+Properties of the MB found while writing this (kept: the MB is the truth): its planar terms put the "left" wheels at
+-T/2 (``MB_WHEEL``); its tyre multiplies the camber shifts S_hy, S_vy by sign(camber) -- a lateral force of ~3.7 % Fz
+per tyre switching with the camber's sign (the static camber is ~1 mrad): a ~2.7 Hz lateral limit cycle in straight
+running (sprung-mass ay +-0.3 m/s^2, vy +-0.025 m/s, independent of the step size) and, in cornering, a yaw gain ~5 %
+above the translated bicycle's at 25 m/s; its longitudinal MF adds S_vx = p_vx1 Fz inside the sine (a load-dependent
+free-rolling slip).
 """
 
 from __future__ import annotations
