@@ -104,7 +104,7 @@ def test_steady_state_full_tyre_within_model_form_gap(translation):
 
 def test_straight_running_and_wheel_speeds(translation):
     """Zero steer: no yaw, no side slip; the wheels roll at w = vx / R_w. Without the tyre's camber-signed shifts
-    exactly; with them the MB keeps a lateral limit cycle of ~2.7 Hz (the shifts switch with the sign of the camber,
+    exactly; with them the MB keeps a lateral limit cycle of ~1.4 Hz (the shifts switch with the sign of the camber,
     ~1 mrad at the static ride height; independent of the step size): vy and yaw rate within the log's sensor noise
     (0.02 m/s, 0.002 rad/s), the sprung mass' ay +-0.33 m/s^2 about a zero mean."""
     bare = cr.simulate(_prog(25.0, lambda t: 0.0), 3.0, t_pre=1.0, v0=25.0, p=cr.cr_parameters(camber_shifts=False))

@@ -35,7 +35,7 @@ Translation into the datasheet schema (``translate``; the committed file ``commo
 
 Properties of the MB found while writing this (kept: the MB is the truth): its planar terms put the "left" wheels at
 -T/2 (``MB_WHEEL``); its tyre multiplies the camber shifts S_hy, S_vy by sign(camber) -- a lateral force of ~3.7 % Fz
-per tyre switching with the camber's sign (the static camber is ~1 mrad): a ~2.7 Hz lateral limit cycle in straight
+per tyre switching with the camber's sign (the static camber is ~1 mrad): a ~1.4 Hz lateral limit cycle in straight
 running (sprung-mass ay +-0.3 m/s^2, vy +-0.025 m/s, independent of the step size) and, in cornering, a yaw gain ~5 %
 above the translated bicycle's at 25 m/s; its longitudinal MF adds S_vx = p_vx1 Fz inside the sine (a load-dependent
 free-rolling slip).
