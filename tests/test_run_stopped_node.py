@@ -7,10 +7,13 @@ named too, when the node whose publish it blocked fails."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+
+import yaml
 
 from awd_sim.launcher import free_domain_id, pick_domain_id
 from tests.test_bag_repair import rosbags_counts
@@ -27,6 +30,12 @@ def node_pid(marker: str, node: str) -> int:
     raise AssertionError(f"no {node} process of {marker}")
 
 
+def _progress(log) -> float:
+    """The recorder's latest progress time [s] (every topic written up to it), -1 before its first line."""
+    found = re.findall(r"progress t = ([0-9.]+)", log.read_text())
+    return float(found[-1]) if found else -1.0
+
+
 def stop_mid_run(tmp_path, node: str, salt: int) -> tuple[subprocess.Popen, str, list[int]]:
     """``awd-sim run`` (step timeout 5 s) with ``node`` SIGSTOPped once the recorder logged progress; returns the
     ended run, its stderr and the nodes still alive 10 s after it ended (killed then)."""
@@ -39,7 +48,9 @@ def stop_mid_run(tmp_path, node: str, salt: int) -> tuple[subprocess.Popen, str,
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        while not ((log := next((out / f"{BAG}.logs").glob("*/recorder.log"), None)) and "progress" in log.read_text()):
+        # every topic written up to t > 0 (the recorder's progress line): a stop right at its first line ("t = 0")
+        # left a bag of one /awd/capacity message, and the bag's content checks below need some of every topic
+        while not ((log := next((out / f"{BAG}.logs").glob("*/recorder.log"), None)) and _progress(log) > 0.05):
             assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
             time.sleep(0.05)
         os.kill(node_pid(str(sc), node), signal.SIGSTOP)
@@ -78,4 +89,9 @@ def test_a_stopped_recorder_is_named_and_its_bag_is_closed(tmp_path):
         "error: node 'recorder' (stopped by SIGSTOP or a debugger, not running) took no part in the run: node '"
     ), first
     assert left == [], "a node outlived the run"
-    assert rosbags_counts(tmp_path / "out" / BAG)["/vehicle/twist"] > 0
+    # closed: rosbags reads it, and every message it holds is listed in its metadata.yaml
+    bag = tmp_path / "out" / BAG
+    counts = rosbags_counts(bag)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    listed = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts and all(listed.get(t) == n for t, n in counts.items()), (counts, listed)
