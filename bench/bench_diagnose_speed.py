@@ -35,7 +35,7 @@ from awd_sim.conventions import data_dir
 from awd_sim.effects import CATALOGUE
 from awd_sim.models import powertrain_ice
 from awd_sim.params import Vehicle, load_scenario, load_vehicle
-from awd_sim.workbench.diagnose import diagnose
+from awd_sim.workbench.diagnosis import diagnose
 from awd_sim.workbench.testset import Case, Expected, MadeCase, cases, make_case
 
 TARGET_S = 5.0

@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         veh = apply_conditions(load_vehicle(out / case["vehicle"]), conditions_for_log(out / case["log"]))
         line = f"{case['name']:28s} {case['category']:10s} {_parts(meas, veh)}"
         if a.diagnose:
-            from awd_sim.workbench.diagnose import diagnose
+            from awd_sim.workbench.diagnosis import diagnose
 
             t0 = time.perf_counter()
             d = diagnose(meas, veh, processes=2)

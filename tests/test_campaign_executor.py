@@ -14,7 +14,7 @@ from awd_sim.workbench.campaign import diagnose_campaign
 from awd_sim.workbench.campaign_cli import load_campaign
 from awd_sim.workbench.campaign_fit import simulate_batches
 from awd_sim.workbench.campaign_log import prepare_log
-from awd_sim.workbench.diagnose import _mass_scaled
+from awd_sim.workbench.diagnosis.steps import _mass_scaled
 from awd_sim.workbench.testset import campaign_logs
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import warnings
 
 from awd_sim.params import with_effect
-from awd_sim.workbench.diagnose import diagnose
+from awd_sim.workbench.diagnosis import diagnose
 from awd_sim.workbench.generator import SensorModel, generate
 from tests.conftest import scenario
 

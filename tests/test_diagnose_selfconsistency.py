@@ -29,7 +29,7 @@ import pytest
 from awd_sim.conventions import conventions, data_dir
 from awd_sim.params import load_scenario, load_vehicle, save_vehicle, with_effect
 from awd_sim.workbench.compare import compare
-from awd_sim.workbench.diagnose import apply, diagnose
+from awd_sim.workbench.diagnosis import apply, diagnose
 from awd_sim.workbench.generator import DEFAULT_NOISE_BY_UNIT, SensorModel, generate
 from awd_sim.workbench.measurement import measurement_from_table
 from awd_sim.workbench.openloop import simulate_open_loop

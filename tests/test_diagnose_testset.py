@@ -12,7 +12,7 @@ import json
 
 import pytest
 
-from awd_sim.workbench.diagnose import diagnose
+from awd_sim.workbench.diagnosis import diagnose
 from awd_sim.workbench.testset import by_name, make_case, score
 
 
@@ -114,7 +114,7 @@ def test_a_wrong_cg_height_is_named_on_a_drive_then_brake_run_and_not_taken_for_
 def test_a_best_fit_pinned_at_its_bound_is_not_told_apart_from_the_fits_inside_their_range_near_it():
     # a front-drive launch with the CG 20 % too high: rolling resistance fits best only at its lower bound (the
     # log wants less than 0.005); the set counted from the best fit inside its range names the true CG height
-    from awd_sim.workbench.diagnose import _at_bound
+    from awd_sim.workbench.diagnosis.rules import _at_bound
 
     m = make_case(by_name("cg_height+20%/accel-2wd"))
     d = diagnose(m.measurement, m.case.model)
@@ -136,7 +136,7 @@ def test_the_best_hypothesis_and_the_time_offset_are_fitted_together_not_in_turn
 def test_an_applied_pair_reports_the_values_it_applies_with_their_intervals():
     # lag and return spring both missing: the spring alone fits 4288 N (it compensates for the lag); the pair
     # fitted together is what apply sets, so its values and intervals are the ones reported
-    from awd_sim.workbench.diagnose import apply
+    from awd_sim.workbench.diagnosis import apply
 
     m = _made("hydraulic_lag+return_spring/pressure-steps")
     d = diagnose(m.measurement, m.case.model)

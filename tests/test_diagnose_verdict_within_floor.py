@@ -4,7 +4,8 @@ is claimed when it leads both the starting model and the runner-up by DELTA_SIGN
 from __future__ import annotations
 
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.diagnose import HypothesisResult, _leads_within_floor
+from awd_sim.workbench.diagnosis import HypothesisResult
+from awd_sim.workbench.diagnosis.rules import _leads_within_floor
 from awd_sim.workbench.hypotheses import hypotheses
 
 

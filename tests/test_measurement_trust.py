@@ -148,7 +148,7 @@ def test_diagnose_exits_0_when_the_model_is_consistent_with_the_log(tmp_path, ca
 
 
 def test_diagnose_exits_3_when_the_model_run_diverges(slalom, tmp_path, capsys, monkeypatch):
-    import awd_sim.workbench.diagnose as dg
+    import awd_sim.workbench.diagnosis as dg
 
     def diverge(*a, **k):
         raise RuntimeError("the starting vehicle diverged at t = 1.2 s")

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import pytest
 
 from awd_sim import cli
-from awd_sim.workbench.diagnose import Diagnosis, apply
+from awd_sim.workbench.diagnosis import Diagnosis, apply
 
 ROOT = Path(__file__).resolve().parent.parent
 VEHICLE = str(ROOT / "params" / "ice_suv.yaml")

@@ -37,7 +37,7 @@ from awd_sim.workbench.campaign_fit import JointSearch, judge
 from awd_sim.workbench.campaign_log import CONDITION_HYPOTHESES, CampaignLog, CampaignResult, condition_of, prepare_log
 from awd_sim.workbench.compare import clean_json
 from awd_sim.workbench.conditions import Conditions
-from awd_sim.workbench.diagnose import _testable_on
+from awd_sim.workbench.diagnosis.search import _testable_on
 from awd_sim.workbench.hypotheses import Hypothesis, hypotheses
 from awd_sim.workbench.measurement import Measurement
 

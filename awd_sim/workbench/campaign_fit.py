@@ -27,7 +27,7 @@ from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_log import CampaignLog, CampaignResult, condition_of
 from awd_sim.workbench.conditions import apply_conditions
-from awd_sim.workbench.diagnose import (
+from awd_sim.workbench.diagnosis.constants import (
     BOUND_MARGIN,
     FD_MIN,
     MASS_TOP_NEAR,
@@ -35,11 +35,13 @@ from awd_sim.workbench.diagnose import (
     NUISANCE_CLAIM,
     OFFSET_MOVE_S,
     OFFSET_ROUNDS,
+)
+from awd_sim.workbench.diagnosis.offsets import _reestimated_offset
+from awd_sim.workbench.diagnosis.steps import (
     _mass_factor,
     _mass_scaled,
     _mass_u,
     _owns_mass,
-    _reestimated_offset,
     bounded_step,
     trust_update,
 )

@@ -13,7 +13,7 @@ from typing import Any
 from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.conditions import Conditions, apply_conditions
-from awd_sim.workbench.diagnose import _HypothesisSearch, evaluator_for
+from awd_sim.workbench.diagnosis.search import _HypothesisSearch, evaluator_for
 from awd_sim.workbench.hypotheses import Hypothesis
 from awd_sim.workbench.measurement import Measurement
 

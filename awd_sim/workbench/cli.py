@@ -512,7 +512,7 @@ def _signature_tables(sig: dict) -> list[tuple[str, pd.DataFrame]]:
 
 @functools.partial(_guarded, diverged=DIAGNOSE_DIVERGED)
 def cmd_diagnose(args: argparse.Namespace) -> int:
-    from awd_sim.workbench.diagnose import apply, diagnose, write_diagnosis
+    from awd_sim.workbench.diagnosis import apply, diagnose, write_diagnosis
 
     paths = expand_logs([args.meas, *(getattr(args, "more_meas", None) or [])])
     if len(paths) > 1:
@@ -621,7 +621,7 @@ def _diagnose_by_part(args: argparse.Namespace, meas: Measurement, veh: Vehicle)
 @_guarded
 def cmd_loop(args: argparse.Namespace) -> int:
     """Repeated diagnose/apply until nothing more is explained: the error per signal versus iteration."""
-    from awd_sim.workbench.diagnose import apply, diagnose, write_diagnosis
+    from awd_sim.workbench.diagnosis import apply, diagnose, write_diagnosis
     from awd_sim.workbench.openloop import simulate_open_loop
     from awd_sim.workbench.report import ReportSection, plot_error_vs_iteration, write_report
 

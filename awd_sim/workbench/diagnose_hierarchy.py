@@ -3,7 +3,7 @@
 1. :func:`awd_sim.workbench.hierarchy.compare_subsystems` replays every part on the log's boundary signals;
 2. every failing part is diagnosed in its own replay (:func:`awd_sim.workbench.part_diagnosis.diagnose_part`);
    its confident finding is applied to the vehicle (components before subsystems, as in ASME V&V 10);
-3. the whole-vehicle diagnosis (:func:`awd_sim.workbench.diagnose.diagnose`) then tests every hypothesis that
+3. the whole-vehicle diagnosis (:func:`awd_sim.workbench.diagnosis.diagnose`) then tests every hypothesis that
    lives in no part diagnosed in step 2 (body and longitudinal chassis: mass, drag, rolling resistance, grade, CG,
    load transfer, tyre slip; and those of a part that is consistent on its own boundary or that the log does not
    excite), on the log **without the outputs of a part that stays unexplained** (a powertrain whose shift law is
@@ -26,7 +26,7 @@ from typing import Any
 
 from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
-from awd_sim.workbench.diagnose import Diagnosis, apply, diagnose
+from awd_sim.workbench.diagnosis import Diagnosis, apply, diagnose
 from awd_sim.workbench.hierarchy import SubsystemResult, compare_subsystems, format_subsystems
 from awd_sim.workbench.hypotheses import hypotheses
 from awd_sim.workbench.measurement import Measurement, measurement_from_table

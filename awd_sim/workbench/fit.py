@@ -1,6 +1,6 @@
 """Calibrate chosen vehicle parameters against a measured log (open-loop replay + bounded least squares).
 
-Objective (shared with :mod:`awd_sim.workbench.diagnose`), :class:`Objective`:
+Objective (shared with :mod:`awd_sim.workbench.diagnosis`), :class:`Objective`:
 
 * the model is driven open loop by the measured inputs (:mod:`awd_sim.workbench.openloop`); its table is
   shifted by the time offset (convention of :mod:`awd_sim.workbench.time_offset`). With ``time_offset="auto"``
@@ -585,7 +585,7 @@ def fit(
     """Calibrate ``params`` (dotted paths, see module doc) of ``vehicle`` against ``measured``.
 
     Effect parameters are only meaningful for enabled effects: a disabled one raises ValueError (switch it on
-    with :func:`awd_sim.params.with_effect` or use :func:`awd_sim.workbench.diagnose.diagnose`).
+    with :func:`awd_sim.params.with_effect` or use :func:`awd_sim.workbench.diagnosis.diagnose`).
     """
     if not params:
         raise ValueError("fit: no parameter given")

@@ -657,7 +657,7 @@ class Score:
     r_after: dict[str, float]
     wall_s: float
     n_sims: int
-    #: parameter -> the interval's parts (diagnose.HypothesisResult.interval_parts)
+    #: parameter -> the interval's parts (diagnosis.HypothesisResult.interval_parts)
     interval_parts: dict[str, dict[str, float]] = field(default_factory=dict)
     #: missing/parameter cases: whether the log carries the hidden change's signature, and the criterion gain of
     #: the true model over the starting one (:func:`signature`)
@@ -718,7 +718,7 @@ def signature(made: MadeCase, processes: int | None = 2) -> tuple[bool, float]:
     residual in floor units, both with the diagnosis' nuisance terms: ``diagnose`` without hypotheses). Returns
     (detectable, the criterion gain). A change the log does not carry cannot be found; claiming nothing is right."""
     from awd_sim.workbench import verdict as V
-    from awd_sim.workbench.diagnose import diagnose
+    from awd_sim.workbench.diagnosis import diagnose
 
     start = diagnose(made.measurement, made.case.model, effects=[], processes=processes)
     true = diagnose(made.measurement, true_model(made), effects=[], processes=processes)
@@ -739,7 +739,7 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
     import time
 
     from awd_sim.workbench.compare import compare
-    from awd_sim.workbench.diagnose import apply, diagnose
+    from awd_sim.workbench.diagnosis import apply, diagnose
     from awd_sim.workbench.openloop import simulate_open_loop
 
     case, meas, truth = made.case, made.measurement, made.generated.truth

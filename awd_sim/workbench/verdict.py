@@ -1,6 +1,6 @@
 """The verdict of a diagnosis: statistics on correlated residuals against a model-form floor.
 
-Inputs (from :mod:`awd_sim.workbench.diagnose`): the profiled, floor-normalised residual of the starting model
+Inputs (from :mod:`awd_sim.workbench.diagnosis`): the profiled, floor-normalised residual of the starting model
 (SSR Q_0) and of every fitted hypothesis h (Q_h, k_h fitted parameters, +1 for an effect that is switched on),
 N valid samples, N_eff effective independent samples (sum over the signals of N / (1 + 2 sum rho_k), the
 autocorrelation of the best hypothesis' residual, :func:`awd_sim.workbench.nuisance.n_effective`).
@@ -15,7 +15,7 @@ autocorrelation of the best hypothesis' residual, :func:`awd_sim.workbench.nuisa
   mean e_s^2 <= :data:`COMPLETE_FACTOR` (1 + z sqrt(2 / N_eff,s)). The share of the excess it removes,
   (Q_0 - Q_h) / (Q_0 - N), and of the total, 1 - Q_h / Q_0, are reported, not decided on;
 * when no single hypothesis explains, the pairs of the best significant ones are fitted together
-  (``diagnose.PAIR_TOP``): if a pair reaches the floor, its better member is **confident** (something else
+  (``diagnosis.constants.PAIR_TOP``): if a pair reaches the floor, its better member is **confident** (something else
   remains: ``complete`` false, ``loop`` finds the other); this is how two effects at once are told from one
   effect outside every hypothesis, which no single hypothesis or pair brings to the floor;
 * **unexplained** -- neither: the residual's signature is reported instead;

@@ -1,0 +1,187 @@
+"""The search's stages on the starting model and the hypotheses: nuisance terms, screening, refinement
+and the mass search (module doc of :mod:`awd_sim.workbench.diagnosis`, steps 1-3)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from awd_sim.workbench import verdict as V
+from awd_sim.workbench.diagnosis.constants import (
+    DEBUG,
+    MASS_MOVE,
+    MASS_PATHS,
+    MASS_SEARCH,
+    MASS_SEARCH_OWN,
+    MASS_TOP,
+    MASS_TOP_NEAR,
+    OFFSET_MOVE_S,
+    REFINE_ITERS,
+)
+from awd_sim.workbench.diagnosis.offsets import _other_offset_fits_better
+from awd_sim.workbench.diagnosis.steps import (
+    _mass_factor,
+    _mass_scaled,
+    _mass_u,
+    _refine_starts,
+    mass_search,
+)
+from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.openloop import fit_initial_speed
+
+
+class _Stages:
+    """Stages of :class:`_HypothesisSearch`: the starting model's nuisance terms, screening, joint refinement
+    and the mass nuisance's search."""
+
+    # -- the stages -----------------------------------------------------------------------------------------------
+    def fit_start(self, meas: Measurement) -> None:
+        """The starting model's nuisance terms: a rolling start's initial speed, the time offset and the mass."""
+        ev = self.ev
+        fitted, base0 = fit_initial_speed(  # a nuisance of a rolling start
+            meas, self.vehicle, ev.obj.scenario, ev.obj.replay, first=ev.obj.base_table
+        )
+        if base0 is not None:
+            ev.set_initial_speed(fitted.initial_speed, base0)
+            self.base_sim = base0
+        if self.auto_offset:  # the offset as a nuisance of the starting model: profiled SSR, not only correlation
+            o = ev.best_offset(ev.obj.base_table)
+            if abs(o - ev.time_offset) >= OFFSET_MOVE_S:
+                self.new_offset(o)
+        if ev.mass_column is not None:  # the starting model's mass nuisance, searched (the hypotheses' are later)
+            self.stage = "mass"
+            self._search_base_mass()
+            self.tick()
+        self.seed_cache()
+        self.n_eff0 = ev.n_eff(ev.base.r)
+
+    def _search_base_mass(self) -> None:
+        """mass_search for the starting model; a hypothesis on the mass then starts where the search ended."""
+        ev = self.ev
+        base_runs: dict[float, pd.DataFrame | None] = {}
+
+        def base_ssr(fs: list[float]) -> list[float]:
+            runs = ev.simulate([_mass_scaled(self.vehicle, f) for f in fs])
+            base_runs.update(zip(fs, runs, strict=True))
+            return [ev.evaluate(r, mass_offset=f - 1.0).ssr for f, r in zip(fs, runs, strict=True)]
+
+        f_base, _ = mass_search(base_ssr, 1.0, ev.base.ssr, MASS_SEARCH_OWN)
+        if f_base != 1.0 and base_runs.get(f_base) is not None:
+            self.base_factor, self.base_sim = f_base, base_runs[f_base]
+            self.evaluate_base()
+            for fit in (fit for fit in self.fits if fit.own_mass and fit.h.switch_on is None):
+                for j, par in enumerate(fit.h.params):  # a hypothesis on the mass starts where the search ended
+                    if par.path in MASS_PATHS:
+                        fit.u[j] = np.clip(par.to_u(par.nominal * f_base), 0.0, 1.0)
+
+    def screen(self, keep_top: int, screen_iters: int) -> None:
+        """Screening (module doc, step 3), at the other offset again if the hypotheses fit better there; ``top``:
+        the ``keep_top`` best, stepped further."""
+        self.stage = "screening"
+        every = list(range(len(self.hyps)))
+        self.run([(i, self.fits[i].u) for i in every])  # switched-on effects at their start values
+        self.gn(every, 1, central=True)
+        caches = [f.cache for f in self.fits]
+        if self.auto_offset and self.hyps and _other_offset_fits_better(self.ev, caches, self.new_offset):
+            self.stage = "screening at the other offset"
+            for f in self.fits:  # the screening again, from the start values, at that offset
+                f.u = np.array([p.to_u(p.nominal) for p in f.h.params] + [f.u[-1]])
+                f.live, f.radius, f.fdh = ([0] if f.h.params else []), 0.5, self.fd_step
+            self.n_eff0 = self.ev.n_eff(self.ev.base.r)
+            self.run([(i, self.fits[i].u) for i in every])
+            self.gn(every, 1, central=True)
+        self.top = sorted(every, key=self.ic)[:keep_top]
+        self.gn(self.top, max(screen_iters - 1, 0))
+
+    def refine(self, idx: list[int]) -> None:
+        """All parameters of a hypothesis together, from its primary-only fit and from REFINE_STARTS of every
+        other parameter (the primary re-fitted there first): the primary fitted with the others held at their
+        start can be a compensation (a side force at lever arm 0 standing in for the force and its moment), and a
+        joint Gauss-Newton step from there cannot reach a basin the others have to move far for."""
+        for i in idx:
+            f = self.fits[i]
+            n_par = len(f.h.params)
+            if n_par < 2 or len(f.live) == n_par:
+                continue
+            saved = (f.u.copy(), list(f.live), f.radius)
+            before = self.ic(i)
+            prim = list(f.live)
+            best: tuple[float, np.ndarray] | None = None
+            for k, start in enumerate(_refine_starts(saved[0], prim, n_par)):
+                f.u = start.copy()
+                f.live, f.radius = prim, 0.5 if k > 0 else 0.3  # the primary converged at this start first
+                f.fdh = self.fd_step if k > 0 else f.fdh
+                self.run([(i, f.u)])
+                self.gn([i], REFINE_ITERS // 2, central=k > 0)
+                if k == 0 and self.ic(i) < before:  # the primary alone, converged: the reference
+                    saved, before = (f.u.copy(), list(prim), f.radius), self.ic(i)
+                f.live = list(range(n_par))
+                f.radius = 0.3
+                self.gn([i], REFINE_ITERS)
+                q = self.ic(i)
+                if DEBUG:
+                    print("refine", f.h.name, k, start, f.u, q, self.ev_of(i, f.u).ssr)
+                if best is None or q < best[0]:
+                    best = (q, f.u.copy())
+            if best is None or before - best[0] < V.DELTA_SIGNIFICANT:  # the others freed only on strong evidence
+                f.u, f.live, f.radius = saved
+            else:
+                f.u, f.live, f.radius = best[1], list(range(n_par)), 0.3
+            self.refined.add(i)
+
+    def search_mass(self, i: int) -> bool:
+        """mass_search for hypothesis i at its fit (the last coordinate of u; for a hypothesis on the mass, its
+        mass parameter scaled); whether it moved."""
+        f = self.fits[i]
+        j = next((j for j, p in enumerate(f.h.params) if p.path in MASS_PATHS), None)
+        u0 = f.u
+
+        def at(factor: float) -> np.ndarray:
+            u = u0.copy()
+            if j is None:
+                u[-1] = np.clip(_mass_u(_mass_factor(u0) * factor), 0.0, 1.0)
+            else:
+                par = f.h.params[j]
+                u[j] = np.clip(par.to_u(par.to_x(u0[j]) * factor), 0.0, 1.0)
+            return u
+
+        def ssr_at(fs: list[float]) -> list[float]:
+            self.run([(i, at(factor)) for factor in fs])
+            return [self.ev_of(i, at(factor)).ssr for factor in fs]
+
+        factor, _ = mass_search(ssr_at, 1.0, self.ev_of(i, u0).ssr, MASS_SEARCH if j is None else MASS_SEARCH_OWN)
+        if abs(factor - 1.0) < MASS_MOVE:
+            return False
+        f.u = at(factor)
+        return True
+
+    def mass_stage(self, rounds: int) -> None:
+        """search_mass for the MASS_TOP best hypotheses and those within DELTA_SIGNIFICANT of the best (up to
+        MASS_TOP_NEAR: near ties are searched alike, or the ones searched win); each that moved is re-fitted with
+        its mass factor free (two joint Gauss-Newton steps: mass, drag and the like trade along a valley that a
+        search in one of them at a time does not follow)."""
+        self.stage = "mass"
+        fits = self.fits
+        for k in range(rounds if self.ev.mass_column is not None else 0):
+            ranked = sorted(self.top, key=self.ic)
+            near = [i for i in ranked if self.ic(i) - self.ic(ranked[0]) < V.DELTA_SIGNIFICANT]  # a near tie alike
+            lead_m = (ranked[:MASS_TOP] + [i for i in near if i not in ranked[:MASS_TOP]])[:MASS_TOP_NEAR]
+            lead_m += [i for i in self.top if fits[i].own_mass and i not in lead_m]  # the mass hypothesis always
+            before = {i: self.ev_of(i, fits[i].u).ssr for i in lead_m}
+            for i in lead_m:
+                if k == 0 or fits[i].own_mass:
+                    self.search_mass(i)
+            saved = {i: list(fits[i].live) for i in lead_m}
+            for i in lead_m:
+                if not fits[i].own_mass:
+                    fits[i].live = [*fits[i].live, len(fits[i].h.params)]
+                fits[i].radius = max(fits[i].radius, 0.2)
+            self.gn(lead_m, 3)
+            for i in lead_m:
+                fits[i].live = saved[i]
+            if DEBUG:
+                for i in lead_m:
+                    f = fits[i]
+                    print("mass", f.h.name, before[i], self.ev_of(i, f.u).ssr, _mass_factor(f.u), f.u)
+            if all(self.ev_of(i, fits[i].u).ssr > (1.0 - 1e-3) * before[i] for i in lead_m):
+                return
