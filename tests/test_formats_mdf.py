@@ -13,7 +13,7 @@ from asammdf import MDF, Signal
 
 from awd_sim.cli import main
 from awd_sim.table import save_csv
-from awd_sim.workbench.cli import load_any_measurement
+from awd_sim.workbench.cli_io import load_any_measurement
 from awd_sim.workbench.formats import load_log_table
 
 G0 = 9.80665  # standard gravity [m/s^2]

@@ -14,7 +14,7 @@ import pytest
 from awd_sim.bag.importer import bag_to_table
 from awd_sim.cli import main
 from awd_sim.table import load_csv
-from awd_sim.workbench.cli import load_any_measurement
+from awd_sim.workbench.cli_io import load_any_measurement
 from awd_sim.workbench.formats import load_log_table
 from awd_sim.workbench.lateral import log_steer_ratio
 from tests.conftest import PARAMS, ROOT

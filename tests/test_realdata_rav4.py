@@ -17,7 +17,7 @@ import pytest
 
 from awd_sim.cli import main
 from awd_sim.params import load_vehicle
-from awd_sim.workbench.cli import load_any_measurement
+from awd_sim.workbench.cli_io import load_any_measurement
 from awd_sim.workbench.lateral import calibrate_lateral, log_steer_ratio, write_calibrated_vehicle
 from awd_sim.workbench.sensors import load_sensors
 from tests.conftest import PARAMS, ROOT

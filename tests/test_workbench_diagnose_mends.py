@@ -8,7 +8,7 @@ import pytest
 
 from awd_sim.cli import main
 from awd_sim.params import load_vehicle
-from awd_sim.workbench.cli import _candidate_params
+from awd_sim.workbench.cli_format import _candidate_params
 from awd_sim.workbench.diagnosis import Candidate
 from awd_sim.workbench.generator import SensorModel, generate, write_measurement
 from tests.conftest import PARAMS, scenario

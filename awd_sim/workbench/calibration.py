@@ -132,7 +132,7 @@ def format_calibration(res: Calibration) -> str:
 def cmd_calibrate_params(args: Any) -> int:
     """The ``calibrate --params`` branch of the CLI (awd_sim.workbench.lateral.add_calibrate_command)."""
     from awd_sim.params import load_vehicle
-    from awd_sim.workbench.cli import InputError, expand_logs, load_checked
+    from awd_sim.workbench.cli_io import InputError, expand_logs, load_checked
     from awd_sim.workbench.conditions import conditions_for_log
 
     paths = expand_logs([args.meas, *(getattr(args, "more_meas", None) or [])])

@@ -19,7 +19,7 @@ from awd_sim.params import Vehicle, load_vehicle, save_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.workbench.campaign import Campaign, CampaignResult, condition_of, diagnose_campaign, format_campaign
-from awd_sim.workbench.cli import InputError, load_checked
+from awd_sim.workbench.cli_io import InputError, load_checked
 from awd_sim.workbench.conditions import Conditions, apply_conditions, conditions_for_log
 from awd_sim.workbench.measurement import Measurement, MeasurementError
 
@@ -60,7 +60,7 @@ def _refuse_single_log_options(args: argparse.Namespace) -> None:
 def diagnose_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
     """``diagnose`` on several logs: the campaign, its table and verdict; --json, --apply (a confident finding
     about the car: the vehicle file with it; a test condition is the log's, nothing written), --report."""
-    from awd_sim.workbench.cli import _parse_offset
+    from awd_sim.workbench.cli_io import _parse_offset
 
     _refuse_single_log_options(args)
     veh = load_vehicle(args.vehicle)
@@ -146,7 +146,7 @@ def loop_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
     vehicle (``vehicle_round_K.yaml``), a test condition into its logs' conditions (sidecars written to --out);
     stops at the first round that is not confident. Exit 0 when something was applied, 1 otherwise."""
     from awd_sim.workbench.campaign_report import write_campaign_report
-    from awd_sim.workbench.cli import _parse_offset, _write_json
+    from awd_sim.workbench.cli_io import _parse_offset, _write_json
 
     _refuse_single_log_options(args)
     veh = load_vehicle(args.vehicle)

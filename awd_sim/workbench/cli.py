@@ -29,92 +29,40 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
-from awd_sim.bag.errors import BagError
-from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.executor import executor_of
-from awd_sim.params import ParamsError, Vehicle, load_vehicle
+from awd_sim.params import Vehicle, load_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
-from awd_sim.table import TableError, read_csv_text
+from awd_sim.workbench.cli_format import (
+    _diagnosis_sections,
+    _html,
+    format_diagnosis,
+    format_result,
+)
+from awd_sim.workbench.cli_io import (
+    InputError,
+    _err,
+    _guarded,
+    _parse_offset,
+    _warn,
+    _write_json,
+    expand_logs,
+    load_any_measurement,
+    load_checked,
+)
 from awd_sim.workbench.commands import DIAGNOSE_DIVERGED, EXIT_CODES, _epilog, add_commands  # noqa: F401 (re-exported)
-from awd_sim.workbench.compare import CompareResult, clean_json, compare, verdict_word
+from awd_sim.workbench.compare import CompareResult, clean_json, compare
 from awd_sim.workbench.hierarchy import compare_subsystems, format_subsystems, subsystem_section
 from awd_sim.workbench.measurement import (
     Measurement,
     MeasurementError,
-    check_consistency,
-    load_measurement,
-    measurement_from_table,
 )
-from awd_sim.workbench.sensors import Sensors, apply_sensors, sensors_for_log
+from awd_sim.workbench.sensors import sensors_for_log
 from awd_sim.workbench.thresholds import ThresholdsError
 
-__all__ = ["add_commands", "load_any_measurement", "compare_log", "format_result", "LogComparison"]
-
-#: inputs a log must carry; the open loop takes a missing ``awd_pressure_cmd`` as 0 Pa (awd_sim.workbench.openloop)
-REQUIRED_INPUTS: tuple[str, ...] = tuple(c for c in INPUT_SIGNALS if c != "awd_pressure_cmd")
-#: what the log loader insists on; a log without throttle or brake is replayed following its vx (openloop)
-LOADER_REQUIRED_INPUTS: tuple[str, ...] = ("steer",)
-
-_BAD_INPUT = (MeasurementError, ParamsError, BagError, ThresholdsError, TableError)
-
-
-class InputError(ValueError):
-    """Bad command-line input that is none of the library's own error types (exit code 2)."""
-
-
-def _err(text: str) -> None:
-    print(f"error: {text}", file=sys.stderr)
-
-
-def _warn(text: str) -> None:
-    print(f"warning: {text}", file=sys.stderr)
-
-
-def load_any_measurement(
-    path: str | Path,
-    channels: str | Path | None = None,
-    dbc: Sequence[str | Path] | None = (),
-    vehicle: Vehicle | None = None,
-    sensors: Sensors | None = None,
-) -> Measurement:
-    """Load a measured log: a bag directory (has ``metadata.yaml``), a canonical CSV file, or, read through the
-    channel map ``channels`` (awd_sim.workbench.formats), a raw CAN log (with its ``dbc`` files), an MDF 3/4 file or
-    a CSV with other channel names. An MDF file written by ``awd-sim export --mf4`` needs no map. ``sensors`` (the
-    logger setup's calibration, :func:`awd_sim.workbench.sensors.sensors_for_log`) corrects the measured signals
-    (:func:`awd_sim.workbench.sensors.apply_sensors`). With ``vehicle``, the signals are then checked against each
-    other (units, signs: :func:`awd_sim.workbench.measurement.check_consistency`) before any simulation. Every
-    workbench command loads its logs here.
-
-    Raises MeasurementError (CSV/table/map problems, naming the file and signal) or BagError (bag problems)."""
-    p = Path(path)
-    from awd_sim.workbench.formats import is_raw_log
-
-    if channels is not None or is_raw_log(p):
-        if p.is_dir():
-            raise MeasurementError(f"{p}: a bag directory is read without a channel map; drop --channels")
-        from awd_sim.workbench.formats import load_log_table
-
-        table = load_log_table(p, channels, dbc or ())
-        return apply_sensors(measurement_from_table(table, str(p), required_inputs=LOADER_REQUIRED_INPUTS), sensors)
-    if dbc:
-        raise MeasurementError(f"{p}: --dbc is for a raw CAN log read with --channels MAP.yaml")
-    if p.is_dir():
-        from awd_sim.bag.importer import bag_to_table
-
-        meas = measurement_from_table(bag_to_table(p), str(p), required_inputs=LOADER_REQUIRED_INPUTS)
-    elif not p.exists():
-        raise MeasurementError(f"{p}: no such file or bag directory; expected a canonical CSV log or a rosbag2 bag")
-    else:
-        read_csv_text(p)  # binary / non-UTF-8 file -> TableError naming the file and what was expected
-        meas = load_measurement(p, required_inputs=LOADER_REQUIRED_INPUTS)
-    meas = apply_sensors(meas, sensors)
-    if vehicle is not None:
-        check_consistency(meas, vehicle)
-    return meas
+__all__ = ["add_commands", "compare_log", "LogComparison"]
 
 
 def _open_loop(
@@ -128,17 +76,6 @@ def _open_loop(
         return simulate_open_loop(meas, vehicle, longitudinal=longitudinal, initial_speed=initial_speed)
     except KeyError as e:  # a missing input signal; the message names it
         raise MeasurementError(f"{meas.source}: {e.args[0]}") from e
-
-
-def _parse_offset(text: str) -> float | str | None:
-    if text == "auto":
-        return "auto"
-    if text == "none":
-        return None
-    try:
-        return float(text)
-    except ValueError:
-        raise InputError(f"--time-offset: expected 'auto', 'none' or a number of seconds, got {text!r}") from None
 
 
 @dataclass
@@ -214,57 +151,6 @@ def compare_log(
     return LogComparison(meas, veh, sim, res, timings, msgs, parts)
 
 
-def _num(v: float, fmt: str) -> str:
-    return "n/a" if v is None or not np.isfinite(v) else format(v, fmt)
-
-
-def _verdict_text(s) -> str:
-    """PASS/FAIL with why: the noise regime (error in multiples of the noise floor) or the failed checks."""
-    if s.status in ("flat", "checks"):
-        failed = [k for k, c in s.checks.items() if not c["pass"]]
-        flat = " (flat)" if s.status == "flat" else ""
-        return f"PASS{flat}" if s.passed else f"FAIL{flat} (" + ", ".join(failed) + ")"
-    ratio = f"{s.error_to_noise:.1f}x noise"
-    return f"{verdict_word(s.passed)} ({s.status}: {ratio})"
-
-
-def format_result(result: CompareResult) -> str:
-    """Per-signal text table (r, NRMSE, fit %, ISO 18571 total, noise floor, verdict), the time offset, the verdict.
-
-    A flat (constant) measured signal shows ``flat`` instead of the undefined normalised metrics; a signal without
-    data shows ``no data`` and its reason; r, fit and ISO of a signal that is not excited beyond its noise show
-    ``-`` (not judged)."""
-    lines = [f"{'signal':18s} {'r':>8s} {'nrmse':>8s} {'fit%':>8s} {'iso':>6s} {'noise':>9s}  verdict"]
-    for name, s in result.signals.items():
-        m = s.metrics
-        noise = f"{s.noise.sigma:9.3g}" if s.noise.measurable else f"{'-':>9s}"
-        if s.status == "flat":
-            cols = f"{'flat':>8s} {'flat':>8s} {'flat':>8s} {'flat':>6s}"
-        elif s.excited is False:
-            cols = f"{'-':>8s} {'-':>8s} {'-':>8s} {'-':>6s}"
-        else:
-            cols = (
-                f"{_num(m.r, '8.4f')} {_num(m.nrmse, '8.4f')} {_num(m.fit_percent, '8.1f')} "
-                f"{_num(m.iso18571.total, '6.3f')}"
-            )
-        lines.append(f"{name:18s} {cols} {noise}  {_verdict_text(s)}")
-    for name, why in result.skipped.items():
-        req = "  FAIL (required signal)" if name in result.missing_required else ""
-        lines.append(f"{name:18s} no data ({why}){req}")
-    off = "not estimated" if result.time_offset is None else f"{result.time_offset:+.3f} s"
-    lines.append(f"time offset: {off}  (measured(t) = simulated(t - offset))")
-    n_fail = sum(not s.passed for s in result.signals.values())
-    if result.passed:
-        verdict = "PASS"
-    else:
-        parts = [f"{n_fail} of {len(result.signals)} compared signals fail"] if n_fail else []
-        if result.missing_required:
-            parts.append(f"required signal(s) without data: {', '.join(result.missing_required)}")
-        verdict = f"FAIL ({'; '.join(parts)})"
-    lines.append(f"overall: {verdict}")
-    return "\n".join(lines)
-
-
 def _measurement_section(lc: LogComparison):
     from awd_sim.workbench.report import ReportSection
 
@@ -281,32 +167,6 @@ def _measurement_section(lc: LogComparison):
     if notes:
         html += f"<p>Warnings while loading:</p><ul>{notes}</ul>"
     return ReportSection("Measurement", html=html, tables=[("Signals of the log", info)])
-
-
-def _html(text: str) -> str:
-    import html
-
-    return html.escape(str(text))
-
-
-def _guarded(fn: Callable[[argparse.Namespace], int], diverged: int = 1) -> Callable[[argparse.Namespace], int]:
-    """Bad input -> message on stderr, exit 2; a diverged model run -> exit ``diverged``."""
-
-    @functools.wraps(fn)
-    def run(args: argparse.Namespace) -> int:
-        try:
-            return fn(args)
-        except (*_BAD_INPUT, InputError) as e:
-            _err(str(e))
-            return 2
-        except SimulationError as e:
-            _err(f"the model run failed: {e}")
-            return diverged
-        except OSError as e:  # an output path that cannot be written (a directory, no permission, ...)
-            _err(f"{e.filename or ''}: cannot write or read ({e.strerror or e})")
-            return 2
-
-    return run
 
 
 def _comparison_json(lc: LogComparison) -> str:
@@ -367,147 +227,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
     bar.close()
     print(_timing_line(lc), file=sys.stderr)
     return 0 if lc.result.passed else 1
-
-
-def _param_text(values: dict[str, float], sigma: dict[str, float], units: dict[str, str]) -> str:
-    parts = []
-    for k, v in values.items():
-        s = sigma.get(k)
-        pm = f" +- {s:.2g}" if s is not None and np.isfinite(s) else ""
-        parts.append(f"{k}={v:.4g}{pm} {units.get(k, '')}".rstrip())
-    return ", ".join(parts) or "(no parameter)"
-
-
-def _candidate_params(c, units: dict[str, str]) -> str:
-    """Fitted values +- 1 sigma; an effect whose parameters were not fitted shows its values as 'not fitted'."""
-    if c.fitted:
-        return _param_text({k: c.values[k] for k in c.fitted}, c.uncertainty, units)
-    if not c.params:
-        return "(no parameter)"
-    return "not fitted (no influence on the residual): " + _param_text({k: c.values[k] for k in c.params}, {}, units)
-
-
-def format_diagnosis(diag, top: int = 5) -> str:
-    """Ranking of the candidate effects (explained fraction, BIC, fitted values +- 1 sigma) and the verdict."""
-    lines = [f"{'rank':>4s} {'effect':26s} {'explained':>9s} {'BIC':>11s}  fitted parameters (+- 1 sigma)"]
-    for i, c in enumerate(diag.effects[:top]):
-        units = {p.name: p.unit for p in c.effect.params}
-        state = "" if c.was_enabled else "switch on; "
-        lines.append(
-            f"{i:4d} {c.name:26s} {100 * c.explained_fraction:8.1f}% {c.bic:11.1f}  "
-            f"{state}{_candidate_params(c, units)}"
-        )
-    lines.append(f"time offset: {diag.time_offset:+.3f} s; {diag.n_simulations} simulations")
-    best = diag.best
-    if getattr(diag, "verdict", ""):  # hypotheses + verdict (awd_sim.workbench.verdict)
-        lines.extend(diag.verdict_lines())
-    if best is None:
-        lines.append("verdict: no candidate effect applies to this vehicle")
-    elif diag.unexplained and getattr(diag, "verdict", "unexplained") in ("unexplained", "consistent"):
-        if not getattr(diag, "verdict", ""):
-            lines.append(
-                f"verdict: UNEXPLAINED - the best candidate ({best.name}) explains "
-                f"{100 * best.explained_fraction:.0f} % < {100 * diag.threshold:.0f} % of the residual; "
-                "no effect is forced"
-            )
-        sig = diag.residual_signature
-        for s in sig.get("strongest", [])[:3]:
-            lines.append(f"  residual of {s['signal']} correlates with {s['regressor']}: r = {s['r']:+.2f}")
-        delayed = sig.get("delayed_signals", {})
-        for name, lag in delayed.items():
-            gain = sig.get("lag_residual_gain", {}).get(name, float("nan"))
-            lines.append(
-                f"  {name} lags the model by {lag:+.3f} s (the shift removes {100 * gain:.0f} % of its residual)"
-            )
-        if not delayed:
-            lines.append(
-                "  per-signal time offset: no significant offset (every lag is below two samples or removes less "
-                "than 10 % of the residual)"
-            )
-    elif not diag.unexplained and not getattr(diag, "verdict", ""):
-        conf = diag.confirmed.get("explained_fraction")
-        extra = f" (re-simulated: {100 * conf:.1f} %)" if conf is not None else ""
-        lines.append(f"verdict: {best.name} explains {100 * best.explained_fraction:.1f} % of the residual{extra}")
-    return "\n".join(lines)
-
-
-def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None) -> list:
-    """The diagnosis in the HTML report: the verdict first, the candidates, every 95 % interval, the residual
-    signature of the starting model (correlations and lags), the error before/after."""
-    from awd_sim.workbench.report import ReportSection, plot_error_vs_iteration
-
-    rows = [
-        {
-            "rank": i,
-            "effect": c.name,
-            "explained %": 100 * c.explained_fraction,
-            "BIC": c.bic,
-            "was enabled": c.was_enabled,
-            "fitted": _candidate_params(c, {}),
-            "equation": c.effect.equation,
-        }
-        for i, c in enumerate(diag.effects)
-    ]
-    word = (diag.verdict or ("unexplained" if diag.unexplained else "confident")).upper()
-    lines = format_diagnosis(diag, top=0).splitlines()[1:]  # after the ranking's header: offset, verdict, signature
-    text = "".join(f"<li>{_html(line.strip())}</li>" for line in lines)
-    figures = []
-    if after is not None:
-        results = [before, after]
-        labels = ["model", f"+ {diag.best.name}"]
-        figures = [("diagnosis_nrmse.png", lambda p: plot_error_vs_iteration(results, p, labels=labels))]
-    intervals = pd.DataFrame(_interval_rows(diag))
-    tables = [("Candidate effects", pd.DataFrame(rows))]
-    if len(intervals):
-        tables.append(("95 % intervals (every candidate with a fitted parameter; an applied pair's)", intervals))
-    tables += _signature_tables(diag.residual_signature)
-    note = "" if len(intervals) else "<p>No candidate has a 95 % interval (nothing was fitted).</p>"
-    html = f"<p class='verdict'>Verdict: <b>{_html(word)}</b></p><ul>{text}</ul>{note}"
-    return [ReportSection("Diagnosis", html=html, tables=tables, figures=figures)]
-
-
-def _param_units(c) -> dict[str, str]:
-    """Unit per parameter name of a candidate (a hypothesis' short names, or the catalogue effect's)."""
-    h = getattr(c, "hypothesis", None)
-    params = h.params if h is not None else c.effect.params
-    return {getattr(p, "short", None) or p.name: p.unit for p in params}
-
-
-def _interval_rows(diag) -> list[dict]:
-    """One row per (candidate, parameter with a 95 % interval): value, unit, bounds; then an applied pair's."""
-    rows = []
-    for i, c in enumerate(diag.effects):
-        units = _param_units(c)
-        for k, (lo, hi) in getattr(c, "interval", {}).items():
-            rows.append({"rank": i, "effect": c.name, "parameter": k, "unit": units.get(k, ""),
-                         "value": c.values.get(k, float("nan")), "95 % low": lo, "95 % high": hi})  # fmt: skip
-    pair = diag.pair or {}
-    for path, (lo, hi) in (pair.get("intervals") or {}).items():  # {dotted path: (lo, hi)}
-        rows.append({"rank": "pair", "effect": " + ".join(pair.get("names", [])), "parameter": path, "unit": "",
-                     "value": (pair.get("values") or {}).get(path, float("nan")), "95 % low": lo,
-                     "95 % high": hi})  # fmt: skip
-    return rows
-
-
-def _signature_tables(sig: dict) -> list[tuple[str, pd.DataFrame]]:
-    """The residual signature of the starting model as tables: correlation per signal and regressor, lags."""
-    if not sig:
-        return []
-    corr = pd.DataFrame.from_dict(sig.get("correlation", {}), orient="index")
-    corr.insert(0, "signal", corr.index)
-    lag = sig.get("lag_s", {})
-    lags = pd.DataFrame(
-        {
-            "signal": list(lag),
-            "lag [s]": list(lag.values()),
-            "residual removed by the shift": [sig.get("lag_residual_gain", {}).get(c, float("nan")) for c in lag],
-            "delayed": ["yes" if c in sig.get("delayed_signals", {}) else "no" for c in lag],
-        }
-    )
-    return [
-        ("Residual signature: correlation of measured - simulated with each regressor (starting model)", corr),
-        ("Residual signature: lag of each signal behind the model (starting model)", lags),
-    ]
 
 
 @functools.partial(_guarded, diverged=DIAGNOSE_DIVERGED)
@@ -697,28 +416,6 @@ def cmd_loop(args: argparse.Namespace) -> int:
     return 0
 
 
-def _json_safe(x: object) -> object:
-    """Plain JSON values: non-finite floats -> None (e.g. the uncertainty of an unidentifiable parameter)."""
-    if isinstance(x, dict):
-        return {str(k): _json_safe(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, float | np.floating):
-        return float(x) if np.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
-def _write_json(obj: object, out: str) -> None:
-    path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_json_safe(obj), indent=2, allow_nan=False) + "\n")
-    print(f"json: {path}")
-
-
 def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
     """The log, corrected by its sensor calibration (``--sensors`` or the campaign's ``sensors.yaml``), and the vehicle
     as driven on it (its test conditions applied; ``args.file_vehicle`` and ``args.log_conditions`` keep the file's
@@ -736,36 +433,6 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
     return meas, log_veh
 
 
-#: file endings of the logs a folder expands to (bag directories: a subfolder with metadata.yaml)
-LOG_SUFFIXES = (".csv", ".mf4", ".mdf", ".log", ".asc", ".blf", ".trc")
-
-
-def expand_logs(paths: Sequence[str | Path]) -> list[Path]:
-    """The logs of a campaign: every path as given, a folder that is not a bag expanded to its logs (files ending in
-    :data:`LOG_SUFFIXES` and bag subfolders, sorted by name). InputError for a folder without any."""
-    out: list[Path] = []
-    for p in map(Path, paths):
-        if not p.is_dir() or (p / "metadata.yaml").is_file():
-            out.append(p)
-            continue
-        found = sorted(c for c in p.iterdir() if (c.is_file() and c.suffix.lower() in LOG_SUFFIXES)
-                       or (c.is_dir() and (c / "metadata.yaml").is_file()))  # fmt: skip
-        if not found:
-            raise InputError(f"{p}: a folder without logs (expected {', '.join(LOG_SUFFIXES)} files or bag folders)")
-        out.extend(found)
-    return out
-
-
-def refuse_conditions(paths: Sequence[str | Path], command: str) -> None:
-    """InputError if a log of ``paths`` has a conditions sidecar that ``command`` cannot apply yet (never ignored)."""
-    from awd_sim.workbench.conditions import sidecar_for
-
-    for p in paths:
-        if sidecar_for(p).is_file():
-            raise InputError(f"{sidecar_for(p)}: {command} does not apply a log's test conditions yet; calibrate on "
-                             "logs without a conditions sidecar (or move it aside)")  # fmt: skip
-
-
 def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> Path:
     """Write ``new`` (fitted on the log) as the car's file: the log's test conditions taken off again."""
     from awd_sim.params import save_vehicle
@@ -773,26 +440,6 @@ def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> P
 
     cond = getattr(args, "log_conditions", None)
     return save_vehicle(remove_conditions(new, getattr(args, "file_vehicle", new), cond), path)
-
-
-def load_checked(
-    path: str | Path,
-    vehicle: Vehicle,
-    channels: str | Path | None = None,
-    dbc: Sequence[str | Path] | None = (),
-    sensors: Sensors | None = None,
-) -> Measurement:
-    """:func:`load_any_measurement` (corrected by ``sensors``, announced as a ``note:`` line) checked against
-    ``vehicle``, its warnings printed as one ``warning:`` line each (a damaged bag's TruncatedBagWarning included,
-    not Python's warning format)."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        meas = load_any_measurement(path, channels, dbc, vehicle, sensors)
-    for w in caught:
-        _warn(str(w.message))
-    if sensors is not None:
-        print(f"note: {sensors.describe(tuple(meas.table.columns))}")
-    return meas
 
 
 @_guarded

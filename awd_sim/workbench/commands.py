@@ -41,13 +41,13 @@ def _epilog(cmd: str) -> str:
 
 def _deferred(target: str, guard: bool = False) -> Callable[[argparse.Namespace], int]:
     """The command ``module:function``, imported when it runs; with ``guard`` run inside the workbench's error
-    wrapper (awd_sim.workbench.cli._guarded: bad input -> one line, exit 2)."""
+    wrapper (awd_sim.workbench.cli_io._guarded: bad input -> one line, exit 2)."""
     module, name = target.split(":")
 
     def run(args: argparse.Namespace) -> int:
         fn = getattr(importlib.import_module(module), name)
         if guard:
-            from awd_sim.workbench.cli import _guarded
+            from awd_sim.workbench.cli_io import _guarded
 
             fn = _guarded(fn)
         try:

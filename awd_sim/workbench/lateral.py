@@ -554,7 +554,7 @@ def write_calibrated_sensors(res: LateralResult, start: Sensors | None, path: st
 def _output_option(args: Any) -> None:
     """``--apply`` is calibrate's one output option (as in diagnose and fit); ``--out`` is its deprecated alias:
     a warning, then ``args.apply`` set from it (both given and different: bad input)."""
-    from awd_sim.workbench.cli import InputError
+    from awd_sim.workbench.cli_io import InputError
 
     if not getattr(args, "out", None):
         return
@@ -572,7 +572,7 @@ def _cmd_calibrate(args: Any) -> int:
 
         return cmd_calibrate_params(args)
     from awd_sim.params import load_vehicle
-    from awd_sim.workbench.cli import load_checked, refuse_conditions
+    from awd_sim.workbench.cli_io import load_checked, refuse_conditions
     from awd_sim.workbench.measurement import MeasurementError
     from awd_sim.workbench.sensors import sensors_for_log, sensors_path_for
 

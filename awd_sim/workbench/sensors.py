@@ -20,7 +20,7 @@ Where it is found (:func:`sensors_for_log`): ``--sensors FILE`` if given, else `
 ``awd-sim calibrate --apply NEW.yaml`` writes ``NEW.sensors.yaml`` beside the new vehicle (a log folder is often an
 archive that must not change); pass it with ``--sensors`` or copy it to the campaign folder as ``sensors.yaml``.
 :func:`apply_sensors` is the one correction, applied by the log loader
-(:func:`awd_sim.workbench.cli.load_any_measurement`) before the consistency check, so compare, diagnose, fit,
+(:func:`awd_sim.workbench.cli_io.load_any_measurement`) before the consistency check, so compare, diagnose, fit,
 loop and calibrate see the corrected log. The file is read strictly (:func:`awd_sim.yamlfile.load_yaml`: a key
 given twice is an error); an unknown signal or field or a value out of range is one line naming the file and key.
 """
