@@ -1,7 +1,7 @@
 """Step 0 of the validation loop: calibrate the baseline on reference runs before any diagnosis.
 
 ``awd-sim calibrate MEAS... --vehicle V --params P1 P2 ... --out V2`` fits the named parameters (dotted paths as
-in :func:`awd_sim.workbench.fit.knob`: ``body.mass``, ``tire.cornering_stiffness_rear``,
+in :func:`awd_sim.workbench.knobs.knob`: ``body.mass``, ``tire.cornering_stiffness_rear``,
 ``effects.aero_drag.drag_coefficient``, ...) to all the reference logs at once: the residuals of
 :class:`awd_sim.workbench.fit.Objective` (one per log, its own time offset profiled) are stacked and minimised
 by :func:`awd_sim.workbench.fit.least_squares_fd` (bounded trf, finite-difference Jacobian batched over the logs'
@@ -23,7 +23,8 @@ import numpy as np
 from awd_sim.executor import Executor, executor_of
 from awd_sim.params import Vehicle
 from awd_sim.workbench.conditions import Conditions, apply_conditions
-from awd_sim.workbench.fit import Objective, at_bounds, bound_message, covariance, knob, least_squares_fd
+from awd_sim.workbench.fit import Objective, covariance, least_squares_fd
+from awd_sim.workbench.knobs import at_bounds, bound_message, knob
 from awd_sim.workbench.measurement import Measurement
 
 __all__ = ["Calibration", "calibrate", "format_calibration"]
@@ -130,7 +131,7 @@ def format_calibration(res: Calibration) -> str:
 
 
 def cmd_calibrate_params(args: Any) -> int:
-    """The ``calibrate --params`` branch of the CLI (awd_sim.workbench.lateral.add_calibrate_command)."""
+    """The ``calibrate --params`` branch of the CLI (awd_sim.workbench.calibrate_cmd._cmd_calibrate)."""
     from awd_sim.params import load_vehicle
     from awd_sim.workbench.cli_io import InputError, expand_logs, load_checked
     from awd_sim.workbench.conditions import conditions_for_log

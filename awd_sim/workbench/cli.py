@@ -444,7 +444,8 @@ def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> P
 
 @_guarded
 def cmd_fit(args: argparse.Namespace) -> int:
-    from awd_sim.workbench.fit import at_bounds, bound_message, fit
+    from awd_sim.workbench.fit import fit
+    from awd_sim.workbench.knobs import at_bounds, bound_message
 
     meas, veh = _load_inputs(args)
     names = [n.strip() for n in args.params.split(",") if n.strip()]

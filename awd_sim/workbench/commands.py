@@ -3,7 +3,7 @@
 Building the parser imports no numpy, pandas, scipy, numba or ROS module, so ``awd-sim --help`` and
 ``awd-sim <cmd> --help`` start at once (bench/bench_startup.py). Each command's function is imported when it runs
 (:func:`_deferred`): compare, diagnose, loop, fit from awd_sim.workbench.cli, calibrate from
-awd_sim.workbench.lateral, import/export from awd_sim.workbench.formats.commands.
+awd_sim.workbench.calibrate_cmd, import/export from awd_sim.workbench.formats.commands.
 """
 
 from __future__ import annotations
@@ -205,7 +205,7 @@ def _add_calibrate_command(sub: argparse._SubParsersAction) -> None:
         "the logs together instead of the lateral calibration (awd_sim.workbench.calibration)",
     )  # fmt: skip
     p.add_argument("--out", metavar="NEW_PARAMS", help="deprecated alias of --apply (warns; use --apply)")
-    p.set_defaults(func=_deferred("awd_sim.workbench.lateral:_cmd_calibrate", guard=True))
+    p.set_defaults(func=_deferred("awd_sim.workbench.calibrate_cmd:_cmd_calibrate", guard=True))
 
 
 def _add_format_commands(sub: argparse._SubParsersAction) -> None:
