@@ -160,8 +160,8 @@ class Effect:
 
 
 #: what the coupling's torque moves besides the torques themselves (which the diagnosis leaves out of its objective,
-#: awd_sim.workbench.fit.EXCLUDED_SIGNALS): the torque it passes to the rear axle comes out of the front's, so
-#: every wheel's slip and speed
+#: awd_sim.workbench.estimators.fit.EXCLUDED_SIGNALS): the torque it passes to the rear axle comes out of the front's,
+#: so every wheel's slip and speed
 _COUPLED_WHEELS = tuple(f"wheel_{q}_{w}" for q in ("slip", "speed") for w in ("fl", "fr", "rl", "rr"))
 
 _CATALOGUE = (

@@ -283,8 +283,8 @@ class Vehicle:
     ev: EvPowertrain | None = None
     coupling: Coupling | None = None
     source: str = ""
-    #: catalogue effects a log's test conditions fix (a surveyed grade; awd_sim.workbench.conditions): a diagnosis
-    #: does not test them; never written to a params file
+    #: catalogue effects a log's test conditions fix (a surveyed grade; awd_sim.workbench.replay.conditions): a
+    #: diagnosis does not test them; never written to a params file
     stated: tuple[str, ...] = ()
 
     def on(self, name: str) -> bool:

@@ -99,7 +99,7 @@ def logged_start(table: pd.DataFrame) -> dict:
     ``gear`` (>= 1, rounded), ``engine_speed`` [rad/s] (> 0), ``awd_pressure`` [Pa] (>= 0) where logged.
 
     The keys are those of :class:`awd_sim.params.Scenario`'s ``initial_gear``, ``initial_engine_speed`` and
-    ``initial_awd_pressure`` (what :func:`awd_sim.workbench.openloop.replay_scenario` stores from a log)."""
+    ``initial_awd_pressure`` (what :func:`awd_sim.workbench.replay.openloop.replay_scenario` stores from a log)."""
     t = table["t"].to_numpy(dtype=float)
     near = t <= t[0] + START_WINDOW_S
 

@@ -2,8 +2,8 @@
 
 A grid spec is comma-separated items ``PATH=LOW:HIGH:N`` (N >= 1 equally spaced values from LOW to HIGH, both
 included; ``PATH=VALUE`` is one value). PATH is a dotted vehicle parameter path as the fit understands it
-(awd_sim.workbench.knobs.knob: ``body.mass``, ``tire.peak_friction``, ``effects.aero_drag.drag_coefficient``) or
-``scenario.<field>`` for a float field of the scenario (``scenario.target_speed``, ``scenario.torque_split_front``;
+(awd_sim.workbench.estimators.knobs.knob: ``body.mass``, ``tire.peak_friction``, ``effects.aero_drag.drag_coefficient``)
+or ``scenario.<field>`` for a float field of the scenario (``scenario.target_speed``, ``scenario.torque_split_front``;
 a slalom given by cone spacing keeps its spacing: its steering period follows the swept speed). The sweep
 simulates every combination (the first item varies slowest) on an executor (awd_sim.executor) and returns one row
 per point: the parameter values, then the scenario's summary figures (awd_sim.simulation.summary; NaN where a
@@ -81,7 +81,7 @@ def _scenario_field(path: str, scenario: Scenario) -> str:
 
 
 def _check_path(path: str, vehicle: Vehicle, scenario: Scenario | None) -> None:
-    from awd_sim.workbench.knobs import knob
+    from awd_sim.workbench.estimators.knobs import knob
 
     if path.startswith("scenario."):
         if scenario is not None:
@@ -126,7 +126,7 @@ def grid_jobs(
 ) -> tuple[list[dict[str, float]], list[tuple[Vehicle, Scenario]]]:
     """(the parameter values of every point, its (vehicle, scenario)) over the full factorial of ``axes``, first
     axis slowest."""
-    from awd_sim.workbench.knobs import knob
+    from awd_sim.workbench.estimators.knobs import knob
 
     setters = [None if ax.path.startswith("scenario.") else knob(ax.path, vehicle, bounds=(0.0, 1.0)) for ax in axes]
     fields = [_scenario_field(ax.path, scenario) if k is None else "" for ax, k in zip(axes, setters, strict=True)]

@@ -26,9 +26,9 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # run from a source checkout
 
 from awd_sim.conventions import OUTPUT_SIGNALS, TABLE_COLUMNS  # noqa: E402
-from awd_sim.workbench.compare import compare  # noqa: E402
-from awd_sim.workbench.report import write_report  # noqa: E402
-from awd_sim.workbench.where import regime_breakdown  # noqa: E402
+from awd_sim.workbench.reporting.report import write_report  # noqa: E402
+from awd_sim.workbench.reporting.where import regime_breakdown  # noqa: E402
+from awd_sim.workbench.residual.compare import compare  # noqa: E402
 
 
 def synthetic_pair(duration_s: float = 60.0, rate_hz: float = 100.0) -> tuple[pd.DataFrame, pd.DataFrame]:

@@ -15,11 +15,11 @@ from dataclasses import replace
 
 from awd_sim.conventions import data_dir
 from awd_sim.params import load_scenario, load_vehicle, with_effect
-from awd_sim.workbench.compare import compare
 from awd_sim.workbench.diagnosis import diagnose
 from awd_sim.workbench.generator import SensorModel, generate
-from awd_sim.workbench.measurement import measurement_from_table
-from awd_sim.workbench.openloop import simulate_open_loop
+from awd_sim.workbench.replay.openloop import simulate_open_loop
+from awd_sim.workbench.residual.compare import compare
+from awd_sim.workbench.residual.measurement import measurement_from_table
 
 
 def main() -> None:

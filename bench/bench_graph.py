@@ -7,7 +7,7 @@
    topic has one message per step, the table equals in-process simulate() bit for bit except yaw,
    which travels as a quaternion).
 2. Coupling error of the default cosim_step against a 1 ms co-simulation step (in-process runs):
-   NRMSE (awd_sim.workbench.metrics.nrmse) of vx, ax, ay, yaw_rate, (a) at the coarse run's own sample
+   NRMSE (awd_sim.workbench.residual.metrics.nrmse) of vx, ax, ay, yaw_rate, (a) at the coarse run's own sample
    instants t_k against the 1 ms run sampled at the same t_k (the meaningful figure for sampled outputs),
    (b) on the 1 ms grid with the coarse run linearly interpolated (adds the interpolation error).
 
@@ -34,7 +34,7 @@ from awd_sim.launcher import pick_domain_id, run  # noqa: E402
 from awd_sim.nodes import graph  # noqa: E402
 from awd_sim.params import load_scenario, load_vehicle  # noqa: E402
 from awd_sim.simulation import simulate  # noqa: E402
-from awd_sim.workbench.metrics import nrmse  # noqa: E402
+from awd_sim.workbench.residual.metrics import nrmse  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 VEHICLE = ROOT / "params" / "ice_suv.yaml"

@@ -26,9 +26,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from awd_sim.params import load_vehicle  # noqa: E402
-from awd_sim.workbench.conditions import apply_conditions, conditions_for_log  # noqa: E402
-from awd_sim.workbench.hierarchy import compare_subsystems  # noqa: E402
-from awd_sim.workbench.measurement import load_measurement  # noqa: E402
+from awd_sim.workbench.replay.conditions import apply_conditions, conditions_for_log  # noqa: E402
+from awd_sim.workbench.replay.hierarchy import compare_subsystems  # noqa: E402
+from awd_sim.workbench.residual.measurement import load_measurement  # noqa: E402
 
 SHORT = {"consistent": "ok", "failing": "FAIL", "not excited": "n/e", "not testable": "-", "diverged": "DIV"}
 

@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_pool.py [--duration S] [--repeat R]
 
 A log of ``--duration`` s (default 23, the issue's log) made by the ICE SUV on the acceleration scenario is
-replayed open loop (awd_sim.workbench.openloop._safe_table) by N mass variants, N = 1, 2, 3, 4, 8, 17: serially
+replayed open loop (awd_sim.workbench.replay.openloop._safe_table) by N mass variants, N = 1, 2, 3, 4, 8, 17: serially
 and on the local back end with 2 cores (LocalExecutor(2).map, bypassing the min_steps rule). Prints the pool's
 start-up cost (two trivial jobs), the per-run cost, the median wall of R repeats per N and the crossover: the
 smallest N x rows at which the pool wins. The load average is printed with the figures (the machine is shared; a
@@ -26,7 +26,7 @@ from awd_sim.conventions import data_dir  # noqa: E402
 from awd_sim.executor import LocalExecutor  # noqa: E402
 from awd_sim.params import load_scenario, load_vehicle  # noqa: E402
 from awd_sim.simulation import simulate  # noqa: E402
-from awd_sim.workbench.openloop import _safe_table, replay_scenario, replay_table  # noqa: E402
+from awd_sim.workbench.replay.openloop import _safe_table, replay_scenario, replay_table  # noqa: E402
 
 
 def _noop(x: int) -> int:

@@ -1,5 +1,5 @@
-# Pass/fail thresholds of the validation workbench (awd_sim.workbench.compare). Metric definitions and the
-# noise-floor estimate: awd_sim/workbench/metrics.py.
+# Pass/fail thresholds of the validation workbench (awd_sim.workbench.residual.compare). Metric definitions and the
+# noise-floor estimate: awd_sim/workbench/residual/metrics.py.
 #   required          output signals without which a comparison fails ("no data" -> overall FAIL, exit 1)
 # How a signal is judged:
 #   * noise floor sigma_n measurable in the log (white noise found on the signal, see metrics.noise_floor) and
@@ -38,7 +38,7 @@ signals:
   ax: {r_min: 0.99, nrmse_max: 0.05, fit_percent_min: 75.0, iso_min: 0.80}
   ay: {r_min: 0.99, nrmse_max: 0.05, fit_percent_min: 75.0, iso_min: 0.80}
   yaw_rate: {r_min: 0.99, nrmse_max: 0.05, fit_percent_min: 75.0, iso_min: 0.80}
-# failing-window detection (awd_sim.workbench.where.failing_windows)
+# failing-window detection (awd_sim.workbench.reporting.where.failing_windows)
 windows:
   merge_gap_s: 0.2     # windows closer than this [s] are merged
   min_duration_s: 0.1  # shorter excursions [s] are dropped

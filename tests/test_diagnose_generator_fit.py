@@ -12,12 +12,12 @@ from awd_sim.conventions import INPUT_SIGNALS, OUTPUT_SIGNALS, data_dir
 from awd_sim.params import load_scenario, load_vehicle, with_effect
 from awd_sim.simulation import simulate
 from awd_sim.table import load_csv
-from awd_sim.workbench.fit import fit
+from awd_sim.workbench.estimators.fit import fit
+from awd_sim.workbench.estimators.knobs import knob
 from awd_sim.workbench.generator import SensorModel, generate, write_measurement
-from awd_sim.workbench.knobs import knob
-from awd_sim.workbench.measurement import measurement_from_table
-from awd_sim.workbench.openloop import simulate_open_loop
-from awd_sim.workbench.time_offset import estimate_time_offset
+from awd_sim.workbench.replay.openloop import simulate_open_loop
+from awd_sim.workbench.residual.measurement import measurement_from_table
+from awd_sim.workbench.residual.time_offset import estimate_time_offset
 
 P = data_dir("params")
 ICE = load_vehicle(P / "ice_suv.yaml")

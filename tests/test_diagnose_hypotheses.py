@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from awd_sim.params import with_effect
+from awd_sim.workbench.estimators.hypotheses import hypotheses, set_value
 from awd_sim.workbench.generator import SensorModel, generate
-from awd_sim.workbench.hypotheses import hypotheses, set_value
-from awd_sim.workbench.measurement import measurement_from_table
 from awd_sim.workbench.nuisance import Evaluator
+from awd_sim.workbench.residual.measurement import measurement_from_table
 from awd_sim.workbench.verdict import (
     floor_test,
     information_criterion,

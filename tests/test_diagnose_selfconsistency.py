@@ -28,11 +28,11 @@ import pytest
 
 from awd_sim.conventions import conventions, data_dir
 from awd_sim.params import load_scenario, load_vehicle, save_vehicle, with_effect
-from awd_sim.workbench.compare import compare
 from awd_sim.workbench.diagnosis import apply, diagnose
 from awd_sim.workbench.generator import DEFAULT_NOISE_BY_UNIT, SensorModel, generate
-from awd_sim.workbench.measurement import measurement_from_table
-from awd_sim.workbench.openloop import simulate_open_loop
+from awd_sim.workbench.replay.openloop import simulate_open_loop
+from awd_sim.workbench.residual.compare import compare
+from awd_sim.workbench.residual.measurement import measurement_from_table
 
 P = data_dir("params")
 ICE = load_vehicle(P / "ice_suv.yaml")

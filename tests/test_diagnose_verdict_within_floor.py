@@ -6,7 +6,7 @@ from __future__ import annotations
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.diagnosis import HypothesisResult
 from awd_sim.workbench.diagnosis.rules import _leads_within_floor
-from awd_sim.workbench.hypotheses import hypotheses
+from awd_sim.workbench.estimators.hypotheses import hypotheses
 
 
 def _result(ice, name: str, value: float, bic: float, half: float = 0.01) -> HypothesisResult:

@@ -9,7 +9,7 @@ import pytest
 
 from awd_sim.executor import DaskExecutor, LocalExecutor, SerialExecutor, as_executor
 from awd_sim.simulation import simulate, simulate_batch
-from awd_sim.workbench.openloop import open_loop_batch
+from awd_sim.workbench.replay.openloop import open_loop_batch
 from tests.conftest import scenario
 
 

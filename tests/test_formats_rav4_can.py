@@ -15,8 +15,8 @@ from awd_sim.bag.importer import bag_to_table
 from awd_sim.cli import main
 from awd_sim.table import load_csv
 from awd_sim.workbench.cli_io import load_any_measurement
+from awd_sim.workbench.estimators.lateral import log_steer_ratio
 from awd_sim.workbench.formats import load_log_table
-from awd_sim.workbench.lateral import log_steer_ratio
 from tests.conftest import PARAMS, ROOT
 
 REALDATA = ROOT.parent / "shared" / "realdata" / "comma2k19"  # = Path(__file__).resolve().parents[2] / "shared/..."

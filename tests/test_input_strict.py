@@ -12,7 +12,7 @@ import pytest
 
 from awd_sim.cli import main
 from awd_sim.params import MAX_YAML_BYTES, ParamsError, load_scenario, load_vehicle
-from awd_sim.workbench.thresholds import ThresholdsError, load_thresholds
+from awd_sim.workbench.residual.thresholds import ThresholdsError, load_thresholds
 from tests.conftest import PARAMS
 
 SCENARIO = (PARAMS / "scenarios" / "ice_slalom_4wd.yaml").read_text()

@@ -14,7 +14,12 @@ from awd_sim.cli import main
 from awd_sim.params import load_vehicle
 from awd_sim.simulation import simulate
 from awd_sim.table import save_csv
-from awd_sim.workbench.measurement import MeasurementError, check_consistency, load_measurement, measurement_from_table
+from awd_sim.workbench.residual.measurement import (
+    MeasurementError,
+    check_consistency,
+    load_measurement,
+    measurement_from_table,
+)
 from tests.conftest import PARAMS, scenario
 
 VEHICLE = str(PARAMS / "ice_suv.yaml")
@@ -159,7 +164,7 @@ def test_diagnose_exits_3_when_the_model_run_diverges(slalom, tmp_path, capsys, 
 
 
 def test_a_fit_at_its_bound_is_exit_1_and_writes_no_vehicle(slalom, tmp_path, capsys, monkeypatch):
-    import awd_sim.workbench.fit as ft
+    import awd_sim.workbench.estimators.fit as ft
 
     veh = load_vehicle(VEHICLE)
     res = types.SimpleNamespace(

@@ -18,8 +18,8 @@ import pytest
 from awd_sim.cli import main
 from awd_sim.params import load_vehicle
 from awd_sim.workbench.cli_io import load_any_measurement
-from awd_sim.workbench.lateral import calibrate_lateral, log_steer_ratio, write_calibrated_vehicle
-from awd_sim.workbench.sensors import load_sensors
+from awd_sim.workbench.estimators.lateral import calibrate_lateral, log_steer_ratio, write_calibrated_vehicle
+from awd_sim.workbench.residual.sensors import load_sensors
 from tests.conftest import PARAMS, ROOT
 
 REALDATA = ROOT.parent / "shared" / "realdata" / "comma2k19"  # = Path(__file__).resolve().parents[2] / "shared/..."

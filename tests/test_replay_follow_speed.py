@@ -12,7 +12,7 @@ from awd_sim.models.driver import Driver, replay_inputs
 from awd_sim.params import Scenario
 from awd_sim.simulation import simulate
 from awd_sim.workbench.cli_io import load_any_measurement
-from awd_sim.workbench.openloop import longitudinal_mode, simulate_open_loop
+from awd_sim.workbench.replay.openloop import longitudinal_mode, simulate_open_loop
 from tests.conftest import scenario
 
 

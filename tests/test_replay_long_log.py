@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from awd_sim.workbench.measurement import MeasurementError
-from awd_sim.workbench.openloop import MAX_REPLAY_STEPS, simulate_open_loop
+from awd_sim.workbench.replay.openloop import MAX_REPLAY_STEPS, simulate_open_loop
+from awd_sim.workbench.residual.measurement import MeasurementError
 
 
 def test_replay_longer_than_the_step_limit_is_refused_with_what_to_do(ice):

@@ -57,7 +57,7 @@ def test_compare_replays_a_rolling_log_in_its_logged_gear_and_coupling_pressure(
 
 
 def test_the_start_state_is_read_from_the_first_finite_samples_of_slower_rasters():
-    from awd_sim.workbench.openloop import replay_scenario
+    from awd_sim.workbench.replay.openloop import replay_scenario
 
     t = np.arange(0.0, 1.0, 0.01)
     gear = np.where(np.arange(t.size) % 10 == 3, 4.0, np.nan)  # a 10 Hz gear channel on the 100 Hz grid

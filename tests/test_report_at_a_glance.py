@@ -14,12 +14,12 @@ import pytest
 
 from awd_sim.cli import main
 from awd_sim.params import load_vehicle, with_effect
-from awd_sim.workbench import report as wb_report
 from awd_sim.workbench.cli_format import _interval_rows, format_result
-from awd_sim.workbench.compare import compare
 from awd_sim.workbench.generator import SensorModel, generate, write_measurement
-from awd_sim.workbench.report import write_report
-from awd_sim.workbench.thresholds import ThresholdsError, thresholds_from_mapping
+from awd_sim.workbench.reporting import report as wb_report
+from awd_sim.workbench.reporting.report import write_report
+from awd_sim.workbench.residual.compare import compare
+from awd_sim.workbench.residual.thresholds import ThresholdsError, thresholds_from_mapping
 from tests.conftest import PARAMS, scenario
 from tests.html_tables import read_page
 

@@ -201,7 +201,7 @@ def test_a_bad_signal_filter_plugin_is_an_error_naming_the_file_and_what_was_exp
 
 
 def test_the_diagnosis_considers_a_signal_plugin_like_the_other_plugins(tmp_path):
-    from awd_sim.workbench.hypotheses import hypotheses
+    from awd_sim.workbench.estimators.hypotheses import hypotheses
 
     v = load_vehicle(_vehicle_file(tmp_path, _pressure_delay(0.0, 0.05, enabled=False), hydraulic_lag=True))
     (h,) = [h for h in hypotheses(v) if h.name == "pressure_delay"]

@@ -17,7 +17,7 @@ from tests.test_workbench_compare import SIGNAL_KEYS  # the documented per-signa
 
 VEHICLE = str(PARAMS / "ice_suv.yaml")
 TOP_KEYS = {
-    "subsystems",  # the per-part table (awd_sim.workbench.hierarchy), before the whole-vehicle signals
+    "subsystems",  # the per-part table (awd_sim.workbench.replay.hierarchy), before the whole-vehicle signals
     "signals",
     "time_offset",
     "pass",

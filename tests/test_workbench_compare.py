@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 
 from awd_sim.conventions import INPUT_SIGNALS, OUTPUT_SIGNALS
-from awd_sim.workbench.compare import compare
-from awd_sim.workbench.measurement import measurement_from_table
-from awd_sim.workbench.thresholds import ThresholdsError, load_thresholds
+from awd_sim.workbench.residual.compare import compare
+from awd_sim.workbench.residual.measurement import measurement_from_table
+from awd_sim.workbench.residual.thresholds import ThresholdsError, load_thresholds
 
 T = np.arange(0.0, 20.0, 0.01)
 
@@ -36,7 +36,7 @@ SIGNAL_KEYS = {"r", "nrmse", "fit_percent", "bias", "max_abs_error", "t_max_erro
     "error_to_noise",
     "excited",
     "status",
-    "corridor",  # {half_width, centre, outside_fraction} of the failing windows (awd_sim.workbench.where)
+    "corridor",  # {half_width, centre, outside_fraction} of the failing windows (awd_sim.workbench.reporting.where)
 }
 ISO_KEYS = {"corridor", "phase", "magnitude", "slope", "total"}
 
@@ -183,7 +183,7 @@ def test_messy_csv_log_loads_and_compares_end_to_end(tmp_path):
     log.loc[900:1000, "ay"] = np.nan  # 1 s dropout, not bridged
     p = tmp_path / "run.csv"
     log.to_csv(p, index=False)
-    from awd_sim.workbench.measurement import load_measurement
+    from awd_sim.workbench.residual.measurement import load_measurement
 
     res = compare(load_measurement(p), sim)
     assert res.signals["vx"].metrics.r > 0.9999

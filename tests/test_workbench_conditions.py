@@ -8,7 +8,7 @@ import pytest
 
 from awd_sim.cli import main
 from awd_sim.params import ParamsError, load_vehicle
-from awd_sim.workbench.conditions import apply_conditions, load_conditions, remove_conditions, sidecar_for
+from awd_sim.workbench.replay.conditions import apply_conditions, load_conditions, remove_conditions, sidecar_for
 from tests.conftest import PARAMS
 
 
@@ -68,8 +68,8 @@ def test_a_surveyed_grade_is_not_a_hypothesis_and_never_reaches_the_vehicle_file
     """A grade the log's sidecar states is measured, not diagnosed: no road_grade hypothesis on that log, and a
     vehicle written after it carries neither the grade nor the mark."""
     from awd_sim.params import load_vehicle, save_vehicle
-    from awd_sim.workbench.conditions import Conditions, apply_conditions, remove_conditions
-    from awd_sim.workbench.hypotheses import hypotheses
+    from awd_sim.workbench.estimators.hypotheses import hypotheses
+    from awd_sim.workbench.replay.conditions import Conditions, apply_conditions, remove_conditions
 
     cond = Conditions(grade_angle=0.0)
     on_log = apply_conditions(ice, cond)

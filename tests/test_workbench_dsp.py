@@ -1,11 +1,12 @@
-"""awd_sim.workbench.dsp equals the scipy.signal routines it stands in for, bit for bit (issue 18, start-up)."""
+"""awd_sim.workbench.residual.dsp equals the scipy.signal routines it stands in for, bit for bit (issue 18,
+start-up)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from awd_sim.workbench import dsp
+from awd_sim.workbench.residual import dsp
 
 signal = pytest.importorskip("scipy.signal")
 

@@ -15,9 +15,9 @@ import pytest
 
 from awd_sim.params import save_vehicle
 from awd_sim.workbench.generator import write_measurement
-from awd_sim.workbench.hierarchy import FLOOR_OK, compare_subsystems
-from awd_sim.workbench.measurement import measurement_from_table
-from awd_sim.workbench.subsystems import SUBSYSTEMS, replay_subsystem, replayable, subsystem
+from awd_sim.workbench.replay.hierarchy import FLOOR_OK, compare_subsystems
+from awd_sim.workbench.replay.subsystems import SUBSYSTEMS, replay_subsystem, replayable, subsystem
+from awd_sim.workbench.residual.measurement import measurement_from_table
 from awd_sim.workbench.testset import by_name, make_case
 
 

@@ -1,6 +1,6 @@
-"""A rolling start's initial speed is a nuisance (awd_sim.workbench.openloop.fit_initial_speed): the logged vx sample
-carries that sensor's scale error, and a replay started from it is off all log long. The other speed signals (four
-wheel speeds, the engine speed), each with its own sensor, vote on the speed the car really had."""
+"""A rolling start's initial speed is a nuisance (awd_sim.workbench.replay.openloop.fit_initial_speed): the logged vx
+sample carries that sensor's scale error, and a replay started from it is off all log long. The other speed signals
+(four wheel speeds, the engine speed), each with its own sensor, vote on the speed the car really had."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 
 from awd_sim.params import load_vehicle
 from awd_sim.workbench.generator import SensorModel, generate
-from awd_sim.workbench.openloop import fit_initial_speed, replay_scenario, simulate_open_loop
+from awd_sim.workbench.replay.openloop import fit_initial_speed, replay_scenario, simulate_open_loop
 from awd_sim.workbench.testset import tip_in
 from tests.conftest import ROOT
 

@@ -16,7 +16,7 @@ from objective_rating_metrics.rating import ISO18571
 
 from awd_sim.params import load_scenario, load_vehicle
 from awd_sim.simulation import simulate
-from awd_sim.workbench.iso18571 import IsoParams, iso18571
+from awd_sim.workbench.residual.iso18571 import IsoParams, iso18571
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 0.01

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from awd_sim.conventions import INPUT_SIGNALS
-from awd_sim.workbench.measurement import (
+from awd_sim.workbench.residual.measurement import (
     MeasurementError,
     MeasurementWarning,
     load_measurement,

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from awd_sim.workbench.iso18571 import IsoParams, dtw_path, iso18571, rating_class
-from awd_sim.workbench.metrics import signal_metrics
+from awd_sim.workbench.residual.iso18571 import IsoParams, dtw_path, iso18571, rating_class
+from awd_sim.workbench.residual.metrics import signal_metrics
 
 DT = 0.01
 T = np.arange(0.0, 10.0, DT)  # 1000 samples, 10 s

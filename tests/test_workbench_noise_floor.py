@@ -11,10 +11,10 @@ import pytest
 from awd_sim.conventions import INPUT_SIGNALS, OUTPUT_SIGNALS, conventions
 from awd_sim.params import load_vehicle, with_effect
 from awd_sim.simulation import simulate
-from awd_sim.workbench.compare import compare
 from awd_sim.workbench.generator import DEFAULT_NOISE_BY_UNIT
-from awd_sim.workbench.metrics import noise_floor
-from awd_sim.workbench.openloop import replay_scenario, simulate_open_loop
+from awd_sim.workbench.replay.openloop import replay_scenario, simulate_open_loop
+from awd_sim.workbench.residual.compare import compare
+from awd_sim.workbench.residual.metrics import noise_floor
 from tests.conftest import PARAMS, scenario
 
 ICE = load_vehicle(PARAMS / "ice_suv.yaml")

@@ -10,8 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from awd_sim.workbench.compare import compare
-from awd_sim.workbench.report import ReportSection, plot_error_vs_iteration, write_report
+from awd_sim.workbench.reporting.report import ReportSection, plot_error_vs_iteration, write_report
+from awd_sim.workbench.residual.compare import compare
 
 T = np.arange(0.0, 10.0, 0.01)
 

@@ -14,7 +14,7 @@ from awd_sim.params import ParamsError, load_vehicle
 from awd_sim.simulation import simulate
 from awd_sim.table import save_csv
 from awd_sim.workbench.cli_io import load_any_measurement
-from awd_sim.workbench.sensors import SensorCorrection, Sensors, compose, load_sensors, write_sensors
+from awd_sim.workbench.residual.sensors import SensorCorrection, Sensors, compose, load_sensors, write_sensors
 from tests.conftest import PARAMS, scenario
 
 VEHICLE = str(PARAMS / "ice_suv.yaml")

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from awd_sim.workbench.time_offset import apply_time_offset, estimate_time_offset
+from awd_sim.workbench.residual.time_offset import apply_time_offset, estimate_time_offset
 
 T = np.arange(0.0, 30.0, 0.01)
 

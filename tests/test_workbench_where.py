@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from awd_sim.workbench.where import classify_regimes, failing_windows, regime_breakdown
+from awd_sim.workbench.reporting.where import classify_regimes, failing_windows, regime_breakdown
 
 T = np.arange(0.0, 10.0, 0.01)
 

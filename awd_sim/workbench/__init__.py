@@ -4,7 +4,7 @@ Typical use::
 
     meas = load_measurement("log.csv")                 # checks, masks, resamples to 100 Hz
     result = compare(meas, sim_table, time_offset="auto")
-    write_report(result, "out/report")                 # awd_sim.workbench.report (imports matplotlib, Agg)
+    write_report(result, "out/report")                 # awd_sim.workbench.reporting.report (imports matplotlib, Agg)
 
 The names below are imported on first use (PEP 562), so importing a light submodule (the CLI's parser,
 awd_sim.workbench.commands) does not import scipy.signal through the ISO 18571 metrics.
@@ -17,25 +17,25 @@ from typing import Any
 
 #: public name -> the submodule that defines it
 _WHERE = {
-    "CompareResult": "compare",
-    "SignalResult": "compare",
-    "compare": "compare",
-    "IsoParams": "iso18571",
-    "IsoRating": "iso18571",
-    "iso18571": "iso18571",
-    "Measurement": "measurement",
-    "MeasurementError": "measurement",
-    "MeasurementWarning": "measurement",
-    "load_measurement": "measurement",
-    "SignalMetrics": "metrics",
-    "signal_metrics": "metrics",
-    "Thresholds": "thresholds",
-    "ThresholdsError": "thresholds",
-    "load_thresholds": "thresholds",
-    "apply_time_offset": "time_offset",
-    "estimate_time_offset": "time_offset",
-    "failing_windows": "where",
-    "regime_breakdown": "where",
+    "CompareResult": "residual.compare",
+    "SignalResult": "residual.compare",
+    "compare": "residual.compare",
+    "IsoParams": "residual.iso18571",
+    "IsoRating": "residual.iso18571",
+    "iso18571": "residual.iso18571",
+    "Measurement": "residual.measurement",
+    "MeasurementError": "residual.measurement",
+    "MeasurementWarning": "residual.measurement",
+    "load_measurement": "residual.measurement",
+    "SignalMetrics": "residual.metrics",
+    "signal_metrics": "residual.metrics",
+    "Thresholds": "residual.thresholds",
+    "ThresholdsError": "residual.thresholds",
+    "load_thresholds": "residual.thresholds",
+    "apply_time_offset": "residual.time_offset",
+    "estimate_time_offset": "residual.time_offset",
+    "failing_windows": "reporting.where",
+    "regime_breakdown": "reporting.where",
 }
 
 __all__ = list(_WHERE)

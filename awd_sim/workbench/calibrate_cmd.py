@@ -1,5 +1,5 @@
-"""The ``awd-sim calibrate`` command: the lateral calibration (:mod:`awd_sim.workbench.lateral`), or with
-``--params`` the calibration of chosen parameters (:mod:`awd_sim.workbench.calibration`)."""
+"""The ``awd-sim calibrate`` command: the lateral calibration (:mod:`awd_sim.workbench.estimators.lateral`), or with
+``--params`` the calibration of chosen parameters (:mod:`awd_sim.workbench.estimators.calibration`)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from awd_sim.executor import executor_of
-from awd_sim.workbench.knobs import at_bounds, bound_message
-from awd_sim.workbench.lateral import (
+from awd_sim.workbench.estimators.knobs import at_bounds, bound_message
+from awd_sim.workbench.estimators.lateral import (
     BOUNDS,
     calibrate_lateral,
     format_lateral,
@@ -37,13 +37,13 @@ def _output_option(args: Any) -> None:
 def _cmd_calibrate(args: Any) -> int:
     _output_option(args)
     if getattr(args, "params", None):
-        from awd_sim.workbench.calibration import cmd_calibrate_params
+        from awd_sim.workbench.estimators.calibration import cmd_calibrate_params
 
         return cmd_calibrate_params(args)
     from awd_sim.params import load_vehicle
     from awd_sim.workbench.cli_io import load_checked, refuse_conditions
-    from awd_sim.workbench.measurement import MeasurementError
-    from awd_sim.workbench.sensors import sensors_for_log, sensors_path_for
+    from awd_sim.workbench.residual.measurement import MeasurementError
+    from awd_sim.workbench.residual.sensors import sensors_for_log, sensors_path_for
 
     refuse_conditions([args.meas], "calibrate")
     channels = getattr(args, "channels", None)

@@ -35,11 +35,11 @@ from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_fit import JointSearch, judge
 from awd_sim.workbench.campaign_log import CONDITION_HYPOTHESES, CampaignLog, CampaignResult, condition_of, prepare_log
-from awd_sim.workbench.compare import clean_json
-from awd_sim.workbench.conditions import Conditions
 from awd_sim.workbench.diagnosis.search import _testable_on
-from awd_sim.workbench.hypotheses import Hypothesis, hypotheses
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.estimators.hypotheses import Hypothesis, hypotheses
+from awd_sim.workbench.replay.conditions import Conditions
+from awd_sim.workbench.residual.compare import clean_json
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = [
     "CONDITION_HYPOTHESES", "CampaignLog", "CampaignResult", "Campaign", "diagnose_campaign", "separating",

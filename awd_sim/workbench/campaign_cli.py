@@ -20,8 +20,8 @@ from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.workbench.campaign import Campaign, CampaignResult, condition_of, diagnose_campaign, format_campaign
 from awd_sim.workbench.cli_io import InputError, load_checked
-from awd_sim.workbench.conditions import Conditions, apply_conditions, conditions_for_log
-from awd_sim.workbench.measurement import Measurement, MeasurementError
+from awd_sim.workbench.replay.conditions import Conditions, apply_conditions, conditions_for_log
+from awd_sim.workbench.residual.measurement import Measurement, MeasurementError
 
 __all__ = ["load_campaign", "diagnose_campaign_cmd", "loop_campaign_cmd", "log_names", "campaign_vehicle"]
 
@@ -39,7 +39,7 @@ def load_campaign(
     """(name, checked measurement, conditions) of every log: its sidecar read, the logger's sensors file applied
     (``sensors`` or ``sensors.yaml`` in the log's folder, awd_sim.workbench.sensors), the log checked against the
     vehicle as driven on it."""
-    from awd_sim.workbench.sensors import sensors_for_log
+    from awd_sim.workbench.residual.sensors import sensors_for_log
 
     out = []
     for name, p in zip(log_names(paths), paths, strict=True):

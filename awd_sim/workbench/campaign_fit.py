@@ -26,7 +26,6 @@ from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_log import CampaignLog, CampaignResult, condition_of
-from awd_sim.workbench.conditions import apply_conditions
 from awd_sim.workbench.diagnosis.constants import (
     BOUND_MARGIN,
     FD_MIN,
@@ -45,8 +44,9 @@ from awd_sim.workbench.diagnosis.steps import (
     bounded_step,
     trust_update,
 )
-from awd_sim.workbench.hypotheses import Hypothesis
-from awd_sim.workbench.openloop import run_open_loop_jobs
+from awd_sim.workbench.estimators.hypotheses import Hypothesis
+from awd_sim.workbench.replay.conditions import apply_conditions
+from awd_sim.workbench.replay.openloop import run_open_loop_jobs
 
 __all__ = ["JointSearch", "judge", "simulate_batches"]
 

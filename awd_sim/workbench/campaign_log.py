@@ -12,10 +12,10 @@ from typing import Any
 
 from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.conditions import Conditions, apply_conditions
 from awd_sim.workbench.diagnosis.search import _HypothesisSearch, evaluator_for
-from awd_sim.workbench.hypotheses import Hypothesis
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.estimators.hypotheses import Hypothesis
+from awd_sim.workbench.replay.conditions import Conditions, apply_conditions
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["CONDITION_HYPOTHESES", "condition_of", "CampaignLog", "prepare_log", "CampaignResult"]
 
@@ -48,7 +48,7 @@ class CampaignLog:
 
     def compare_parts(self) -> None:
         """The log's part table (hierarchy.compare_subsystems) at its current time offset."""
-        from awd_sim.workbench.hierarchy import compare_subsystems
+        from awd_sim.workbench.replay.hierarchy import compare_subsystems
 
         self.parts = compare_subsystems(self.meas, self.vehicle, time_offset=self.ev.time_offset)
 

@@ -1,7 +1,7 @@
 """The campaign report (HTML, one page): the verdict, per log and per part before and after the finding.
 
 Before: each log's starting model (its conditions applied) against its floor (whole vehicle: the campaign's
-per-signal floor test, mean e^2 / limit; per part: :func:`awd_sim.workbench.hierarchy.compare_subsystems`, output
+per-signal floor test, mean e^2 / limit; per part: :func:`awd_sim.workbench.replay.hierarchy.compare_subsystems`, output
 farthest from its floor in floors). After: the same with the campaign's best hypothesis applied as fitted (a
 shared value on every log, a condition on its own log), whatever the verdict (the page says it).
 """
@@ -16,10 +16,10 @@ import pandas as pd
 
 from awd_sim.params import Vehicle
 from awd_sim.workbench.campaign import Campaign, CampaignResult
-from awd_sim.workbench.conditions import Conditions, apply_conditions
-from awd_sim.workbench.hierarchy import compare_subsystems
-from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.report import ReportSection, write_page
+from awd_sim.workbench.replay.conditions import Conditions, apply_conditions
+from awd_sim.workbench.replay.hierarchy import compare_subsystems
+from awd_sim.workbench.reporting.report import ReportSection, write_page
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["write_campaign_report", "vehicle_after"]
 
@@ -97,7 +97,7 @@ def write_campaign_report(
         ReportSection("Per log, before and after", tables=[("Logs (whole vehicle)", pd.DataFrame(_log_rows(cp)))]),
         ReportSection(
             "Per log and per part, before and after",
-            html="<p>Each part replayed on the log's measured boundary signals (awd_sim.workbench.hierarchy); "
+            html="<p>Each part replayed on the log's measured boundary signals (awd_sim.workbench.replay.hierarchy); "
             "floors = the output's residual in model-form floors.</p>",
             tables=[("Parts", pd.DataFrame(_part_rows(cp, logs, vehicle)))],
         ),

@@ -7,8 +7,8 @@
 ``MEAS`` is a canonical CSV log (awd_sim.table), a rosbag2 bag directory (awd_sim.bag.bag_to_table), or with
 ``--channels MAP.yaml [--dbc DBC]`` a raw CAN log, an MDF 3/4 file or a CSV of other channel names
 (awd_sim.workbench.formats; an MDF file written by ``awd-sim export --mf4`` needs no map). The log is
-checked and resampled (awd_sim.workbench.measurement), the model is driven open loop with the measured inputs
-(awd_sim.workbench.openloop) and compared with the measured outputs (awd_sim.workbench.compare).
+checked and resampled (awd_sim.workbench.residual.measurement), the model is driven open loop with the measured inputs
+(awd_sim.workbench.replay.openloop) and compared with the measured outputs (awd_sim.workbench.residual.compare).
 
 Exit codes (also in each command's ``--help``): see :data:`EXIT_CODES`.
 
@@ -53,14 +53,14 @@ from awd_sim.workbench.cli_io import (
     load_checked,
 )
 from awd_sim.workbench.commands import DIAGNOSE_DIVERGED, EXIT_CODES, _epilog, add_commands  # noqa: F401 (re-exported)
-from awd_sim.workbench.compare import CompareResult, clean_json, compare
-from awd_sim.workbench.hierarchy import compare_subsystems, format_subsystems, subsystem_section
-from awd_sim.workbench.measurement import (
+from awd_sim.workbench.replay.hierarchy import compare_subsystems, format_subsystems, subsystem_section
+from awd_sim.workbench.residual.compare import CompareResult, clean_json, compare
+from awd_sim.workbench.residual.measurement import (
     Measurement,
     MeasurementError,
 )
-from awd_sim.workbench.sensors import sensors_for_log
-from awd_sim.workbench.thresholds import ThresholdsError
+from awd_sim.workbench.residual.sensors import sensors_for_log
+from awd_sim.workbench.residual.thresholds import ThresholdsError
 
 __all__ = ["add_commands", "compare_log", "LogComparison"]
 
@@ -69,9 +69,9 @@ def _open_loop(
     meas: Measurement, vehicle: Vehicle, longitudinal: str = "auto", initial_speed: str = "logged"
 ) -> pd.DataFrame:
     try:
-        from awd_sim.workbench.openloop import simulate_open_loop
+        from awd_sim.workbench.replay.openloop import simulate_open_loop
     except ImportError as e:  # pragma: no cover - only while the module is missing
-        raise InputError(f"open-loop simulation not available (awd_sim.workbench.openloop: {e})") from e
+        raise InputError(f"open-loop simulation not available (awd_sim.workbench.replay.openloop: {e})") from e
     try:
         return simulate_open_loop(meas, vehicle, longitudinal=longitudinal, initial_speed=initial_speed)
     except KeyError as e:  # a missing input signal; the message names it
@@ -88,7 +88,8 @@ class LogComparison:
     result: CompareResult
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
-    subsystems: list = field(default_factory=list)  # awd_sim.workbench.hierarchy.SubsystemResult, hierarchy order
+    #: awd_sim.workbench.replay.hierarchy.SubsystemResult, hierarchy order
+    subsystems: list = field(default_factory=list)
 
 
 def compare_log(
@@ -106,13 +107,14 @@ def compare_log(
     sensors: str | Path | None = None,
 ) -> LogComparison:
     """Load ``meas_path`` (through the channel map ``channels`` and ``dbc`` files for a raw log; corrected by the
-    sensors file ``sensors`` or the campaign's, :func:`awd_sim.workbench.sensors.sensors_for_log`), run ``vehicle``
-    open loop with its inputs, compare (the ``compare`` command's work); ``progress(stage)`` is told each stage."""
+    sensors file ``sensors`` or the campaign's, :func:`awd_sim.workbench.residual.sensors.sensors_for_log`), run
+    ``vehicle`` open loop with its inputs, compare (the ``compare`` command's work); ``progress(stage)`` is told each
+    stage."""
     step = progress or (lambda stage: None)
     step("loading the log")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    from awd_sim.workbench.conditions import apply_conditions, conditions_for_log
+    from awd_sim.workbench.replay.conditions import apply_conditions, conditions_for_log
 
     veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle)
     cond = conditions_for_log(meas_path, conditions)
@@ -152,7 +154,7 @@ def compare_log(
 
 
 def _measurement_section(lc: LogComparison):
-    from awd_sim.workbench.report import ReportSection
+    from awd_sim.workbench.reporting.report import ReportSection
 
     m = lc.measurement
     info = pd.DataFrame(
@@ -182,7 +184,7 @@ def _write_outputs(lc: LogComparison, json_out: str | None, report_dir: str | No
         out.write_text(_comparison_json(lc))
         print(f"json: {out}")
     if report_dir:
-        from awd_sim.workbench.report import write_report
+        from awd_sim.workbench.reporting.report import write_report
 
         t = time.perf_counter()
         first = [subsystem_section(lc.subsystems, lc.measurement)] if lc.subsystems else []
@@ -276,8 +278,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             forced = " (forced by --rank although unexplained)" if diag.unexplained else ""
             print(f"applied {diag.effects[rank].name}{forced}: {args.apply}")
     if args.report:
-        from awd_sim.workbench.openloop import simulate_open_loop
-        from awd_sim.workbench.report import write_report
+        from awd_sim.workbench.replay.openloop import simulate_open_loop
+        from awd_sim.workbench.reporting.report import write_report
 
         off = diag.time_offset
         before = compare(meas, simulate_open_loop(meas, veh), args.thresholds, time_offset=off, label="model")
@@ -341,8 +343,8 @@ def _diagnose_by_part(args: argparse.Namespace, meas: Measurement, veh: Vehicle)
 def cmd_loop(args: argparse.Namespace) -> int:
     """Repeated diagnose/apply until nothing more is explained: the error per signal versus iteration."""
     from awd_sim.workbench.diagnosis import apply, diagnose, write_diagnosis
-    from awd_sim.workbench.openloop import simulate_open_loop
-    from awd_sim.workbench.report import ReportSection, plot_error_vs_iteration, write_report
+    from awd_sim.workbench.replay.openloop import simulate_open_loop
+    from awd_sim.workbench.reporting.report import ReportSection, plot_error_vs_iteration, write_report
 
     paths = expand_logs([args.meas, *(getattr(args, "more_meas", None) or [])])
     if len(paths) > 1:
@@ -420,7 +422,7 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
     """The log, corrected by its sensor calibration (``--sensors`` or the campaign's ``sensors.yaml``), and the vehicle
     as driven on it (its test conditions applied; ``args.file_vehicle`` and ``args.log_conditions`` keep the file's
     vehicle and the conditions for writing a result, :func:`_save_vehicle`)."""
-    from awd_sim.workbench.conditions import apply_conditions, conditions_for_log
+    from awd_sim.workbench.replay.conditions import apply_conditions, conditions_for_log
 
     veh = load_vehicle(args.vehicle)
     cond = conditions_for_log(args.meas, getattr(args, "conditions", None))
@@ -436,7 +438,7 @@ def _load_inputs(args: argparse.Namespace) -> tuple[Measurement, Vehicle]:
 def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> Path:
     """Write ``new`` (fitted on the log) as the car's file: the log's test conditions taken off again."""
     from awd_sim.params import save_vehicle
-    from awd_sim.workbench.conditions import remove_conditions
+    from awd_sim.workbench.replay.conditions import remove_conditions
 
     cond = getattr(args, "log_conditions", None)
     return save_vehicle(remove_conditions(new, getattr(args, "file_vehicle", new), cond), path)
@@ -444,8 +446,8 @@ def _save_vehicle(new: Vehicle, args: argparse.Namespace, path: str | Path) -> P
 
 @_guarded
 def cmd_fit(args: argparse.Namespace) -> int:
-    from awd_sim.workbench.fit import fit
-    from awd_sim.workbench.knobs import at_bounds, bound_message
+    from awd_sim.workbench.estimators.fit import fit
+    from awd_sim.workbench.estimators.knobs import at_bounds, bound_message
 
     meas, veh = _load_inputs(args)
     names = [n.strip() for n in args.params.split(",") if n.strip()]

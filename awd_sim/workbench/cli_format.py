@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from awd_sim.workbench.compare import CompareResult, verdict_word
+from awd_sim.workbench.residual.compare import CompareResult, verdict_word
 
 __all__ = ["format_result", "format_diagnosis"]
 
@@ -133,7 +133,7 @@ def format_diagnosis(diag, top: int = 5) -> str:
 def _diagnosis_sections(diag, before: CompareResult, after: CompareResult | None) -> list:
     """The diagnosis in the HTML report: the verdict first, the candidates, every 95 % interval, the residual
     signature of the starting model (correlations and lags), the error before/after."""
-    from awd_sim.workbench.report import ReportSection, plot_error_vs_iteration
+    from awd_sim.workbench.reporting.report import ReportSection, plot_error_vs_iteration
 
     rows = [
         {

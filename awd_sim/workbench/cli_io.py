@@ -18,19 +18,20 @@ from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.params import ParamsError, Vehicle
 from awd_sim.simulation import SimulationError
 from awd_sim.table import TableError, read_csv_text
-from awd_sim.workbench.measurement import (
+from awd_sim.workbench.residual.measurement import (
     Measurement,
     MeasurementError,
     check_consistency,
     load_measurement,
     measurement_from_table,
 )
-from awd_sim.workbench.sensors import Sensors, apply_sensors
-from awd_sim.workbench.thresholds import ThresholdsError
+from awd_sim.workbench.residual.sensors import Sensors, apply_sensors
+from awd_sim.workbench.residual.thresholds import ThresholdsError
 
 __all__ = ["InputError", "load_any_measurement", "load_checked", "expand_logs", "refuse_conditions", "LOG_SUFFIXES"]
 
-#: inputs a log must carry; the open loop takes a missing ``awd_pressure_cmd`` as 0 Pa (awd_sim.workbench.openloop)
+#: inputs a log must carry; the open loop takes a missing ``awd_pressure_cmd`` as 0 Pa
+#: (awd_sim.workbench.replay.openloop)
 REQUIRED_INPUTS: tuple[str, ...] = tuple(c for c in INPUT_SIGNALS if c != "awd_pressure_cmd")
 #: what the log loader insists on; a log without throttle or brake is replayed following its vx (openloop)
 LOADER_REQUIRED_INPUTS: tuple[str, ...] = ("steer",)
@@ -61,10 +62,10 @@ def load_any_measurement(
     """Load a measured log: a bag directory (has ``metadata.yaml``), a canonical CSV file, or, read through the
     channel map ``channels`` (awd_sim.workbench.formats), a raw CAN log (with its ``dbc`` files), an MDF 3/4 file or
     a CSV with other channel names. An MDF file written by ``awd-sim export --mf4`` needs no map. ``sensors`` (the
-    logger setup's calibration, :func:`awd_sim.workbench.sensors.sensors_for_log`) corrects the measured signals
-    (:func:`awd_sim.workbench.sensors.apply_sensors`). With ``vehicle``, the signals are then checked against each
-    other (units, signs: :func:`awd_sim.workbench.measurement.check_consistency`) before any simulation. Every
-    workbench command loads its logs here.
+    logger setup's calibration, :func:`awd_sim.workbench.residual.sensors.sensors_for_log`) corrects the measured
+    signals (:func:`awd_sim.workbench.residual.sensors.apply_sensors`). With ``vehicle``, the signals are then checked
+    against each other (units, signs: :func:`awd_sim.workbench.residual.measurement.check_consistency`) before any
+    simulation. Every workbench command loads its logs here.
 
     Raises MeasurementError (CSV/table/map problems, naming the file and signal) or BagError (bag problems)."""
     p = Path(path)
@@ -169,7 +170,7 @@ def expand_logs(paths: Sequence[str | Path]) -> list[Path]:
 
 def refuse_conditions(paths: Sequence[str | Path], command: str) -> None:
     """InputError if a log of ``paths`` has a conditions sidecar that ``command`` cannot apply yet (never ignored)."""
-    from awd_sim.workbench.conditions import sidecar_for
+    from awd_sim.workbench.replay.conditions import sidecar_for
 
     for p in paths:
         if sidecar_for(p).is_file():

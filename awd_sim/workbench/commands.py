@@ -86,12 +86,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--conditions", metavar="FILE",
         help="test conditions of the log (road friction, grade, payload, air density; default: the sidecar "
-        "<log stem>.conditions.yaml if it exists; awd_sim.workbench.conditions)",
+        "<log stem>.conditions.yaml if it exists; awd_sim.workbench.replay.conditions)",
     )  # fmt: skip
     p.add_argument(
         "--sensors", metavar="FILE",
         help="sensor calibration of the logger setup: per-signal scale and bias, steer scale (default: sensors.yaml "
-        "in the log's folder if it exists; written by calibrate --apply; awd_sim.workbench.sensors)",
+        "in the log's folder if it exists; written by calibrate --apply; awd_sim.workbench.residual.sensors)",
     )  # fmt: skip
     p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
     p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")
@@ -197,12 +197,13 @@ def _add_calibrate_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steer-ratio", type=float, help="steering ratio the log's steer used (default: <log>.meta.json)")
     p.add_argument("--max-nfev", type=int, default=8, help="at most this many least-squares iterations")
     _executor_options(p)
-    # step 0 of the validation loop (awd_sim.workbench.calibration): named parameters on several reference logs
+    # step 0 of the validation loop (awd_sim.workbench.estimators.calibration): named parameters on several reference
+    # logs
     p.add_argument("more_meas", nargs="*", metavar="MEAS", help="with --params: further reference logs")
     p.add_argument(
         "--params", nargs="+", metavar="P",
         help="calibrate these parameters (dotted paths, e.g. body.mass effects.aero_drag.drag_coefficient) on all "
-        "the logs together instead of the lateral calibration (awd_sim.workbench.calibration)",
+        "the logs together instead of the lateral calibration (awd_sim.workbench.estimators.calibration)",
     )  # fmt: skip
     p.add_argument("--out", metavar="NEW_PARAMS", help="deprecated alias of --apply (warns; use --apply)")
     p.set_defaults(func=_deferred("awd_sim.workbench.calibrate_cmd:_cmd_calibrate", guard=True))

@@ -1,8 +1,9 @@
 """Hierarchical diagnosis: parts first, on their measured boundaries, then the whole vehicle (issue 17).
 
-1. :func:`awd_sim.workbench.hierarchy.compare_subsystems` replays every part on the log's boundary signals;
-2. every failing part is diagnosed in its own replay (:func:`awd_sim.workbench.part_diagnosis.diagnose_part`);
-   its confident finding is applied to the vehicle (components before subsystems, as in ASME V&V 10);
+1. :func:`awd_sim.workbench.replay.hierarchy.compare_subsystems` replays every part on the log's boundary signals;
+2. every failing part is diagnosed in its own replay
+   (:func:`awd_sim.workbench.estimators.part_diagnosis.diagnose_part`); its confident finding is applied to the vehicle
+   (components before subsystems, as in ASME V&V 10);
 3. the whole-vehicle diagnosis (:func:`awd_sim.workbench.diagnosis.diagnose`) then tests every hypothesis that
    lives in no part diagnosed in step 2 (body and longitudinal chassis: mass, drag, rolling resistance, grade, CG,
    load transfer, tyre slip; and those of a part that is consistent on its own boundary or that the log does not
@@ -27,11 +28,11 @@ from typing import Any
 from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
 from awd_sim.workbench.diagnosis import Diagnosis, apply, diagnose
-from awd_sim.workbench.hierarchy import SubsystemResult, compare_subsystems, format_subsystems
-from awd_sim.workbench.hypotheses import hypotheses
-from awd_sim.workbench.measurement import Measurement, measurement_from_table
-from awd_sim.workbench.part_diagnosis import PartVerdict, belongs, diagnose_part
-from awd_sim.workbench.subsystems import SUBSYSTEMS
+from awd_sim.workbench.estimators.hypotheses import hypotheses
+from awd_sim.workbench.estimators.part_diagnosis import PartVerdict, belongs, diagnose_part
+from awd_sim.workbench.replay.hierarchy import SubsystemResult, compare_subsystems, format_subsystems
+from awd_sim.workbench.replay.subsystems import SUBSYSTEMS
+from awd_sim.workbench.residual.measurement import Measurement, measurement_from_table
 
 __all__ = ["HierarchicalDiagnosis", "diagnose_hierarchy", "format_hierarchical", "apply_hierarchical"]
 

@@ -43,7 +43,7 @@ from scipy.ndimage import maximum_filter1d
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
-from awd_sim.workbench.fit import (
+from awd_sim.workbench.estimators.fit import (
     EXCLUDED_SIGNALS,
     FAILED_RESIDUAL,
     Objective,
@@ -53,8 +53,8 @@ from awd_sim.workbench.fit import (
     _lowpass_rows,
     effective_samples,
 )
-from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.openloop import OpenLoopJob, open_loop_batch
+from awd_sim.workbench.replay.openloop import OpenLoopJob, open_loop_batch
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["FLOOR_FRACTION", "BIAS_PRIOR", "SCALE_PRIOR", "MASS_PRIOR", "Evaluator", "Evaluation", "n_effective"]
 

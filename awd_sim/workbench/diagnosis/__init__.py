@@ -6,13 +6,13 @@
    :class:`awd_sim.workbench.nuisance.Evaluator` (every output signal that is not discrete or a torque, including
    x, y, yaw and signals with a small range; per-signal sensor bias and scale and a small mass change profiled out
    with their priors; normalised by noise and the floor). A rolling start's initial speed is fitted to the speed
-   sensors (:func:`awd_sim.workbench.openloop.fit_initial_speed`). The log's time offset (``time_offset="auto"``)
+   sensors (:func:`awd_sim.workbench.replay.openloop.fit_initial_speed`). The log's time offset (``time_offset="auto"``)
    is estimated by cross-correlation of the motion signals on the starting model (and the profiled SSR's minimum
    over the whole range tried after the first screening step, kept if the hypotheses fit better there), kept
    FIXED while the hypotheses are fitted (a per-variant offset would absorb lag-type effects) and re-estimated on
    the best model (at most ``OFFSET_ROUNDS`` times; every kept hypothesis is then re-fitted).
-2. Hypotheses: :func:`awd_sim.workbench.hypotheses.hypotheses` -- every missing (OFF) effect switched on, every
-   parameter of an ON effect, and the base vehicle parameters nobody knows exactly (mass, yaw inertia, CG position
+2. Hypotheses: :func:`awd_sim.workbench.estimators.hypotheses.hypotheses` -- every missing (OFF) effect switched on,
+   every parameter of an ON effect, and the base vehicle parameters nobody knows exactly (mass, yaw inertia, CG position
    and height, cornering stiffnesses, rolling radius, road friction, engine and rear driveline inertia, shift
    schedule). Start at the vehicle's values.
 3. Screening, all hypotheses batched: one bounded Gauss-Newton step on the primary parameter (forward-difference

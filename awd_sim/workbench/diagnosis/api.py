@@ -14,7 +14,6 @@ from awd_sim.effects import CATALOGUE
 from awd_sim.executor import Executor
 from awd_sim.params import Vehicle, save_vehicle
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.compare import compare
 from awd_sim.workbench.diagnosis.constants import (
     EXPLAINED_THRESHOLD,
     MASS_ROUNDS,
@@ -31,9 +30,10 @@ from awd_sim.workbench.diagnosis.steps import (
     _mass_scaled,
     _owns_mass,
 )
-from awd_sim.workbench.hypotheses import BASE_PARAMETERS
-from awd_sim.workbench.measurement import Measurement, measurement_from_table
+from awd_sim.workbench.estimators.hypotheses import BASE_PARAMETERS
 from awd_sim.workbench.nuisance import FLOOR_FRACTION, Evaluator
+from awd_sim.workbench.residual.compare import compare
+from awd_sim.workbench.residual.measurement import Measurement, measurement_from_table
 from awd_sim.workbench.threads import one_blas_thread
 
 

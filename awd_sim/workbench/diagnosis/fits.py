@@ -22,7 +22,7 @@ from awd_sim.workbench.diagnosis.steps import (
     bounded_step,
     trust_update,
 )
-from awd_sim.workbench.hypotheses import Hypothesis
+from awd_sim.workbench.estimators.hypotheses import Hypothesis
 
 
 @dataclass(eq=False)

@@ -14,11 +14,11 @@ import numpy as np
 from awd_sim.effects import CATALOGUE, Effect, EffectParam
 from awd_sim.params import Vehicle, with_effect
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.compare import clean_json
 from awd_sim.workbench.diagnosis.constants import (
     NUISANCE_CLAIM,
 )
-from awd_sim.workbench.hypotheses import BASE_PARAMETERS, Hypothesis
+from awd_sim.workbench.estimators.hypotheses import BASE_PARAMETERS, Hypothesis
+from awd_sim.workbench.residual.compare import clean_json
 
 
 @dataclass
@@ -231,7 +231,7 @@ def _x(c: Candidate, u: np.ndarray) -> dict[str, float]:
 
 @dataclass
 class HypothesisResult:
-    """A fitted hypothesis (:mod:`awd_sim.workbench.hypotheses`): values in SI keyed by the parameter's short
+    """A fitted hypothesis (:mod:`awd_sim.workbench.estimators.hypotheses`): values in SI keyed by the parameter's short
     name (``paths`` maps them to dotted paths), ``uncertainty`` (the 95 % half-width / 1.96), 95 % ``interval``
     and its ``interval_parts`` (verdict module), SSR of the profiled
     residual, information criterion ``bic`` (verdict module), the nuisance estimates and the per-signal RMS."""

@@ -20,8 +20,8 @@ from awd_sim.workbench.diagnosis.constants import (
 from awd_sim.workbench.diagnosis.pairs import _pairs
 from awd_sim.workbench.diagnosis.results import HypothesisResult
 from awd_sim.workbench.diagnosis.search import _HypothesisSearch
-from awd_sim.workbench.hypotheses import Hypothesis
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.estimators.hypotheses import Hypothesis
+from awd_sim.workbench.residual.measurement import Measurement
 
 
 @dataclass
@@ -121,12 +121,12 @@ def _interval_holds_start(r: HypothesisResult) -> bool:
 
 
 def _in_failing_part(meas: Measurement, vehicle: Vehicle, h: Hypothesis) -> bool:
-    """Whether ``h`` lives in a part that fails on its own measured boundary (awd_sim.workbench.hierarchy): its
+    """Whether ``h`` lives in a part that fails on its own measured boundary (awd_sim.workbench.replay.hierarchy): its
     model form is then in doubt, and a residual within the whole vehicle's floor is no evidence for its parameter
     (truthsim's rolling control: a converter capacity 1.22 for a lock-up law that is not the truth's)."""
-    from awd_sim.workbench.hierarchy import compare_subsystems
-    from awd_sim.workbench.part_diagnosis import belongs
-    from awd_sim.workbench.subsystems import SUBSYSTEMS
+    from awd_sim.workbench.estimators.part_diagnosis import belongs
+    from awd_sim.workbench.replay.hierarchy import compare_subsystems
+    from awd_sim.workbench.replay.subsystems import SUBSYSTEMS
 
     parts = tuple(sub.name for sub in SUBSYSTEMS if sub.level != "system")
     rows = compare_subsystems(meas, vehicle, names=parts)

@@ -21,9 +21,9 @@ from awd_sim.workbench.diagnosis.steps import (
     _mass_u,
     _owns_mass,
 )
-from awd_sim.workbench.hypotheses import Hypothesis, hypotheses
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.estimators.hypotheses import Hypothesis, hypotheses
 from awd_sim.workbench.nuisance import FLOOR_FRACTION, Evaluator
+from awd_sim.workbench.residual.measurement import Measurement
 
 
 def evaluator_for(

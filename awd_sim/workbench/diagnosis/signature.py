@@ -12,8 +12,8 @@ from awd_sim.conventions import OUTPUT_SIGNALS
 from awd_sim.workbench.diagnosis.constants import (
     LAG_MIN_GAIN,
 )
-from awd_sim.workbench.fit import Objective
-from awd_sim.workbench.time_offset import estimate_time_offset
+from awd_sim.workbench.estimators.fit import Objective
+from awd_sim.workbench.residual.time_offset import estimate_time_offset
 
 #: residual-signature regressors: measured signals (mean |.| over all *slip* signals for "slip")
 _REGRESSORS = ("vx", "vx^2", "ax", "ay", "slip", "awd_pressure")

@@ -26,8 +26,8 @@ from awd_sim.workbench.diagnosis.steps import (
     _refine_starts,
     mass_search,
 )
-from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.openloop import fit_initial_speed
+from awd_sim.workbench.replay.openloop import fit_initial_speed
+from awd_sim.workbench.residual.measurement import Measurement
 
 
 class _Stages:

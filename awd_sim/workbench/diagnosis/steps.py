@@ -17,7 +17,7 @@ from awd_sim.workbench.diagnosis.constants import (
     MASS_SEARCH,
     REFINE_STARTS,
 )
-from awd_sim.workbench.hypotheses import Hypothesis
+from awd_sim.workbench.estimators.hypotheses import Hypothesis
 
 
 def _key(u: np.ndarray) -> tuple:

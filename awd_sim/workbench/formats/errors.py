@@ -3,7 +3,7 @@ as bad input (one line naming the file, key or signal and what was expected; exi
 
 from __future__ import annotations
 
-from awd_sim.workbench.measurement import MeasurementError
+from awd_sim.workbench.residual.measurement import MeasurementError
 
 __all__ = ["FormatError"]
 

@@ -10,7 +10,7 @@ Every case has a *model* (what the user has: a reference vehicle with something 
    ``curvature_factor_lateral`` U(-0.3, 0.5)), degressive cornering stiffness
    (``cornering_stiffness_load_sensitivity`` U(0.15, 0.25)), pitch and roll lags of the load transfer
    (``Body.pitch_time_constant``, ``roll_time_constant`` U(0.05, 0.1) s), and the mass off by U(-3, +3) %;
-   these tyre/body parameters are excluded from the hypotheses (:mod:`awd_sim.workbench.hypotheses`);
+   these tyre/body parameters are excluded from the hypotheses (:mod:`awd_sim.workbench.estimators.hypotheses`);
 3. a finer solver: the truth runs at the scenario's steps / :data:`REFINE` (1 ms / 0.25 ms for the ICE
    scenarios), the diagnosed model at the defaults (10 ms / 2.5 ms);
 4. imperfect sensors (:class:`awd_sim.workbench.generator.SensorModel`): noise, mixed rates, a per-signal scale
@@ -28,7 +28,7 @@ verdict naming both right as well.
 
 :func:`cases` lists the cases (``short=True``: shorter logs for CI); :func:`make_case` generates one
 (truth table, measurement, generator record). Expected answers are in :class:`Expected` (hypothesis name as
-in :mod:`awd_sim.workbench.hypotheses`, the fitted parameter's path, the true value in SI).
+in :mod:`awd_sim.workbench.estimators.hypotheses`, the fitted parameter's path, the true value in SI).
 
 Modules: :mod:`.case_table` (the cases), :mod:`.truth` (truth variant, sensors, model edits), :mod:`.manoeuvres`,
 :mod:`.generation` (:func:`make_case`, :func:`campaign_logs`), :mod:`.scoring` (:func:`signature`, :func:`score`).

@@ -14,7 +14,7 @@ import pandas as pd
 from awd_sim.conventions import data_dir
 from awd_sim.params import Scenario, Vehicle, load_vehicle
 from awd_sim.workbench.generator import Generated, generate
-from awd_sim.workbench.measurement import Measurement, measurement_from_table
+from awd_sim.workbench.residual.measurement import Measurement, measurement_from_table
 from awd_sim.workbench.testset.case_table import Case, Expected
 from awd_sim.workbench.testset.manoeuvres import (
     coast_down,

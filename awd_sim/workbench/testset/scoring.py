@@ -125,9 +125,9 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
     after the last applied round, and the true model (:func:`true_model`)."""
     import time
 
-    from awd_sim.workbench.compare import compare
     from awd_sim.workbench.diagnosis import apply, diagnose
-    from awd_sim.workbench.openloop import simulate_open_loop
+    from awd_sim.workbench.replay.openloop import simulate_open_loop
+    from awd_sim.workbench.residual.compare import compare
 
     case, meas, truth = made.case, made.measurement, made.generated.truth
     veh = case.model

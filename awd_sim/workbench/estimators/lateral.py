@@ -1,7 +1,7 @@
 """Lateral calibration on a real road log: steer gain, axle cornering stiffnesses, yaw inertia, sensor biases.
 
 The model runs through the public :func:`awd_sim.simulation.simulate` (a chassis fix benefits automatically), in
-the speed-following replay (:mod:`awd_sim.workbench.openloop`): the log's vx is tracked, its steer replayed. The
+the speed-following replay (:mod:`awd_sim.workbench.replay.openloop`): the log's vx is tracked, its steer replayed. The
 parameters:
 
 * ``steer_gain`` g [1]: road-wheel angle = g * logged steer. The log's steer is the steering-wheel angle divided
@@ -29,7 +29,7 @@ interval that stays near the prior's says "not identified by this log". steer ga
 
 Uncertainty: cov = (J^T J)^-1 of the weighted residual (data rows and prior rows), the data part rescaled by the
 final s^2 = SSR / (N - k) * N / N_eff (effective sample size from the residual's autocorrelation,
-:func:`awd_sim.workbench.fit.effective_samples`); 95 % interval = +- 1.96 sigma.
+:func:`awd_sim.workbench.estimators.fit.effective_samples`); 95 % interval = +- 1.96 sigma.
 
 Metrics: r and NRMSE of a_y and yaw rate on the raw signals and low-passed at ``lowpass_hz``; "after" is the
 calibrated measurement model: simulated signal + fitted bias.
@@ -61,11 +61,11 @@ from scipy.optimize import least_squares
 from awd_sim.executor import Executor, as_executor
 from awd_sim.params import Vehicle
 from awd_sim.simulation import SimulationError, simulate
-from awd_sim.workbench.fit import _lowpass, effective_samples
-from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.metrics import signal_metrics
-from awd_sim.workbench.openloop import replay_scenario, replay_table
-from awd_sim.workbench.sensors import SensorCorrection, Sensors, compose, write_sensors
+from awd_sim.workbench.estimators.fit import _lowpass, effective_samples
+from awd_sim.workbench.replay.openloop import replay_scenario, replay_table
+from awd_sim.workbench.residual.measurement import Measurement
+from awd_sim.workbench.residual.metrics import signal_metrics
+from awd_sim.workbench.residual.sensors import SensorCorrection, Sensors, compose, write_sensors
 
 __all__ = ["LateralResult", "calibrate_lateral", "understeer_from_data", "understeer_from_stiffness", "log_steer_ratio"]
 
@@ -526,7 +526,7 @@ def write_calibrated_vehicle(res: LateralResult, path: str | Path, source: str =
 
 def fitted_sensors(res: LateralResult, start: Sensors | None, source: str = "") -> Sensors:
     """The sensor calibration after ``res``: ``start`` (applied to the log the fit saw) followed by the fitted steer
-    gain g (steer scale 1 / g) and the a_y and yaw-rate biases (:func:`awd_sim.workbench.sensors.compose`)."""
+    gain g (steer scale 1 / g) and the a_y and yaw-rate biases (:func:`awd_sim.workbench.residual.sensors.compose`)."""
     found = {
         "steer": SensorCorrection(scale=1.0 / res.values["steer_gain"]),
         "ay": SensorCorrection(bias=res.values["ay_bias"]),

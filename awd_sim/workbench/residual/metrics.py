@@ -8,7 +8,7 @@ With y = measured, yhat = simulated, e = yhat - y over the N samples where both 
   0 is no better than the measured mean, negative is worse.
 * ``bias``: mean(yhat - y), same unit as the signal.
 * ``max_abs_error``: max |e|, and ``t_max_error`` [s] its (first) time.
-* ``iso18571``: ISO/TS 18571 rating (:mod:`awd_sim.workbench.iso18571`), evaluated on the samples from the
+* ``iso18571``: ISO/TS 18571 rating (:mod:`awd_sim.workbench.residual.iso18571`), evaluated on the samples from the
   first to the last jointly finite one; interior NaN samples are bridged linearly for the ISO rating only.
 
 Normalised metrics are NaN when undefined (constant measured signal).
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from awd_sim.workbench.iso18571 import IsoParams, IsoRating, iso18571
+from awd_sim.workbench.residual.iso18571 import IsoParams, IsoRating, iso18571
 
 __all__ = ["SignalMetrics", "NoiseFloor", "signal_metrics", "noise_floor", "pearson_r", "nrmse", "fit_percent"]
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from awd_sim.params import ParamsError, Vehicle, with_effect
-from awd_sim.workbench.hypotheses import set_value
+from awd_sim.workbench.estimators.hypotheses import set_value
 from awd_sim.yamlfile import load_yaml
 
 __all__ = [

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from awd_sim.conventions import OUTPUT_SIGNALS, data_dir
-from awd_sim.workbench.iso18571 import IsoParams
+from awd_sim.workbench.residual.iso18571 import IsoParams
 from awd_sim.yamlfile import load_yaml
 
 __all__ = ["SignalThresholds", "WindowParams", "Thresholds", "ThresholdsError", "load_thresholds"]
@@ -29,8 +29,8 @@ class ThresholdsError(ValueError):
 class SignalThresholds:
     """Checks for one signal; ``None`` disables a check (units: see the YAML file header).
 
-    ``noise_k``: with a measurable noise floor sigma_n (awd_sim.workbench.metrics.noise_floor) the signal passes
-    iff RMSE(sim - meas) <= noise_k * sigma_n and the other checks are reported but not decisive; ``None``: the
+    ``noise_k``: with a measurable noise floor sigma_n (awd_sim.workbench.residual.metrics.noise_floor) the signal
+    passes iff RMSE(sim - meas) <= noise_k * sigma_n and the other checks are reported but not decisive; ``None``: the
     other checks always decide. ``excitation_k``: a signal whose measured standard deviation is below
     excitation_k * sigma_n is "not excited" (its correlation-type metrics are not judged)."""
 
@@ -50,7 +50,7 @@ class SignalThresholds:
 class WindowParams:
     """Failing-window detection: merge windows closer than ``merge_gap_s`` [s], drop shorter than ``min_duration_s``;
     a residual outside its corridor over more than ``whole_log_fraction`` of the log because of a log-wide offset has
-    its windows found about its median (awd_sim.workbench.where.corridor_windows)."""
+    its windows found about its median (awd_sim.workbench.reporting.where.corridor_windows)."""
 
     merge_gap_s: float = 0.2
     min_duration_s: float = 0.1

@@ -1,20 +1,20 @@
 """Compare a measured table with a simulated one: metrics, pass/fail and failing windows per output signal.
 
 Steps: (1) optional time-offset correction of the simulation (convention of
-:mod:`awd_sim.workbench.time_offset`: measured(t) ~= simulated(t - offset)); (2) both tables are resampled
+:mod:`awd_sim.workbench.residual.time_offset`: measured(t) ~= simulated(t - offset)); (2) both tables are resampled
 onto one uniform grid over their common time span (spacing ``dt``, default the measured median spacing;
-gap-limited interpolation, NaN-masked, :func:`awd_sim.workbench.measurement.resample_table`); (3) every output
-signal present in both with finite samples gets :func:`awd_sim.workbench.metrics.signal_metrics`, the
-checks of :mod:`awd_sim.workbench.thresholds` and its failing windows.
+gap-limited interpolation, NaN-masked, :func:`awd_sim.workbench.residual.measurement.resample_table`); (3) every output
+signal present in both with finite samples gets :func:`awd_sim.workbench.residual.metrics.signal_metrics`, the
+checks of :mod:`awd_sim.workbench.residual.thresholds` and its failing windows.
 
 Judgement of a signal (thresholds file header): with a measurable noise floor sigma_n of the measured signal
-(:func:`awd_sim.workbench.metrics.noise_floor`) it passes iff RMSE <= noise_k sigma_n (status ``within noise``
+(:func:`awd_sim.workbench.residual.metrics.noise_floor`) it passes iff RMSE <= noise_k sigma_n (status ``within noise``
 or ``above noise``; ``not excited`` when std(measured) < excitation_k sigma_n, correlation-type metrics are then
 not judged); otherwise (noise-free or integer signal, ``noise_k: null``) iff every configured check holds
 (status ``checks``; ``flat`` for a constant measured signal). A ``required`` signal without data fails the whole
 comparison. Failing windows are kept for failing signals only; their corridor's half-width is noise_k sigma_n in
 the noise regime, ``corridor_frac`` x max|measured| otherwise, about 0 or, for a residual outside it over most of
-the log, about the residual's median (:func:`awd_sim.workbench.where.corridor_windows`).
+the log, about the residual's median (:func:`awd_sim.workbench.reporting.where.corridor_windows`).
 """
 
 from __future__ import annotations
@@ -30,11 +30,11 @@ import numpy as np
 import pandas as pd
 
 from awd_sim.conventions import OUTPUT_SIGNALS
-from awd_sim.workbench.measurement import DEFAULT_MAX_GAP_S, Measurement, resample_table, uniform_grid
-from awd_sim.workbench.metrics import NoiseFloor, SignalMetrics, noise_floor, signal_metrics
-from awd_sim.workbench.thresholds import SignalThresholds, Thresholds, load_thresholds, thresholds_from_mapping
-from awd_sim.workbench.time_offset import apply_time_offset, estimate_time_offset
-from awd_sim.workbench.where import FailWindow, corridor_windows
+from awd_sim.workbench.reporting.where import FailWindow, corridor_windows
+from awd_sim.workbench.residual.measurement import DEFAULT_MAX_GAP_S, Measurement, resample_table, uniform_grid
+from awd_sim.workbench.residual.metrics import NoiseFloor, SignalMetrics, noise_floor, signal_metrics
+from awd_sim.workbench.residual.thresholds import SignalThresholds, Thresholds, load_thresholds, thresholds_from_mapping
+from awd_sim.workbench.residual.time_offset import apply_time_offset, estimate_time_offset
 
 __all__ = ["SignalResult", "CompareResult", "compare", "evaluate_checks", "verdict_word"]
 

@@ -36,7 +36,7 @@ import numpy as np
 
 from awd_sim.conventions import conventions
 from awd_sim.params import ParamsError
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.residual.measurement import Measurement
 from awd_sim.yamlfile import load_yaml
 
 __all__ = [
@@ -165,7 +165,7 @@ def write_sensors(sensors: Sensors, path: str | Path, header: list[str] | None =
     :func:`load_sensors` to the same numbers (17 significant digits)."""
     units = {n: s.unit for n, s in conventions().signals.items()}
     lines = [f"# {h}" for h in header or []]
-    lines.append("# measured = scale x true + bias (awd_sim.workbench.sensors); scale [1], bias in SI")
+    lines.append("# measured = scale x true + bias (awd_sim.workbench.residual.sensors); scale [1], bias in SI")
     lines.append("sensors:")
     for name, c in sensors.signals.items():
         lines.append(f"  {name}: {{scale: {float(c.scale)!r}, bias: {float(c.bias)!r}}}   # bias [{units[name]}]")

@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from awd_sim.models.compiled import array_kernel
-from awd_sim.workbench.dsp import butter2_filtfilt, fftconvolve_full
+from awd_sim.workbench.residual.dsp import butter2_filtfilt, fftconvolve_full
 
 __all__ = ["IsoParams", "IsoRating", "iso18571", "phase_shift", "dtw_path", "smoothed_derivative", "rating_class"]
 

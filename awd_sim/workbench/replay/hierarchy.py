@@ -1,8 +1,8 @@
 """Where it fails, part by part: each subsystem's isolated replay compared with the log (issue 17).
 
-:func:`compare_subsystems` replays every :data:`awd_sim.workbench.subsystems.SUBSYSTEMS` entry that the log can
+:func:`compare_subsystems` replays every :data:`awd_sim.workbench.replay.subsystems.SUBSYSTEMS` entry that the log can
 test on its measured boundary and compares that part's outputs with the log by the same rules and thresholds as
-the full comparison (:func:`awd_sim.workbench.compare.compare`), at the time offset of the full comparison (one
+the full comparison (:func:`awd_sim.workbench.residual.compare.compare`), at the time offset of the full comparison (one
 logger clock per log, estimated on the vehicle's motion signals, or none): an offset fitted per part would absorb
 that part's own dynamics (a hydraulic dead time) as a clock error.
 
@@ -35,11 +35,11 @@ import pandas as pd
 from awd_sim.conventions import conventions
 from awd_sim.params import Vehicle
 from awd_sim.simulation import SimulationError
-from awd_sim.workbench.compare import CompareResult, compare
-from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.metrics import noise_floor
 from awd_sim.workbench.nuisance import BIAS_PRIOR, FLOOR_ABS, FLOOR_FRACTION, LEVEL_FRACTION, SCALE_PRIOR
-from awd_sim.workbench.subsystems import SUBSYSTEMS, Subsystem, replay_subsystem, replayable
+from awd_sim.workbench.replay.subsystems import SUBSYSTEMS, Subsystem, replay_subsystem, replayable
+from awd_sim.workbench.residual.compare import CompareResult, compare
+from awd_sim.workbench.residual.measurement import Measurement
+from awd_sim.workbench.residual.metrics import noise_floor
 
 __all__ = [
     "SubsystemResult", "compare_subsystems", "format_subsystems", "subsystem_section", "floor_ratio", "floors_at",
@@ -242,7 +242,7 @@ def _plot_part(r: SubsystemResult, meas: pd.DataFrame, path) -> None:
 
 def subsystem_section(rows: list[SubsystemResult], measured: Measurement | pd.DataFrame):
     """The report section of the hierarchy table, with a plot of each failing part's outputs (report.py)."""
-    from awd_sim.workbench.report import ReportSection
+    from awd_sim.workbench.reporting.report import ReportSection
 
     tab = measured.table if isinstance(measured, Measurement) else measured
     first = next((r for r in rows if r.status == "failing"), None)

@@ -5,7 +5,7 @@
     index.html          summary table, failing windows, per-signal plots, regime heat map, extra sections
     result.json         CompareResult.to_json()
     signal_<name>.png   measured vs simulated, residual with its tolerance corridor, failing windows shaded
-    regimes.png/.csv    NRMSE per (regime x signal), see awd_sim.workbench.where (no .png for a log with one
+    regimes.png/.csv    NRMSE per (regime x signal), see awd_sim.workbench.reporting.where (no .png for a log with one
                         regime per kind: a uniform map compares nothing)
 
 One vocabulary: a signal or the comparison is PASS or FAIL (``verdict`` in the JSON, the summary's ``verdict``
@@ -31,8 +31,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from awd_sim.conventions import conventions  # noqa: E402
-from awd_sim.workbench.compare import CompareResult, SignalResult, verdict_word  # noqa: E402
-from awd_sim.workbench.where import regime_breakdown  # noqa: E402
+from awd_sim.workbench.reporting.where import regime_breakdown  # noqa: E402
+from awd_sim.workbench.residual.compare import CompareResult, SignalResult, verdict_word  # noqa: E402
 
 __all__ = [
     "ReportSection", "plot_signal", "plot_regime_heatmap", "plot_error_vs_iteration", "write_report", "write_page",

@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 
 from awd_sim.conventions import OUTPUT_SIGNALS
-from awd_sim.workbench.dsp import fftconvolve_full
-from awd_sim.workbench.measurement import resample_table, uniform_grid
+from awd_sim.workbench.residual.dsp import fftconvolve_full
+from awd_sim.workbench.residual.measurement import resample_table, uniform_grid
 
 __all__ = ["OffsetEstimate", "estimate_time_offset", "apply_time_offset", "DEFAULT_OFFSET_SIGNALS"]
 

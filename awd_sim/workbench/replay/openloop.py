@@ -37,7 +37,7 @@ from awd_sim.conventions import INPUT_SIGNALS
 from awd_sim.executor import LOCAL_MIN_STEPS, Executor, SerialExecutor, as_executor
 from awd_sim.params import Scenario, Vehicle
 from awd_sim.simulation import SimulationError, logged_start, simulate
-from awd_sim.workbench.measurement import Measurement, MeasurementError
+from awd_sim.workbench.residual.measurement import Measurement, MeasurementError
 
 STANDSTILL_SPEED = 0.2  # [m/s]
 MAX_INITIAL_SPEED = 60.0  # m/s, the scenario's initial_speed range (awd_sim.params.Scenario)

@@ -2,8 +2,8 @@
 
 Objective (shared with :mod:`awd_sim.workbench.diagnosis`), :class:`Objective`:
 
-* the model is driven open loop by the measured inputs (:mod:`awd_sim.workbench.openloop`); its table is
-  shifted by the time offset (convention of :mod:`awd_sim.workbench.time_offset`). With ``time_offset="auto"``
+* the model is driven open loop by the measured inputs (:mod:`awd_sim.workbench.replay.openloop`); its table is
+  shifted by the time offset (convention of :mod:`awd_sim.workbench.residual.time_offset`). With ``time_offset="auto"``
   the offset is *profiled*: re-estimated by cross-correlation (vx, ax, ay, yaw_rate) for every simulated
   variant, so a model error that moves events in time (e.g. later gear shifts with more drag) does not bias a
   fixed offset estimated on the wrong model. A lag-like effect on those four signals (tire relaxation in a
@@ -52,11 +52,17 @@ from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.executor import Executor
 from awd_sim.models.compiled import array_kernel
 from awd_sim.params import Vehicle
-from awd_sim.workbench.dsp import butter2, lfilter_zi
-from awd_sim.workbench.knobs import knob
-from awd_sim.workbench.measurement import Measurement, measurement_from_table
-from awd_sim.workbench.openloop import OpenLoopJob, open_loop_jobs, replay_scenario, replay_table, run_open_loop_jobs
-from awd_sim.workbench.time_offset import estimate_time_offset
+from awd_sim.workbench.estimators.knobs import knob
+from awd_sim.workbench.replay.openloop import (
+    OpenLoopJob,
+    open_loop_jobs,
+    replay_scenario,
+    replay_table,
+    run_open_loop_jobs,
+)
+from awd_sim.workbench.residual.dsp import butter2, lfilter_zi
+from awd_sim.workbench.residual.measurement import Measurement, measurement_from_table
+from awd_sim.workbench.residual.time_offset import estimate_time_offset
 
 __all__ = ["Objective", "FitResult", "fit", "least_squares_fd", "EXCLUDED_SIGNALS"]
 
@@ -266,7 +272,7 @@ class Objective:
     # -- simulation --------------------------------------------------------------------------
     def jobs(self, vehicles: Sequence[Vehicle]) -> list[OpenLoopJob]:
         """The open-loop jobs of ``vehicles`` on this log (counted in :attr:`n_sims`), to run in one
-        :func:`~awd_sim.workbench.openloop.run_open_loop_jobs` with other logs' jobs (a campaign)."""
+        :func:`~awd_sim.workbench.replay.openloop.run_open_loop_jobs` with other logs' jobs (a campaign)."""
         self.n_sims += len(vehicles)
         return open_loop_jobs(self.table, vehicles, scenario=self.scenario, replay=self.replay)
 

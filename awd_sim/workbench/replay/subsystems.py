@@ -22,7 +22,7 @@ the log instead of from the neighbouring models:
   logic; it starts in the logged gear and engine speed);
 * ``lateral`` (subsystem): ``steer`` (and the AWD command) with the measured ``vx`` tracked by the speed-following
   driver -> ``ay``, ``yaw_rate``, ``vy`` (tyres, load transfer, yaw inertia);
-* ``vehicle`` (system): the full open-loop replay of :func:`awd_sim.workbench.openloop.simulate_open_loop`.
+* ``vehicle`` (system): the full open-loop replay of :func:`awd_sim.workbench.replay.openloop.simulate_open_loop`.
 
 A subsystem is *not testable* on a log that lacks one of its inputs or all of its outputs (the reason is said).
 Deterministic: no randomness, no wall clock.
@@ -42,7 +42,7 @@ from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import SignalFilters
 from awd_sim.params import Vehicle
 from awd_sim.simulation import logged_start
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["Subsystem", "SUBSYSTEMS", "subsystem", "replayable", "replay_subsystem", "SLIP_MIN", "REPLAY_STEP"]
 
@@ -207,7 +207,7 @@ def replay_subsystem(
     if why is not None:
         raise ValueError(f"subsystem {sub.name}: {why}")
     if sub.name in ("lateral", "vehicle"):
-        from awd_sim.workbench.openloop import simulate_open_loop
+        from awd_sim.workbench.replay.openloop import simulate_open_loop
 
         mode = "follow_speed" if sub.name == "lateral" else "auto"
         sim = simulate_open_loop(tab, vehicle, longitudinal=mode)

@@ -1,14 +1,15 @@
 """Step 0 of the validation loop: calibrate the baseline on reference runs before any diagnosis.
 
 ``awd-sim calibrate MEAS... --vehicle V --params P1 P2 ... --out V2`` fits the named parameters (dotted paths as
-in :func:`awd_sim.workbench.knobs.knob`: ``body.mass``, ``tire.cornering_stiffness_rear``,
+in :func:`awd_sim.workbench.estimators.knobs.knob`: ``body.mass``, ``tire.cornering_stiffness_rear``,
 ``effects.aero_drag.drag_coefficient``, ...) to all the reference logs at once: the residuals of
-:class:`awd_sim.workbench.fit.Objective` (one per log, its own time offset profiled) are stacked and minimised
-by :func:`awd_sim.workbench.fit.least_squares_fd` (bounded trf, finite-difference Jacobian batched over the logs'
-variants). Uncertainty: :func:`awd_sim.workbench.fit.covariance` of the stacked residual (inflated by N / N_eff).
-Each log is replayed with its test conditions (its sidecar, :mod:`awd_sim.workbench.conditions`); a folder
-expands to its logs (a campaign). The per-log, per-signal NRMSE before and after is reported: what the
-calibrated model still misses on its reference runs is the model-form floor a later diagnosis has to live with.
+:class:`awd_sim.workbench.estimators.fit.Objective` (one per log, its own time offset profiled) are stacked and
+minimised by :func:`awd_sim.workbench.estimators.fit.least_squares_fd` (bounded trf, finite-difference Jacobian batched
+over the logs' variants). Uncertainty: :func:`awd_sim.workbench.estimators.fit.covariance` of the stacked residual
+(inflated by N / N_eff). Each log is replayed with its test conditions (its sidecar,
+:mod:`awd_sim.workbench.replay.conditions`); a folder expands to its logs (a campaign). The per-log, per-signal NRMSE
+before and after is reported: what the calibrated model still misses on its reference runs is the model-form floor a
+later diagnosis has to live with.
 """
 
 from __future__ import annotations
@@ -22,10 +23,10 @@ import numpy as np
 
 from awd_sim.executor import Executor, executor_of
 from awd_sim.params import Vehicle
-from awd_sim.workbench.conditions import Conditions, apply_conditions
-from awd_sim.workbench.fit import Objective, covariance, least_squares_fd
-from awd_sim.workbench.knobs import at_bounds, bound_message, knob
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.estimators.fit import Objective, covariance, least_squares_fd
+from awd_sim.workbench.estimators.knobs import at_bounds, bound_message, knob
+from awd_sim.workbench.replay.conditions import Conditions, apply_conditions
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["Calibration", "calibrate", "format_calibration"]
 
@@ -134,13 +135,13 @@ def cmd_calibrate_params(args: Any) -> int:
     """The ``calibrate --params`` branch of the CLI (awd_sim.workbench.calibrate_cmd._cmd_calibrate)."""
     from awd_sim.params import load_vehicle
     from awd_sim.workbench.cli_io import InputError, expand_logs, load_checked
-    from awd_sim.workbench.conditions import conditions_for_log
+    from awd_sim.workbench.replay.conditions import conditions_for_log
 
     paths = expand_logs([args.meas, *(getattr(args, "more_meas", None) or [])])
     if getattr(args, "conditions", None) and len(paths) > 1:
         raise InputError("--conditions: not with several logs (each log's sidecar <log>.conditions.yaml gives its own)")
     veh = load_vehicle(args.vehicle)
-    from awd_sim.workbench.sensors import sensors_for_log
+    from awd_sim.workbench.residual.sensors import sensors_for_log
 
     chan, dbc, explicit = getattr(args, "channels", None), getattr(args, "dbc", None), getattr(args, "sensors", None)
     conds = [conditions_for_log(p, getattr(args, "conditions", None)) for p in paths]

@@ -1,21 +1,22 @@
 """Diagnosis per part: each hypothesis fitted and judged in the smallest isolated replay that contains it (issue 17).
 
-A hypothesis lives in a part (:attr:`awd_sim.workbench.subsystems.Subsystem.effects` / ``params``: a hydraulic lag
-in the hydraulics, a converter capacity in the powertrain, a cornering stiffness in the lateral chassis). In that
+A hypothesis lives in a part (:attr:`awd_sim.workbench.replay.subsystems.Subsystem.effects` / ``params``: a hydraulic
+lag in the hydraulics, a converter capacity in the powertrain, a cornering stiffness in the lateral chassis). In that
 part's replay every input is measured, so what the fit finds is about that part alone: a powertrain whose shift
 law differs from the truth's cannot pull a hydraulic lag, and a tyre error cannot hide in a mass change.
 
 :func:`diagnose_part` fits every hypothesis of one failing part (all its parameters at once, e.g. the lag's time
 constant *and* dead time, bounded, in [0, 1]-scaled units, ``scipy.optimize.least_squares`` with finite
-differences) to the part's floor-normalised residual (:func:`awd_sim.workbench.hierarchy.floor_ratio`, sensor
+differences) to the part's floor-normalised residual (:func:`awd_sim.workbench.replay.hierarchy.floor_ratio`, sensor
 scale and bias profiled; no channel latency: a part's inputs and outputs share the logger's clock, and a latency
 free in the fit would take the part's own dead time; the input nuisance, e.g. the powertrain's carrier-speed
 scale, held at the starting model's), and judges (each fit re-judged with the hierarchy's latency profile):
 
 * a hypothesis **explains** the part when after its fit every output is within ``FLOOR_OK`` floors;
 * **confident**: one explains, and it leads every other that explains by at least ``DELTA_SIGNIFICANT`` in
-  N_eff ln(SSR_other / SSR_best) (N_eff of the best's residual, :func:`awd_sim.workbench.fit.effective_samples`,
-  summed over the outputs) -- the criterion of the whole-vehicle verdict (:mod:`awd_sim.workbench.verdict`);
+  N_eff ln(SSR_other / SSR_best) (N_eff of the best's residual,
+  :func:`awd_sim.workbench.estimators.fit.effective_samples`, summed over the outputs) -- the criterion of the
+  whole-vehicle verdict (:mod:`awd_sim.workbench.verdict`);
 * **ambiguous**: several explain within that lead (the set is named); **unexplained**: none explains (a model-form
   error of the part that no hypothesis covers: its outputs are then kept out of the whole-vehicle diagnosis).
 """
@@ -32,11 +33,11 @@ from scipy.optimize import least_squares
 
 from awd_sim.params import Vehicle
 from awd_sim.simulation import SimulationError
-from awd_sim.workbench.fit import effective_samples
-from awd_sim.workbench.hierarchy import FLOOR_OK, NOT_ON_FLOOR, SubsystemResult, floor_ratio, floors_at
-from awd_sim.workbench.hypotheses import Hypothesis, hypotheses
-from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.subsystems import Subsystem, replay_subsystem
+from awd_sim.workbench.estimators.fit import effective_samples
+from awd_sim.workbench.estimators.hypotheses import Hypothesis, hypotheses
+from awd_sim.workbench.replay.hierarchy import FLOOR_OK, NOT_ON_FLOOR, SubsystemResult, floor_ratio, floors_at
+from awd_sim.workbench.replay.subsystems import Subsystem, replay_subsystem
+from awd_sim.workbench.residual.measurement import Measurement
 from awd_sim.workbench.verdict import DELTA_SIGNIFICANT
 
 __all__ = ["PartFit", "PartVerdict", "diagnose_part", "part_hypotheses", "belongs"]
