@@ -26,7 +26,7 @@ worker's (kernels loaded from the cache, kernels compiled), so a caller can see 
 the same awd_sim source (the same hash), and an effect plug-in's file at the same path.
 
 Small batches: a pool costs time to hand the jobs out. ``min_steps`` is the work (variants x co-simulation steps)
-below which a caller (awd_sim.workbench.openloop.open_loop_batch) runs the batch serially instead; for the local
+below which a caller (awd_sim.workbench.replay.openloop.open_loop_batch) runs the batch serially instead; for the local
 back end it is :data:`LOCAL_MIN_STEPS`, measured by bench/bench_pool.py.
 """
 

@@ -26,9 +26,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from awd_sim.params import load_vehicle  # noqa: E402
-from awd_sim.workbench.conditions import apply_conditions, conditions_for_log  # noqa: E402
-from awd_sim.workbench.hierarchy import compare_subsystems  # noqa: E402
-from awd_sim.workbench.measurement import load_measurement  # noqa: E402
+from awd_sim.workbench.replay.conditions import apply_conditions, conditions_for_log  # noqa: E402
+from awd_sim.workbench.replay.hierarchy import compare_subsystems  # noqa: E402
+from awd_sim.workbench.residual.measurement import load_measurement  # noqa: E402
 
 SHORT = {"consistent": "ok", "failing": "FAIL", "not excited": "n/e", "not testable": "-", "diverged": "DIV"}
 
@@ -221,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         veh = apply_conditions(load_vehicle(out / case["vehicle"]), conditions_for_log(out / case["log"]))
         line = f"{case['name']:28s} {case['category']:10s} {_parts(meas, veh)}"
         if a.diagnose:
-            from awd_sim.workbench.diagnose import diagnose
+            from awd_sim.workbench.diagnosis import diagnose
 
             t0 = time.perf_counter()
             d = diagnose(meas, veh, processes=2)

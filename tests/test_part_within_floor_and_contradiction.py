@@ -10,10 +10,10 @@ import pytest
 
 from awd_sim.cli import main
 from awd_sim.params import load_vehicle
-from awd_sim.workbench.hierarchy import compare_subsystems
-from awd_sim.workbench.hypotheses import hypotheses
-from awd_sim.workbench.measurement import load_measurement
-from awd_sim.workbench.part_diagnosis import FLOOR_TIGHT, diagnose_part, joint
+from awd_sim.workbench.estimators.hypotheses import hypotheses
+from awd_sim.workbench.estimators.part_diagnosis import FLOOR_TIGHT, diagnose_part, joint
+from awd_sim.workbench.replay.hierarchy import compare_subsystems
+from awd_sim.workbench.residual.measurement import load_measurement
 
 CASE = "two_effect_lag_spring"
 

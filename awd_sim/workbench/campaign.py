@@ -7,10 +7,10 @@ the *car*. :func:`diagnose_campaign`:
 1. Per log l (:func:`prepare_log`): the vehicle as driven on it, V_l = apply_conditions(V, C_l) (its sidecar,
    :mod:`awd_sim.workbench.conditions`); the single-log diagnosis' :class:`~awd_sim.workbench.nuisance.Evaluator`
    (floor-normalised residual, per-signal sensor bias and scale, mass nuisance) and the starting model's nuisance
-   terms as :func:`~awd_sim.workbench.diagnose.diagnose` fits them (initial speed, time offset, mass), then held;
-   the hierarchical part table (:func:`~awd_sim.workbench.hierarchy.compare_subsystems`).
-2. Hypotheses of V (:func:`~awd_sim.workbench.hypotheses.hypotheses`) testable on at least one log. One about the
-   car is **shared**: one value x for every log, V_l(x) = apply_conditions(h(V, x), C_l). One about a test
+   terms as :func:`~awd_sim.workbench.diagnosis.diagnose` fits them (initial speed, time offset, mass), then held;
+   the hierarchical part table (:func:`~awd_sim.workbench.replay.hierarchy.compare_subsystems`).
+2. Hypotheses of V (:func:`~awd_sim.workbench.estimators.hypotheses.hypotheses`) testable on at least one log.
+   One about the car is **shared**: one value x for every log, V_l(x) = apply_conditions(h(V, x), C_l). One about a test
    condition (:data:`CONDITION_HYPOTHESES`: the grade, the road friction) is **per log**: a value x_l of its own on
    each log whose sidecar does not state that condition, held at the stated value elsewhere.
 3. Joint fit (:mod:`awd_sim.workbench.campaign_fit`; a log and a result: :mod:`awd_sim.workbench.campaign_log`):
@@ -35,11 +35,11 @@ from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_fit import JointSearch, judge
 from awd_sim.workbench.campaign_log import CONDITION_HYPOTHESES, CampaignLog, CampaignResult, condition_of, prepare_log
-from awd_sim.workbench.compare import clean_json
-from awd_sim.workbench.conditions import Conditions
-from awd_sim.workbench.diagnose import _testable_on
-from awd_sim.workbench.hypotheses import Hypothesis, hypotheses
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.diagnosis.search import _testable_on
+from awd_sim.workbench.estimators.hypotheses import Hypothesis, hypotheses
+from awd_sim.workbench.replay.conditions import Conditions
+from awd_sim.workbench.residual.compare import clean_json
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = [
     "CONDITION_HYPOTHESES", "CampaignLog", "CampaignResult", "Campaign", "diagnose_campaign", "separating",

@@ -1,6 +1,6 @@
 """``awd-sim diagnose|loop LOG LOG ... --vehicle V``: the campaign branch of the CLI (awd_sim.workbench.campaign).
 
-Each log is loaded and checked as a single log is (:func:`awd_sim.workbench.cli.load_checked`), against the
+Each log is loaded and checked as a single log is (:func:`awd_sim.workbench.cli_io.load_checked`), against the
 vehicle as driven on it (its sidecar's conditions applied). Exit codes as ``diagnose``'s: 0 consistent or
 confident, 1 unexplained or ambiguous, 2 bad input (naming the file), 3 a model run diverged.
 """
@@ -19,9 +19,9 @@ from awd_sim.params import Vehicle, load_vehicle, save_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.workbench.campaign import Campaign, CampaignResult, condition_of, diagnose_campaign, format_campaign
-from awd_sim.workbench.cli import InputError, load_checked
-from awd_sim.workbench.conditions import Conditions, apply_conditions, conditions_for_log
-from awd_sim.workbench.measurement import Measurement, MeasurementError
+from awd_sim.workbench.cli_io import InputError, load_checked
+from awd_sim.workbench.replay.conditions import Conditions, apply_conditions, conditions_for_log
+from awd_sim.workbench.residual.measurement import Measurement, MeasurementError
 
 __all__ = ["load_campaign", "diagnose_campaign_cmd", "loop_campaign_cmd", "log_names", "campaign_vehicle"]
 
@@ -37,9 +37,9 @@ def load_campaign(
     sensors: str | None = None,
 ) -> list[tuple[str, Measurement, Conditions | None]]:  # fmt: skip
     """(name, checked measurement, conditions) of every log: its sidecar read, the logger's sensors file applied
-    (``sensors`` or ``sensors.yaml`` in the log's folder, awd_sim.workbench.sensors), the log checked against the
-    vehicle as driven on it."""
-    from awd_sim.workbench.sensors import sensors_for_log
+    (``sensors`` or ``sensors.yaml`` in the log's folder, awd_sim.workbench.residual.sensors), the log checked
+    against the vehicle as driven on it."""
+    from awd_sim.workbench.residual.sensors import sensors_for_log
 
     out = []
     for name, p in zip(log_names(paths), paths, strict=True):
@@ -60,7 +60,7 @@ def _refuse_single_log_options(args: argparse.Namespace) -> None:
 def diagnose_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
     """``diagnose`` on several logs: the campaign, its table and verdict; --json, --apply (a confident finding
     about the car: the vehicle file with it; a test condition is the log's, nothing written), --report."""
-    from awd_sim.workbench.cli import _parse_offset
+    from awd_sim.workbench.cli_io import _parse_offset
 
     _refuse_single_log_options(args)
     veh = load_vehicle(args.vehicle)
@@ -146,7 +146,7 @@ def loop_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
     vehicle (``vehicle_round_K.yaml``), a test condition into its logs' conditions (sidecars written to --out);
     stops at the first round that is not confident. Exit 0 when something was applied, 1 otherwise."""
     from awd_sim.workbench.campaign_report import write_campaign_report
-    from awd_sim.workbench.cli import _parse_offset, _write_json
+    from awd_sim.workbench.cli_io import _parse_offset, _write_json
 
     _refuse_single_log_options(args)
     veh = load_vehicle(args.vehicle)

@@ -6,7 +6,7 @@ searched part as in the single-log diagnosis; one for every log: the mass is the
 V_l(z) = m(apply_conditions(h(V, x), C_l)), evaluated by the log's own
 :class:`~awd_sim.workbench.nuisance.Evaluator` (its bias, scale and linear mass nuisance profiled out, its time
 offset and initial speed held, re-estimated on the best fit). The stacked residual R(z) = [r_1(z); ...; r_L(z)] is
-minimised by bounded Gauss-Newton steps (:func:`~awd_sim.workbench.diagnose.bounded_step`; central differences,
+minimised by bounded Gauss-Newton steps (:func:`~awd_sim.workbench.diagnosis.bounded_step`; central differences,
 a shared column moves every log, a per-log column only its own, so a log's cached run is reused). Simulations go
 through :func:`simulate_batches`: every log's batch of a step in one map of the campaign's executor.
 """
@@ -26,8 +26,7 @@ from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_log import CampaignLog, CampaignResult, condition_of
-from awd_sim.workbench.conditions import apply_conditions
-from awd_sim.workbench.diagnose import (
+from awd_sim.workbench.diagnosis.constants import (
     BOUND_MARGIN,
     FD_MIN,
     MASS_TOP_NEAR,
@@ -35,16 +34,19 @@ from awd_sim.workbench.diagnose import (
     NUISANCE_CLAIM,
     OFFSET_MOVE_S,
     OFFSET_ROUNDS,
+)
+from awd_sim.workbench.diagnosis.offsets import _reestimated_offset
+from awd_sim.workbench.diagnosis.steps import (
     _mass_factor,
     _mass_scaled,
     _mass_u,
     _owns_mass,
-    _reestimated_offset,
     bounded_step,
     trust_update,
 )
-from awd_sim.workbench.hypotheses import Hypothesis
-from awd_sim.workbench.openloop import run_open_loop_jobs
+from awd_sim.workbench.estimators.hypotheses import Hypothesis
+from awd_sim.workbench.replay.conditions import apply_conditions
+from awd_sim.workbench.replay.openloop import run_open_loop_jobs
 
 __all__ = ["JointSearch", "judge", "simulate_batches"]
 
@@ -411,7 +413,7 @@ def _fd(f: _JFit, central: bool = True) -> list[tuple[int, float, np.ndarray]]:
 
 
 def _within_nuisance(r: CampaignResult) -> bool:
-    """A shared base parameter (mass, rolling radius) fitted within diagnose.NUISANCE_CLAIM of its file value."""
+    """A shared base parameter (mass, rolling radius) fitted within diagnosis.NUISANCE_CLAIM of its file value."""
     p = r.hypothesis.params[0]
     if r.scope != "shared" or p.path not in NUISANCE_CLAIM or r.hypothesis.switch_on or p.nominal == 0:
         return False

@@ -3,7 +3,7 @@
 Building the parser imports no numpy, pandas, scipy, numba or ROS module, so ``awd-sim --help`` and
 ``awd-sim <cmd> --help`` start at once (bench/bench_startup.py). Each command's function is imported when it runs
 (:func:`_deferred`): compare, diagnose, loop, fit from awd_sim.workbench.cli, calibrate from
-awd_sim.workbench.lateral, import/export from awd_sim.workbench.formats.commands.
+awd_sim.workbench.calibrate_cmd, import/export from awd_sim.workbench.formats.commands.
 """
 
 from __future__ import annotations
@@ -41,13 +41,13 @@ def _epilog(cmd: str) -> str:
 
 def _deferred(target: str, guard: bool = False) -> Callable[[argparse.Namespace], int]:
     """The command ``module:function``, imported when it runs; with ``guard`` run inside the workbench's error
-    wrapper (awd_sim.workbench.cli._guarded: bad input -> one line, exit 2)."""
+    wrapper (awd_sim.workbench.cli_io._guarded: bad input -> one line, exit 2)."""
     module, name = target.split(":")
 
     def run(args: argparse.Namespace) -> int:
         fn = getattr(importlib.import_module(module), name)
         if guard:
-            from awd_sim.workbench.cli import _guarded
+            from awd_sim.workbench.cli_io import _guarded
 
             fn = _guarded(fn)
         try:
@@ -86,12 +86,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--conditions", metavar="FILE",
         help="test conditions of the log (road friction, grade, payload, air density; default: the sidecar "
-        "<log stem>.conditions.yaml if it exists; awd_sim.workbench.conditions)",
+        "<log stem>.conditions.yaml if it exists; awd_sim.workbench.replay.conditions)",
     )  # fmt: skip
     p.add_argument(
         "--sensors", metavar="FILE",
         help="sensor calibration of the logger setup: per-signal scale and bias, steer scale (default: sensors.yaml "
-        "in the log's folder if it exists; written by calibrate --apply; awd_sim.workbench.sensors)",
+        "in the log's folder if it exists; written by calibrate --apply; awd_sim.workbench.residual.sensors)",
     )  # fmt: skip
     p.add_argument("--vehicle", required=True, help="vehicle params file (e.g. params/ice_suv.yaml)")
     p.add_argument("--thresholds", help="pass/fail thresholds YAML (default params/compare_thresholds.yaml)")
@@ -197,15 +197,16 @@ def _add_calibrate_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steer-ratio", type=float, help="steering ratio the log's steer used (default: <log>.meta.json)")
     p.add_argument("--max-nfev", type=int, default=8, help="at most this many least-squares iterations")
     _executor_options(p)
-    # step 0 of the validation loop (awd_sim.workbench.calibration): named parameters on several reference logs
+    # step 0 of the validation loop (awd_sim.workbench.estimators.calibration): named parameters on several reference
+    # logs
     p.add_argument("more_meas", nargs="*", metavar="MEAS", help="with --params: further reference logs")
     p.add_argument(
         "--params", nargs="+", metavar="P",
         help="calibrate these parameters (dotted paths, e.g. body.mass effects.aero_drag.drag_coefficient) on all "
-        "the logs together instead of the lateral calibration (awd_sim.workbench.calibration)",
+        "the logs together instead of the lateral calibration (awd_sim.workbench.estimators.calibration)",
     )  # fmt: skip
     p.add_argument("--out", metavar="NEW_PARAMS", help="deprecated alias of --apply (warns; use --apply)")
-    p.set_defaults(func=_deferred("awd_sim.workbench.lateral:_cmd_calibrate", guard=True))
+    p.set_defaults(func=_deferred("awd_sim.workbench.calibrate_cmd:_cmd_calibrate", guard=True))
 
 
 def _add_format_commands(sub: argparse._SubParsersAction) -> None:

@@ -1,13 +1,13 @@
 """Residual of a model variant against a log with the nuisance terms profiled out, on a model-form floor.
 
-:class:`Evaluator` (used by :mod:`awd_sim.workbench.diagnose` for every hypothesis):
+:class:`Evaluator` (used by :mod:`awd_sim.workbench.diagnosis` for every hypothesis):
 
 * signals: every output with at least 20 finite samples except the discrete gear and the torques [N*m] (the
-  AWD pack switches between locked and slipping, :data:`awd_sim.workbench.fit.EXCLUDED_SIGNALS`); integrated
+  AWD pack switches between locked and slipping, :data:`awd_sim.workbench.estimators.fit.EXCLUDED_SIGNALS`); integrated
   signals (x, y, yaw) and signals with a small range are **kept**: a steady offset or a drift counts when it is
   above the noise;
 * residual per signal e_s(t) = (LP[sim_s] - LP[meas_s]) / sigma_s on the measured grid (LP: the zero-phase
-  low-pass of :class:`awd_sim.workbench.fit.Objective`, which also supplies the alignment by the log's time
+  low-pass of :class:`awd_sim.workbench.estimators.fit.Objective`, which also supplies the alignment by the log's time
   offset and the masks: NaN samples and vx < 1 m/s contribute 0), with
 
       sigma_s(t)^2 = (noise_s sqrt(2 f_c / f_s))^2 + (FLOOR_FRACTION range_s)^2 + (LEVEL_FRACTION level_s)^2
@@ -43,7 +43,7 @@ from scipy.ndimage import maximum_filter1d
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
-from awd_sim.workbench.fit import (
+from awd_sim.workbench.estimators.fit import (
     EXCLUDED_SIGNALS,
     FAILED_RESIDUAL,
     Objective,
@@ -53,8 +53,8 @@ from awd_sim.workbench.fit import (
     _lowpass_rows,
     effective_samples,
 )
-from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.openloop import OpenLoopJob, open_loop_batch
+from awd_sim.workbench.replay.openloop import OpenLoopJob, open_loop_batch
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["FLOOR_FRACTION", "BIAS_PRIOR", "SCALE_PRIOR", "MASS_PRIOR", "Evaluator", "Evaluation", "n_effective"]
 
@@ -325,7 +325,7 @@ class Evaluator:
         ``mass`` False: no mass nuisance (its column and prior row are zero; same length of ``r``) -- for a
         hypothesis that fits the mass itself, where the nuisance would split the same mass change with it.
         ``mass_offset`` dm0/m [-]: the mass change already simulated in ``sim`` (the non-linear part of the mass
-        nuisance, awd_sim.workbench.diagnose's mass search); the prior then weighs the total dm0/m + beta_m."""
+        nuisance, awd_sim.workbench.diagnosis's mass search); the prior then weighs the total dm0/m + beta_m."""
         nsig = len(self.signals)
         p = 2 * nsig + (1 if self.mass_column is not None else 0)
         lp = self._lowpassed(sim, offset) if sim is not None else None

@@ -1,9 +1,9 @@
 """A whole-vehicle claim checked in the smallest replay that holds it (issue 17, 4 and 5).
 
 A hypothesis claimed by the whole-vehicle diagnosis that lives in a part testable on this log (its boundary
-signals measured: :mod:`awd_sim.workbench.hierarchy`) is fitted again in that part's isolated replay with every
-other hypothesis of the part (:func:`awd_sim.workbench.part_diagnosis.diagnose_part`, pairs included). When the part,
-on its own boundary, is confidently explained by something the claim does not contain (another parameter, or the
+signals measured: :mod:`awd_sim.workbench.replay.hierarchy`) is fitted again in that part's isolated replay with
+every other hypothesis of the part (:func:`awd_sim.workbench.estimators.part_diagnosis.diagnose_part`, pairs
+included). When the part, on its own boundary, is confidently explained by something the claim does not contain (another parameter, or the
 claimed one together with another), the whole vehicle's fit has absorbed what else differs into the claimed value:
 the claim is **contradicted** when, fitted alone in the part, it does not explain it by the part's own rule, and
 the diagnosis is then not confident (truthsim's lag + dead time + spring log: the whole
@@ -17,11 +17,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from awd_sim.params import Vehicle
-from awd_sim.workbench.hierarchy import FLOOR_OK, compare_subsystems
-from awd_sim.workbench.hypotheses import hypotheses
-from awd_sim.workbench.measurement import Measurement
-from awd_sim.workbench.part_diagnosis import FLOOR_TIGHT, PartVerdict, belongs, diagnose_part
-from awd_sim.workbench.subsystems import SUBSYSTEMS
+from awd_sim.workbench.estimators.hypotheses import hypotheses
+from awd_sim.workbench.estimators.part_diagnosis import FLOOR_TIGHT, PartVerdict, belongs, diagnose_part
+from awd_sim.workbench.replay.hierarchy import FLOOR_OK, compare_subsystems
+from awd_sim.workbench.replay.subsystems import SUBSYSTEMS
+from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["part_contradiction"]
 

@@ -20,7 +20,7 @@ Where it is found (:func:`sensors_for_log`): ``--sensors FILE`` if given, else `
 ``awd-sim calibrate --apply NEW.yaml`` writes ``NEW.sensors.yaml`` beside the new vehicle (a log folder is often an
 archive that must not change); pass it with ``--sensors`` or copy it to the campaign folder as ``sensors.yaml``.
 :func:`apply_sensors` is the one correction, applied by the log loader
-(:func:`awd_sim.workbench.cli.load_any_measurement`) before the consistency check, so compare, diagnose, fit,
+(:func:`awd_sim.workbench.cli_io.load_any_measurement`) before the consistency check, so compare, diagnose, fit,
 loop and calibrate see the corrected log. The file is read strictly (:func:`awd_sim.yamlfile.load_yaml`: a key
 given twice is an error); an unknown signal or field or a value out of range is one line naming the file and key.
 """
@@ -36,7 +36,7 @@ import numpy as np
 
 from awd_sim.conventions import conventions
 from awd_sim.params import ParamsError
-from awd_sim.workbench.measurement import Measurement
+from awd_sim.workbench.residual.measurement import Measurement
 from awd_sim.yamlfile import load_yaml
 
 __all__ = [
@@ -165,7 +165,7 @@ def write_sensors(sensors: Sensors, path: str | Path, header: list[str] | None =
     :func:`load_sensors` to the same numbers (17 significant digits)."""
     units = {n: s.unit for n, s in conventions().signals.items()}
     lines = [f"# {h}" for h in header or []]
-    lines.append("# measured = scale x true + bias (awd_sim.workbench.sensors); scale [1], bias in SI")
+    lines.append("# measured = scale x true + bias (awd_sim.workbench.residual.sensors); scale [1], bias in SI")
     lines.append("sensors:")
     for name, c in sensors.signals.items():
         lines.append(f"  {name}: {{scale: {float(c.scale)!r}, bias: {float(c.bias)!r}}}   # bias [{units[name]}]")
