@@ -1,14 +1,14 @@
 """A whole-vehicle claim checked in the smallest replay that holds it (issue 17, 4 and 5).
 
-A hypothesis claimed by the whole-vehicle diagnosis that lives in a part testable on this log (its boundary
-signals measured: :mod:`awd_sim.workbench.replay.hierarchy`) is fitted again in that part's isolated replay with
-every other hypothesis of the part (:func:`awd_sim.workbench.estimators.part_diagnosis.diagnose_part`, pairs
-included). When the part, on its own boundary, is confidently explained by something the claim does not contain (another parameter, or the
-claimed one together with another), the whole vehicle's fit has absorbed what else differs into the claimed value:
-the claim is **contradicted** when, fitted alone in the part, it does not explain it by the part's own rule, and
-the diagnosis is then not confident (truthsim's lag + dead time + spring log: the whole
-vehicle fitted a dead time of 0.098 s alone; the hydraulics replay, command to pressure, is explained by time constant
-0.100 s and dead time 0.040 s together, the truth's 0.10 and 0.04).
+A hypothesis claimed by the whole-vehicle diagnosis that lives in a part testable on this log (its boundary signals
+measured: :mod:`awd_sim.workbench.replay.hierarchy`) is fitted again in that part's isolated replay with every other
+hypothesis of the part (:func:`awd_sim.workbench.estimators.part_diagnosis.diagnose_part`, pairs included). When the
+part, on its own boundary, is confidently explained by something the claim does not contain (another parameter, or
+the claimed one together with another), the whole vehicle's fit has absorbed what else differs into the claimed
+value: the claim is **contradicted** when, fitted alone in the part, it does not explain it by the part's own rule,
+and the diagnosis is then not confident (truthsim's lag + dead time + spring log: the whole vehicle fitted a dead
+time of 0.098 s alone; the hydraulics replay, command to pressure, is explained by time constant 0.100 s and dead
+time 0.040 s together, the truth's 0.10 and 0.04).
 """
 
 from __future__ import annotations
