@@ -13,7 +13,7 @@ import pandas as pd
 import yaml
 
 from .cases import Case, all_cases
-from .params import REPO, apply_edits, from_raw, load_raw, set_dotted
+from .params import REPO, TruthExtras, apply_edits, from_raw, load_raw, set_dotted
 from .run import simulate
 from .sensors import apply_sensors
 from .vehicle import TruthSim
@@ -93,13 +93,18 @@ def manifest_entry(case: Case, short: bool) -> dict:
 
 
 def _tcu_conventions(raw: dict) -> None:
-    """What this truth's TCU documentation says, in the vehicle file under test (a translation of the datasheet by
-    the integrating developer, like the converter case's K): the logged gear is the target gear from a shift's
-    start, and the engine torque is cut on upshifts only."""
+    """What this truth's TCU and converter documentation says, in the vehicle file under test (a translation of the
+    datasheet by the integrating developer, like the converter case's K): the logged gear is the target gear from a
+    shift's start, the engine torque is cut on upshifts only, and the converter's overrun (coasting) K factor is
+    the drive one times converter_reverse_k (README: "coasting mirrored ... K x 1.3")."""
     set_dotted(raw, "vehicle.ice.transmission.gear_signal", "target")
-    sd = raw["/**"]["ros__parameters"]["effects"].get("shift_dynamics")
+    effects = raw["/**"]["ros__parameters"]["effects"]
+    sd = effects.get("shift_dynamics")
     if isinstance(sd, dict):
         sd["downshift_dip"] = 0.0
+    tc = effects.get("torque_converter")
+    if isinstance(tc, dict):
+        tc["coast_capacity_scale"] = TruthExtras().converter_reverse_k
 
 
 def _commonroad_raw() -> dict:
