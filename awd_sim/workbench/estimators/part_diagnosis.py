@@ -20,11 +20,11 @@ scale, held at the starting model's), and judges (each fit re-judged with the hi
 * **ambiguous**: several explain within that lead (the set is named); **unexplained**: none explains (a model-form
   error of the part that no hypothesis covers: its outputs are then kept out of the whole-vehicle diagnosis).
 
-Two parameters of one part at once: the best fit is refitted together with each of the next ``PAIR_TRY``
-hypotheses of the part; the pair replaces it when it leads it by ``DELTA_SIGNIFICANT`` plus the BIC price of the
-extra parameters, ln(N_eff) each, and predicts the half of the log it was not fitted on better than the best alone
-(a hydraulic lag 0.10 s with a dead time 0.04 s: the time constant alone takes 0.121 s, the dead time alone
-0.064 s).
+Two parameters of one effect at once: the best fit is refitted together with each of the next ``PAIR_TRY``
+hypotheses of the part that are parameters of the same effect; the pair replaces it when it leads it by
+``DELTA_SIGNIFICANT`` plus the BIC price of the extra parameters, ln(N_eff) each, and predicts the half of the log
+it was not fitted on better than the best alone (a hydraulic lag 0.10 s with a dead time 0.04 s: the time constant
+alone takes 0.121 s, the dead time alone 0.064 s).
 
 A part **within its floors** (``FLOOR_OK``) is diagnosed too, more strictly: a hypothesis must bring every output
 within ``FLOOR_TIGHT`` floors (the start was above it), lead the start by ``DELTA_SIGNIFICANT`` and pass the
@@ -237,15 +237,25 @@ def diagnose_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, ve
     return PartVerdict(sub, verdict, fits, [], q0, start_worst, gains, best.hypothesis.name)
 
 
+def _effect_of(h: Hypothesis) -> str:
+    """The catalogue effect whose parameters ``h`` fits ("" for a base parameter such as a cornering stiffness)."""
+    path = h.params[0].path if h.params else ""
+    return path.split(".")[1] if path.startswith("effects.") else ""
+
+
 def _best_pair(sub: Subsystem, tab: pd.DataFrame, vehicle: Vehicle, best: PartFit, fits: list[PartFit],
                names: list[str], nuisance: dict, n0: int) -> PartFit | None:  # fmt: skip
-    """The best fit together with one of the next PAIR_TRY of the part, when that pair leads it by
+    """The best fit together with one of the next PAIR_TRY of the part that are parameters of the same effect (a
+    lag's time constant and dead time; two base parameters, such as both cornering stiffnesses, take up a tyre
+    model-form error together: truthsim's C_f log and CommonRoad's), when that pair leads it by
     DELTA_SIGNIFICANT plus ln(N_eff) per extra parameter, explains the part as well, has no parameter at its bound
     (a friction scale pinned at its lower end beside a cornering stiffness), and predicts each half of the
     log it was not fitted on better than the best alone (held_out_gains against it: an engine inertia that takes up
     a shift law's error beside a converter capacity does not); else None."""
     out = None
-    for other in [f for f in fits if f is not best and not f.failed][:PAIR_TRY]:
+    effect = _effect_of(best.hypothesis)
+    others = [f for f in fits if f is not best and not f.failed and effect and _effect_of(f.hypothesis) == effect]
+    for other in others[:PAIR_TRY]:
         h = joint(best.hypothesis, other.hypothesis)
         if h is None:
             continue
