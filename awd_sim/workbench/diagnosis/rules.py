@@ -101,7 +101,7 @@ def _pair_verdict(
     # a member whose fit alone is pinned at a bound (a car 25 % heavier standing in for tyres that saturate)
     # does not lead the pair: it compensates for what the other one explains
     leads = [r for r in ordered if pair and r.name in pair["names"] and not _at_bound(r)]
-    if pair and reaches(pair.pop("r")) and leads:
+    if pair and reaches(pair.pop("r")) and leads and not _pair_at_bound(pair, ordered):
         lead_r = leads[0]
         if lead_r is not best:
             ordered.remove(lead_r)
@@ -180,9 +180,22 @@ def _anchored_pair(
         gain = _pair_gain(best, partner, found["ssr"], s.nv, n_eff)
         if DEBUG:
             print("anchored pair", found["names"], found["values"], best.bic, best.bic - gain, reaches(found["r"]))
-        if gain >= V.DELTA_SIGNIFICANT and reaches(found.pop("r")):
+        if gain >= V.DELTA_SIGNIFICANT and reaches(found.pop("r")) and not _pair_at_bound(found, results):
             return {**found, "applied": True, "criterion_gain": gain}
     return {}
+
+
+def _pair_at_bound(pair: dict[str, Any], results: list[HypothesisResult]) -> bool:
+    """Whether a member of ``pair`` has its primary parameter fitted at its bound: it wants a value outside its
+    range and stands in for something else (CommonRoad's rear-stiffness log: C_r right alone, 1.068e5 for the
+    truth's 1.068e5, and "C_r with a mass 20 % low", the mass at its lower bound, applied as a pair)."""
+    for r in results:
+        if r.name in pair.get("names", ()) and r.hypothesis.params:
+            p = r.hypothesis.params[0]
+            x = pair["values"].get(p.path)
+            if x is not None and not BOUND_MARGIN < p.to_u(x) < 1.0 - BOUND_MARGIN:
+                return True
+    return False
 
 
 def _pair_gain(lead: HypothesisResult, partner: HypothesisResult, ssr: float, nv: int, n_eff: float) -> float:
