@@ -93,3 +93,21 @@ def test_a_part_that_cannot_separate_two_hypotheses_leaves_them_to_the_whole_veh
     best = d["system"]["effects"][0]
     assert d["system"]["verdict"] == "confident" and best["name"] == "tire.peak_friction", d["system"]["verdict"]
     assert best["parameters"]["peak_friction"] == pytest.approx(0.85, rel=0.05)
+
+
+def test_a_whole_vehicle_claim_its_observing_part_does_not_support_is_not_made(tmp_path):
+    """truthsim's rolling 4th-gear control at full length (the datasheet car: nothing to find): the whole vehicle
+    took up the two simulators' different shift and lock-up laws with a converter capacity 1.25, its evidence mostly
+    on engine_speed, the powertrain part's output; fitted in that part on its measured boundary (throttle and wheel
+    speeds in) the same hypothesis gains 2.4 over the file's value, so the claim is unsupported: unexplained."""
+    from truthsim.make_cases import main as make
+
+    make([str(tmp_path), "--only", "control_rolling_4th"])
+    out = tmp_path / "d.json"
+    log, veh = tmp_path / "control_rolling_4th.csv", tmp_path / "control_rolling_4th.vehicle.yaml"
+    main(["diagnose", str(log), "--vehicle", str(veh), "--quiet", "--json", str(out)])
+    d = json.loads(out.read_text())
+    assert d["verdict"] == "unexplained", d["effects"][0]
+    pc = d["part_check"]
+    assert pc["kind"] == "unsupported" and pc["part"] == "powertrain", pc
+    assert pc["gain"] < 10.0 and pc["observed_share"] >= 0.5

@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from awd_sim.effects import CATALOGUE
@@ -127,7 +128,7 @@ def _diagnosis(
     out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok,
                  suspect=lambda h: _in_failing_part(meas, s.vehicle, h),
                  separable=lambda names: V.separable_on(names, meas.table))  # fmt: skip
-    contradiction = _part_contradiction(meas, s.vehicle, out, results)
+    contradiction = _part_contradiction(meas, s.vehicle, out, results, _reduction_shares(s, out, results))
     best = out.best
     s.stage = "confirming"
     s.tick()
@@ -206,3 +207,16 @@ def write_diagnosis(diagnosis: Diagnosis, path: str | Path) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(diagnosis.to_json() + "\n")
     return p
+
+
+def _reduction_shares(s: _HypothesisSearch, out: Any, results: list[HypothesisResult]) -> dict[str, float]:
+    """Per signal, its share of the SSR the best hypothesis removes from the starting model's (negative where it
+    grows); {} without a best. Tells which signals carry a claim's evidence (diagnosis.part_check)."""
+    if out.best is None or out.best not in results:
+        return {}
+    ev = s.ev
+    d0 = ev.data_part(ev.base.r).reshape(len(ev.signals), ev.n)
+    d1 = ev.data_part(s.final(results.index(out.best)).r).reshape(len(ev.signals), ev.n)
+    drop = {c: float(np.sum(d0[i] ** 2) - np.sum(d1[i] ** 2)) for i, c in enumerate(ev.signals)}
+    total = sum(v for v in drop.values() if v > 0)
+    return {c: v / total for c, v in drop.items()} if total > 0 else {}

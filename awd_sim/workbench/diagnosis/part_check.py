@@ -13,15 +13,25 @@ time 0.040 s together, the truth's 0.10 and 0.04).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
 from awd_sim.params import Vehicle
-from awd_sim.workbench.estimators.hypotheses import hypotheses
-from awd_sim.workbench.estimators.part_diagnosis import FLOOR_TIGHT, PartVerdict, belongs, diagnose_part
-from awd_sim.workbench.replay.hierarchy import FLOOR_OK, compare_subsystems
+from awd_sim.workbench.estimators.hypotheses import Hypothesis, hypotheses
+from awd_sim.workbench.estimators.part_diagnosis import (
+    FLOOR_TIGHT,
+    PartFit,
+    PartVerdict,
+    belongs,
+    diagnose_part,
+    fit_in_part,
+    joint,
+)
+from awd_sim.workbench.replay.hierarchy import FLOOR_OK, SubsystemResult, compare_subsystems
 from awd_sim.workbench.replay.subsystems import SUBSYSTEMS
 from awd_sim.workbench.residual.measurement import Measurement
+from awd_sim.workbench.verdict import DELTA_SIGNIFICANT
 
 __all__ = ["part_contradiction"]
 
@@ -34,7 +44,45 @@ def _explains(pv: PartVerdict, name: str) -> bool:
     return fit is not None and not fit.failed and fit.worst <= limit
 
 
-def part_contradiction(meas: Measurement, vehicle: Vehicle, claimed: Sequence[str]) -> dict[str, Any]:
+#: a part judges a claim's support only when its outputs carry at least this share of the claim's SSR reduction
+OBSERVED_SHARE = 0.5
+
+
+def _claim_fit(row: SubsystemResult, meas: Measurement, vehicle: Vehicle, pv: PartVerdict, mine: list[str],
+               catalogue: dict[str, Hypothesis]) -> PartFit | None:  # fmt: skip
+    """The claim's hypotheses of this part fitted alone in its replay (diagnose_part's fit, or one made here for a
+    part within one floor, which diagnose_part does not fit); None for two that cannot be joined."""
+    name = " + ".join(mine)
+    fit = next((f for f in pv.fits if f.hypothesis.name == name), None)
+    if fit is not None:
+        return fit
+    h = catalogue[mine[0]] if len(mine) == 1 else joint(catalogue[mine[0]], catalogue[mine[1]])
+    return fit_in_part(row, meas, vehicle, h) if h is not None else None
+
+
+def _unsupported(row: SubsystemResult, fit: PartFit | None, pv: PartVerdict, mine: list[str],
+                 shares: dict[str, float]) -> dict[str, Any]:  # fmt: skip
+    """{kind "unsupported", ...} when the part's outputs carry OBSERVED_SHARE of the claim's evidence and the claim,
+    fitted in the part, does not lead the part's start by DELTA_SIGNIFICANT; else {}."""
+    observed = sum(v for c, v in shares.items() if c in row.subsystem.outputs and v > 0)
+    if fit is None or fit.failed or observed < OBSERVED_SHARE:
+        return {}
+    gain = fit.n_eff * math.log(max(pv.start_ssr, 1e-300) / max(fit.ssr, 1e-300))
+    if gain >= DELTA_SIGNIFICANT:
+        return {}
+    vals = ", ".join(f"{p.split('.')[-1]} = {v:.4g}" for p, v in fit.values.items())
+    return {
+        "kind": "unsupported", "part": row.subsystem.name, "claimed": mine, "found": [], "values": fit.values,
+        "gain": gain, "observed_share": observed,
+        "text": f"the {row.subsystem.name} part, replayed on its own measured boundary, does not support "
+        f"{' + '.join(mine)} ({100 * observed:.0f} % of its evidence is on the part's outputs): fitted there "
+        f"({vals}) it gains {gain:.1f} over the file's values, less than {DELTA_SIGNIFICANT:.0f}",
+    }  # fmt: skip
+
+
+def part_contradiction(
+    meas: Measurement, vehicle: Vehicle, claimed: Sequence[str], shares: dict[str, float] | None = None
+) -> dict[str, Any]:
     """{} when every part that holds one of the ``claimed`` hypothesis names agrees with the claim (has no
     confident finding of its own on this log, or one within the claim, or the claim alone explains it too), else
     {part, claimed, found, values, text} of the first part whose confident finding on its own boundary holds a
@@ -46,6 +94,9 @@ def part_contradiction(meas: Measurement, vehicle: Vehicle, claimed: Sequence[st
         if not mine or row.status not in ("failing", "consistent") or not row.floors:
             continue
         pv = diagnose_part(row, meas, vehicle)
+        weak = _unsupported(row, _claim_fit(row, meas, vehicle, pv, mine, catalogue), pv, mine, shares or {})
+        if weak:
+            return weak
         if pv.verdict != "confident" or pv.best is None:
             continue
         found = pv.best.hypothesis.name.split(" + ")
@@ -53,6 +104,7 @@ def part_contradiction(meas: Measurement, vehicle: Vehicle, claimed: Sequence[st
             continue
         vals = ", ".join(f"{p.split('.')[-1]} = {v:.4g}" for p, v in pv.best.values.items())
         return {
+            "kind": "contradicted",
             "part": row.subsystem.name,
             "claimed": mine,
             "found": found,

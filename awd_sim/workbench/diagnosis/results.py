@@ -186,6 +186,11 @@ class Diagnosis:
                 f"  explains {100 * best.explained_fraction:.1f} % of the residual{extra}; {rest}",
                 *lead,
             ]
+        if self.verdict == "unexplained" and self.part_check:
+            return [
+                f"verdict: UNEXPLAINED - the whole vehicle points to {', '.join(self.part_check['claimed'])}, but "
+                f"{self.part_check['text']}: the whole-vehicle fit takes up something else; no effect is forced",
+            ]
         if self.verdict == "ambiguous" and self.part_check:
             return [
                 f"verdict: AMBIGUOUS - the whole vehicle points to {', '.join(self.part_check['claimed'])}, but "

@@ -225,17 +225,22 @@ def _at_bound(r: HypothesisResult) -> bool:
     return not BOUND_MARGIN < u < 1.0 - BOUND_MARGIN
 
 
-def _part_contradiction(meas: Measurement, vehicle: Vehicle, out: _Verdict, results: list[HypothesisResult]) -> dict:
-    """A confident claim whose part, on its own boundary, is explained by something else (diagnosis.part_check):
-    the verdict becomes ambiguous between the claim and the part's finding (``out`` changed in place); the part's
-    finding, or {}."""
+def _part_contradiction(
+    meas: Measurement, vehicle: Vehicle, out: _Verdict, results: list[HypothesisResult],
+    shares: dict[str, float] | None = None,
+) -> dict:  # fmt: skip
+    """A confident claim its part does not support on its own boundary (diagnosis.part_check; ``shares``: each
+    signal's share of the claim's SSR reduction): unexplained; one whose part is explained by something else:
+    ambiguous between the claim and the part's finding (``out`` changed in place). The part's finding, or {}."""
     from awd_sim.workbench.diagnosis.part_check import part_contradiction
 
     if out.verdict != "confident" or out.best is None:
         return {}
     claimed = list(out.pair["names"]) if out.pair.get("applied") else [out.best.name]
-    found = part_contradiction(meas, vehicle, claimed)
-    if found:
+    found = part_contradiction(meas, vehicle, claimed, shares or {})
+    if found.get("kind") == "unsupported":
+        out.verdict, out.ambiguous, out.start_within_floor, out.pair = "unexplained", [], False, {}
+    elif found:
         named = [out.best, *[r for r in results if r.name in found["found"] and r is not out.best]]
         out.verdict, out.ambiguous, out.start_within_floor = "ambiguous", named, False
         out.pair = {}

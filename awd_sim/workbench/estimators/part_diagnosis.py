@@ -53,7 +53,16 @@ from awd_sim.workbench.replay.subsystems import Subsystem, replay_subsystem
 from awd_sim.workbench.residual.measurement import Measurement
 from awd_sim.workbench.verdict import DELTA_SIGNIFICANT
 
-__all__ = ["PartFit", "PartVerdict", "diagnose_part", "part_hypotheses", "belongs", "joint", "FLOOR_TIGHT"]
+__all__ = [
+    "PartFit",
+    "PartVerdict",
+    "diagnose_part",
+    "part_hypotheses",
+    "belongs",
+    "joint",
+    "fit_in_part",
+    "FLOOR_TIGHT",
+]
 
 MAX_NFEV = {"hydraulics": 40, "clutch_pack": 30, "powertrain": 16, "lateral": 10}
 DIFF_STEP = 0.02  # finite-difference step in the [0, 1]-scaled parameters
@@ -195,6 +204,15 @@ def _fit(sub: Subsystem, tab: pd.DataFrame, base: Vehicle, h: Hypothesis, names:
     at_bound = [p.path for p, u in zip(ps, x, strict=True) if u <= 1e-3 or u >= 1 - 1e-3]
     n_eff = sum(effective_samples(e) for e in _residuals(tab, sim, names, latency))
     return PartFit(h, values, float(r @ r), worst, max(n_eff, 1.0), at_bound, sim is None)
+
+
+def fit_in_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, vehicle: Vehicle, h: Hypothesis) -> PartFit:
+    """Hypothesis ``h`` fitted alone in the replay of part ``row`` (as diagnose_part fits each of its own)."""
+    tab = measured.table if isinstance(measured, Measurement) else measured
+    names = [c for c in row.floors if c not in NOT_ON_FLOOR]
+    nuisance = dict(row.simulated.attrs.get("nuisance", {})) if row.simulated is not None else {}
+    n0 = _residual(tab, row.simulated, names, 0.0).size
+    return _fit(row.subsystem, tab, vehicle, h, names, nuisance, n0)
 
 
 def _lead(a: PartFit, b: PartFit) -> float:
