@@ -73,6 +73,14 @@ def finish(proc: subprocess.Popen) -> str:
             proc.communicate()
 
 
+def _lossy(topic: str) -> bool:
+    """Whether ``topic``'s QoS (signals.yaml) keeps only the latest samples: its readers may miss some."""
+    from awd_sim.conventions import conventions
+
+    c = conventions()
+    return c.qos[c.topics[topic].qos]["history"] == "keep_last"
+
+
 def test_a_killed_recorder_leaves_a_closed_bag_with_90_percent_of_its_steps_on_every_topic(tmp_path):
     proc, sc, out = start_run(tmp_path, 71)
     try:
@@ -93,6 +101,10 @@ def test_a_killed_recorder_leaves_a_closed_bag_with_90_percent_of_its_steps_on_e
     print(f"killed at t = {t_kill} s ({steps} steps); kept per topic: {kept}")
     assert len(stamps) == 13
     for topic, got in stamps.items():
+        if _lossy(topic):  # /clock: keep_last 1 by its QoS, a reader behind the publisher gets the latest only
+            grid = {step_ns(k, dt) for k in range(steps + 1)}
+            assert got == sorted(set(got)) and set(got) <= grid, topic  # on the step grid, in time order, no repeat
+            continue
         assert got == [step_ns(k, dt) for k in range(len(got))], topic  # every step from 0, in time order
         assert len(got) >= 0.9 * steps, (topic, len(got), steps)
     assert rosbags_counts(bag) == kept
