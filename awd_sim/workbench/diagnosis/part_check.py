@@ -36,10 +36,15 @@ from awd_sim.workbench.verdict import DELTA_SIGNIFICANT
 __all__ = ["part_contradiction"]
 
 
+def _fit_named(pv: PartVerdict, name: str) -> PartFit | None:
+    """The part's own fit of hypothesis ``name`` (diagnose_part's), or None."""
+    return next((f for f in pv.fits if f.hypothesis.name == name), None)
+
+
 def _explains(pv: PartVerdict, name: str) -> bool:
     """Whether hypothesis ``name``, fitted alone in the part, explains it by the part's own rule (FLOOR_TIGHT for a
     part within its floors, FLOOR_OK for a failing one): then the part's finding only adds to the claim."""
-    fit = next((f for f in pv.fits if f.hypothesis.name == name), None)
+    fit = _fit_named(pv, name)
     limit = FLOOR_TIGHT if pv.start_worst <= FLOOR_OK else FLOOR_OK
     return fit is not None and not fit.failed and fit.worst <= limit
 
@@ -52,8 +57,7 @@ def _claim_fit(row: SubsystemResult, meas: Measurement, vehicle: Vehicle, pv: Pa
                catalogue: dict[str, Hypothesis]) -> PartFit | None:  # fmt: skip
     """The claim's hypotheses of this part fitted alone in its replay (diagnose_part's fit, or one made here for a
     part within one floor, which diagnose_part does not fit); None for two that cannot be joined."""
-    name = " + ".join(mine)
-    fit = next((f for f in pv.fits if f.hypothesis.name == name), None)
+    fit = _fit_named(pv, " + ".join(mine))
     if fit is not None:
         return fit
     h = catalogue[mine[0]] if len(mine) == 1 else joint(catalogue[mine[0]], catalogue[mine[1]])
@@ -61,11 +65,10 @@ def _claim_fit(row: SubsystemResult, meas: Measurement, vehicle: Vehicle, pv: Pa
 
 
 def _unsupported(row: SubsystemResult, fit: PartFit | None, pv: PartVerdict, mine: list[str],
-                 shares: dict[str, float]) -> dict[str, Any]:  # fmt: skip
-    """{kind "unsupported", ...} when the part's outputs carry OBSERVED_SHARE of the claim's evidence and the claim,
-    fitted in the part, does not lead the part's start by DELTA_SIGNIFICANT; else {}."""
-    observed = sum(v for c, v in shares.items() if c in row.subsystem.outputs and v > 0)
-    if fit is None or fit.failed or observed < OBSERVED_SHARE:
+                 observed: float) -> dict[str, Any]:  # fmt: skip
+    """{kind "unsupported", ...} when the claim, fitted in the part (whose outputs carry the share ``observed`` of
+    its evidence, at least OBSERVED_SHARE), does not lead the part's start by DELTA_SIGNIFICANT; else {}."""
+    if fit is None or fit.failed:
         return {}
     gain = fit.n_eff * math.log(max(pv.start_ssr, 1e-300) / max(fit.ssr, 1e-300))
     if gain >= DELTA_SIGNIFICANT:
@@ -83,10 +86,11 @@ def _unsupported(row: SubsystemResult, fit: PartFit | None, pv: PartVerdict, min
 def part_contradiction(
     meas: Measurement, vehicle: Vehicle, claimed: Sequence[str], shares: dict[str, float] | None = None
 ) -> dict[str, Any]:
-    """{} when every part that holds one of the ``claimed`` hypothesis names agrees with the claim (has no
-    confident finding of its own on this log, or one within the claim, or the claim alone explains it too), else
-    {part, claimed, found, values, text} of the first part whose confident finding on its own boundary holds a
-    hypothesis the claim lacks while the claim alone does not explain the part (module doc)."""
+    """{} when every part that holds one of the ``claimed`` hypothesis names supports the claim, else {kind, part,
+    claimed, found, values, text} of the first that does not (module doc): "unsupported" when the part's outputs
+    carry OBSERVED_SHARE of the claim's SSR reduction (``shares``: per signal) and the claim, fitted alone in the
+    part, gains less than DELTA_SIGNIFICANT there; "contradicted" when the part's own confident finding holds a
+    hypothesis the claim lacks and the claim alone does not explain the part."""
     catalogue = {h.name: h for h in hypotheses(vehicle)}
     parts = tuple(sub.name for sub in SUBSYSTEMS if sub.level != "system")
     for row in compare_subsystems(meas, vehicle, names=parts):
@@ -94,9 +98,11 @@ def part_contradiction(
         if not mine or row.status not in ("failing", "consistent") or not row.floors:
             continue
         pv = diagnose_part(row, meas, vehicle)
-        weak = _unsupported(row, _claim_fit(row, meas, vehicle, pv, mine, catalogue), pv, mine, shares or {})
-        if weak:
-            return weak
+        observed = sum(v for c, v in (shares or {}).items() if c in row.subsystem.outputs and v > 0)
+        if observed >= OBSERVED_SHARE:  # the part sees most of the claim's evidence: it must support it
+            weak = _unsupported(row, _claim_fit(row, meas, vehicle, pv, mine, catalogue), pv, mine, observed)
+            if weak:
+                return weak
         if pv.verdict != "confident" or pv.best is None:
             continue
         found = pv.best.hypothesis.name.split(" + ")

@@ -206,13 +206,19 @@ def _fit(sub: Subsystem, tab: pd.DataFrame, base: Vehicle, h: Hypothesis, names:
     return PartFit(h, values, float(r @ r), worst, max(n_eff, 1.0), at_bound, sim is None)
 
 
-def fit_in_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, vehicle: Vehicle, h: Hypothesis) -> PartFit:
-    """Hypothesis ``h`` fitted alone in the replay of part ``row`` (as diagnose_part fits each of its own)."""
+def _part_inputs(row: SubsystemResult, measured: Measurement | pd.DataFrame
+                 ) -> tuple[pd.DataFrame, list[str], dict, np.ndarray]:  # fmt: skip
+    """(log table, judged outputs, the part's input nuisance held at the start's, the start's residual) of ``row``."""
     tab = measured.table if isinstance(measured, Measurement) else measured
     names = [c for c in row.floors if c not in NOT_ON_FLOOR]
     nuisance = dict(row.simulated.attrs.get("nuisance", {})) if row.simulated is not None else {}
-    n0 = _residual(tab, row.simulated, names, 0.0).size
-    return _fit(row.subsystem, tab, vehicle, h, names, nuisance, n0)
+    return tab, names, nuisance, _residual(tab, row.simulated, names, 0.0)
+
+
+def fit_in_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, vehicle: Vehicle, h: Hypothesis) -> PartFit:
+    """Hypothesis ``h`` fitted alone in the replay of part ``row`` (as diagnose_part fits each of its own)."""
+    tab, names, nuisance, r0 = _part_inputs(row, measured)
+    return _fit(row.subsystem, tab, vehicle, h, names, nuisance, r0.size)
 
 
 def _lead(a: PartFit, b: PartFit) -> float:
@@ -223,10 +229,7 @@ def _lead(a: PartFit, b: PartFit) -> float:
 def diagnose_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, vehicle: Vehicle) -> PartVerdict:
     """Fit and judge every hypothesis of the part ``row``, failing or within its floors (module doc)."""
     sub = row.subsystem
-    tab = measured.table if isinstance(measured, Measurement) else measured
-    names = [c for c in row.floors if c not in NOT_ON_FLOOR]
-    nuisance = dict(row.simulated.attrs.get("nuisance", {})) if row.simulated is not None else {}
-    r0 = _residual(tab, row.simulated, names, 0.0)
+    tab, names, nuisance, r0 = _part_inputs(row, measured)
     q0 = float(r0 @ r0)
     start_worst = max(fr[0] for fr in row.floors.values())
     within = start_worst <= FLOOR_OK
