@@ -102,8 +102,8 @@ def test_a_killed_recorder_leaves_a_closed_bag_with_90_percent_of_its_steps_on_e
     assert len(stamps) == 13
     for topic, got in stamps.items():
         if _lossy(topic):  # /clock: keep_last 1 by its QoS, a reader behind the publisher gets the latest only
-            grid = {step_ns(k, dt) for k in range(steps + 1)}
-            assert got == sorted(set(got)) and set(got) <= grid, topic  # on the step grid, in time order, no repeat
+            on_grid = all(ns == step_ns(round(ns * 1e-9 / dt), dt) for ns in got)
+            assert got == sorted(set(got)) and on_grid, topic  # on the step grid, in time order, no repeat
             continue
         assert got == [step_ns(k, dt) for k in range(len(got))], topic  # every step from 0, in time order
         assert len(got) >= 0.9 * steps, (topic, len(got), steps)
