@@ -14,6 +14,10 @@ Every back end returns ``[fn(job) for job in jobs]`` in input order, bit for bit
 and the same compiled code runs everywhere); an exception of ``fn`` is raised here (the first in input order for
 the local back ends). ``fn`` must be a module-level function and the jobs picklable for the Dask back end.
 
+State that had better stay where it is computed (a campaign's logs) lives in objects resident on the workers:
+:meth:`Executor.host` (awd_sim.resident): in this process (serial), on forked worker processes (local), on the
+cluster's workers (Dask).
+
 The compiled kernels on a Dask worker: each worker process imports awd_sim and loads numba's on-disk cache from
 ``awd_sim.models.compiled.CACHE_DIR`` (``~/.cache/awd_sim/kernels-<hash of models/*.py>``, or
 ``$NUMBA_CACHE_DIR``). Workers of a LocalCluster and workers on machines that share the home directory (or a
@@ -35,7 +39,10 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from awd_sim.resident import Hosted
 
 __all__ = [
     "Executor",
@@ -71,6 +78,13 @@ class Executor:
 
     def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
         raise NotImplementedError
+
+    def host(self, make: Callable[..., Any], args: Sequence[tuple]) -> Hosted:
+        """Objects ``make(*args_i)`` resident on this back end's workers (awd_sim.resident); in this process unless
+        a back end has workers of its own."""
+        from awd_sim.resident import InProcess
+
+        return InProcess(make, args)
 
     def close(self) -> None:
         """Release the back end's resources (a Dask LocalCluster); the executor is unusable after it."""
@@ -108,6 +122,12 @@ class LocalExecutor(Executor):
 
         return parallel_map(fn, jobs, self.processes)
 
+    def host(self, make: Callable[..., Any], args: Sequence[tuple]) -> Hosted:
+        """The objects on ``workers`` processes forked from this one (awd_sim.resident.ProcessHosts)."""
+        from awd_sim.resident import InProcess, ProcessHosts
+
+        return ProcessHosts(make, args, self.workers) if self.workers > 1 and len(args) > 1 else InProcess(make, args)
+
     def __repr__(self) -> str:
         return f"LocalExecutor(processes={self.processes})"
 
@@ -142,6 +162,12 @@ class DaskExecutor(Executor):
         chunks = [jobs[a : a + size] for a in range(0, len(jobs), size)]
         futures = self.client.map(functools.partial(_run_chunk, fn), chunks, pure=False)
         return [r for part in self.client.gather(futures) for r in part]
+
+    def host(self, make: Callable[..., Any], args: Sequence[tuple]) -> Hosted:
+        """The objects on the cluster's workers, each task pinned to its object's (awd_sim.resident.DaskHosts)."""
+        from awd_sim.resident import DaskHosts
+
+        return DaskHosts(self.client, make, args)
 
     def warm(self, vehicle: Any, scenario: Any) -> dict[str, tuple[int, int]]:
         """Compile or load the kernels of ``vehicle`` on ``scenario`` on every worker (module doc), once each;

@@ -1,32 +1,41 @@
-"""A campaign's search on the project's executor (issue 18): every log's batch in one map, results as serial."""
+"""A campaign's search on the project's executor (issue 18): each log resident on a worker, results as serial."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-import pandas as pd
+import numpy as np
 import pytest
 
-from awd_sim.executor import DaskExecutor, Executor
+from awd_sim.executor import DaskExecutor, Executor, LocalExecutor
 from awd_sim.params import load_vehicle
+from awd_sim.resident import Hosted, InProcess
 from awd_sim.workbench.campaign import diagnose_campaign
 from awd_sim.workbench.campaign_cli import load_campaign
-from awd_sim.workbench.campaign_fit import simulate_batches
-from awd_sim.workbench.campaign_log import prepare_log
+from awd_sim.workbench.campaign_host import BASE_KEY, LogHost, Run
 from awd_sim.workbench.diagnosis.steps import _mass_scaled
 from awd_sim.workbench.testset import campaign_logs
 
 
 class _Recording(Executor):
-    """Serial in this thread, recording per map call the logs (replay tables) its jobs belong to."""
+    """Hosts in this process, recording per call of the hosts its method and the logs it asks."""
 
     def __init__(self) -> None:
-        self.calls: list[set[int]] = []
+        self.calls: list[tuple[str, set[int]]] = []
 
-    def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
-        self.calls.append({id(j[2]) for j in jobs})
-        return [fn(j) for j in jobs]
+    def host(self, make: Callable[..., Any], args: Sequence[tuple]) -> Hosted:
+        rec, inner = self.calls, InProcess(make, args)
+
+        class _Recorded(Hosted):
+            def call(self, method: str, a: Mapping[int, tuple]) -> dict[int, Any]:
+                rec.append((method, set(a)))
+                return inner.call(method, a)
+
+            def __len__(self) -> int:
+                return len(inner)
+
+        return _Recorded()
 
 
 @pytest.fixture(scope="module")
@@ -53,25 +62,30 @@ def test_a_campaign_on_a_local_dask_cluster_equals_the_serial_one_exactly(campai
     assert serial["verdict"] in ("confident", "ambiguous", "unexplained", "consistent") and serial["results"]
 
 
-def test_a_campaign_step_submits_every_logs_batch_in_one_map(campaign):
+def test_a_campaign_on_local_processes_equals_the_serial_one_exactly(campaign):
+    logs, vehicle = campaign
+    assert _doc(logs, vehicle, LocalExecutor(2)) == _doc(logs, vehicle, 1)
+
+
+def test_a_campaign_step_asks_every_log_for_its_runs_in_one_call(campaign):
     logs, vehicle = campaign
     rec = _Recording()
     assert _doc(logs, vehicle, rec) == _doc(logs, vehicle, 1)
-    assert max(len(c) for c in rec.calls) == 3  # the search's steps: all three logs' jobs in one map
-    assert any(len(c) == 1 for c in rec.calls)  # (the logs' own start fits, prepare_log, are one log each)
+    runs = [asked for method, asked in rec.calls if method == "run"]
+    assert runs and max(len(a) for a in runs) == 3  # the search's steps: all three logs in one call
+    assert sum(len(a) for a in runs) < 3 * len(runs)  # a log with nothing new to run is not asked
 
 
-def test_simulate_batches_splits_the_runs_back_per_log_and_counts_them_on_each_log(campaign):
+def test_a_log_host_simulates_only_the_runs_it_has_not_kept_and_counts_them(campaign):
     measurements, vehicle = campaign
-    logs = [prepare_log(n, m, vehicle, c, processes=1, parts=False) for n, m, c in measurements]
-    heavy = _mass_scaled(vehicle, 1.05)
-    before = [lg.ev.n_sims for lg in logs]
-    rec = _Recording()
-    out = simulate_batches(logs, {0: [vehicle, heavy], 1: [], 2: [heavy]}, rec)
-    assert len(rec.calls) == 1 and len(rec.calls[0]) == 2  # one map over logs 0 and 2
-    assert sorted(out) == [0, 2] and [len(out[0]), len(out[2])] == [2, 1]
-    assert [lg.ev.n_sims - b for lg, b in zip(logs, before, strict=True)] == [2, 0, 1]
-    for l, vehs in ((0, [vehicle, heavy]), (2, [heavy])):
-        for got, want in zip(out[l], logs[l].ev.simulate(vehs), strict=True):
-            pd.testing.assert_frame_equal(got, want, check_exact=True)
-    assert not out[0][0].equals(out[0][1])  # the heavier car's run is its own, not its neighbour's
+    name, meas, cond = measurements[0]
+    host = LogHost(name, meas, vehicle, cond)
+    heavy = _mass_scaled(host.vehicle, 1.05)
+    n0 = host.simulations()
+    first, n1 = host.run([Run(("a",), host.vehicle, False, 0.0), Run(("b",), heavy, False, 0.0)])
+    again, n2 = host.run([Run(("a",), heavy, False, 0.0)])  # the key's kept run, not this vehicle
+    assert (n1 - n0, n2 - n1) == (2, 0)
+    assert np.array_equal(again[("a",)].r, first[("a",)].r)
+    assert not np.array_equal(first[("a",)].r, first[("b",)].r)  # the heavier car's run is its own
+    base, _ = host.run([Run(BASE_KEY, heavy, False, 0.0)])  # the starting model's run, made by the start fit
+    assert np.array_equal(base[BASE_KEY].r, first[("a",)].r) and host.simulations() == n2

@@ -4,8 +4,9 @@ A proving-ground campaign is many logs of one car. Physics one log cannot separa
 resistance on a launch) another log separates, because a grade belongs to the *test* and rolling resistance to
 the *car*. :func:`diagnose_campaign`:
 
-1. Per log l (:func:`prepare_log`): the vehicle as driven on it, V_l = apply_conditions(V, C_l) (its sidecar,
-   :mod:`awd_sim.workbench.conditions`); the single-log diagnosis' :class:`~awd_sim.workbench.nuisance.Evaluator`
+1. Per log l (:class:`~awd_sim.workbench.campaign_host.LogHost`, resident on a worker of the back end): the
+   vehicle as driven on it, V_l = apply_conditions(V, C_l) (its sidecar, :mod:`awd_sim.workbench.conditions`);
+   the single-log diagnosis' :class:`~awd_sim.workbench.nuisance.Evaluator`
    (floor-normalised residual, per-signal sensor bias and scale, mass nuisance) and the starting model's nuisance
    terms as :func:`~awd_sim.workbench.diagnosis.diagnose` fits them (initial speed, time offset, mass), then held;
    the hierarchical part table (:func:`~awd_sim.workbench.replay.hierarchy.compare_subsystems`).
@@ -31,11 +32,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from awd_sim.executor import Executor, as_executor
 from awd_sim.params import Vehicle
+from awd_sim.resident import Hosted
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_fit import JointSearch, judge
-from awd_sim.workbench.campaign_log import CONDITION_HYPOTHESES, CampaignLog, CampaignResult, condition_of, prepare_log
-from awd_sim.workbench.diagnosis.search import _testable_on
+from awd_sim.workbench.campaign_host import LogHost
+from awd_sim.workbench.campaign_log import CONDITION_HYPOTHESES, CampaignLog, CampaignResult, condition_of
 from awd_sim.workbench.estimators.hypotheses import Hypothesis, hypotheses
 from awd_sim.workbench.replay.conditions import Conditions
 from awd_sim.workbench.residual.compare import clean_json
@@ -137,41 +140,46 @@ def separating(results: Sequence[CampaignResult], logs: Sequence[CampaignLog]) -
 
 def diagnose_campaign(
     measurements: Sequence[tuple[str, Measurement, Conditions | None]], vehicle: Vehicle, *,
-    effects: Sequence[str] | None = None, processes: int | None = 1, floor: str = "model-form",
+    effects: Sequence[str] | None = None, processes: int | Executor | None = 1, floor: str = "model-form",
     time_offset: float | str | None = "auto", parts: bool = True, progress: Callable[[str, int], None] | None = None,
 ) -> Campaign:  # fmt: skip
     """Test every hypothesis about ``vehicle`` against every log at once (module doc). ``measurements``: (name,
     measurement, conditions) per log; ``effects`` restricts the hypotheses as in diagnose."""
     t0 = time.perf_counter()
-    logs = [prepare_log(n, m, vehicle, c, processes=processes, floor=floor, time_offset=time_offset, parts=False)
-            for n, m, c in measurements]  # fmt: skip
-    hyps, untestable = _campaign_hypotheses(vehicle, logs, effects)
-    js = JointSearch(logs, vehicle, hyps, progress=progress)
-    js.screen()
-    js.mass_stage()
-    js.refine_nuisance()
-    for lg in logs if parts else ():  # the part tables at the offsets the campaign ends with
-        lg.compare_parts()
-    results = js.results()
-    verdict, ordered, amb = judge(js, results, logs)
-    js.intervals([r for r in ordered[:3]])
+    made = [(n, m, vehicle, c, floor, time_offset) for n, m, c in measurements]
+    with as_executor(processes).host(LogHost, made) as hosts:  # step 1 on the logs' workers
+        logs = hosts.call_all("record")
+        hyps, untestable = _campaign_hypotheses(vehicle, logs, hosts, effects)
+        js = JointSearch(logs, hosts, vehicle, hyps, progress=progress)
+        js.screen()
+        js.mass_stage()
+        js.refine_nuisance()
+        if parts:  # the part tables at the offsets the campaign ends with
+            for lg, rows in zip(logs, hosts.call_all("compare_parts"), strict=True):
+                lg.parts = rows
+        results = js.results()
+        verdict, ordered, amb = judge(js, results, logs)
+        js.intervals([r for r in ordered[:3]])
+        baseline, n_sims = js.baseline_table(), sum(hosts.call_all("simulations"))
     return Campaign(
         logs=[lg.name for lg in logs], verdict=verdict, results=ordered, ambiguous=[r.name for r in amb],
-        separating=separating(amb, logs) if len(amb) > 1 else "", baseline=js.baseline_table(), ic0=js.ic0,
-        n_simulations=sum(lg.ev.n_sims for lg in logs), wall_time_s=time.perf_counter() - t0,
+        separating=separating(amb, logs) if len(amb) > 1 else "", baseline=baseline, ic0=js.ic0,
+        n_simulations=n_sims, wall_time_s=time.perf_counter() - t0,
         parts={lg.name: [r.to_dict() for r in lg.parts] for lg in logs}, untestable=untestable,
     )  # fmt: skip
 
 
 def _campaign_hypotheses(
-    vehicle: Vehicle, logs: Sequence[CampaignLog], effects: Sequence[str] | None
+    vehicle: Vehicle, logs: Sequence[CampaignLog], hosts: Hosted, effects: Sequence[str] | None
 ) -> tuple[list[tuple[Hypothesis, list[int]]], list[str]]:
-    """Every hypothesis of ``vehicle`` testable on some log, with the logs it is free on (a shared one: all its
-    testable logs; a condition: those whose sidecar does not state it); and the names testable on none."""
+    """Every hypothesis of ``vehicle`` testable on some log (LogHost.testable), with the logs it is free on (a
+    shared one: all its testable logs; a condition: those whose sidecar does not state it); and the names
+    testable on none."""
     out, none = [], []
-    tests = [_testable_on(lg.ev, lg.meas) for lg in logs]
-    for h in hypotheses(vehicle, effects):
-        ok = [i for i, t in enumerate(tests) if t(h)]
+    hyps = list(hypotheses(vehicle, effects))
+    tests = hosts.call_all("testable", hyps)
+    for j, h in enumerate(hyps):
+        ok = [i for i, t in enumerate(tests) if t[j]]
         key = condition_of(h)
         free = [i for i in ok if key is None or not logs[i].states(key)]
         if not ok or not free or not h.params:

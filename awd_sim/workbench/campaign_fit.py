@@ -7,8 +7,10 @@ V_l(z) = m(apply_conditions(h(V, x), C_l)), evaluated by the log's own
 :class:`~awd_sim.workbench.nuisance.Evaluator` (its bias, scale and linear mass nuisance profiled out, its time
 offset and initial speed held, re-estimated on the best fit). The stacked residual R(z) = [r_1(z); ...; r_L(z)] is
 minimised by bounded Gauss-Newton steps (:func:`~awd_sim.workbench.diagnosis.bounded_step`; central differences,
-a shared column moves every log, a per-log column only its own, so a log's cached run is reused). Simulations go
-through :func:`simulate_batches`: every log's batch of a step in one map of the campaign's executor.
+a shared column moves every log, a per-log column only its own, so a log's cached run is reused). Each log's
+evaluator and runs stay in its :class:`~awd_sim.workbench.campaign_host.LogHost`, resident on a worker of the
+campaign's back end (awd_sim.resident): a step asks every log for its runs in one call of the hosts, the logs'
+workers simulate and evaluate in parallel, and only the residual vectors come back.
 """
 
 from __future__ import annotations
@@ -19,12 +21,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pandas as pd
 from scipy.ndimage import maximum_filter1d
 
-from awd_sim.executor import Executor
 from awd_sim.params import Vehicle
+from awd_sim.resident import Hosted
 from awd_sim.workbench import verdict as V
+from awd_sim.workbench.campaign_host import Residual, Run
 from awd_sim.workbench.campaign_log import CampaignLog, CampaignResult, condition_of
 from awd_sim.workbench.diagnosis.constants import (
     BOUND_MARGIN,
@@ -32,10 +34,8 @@ from awd_sim.workbench.diagnosis.constants import (
     MASS_TOP_NEAR,
     MODEL_FORM_WINDOW_S,
     NUISANCE_CLAIM,
-    OFFSET_MOVE_S,
     OFFSET_ROUNDS,
 )
-from awd_sim.workbench.diagnosis.offsets import _reestimated_offset
 from awd_sim.workbench.diagnosis.steps import (
     _mass_factor,
     _mass_scaled,
@@ -46,31 +46,11 @@ from awd_sim.workbench.diagnosis.steps import (
 )
 from awd_sim.workbench.estimators.hypotheses import Hypothesis
 from awd_sim.workbench.replay.conditions import apply_conditions
-from awd_sim.workbench.replay.openloop import run_open_loop_jobs
 
-__all__ = ["JointSearch", "judge", "simulate_batches"]
+__all__ = ["JointSearch", "judge"]
 
 FD_STEP = 0.04  # [u] finite-difference step (normalised), as diagnose's default
 SCREEN_ITERS, KEEP_TOP, TOP_ITERS, MASS_ITERS = 2, 8, 3, 3
-
-
-def simulate_batches(
-    logs: Sequence[CampaignLog], batches: dict[int, list[Vehicle]], processes: int | Executor | None = None
-) -> dict[int, list[pd.DataFrame | None]]:
-    """Every log's batch of vehicles replayed on that log, all logs' jobs in ONE executor map (the one place a
-    campaign's search runs simulations): each log's evaluator hands out its jobs (and counts them), the tables come
-    back split per log in input order. ``processes``: the back end (default: the first log's objective's, which a
-    campaign gives every log)."""
-    spans: dict[int, tuple[int, int]] = {}
-    jobs: list = []
-    for l, vehs in batches.items():
-        if vehs:
-            spans[l] = (len(jobs), len(jobs) + len(vehs))
-            jobs += logs[l].ev.jobs(vehs)
-    if not jobs:
-        return {}
-    sims = run_open_loop_jobs(jobs, logs[0].ev.obj.processes if processes is None else processes)
-    return {l: sims[a:b] for l, (a, b) in spans.items()}
 
 
 @dataclass(eq=False)
@@ -100,10 +80,11 @@ class JointSearch:
     """The joint fits of every hypothesis over the campaign's logs (module doc)."""
 
     def __init__(
-        self, logs: Sequence[CampaignLog], vehicle: Vehicle, hyps: list[tuple[Hypothesis, list[int]]],
+        self, logs: Sequence[CampaignLog], hosts: Hosted, vehicle: Vehicle, hyps: list[tuple[Hypothesis, list[int]]],
         progress: Callable[[str, int], None] | None = None,
     ) -> None:  # fmt: skip
-        self.logs, self.vehicle, self.progress = list(logs), vehicle, progress
+        """``logs[l]``: log l as the search sees it, its evaluator and runs in ``hosts`` object l (a LogHost)."""
+        self.logs, self.hosts, self.vehicle, self.progress = list(logs), hosts, vehicle, progress
         self.fits: list[_JFit] = []
         for h, free in hyps:
             coords: list[tuple[str, int | None]] = (
@@ -111,12 +92,12 @@ class JointSearch:
             )
             u0 = h.params[0].to_u(h.params[0].nominal)
             self.fits.append(_JFit(h, coords, np.full(len(coords), u0), list(range(len(coords))), _owns_mass(h)))
-        self.cache: list[dict[tuple, Any]] = [{} for _ in self.logs]
-        #: every run by key, re-evaluated when a log's time offset or floor moves (refine_nuisance)
-        self.sims: list[dict[tuple, pd.DataFrame | None]] = [{("base", 1.0): lg.ev.obj.base_table} for lg in self.logs]
-        self.n_eff = [lg.search.n_eff0 for lg in self.logs]
-        self.nv = [lg.ev.n_valid for lg in self.logs]
-        self.q0 = [lg.ev.base.ssr for lg in self.logs]
+        #: per log, the profiled residual of every run by key (emptied when the log's time offset or floor moves:
+        #: its host re-evaluates its runs, which it keeps)
+        self.cache: list[dict[tuple, Residual]] = [{} for _ in self.logs]
+        self.n_eff = [lg.n_eff0 for lg in self.logs]
+        self.nv = [lg.n_valid for lg in self.logs]
+        self.q0 = [lg.q0 for lg in self.logs]
         self.stage, self.top = "screening", list(range(len(self.fits)))
 
     # -- runs and evaluations -------------------------------------------------------------------------------------
@@ -143,28 +124,22 @@ class JointSearch:
         return _mass_scaled(veh, mf)
 
     def run(self, jobs: list[tuple[int, np.ndarray]]) -> None:
-        """Simulate and evaluate every (fit, z) not yet cached, batched per log."""
-        need: dict[int, dict[tuple, tuple[int, np.ndarray]]] = {l: {} for l in range(len(self.logs))}
+        """Every (fit, z) not yet evaluated, on every log: one call of the hosts, each log's runs in one batch."""
+        need: dict[int, dict[tuple, Run]] = {l: {} for l in range(len(self.logs))}
         for i, z in jobs:
             for l in range(len(self.logs)):
                 k = self.key(i, l, z)
-                if k not in self.cache[l]:
-                    if k in self.sims[l]:  # the starting model's run, or a run whose evaluation was dropped
-                        self.cache[l][k] = self._evaluate(l, k, self.sims[l][k])
-                    else:
-                        need[l].setdefault(k, (i, z))
-        batches = {l: [self.build(i, l, z) for i, z in d.values()] for l, d in need.items()}
-        for l, sims in simulate_batches(self.logs, batches).items():
-            for k, sim in zip(need[l], sims, strict=True):
-                self.sims[l][k] = sim
-                self.cache[l][k] = self._evaluate(l, k, sim)
-        if self.progress is not None and any(batches.values()):
-            self.progress(self.stage, sum(lg.ev.n_sims for lg in self.logs))
-
-    def _evaluate(self, l: int, k: tuple, sim: pd.DataFrame | None) -> Any:
-        """Log l's profiled residual of the run keyed ``k`` (a hypothesis on the mass replaces the nuisance)."""
-        own = isinstance(k[0], int) and self.fits[k[0]].own_mass
-        return self.logs[l].ev.evaluate(sim, mass=not own, mass_offset=k[-1] - 1.0)
+                if k not in self.cache[l] and k not in need[l]:
+                    own = isinstance(k[0], int) and self.fits[k[0]].own_mass
+                    need[l][k] = Run(k, self.build(i, l, z), own, k[-1] - 1.0)
+        asked = {l: (list(d.values()),) for l, d in need.items() if d}
+        if not asked:
+            return
+        for l, (res, n_sims) in self.hosts.call("run", asked).items():
+            self.cache[l].update(res)
+            self.logs[l].n_sims = n_sims
+        if self.progress is not None:
+            self.progress(self.stage, sum(lg.n_sims for lg in self.logs))
 
     def refine_nuisance(self) -> None:
         """Per log, on the best hypothesis' run: the time offset re-estimated (diagnose's _reestimated_offset; the
@@ -174,34 +149,28 @@ class JointSearch:
         self.stage = "time offset and floor"
         for _ in range(OFFSET_ROUNDS):
             b = min(self.top, key=self.ic)
-            moved = [l for l, lg in enumerate(self.logs) if self._new_offset(l, b)]
-            if not moved:
+            moved = self.hosts.call("new_offset", {l: (self.key(b, l, self.fits[b].z),) for l in range(len(self.logs))})
+            if not self._moved({l: m for l, (m, q0) in moved.items()}, {l: q0 for l, (m, q0) in moved.items()}):
                 break
             self.run([(i, f.z) for i, f in enumerate(self.fits)])
             self.gn(self.top, 2)
         b = min(self.top, key=self.ic)
-        for l, lg in enumerate(self.logs):
-            lg.base_within = V.signals_within(lg.ev.per_signal_floor(lg.ev.base.r))
-            sim = self.sims[l].get(self.key(b, l, self.fits[b].z))
-            if sim is not None and lg.ev.widen_floor(self.build(b, l, self.fits[b].z), sim):
-                lg.search.evaluate_base()
-                self.q0[l], self.cache[l] = lg.ev.base.ssr, {}
+        z = self.fits[b].z
+        settled = self.hosts.call("settle_floor", {l: (self.key(b, l, z), self.build(b, l, z))
+                                                   for l in range(len(self.logs))})  # fmt: skip
+        for l, (within, _, _) in settled.items():
+            self.logs[l].base_within = within
+        self._moved({l: c for l, (_, c, _) in settled.items()}, {l: q0 for l, (_, _, q0) in settled.items()})
         self.run([(i, f.z) for i, f in enumerate(self.fits)])
         self.gn(self.top, 1)
 
-    def _new_offset(self, l: int, b: int) -> bool:
-        """Log l's time offset re-estimated on fit b's run; whether it moved (its runs are then re-evaluated)."""
-        lg = self.logs[l]
-        sim = self.sims[l].get(self.key(b, l, self.fits[b].z))
-        if sim is None:
-            return False
-        o = _reestimated_offset(lg.ev, sim)
-        if abs(o - lg.ev.time_offset) < OFFSET_MOVE_S:
-            return False
-        lg.ev.set_time_offset(o)
-        lg.search.evaluate_base()
-        self.q0[l], self.cache[l] = lg.ev.base.ssr, {}
-        return True
+    def _moved(self, moved: dict[int, bool], q0: dict[int, float]) -> bool:
+        """The logs whose offset or floor moved: their starting model's SSR taken, their evaluations dropped (their
+        hosts re-evaluate the kept runs when asked again); whether any moved."""
+        for l, m in moved.items():
+            if m:
+                self.q0[l], self.cache[l] = q0[l], {}
+        return any(moved.values())
 
     def evals(self, i: int, z: np.ndarray) -> list[Any]:
         """Every log's evaluation of fit i at z (after run)."""
@@ -315,11 +284,15 @@ class JointSearch:
         """Every hypothesis at its fit, its criterion with each log's N_eff from the best one's residual."""
         b = min(range(len(self.fits)), key=self.ic) if self.fits else None
         if b is not None:
-            self.n_eff = [lg.ev.n_eff(e.r) for lg, e in zip(self.logs, self.evals(b, self.fits[b].z), strict=True)]
-        return [self._result(i) for i in range(len(self.fits))]
+            ne = self.hosts.call("n_eff", {l: (e.r,) for l, e in enumerate(self.evals(b, self.fits[b].z))})
+            self.n_eff = [ne[l] for l in range(len(self.logs))]
+        at = [self.evals(i, f.z) for i, f in enumerate(self.fits)]
+        tests = self.hosts.call("floor_tests", {l: ([e[l].r for e in at],) for l in range(len(self.logs))})
+        return [self._result(i, [tests[l][i] for l in range(len(self.logs))]) for i in range(len(self.fits))]
 
-    def _result(self, i: int) -> CampaignResult:
-        """Fit i at its best point as a CampaignResult: values, per-log SSR, gain, floor test, mass factor."""
+    def _result(self, i: int, tests: Sequence[tuple[bool, str, float]]) -> CampaignResult:
+        """Fit i at its best point as a CampaignResult: values, per-log SSR, gain, floor test (``tests``: per log,
+        LogHost.floor_tests of its residual), mass factor."""
         f, logs = self.fits[i], self.logs
         p = f.h.params[0]
         res = CampaignResult(f.h, f.scope, ic=self.ic(i), k=f.n_params() + f.h.k_structure)
@@ -333,7 +306,7 @@ class JointSearch:
             lg = logs[l]
             res.ssr[lg.name] = e.ssr
             res.gain[lg.name] = self.n_eff[l] * math.log(max(self.q0[l], 1e-300) / max(e.ssr, 1e-300))
-            ok, worst, ratio = V.signals_within(lg.ev.per_signal_floor(e.r), V.COMPLETE_FACTOR)
+            ok, worst, ratio = tests[l]
             res.reaches[lg.name], res.worst[lg.name] = ok, (worst, ratio)
             res.mass_factor[lg.name] = self.point(i, l, f.z)[1]
         return res
@@ -351,7 +324,7 @@ class JointSearch:
             if not cols:
                 continue
             jac, r0 = np.column_stack(cols), self._rows(i, f.z)
-            nd = sum(lg.ev.n * len(lg.ev.signals) for lg in self.logs)
+            nd = sum(lg.n * lg.n_signals for lg in self.logs)
             cov = V.interval_covariance(r0, jac, sum(self.nv), sum(self.n_eff))
             mf = V.model_form_bound(jac, self._levels(i), nd)
             p = f.h.params[0]
@@ -365,29 +338,26 @@ class JointSearch:
 
     def _rows(self, i: int, z: np.ndarray) -> np.ndarray:
         """The stacked residual with every log's data rows first, then every log's prior rows."""
-        ev = [(lg.ev, e.r) for lg, e in zip(self.logs, self.evals(i, z), strict=True)]
-        return np.concatenate([ev_.data_part(r) for ev_, r in ev] + [r[ev_.n * len(ev_.signals) :] for ev_, r in ev])
+        ev = list(zip(self.logs, [e.r for e in self.evals(i, z)], strict=True))
+        return np.concatenate([lg.data_part(r) for lg, r in ev] + [r[lg.n * lg.n_signals :] for lg, r in ev])
 
     def _levels(self, i: int) -> np.ndarray:
         """Model-form level per data row: max(1, max |e| within +- MODEL_FORM_WINDOW_S) of the fit's residual."""
         out = []
         for lg, e in zip(self.logs, self.evals(i, self.fits[i].z), strict=True):
-            ev = lg.ev
-            win = max(1, int(round(MODEL_FORM_WINDOW_S / ev.dt)))
-            left = np.abs(ev.data_part(e.r)).reshape(len(ev.signals), ev.n)
+            win = max(1, int(round(MODEL_FORM_WINDOW_S / lg.dt)))
+            left = np.abs(lg.data_part(e.r)).reshape(lg.n_signals, lg.n)
             out.append(np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel())
         return np.concatenate(out)
 
     def baseline_table(self) -> dict[str, dict[str, Any]]:
         """Per log: its conditions, held nuisance terms and the starting model against its floor."""
         out = {}
-        for lg in self.logs:
-            ev = lg.ev
+        held = self.hosts.call_all("baseline")
+        for lg, h in zip(self.logs, held, strict=True):
             ok, worst, ratio = lg.base_within
             out[lg.name] = {
-                "source": lg.meas.source, "conditions": lg.conditions.describe() if lg.conditions else "",
-                "time_offset": ev.time_offset, "initial_speed": ev.obj.scenario.initial_speed,
-                "mass_factor": lg.search.base_factor, "ssr": ev.base.ssr, "n_valid": ev.n_valid,
+                "source": lg.source, "conditions": lg.conditions.describe() if lg.conditions else "", **h,
                 "within_floor": ok, "worst_signal": worst, "worst_signal_ratio": ratio,
             }  # fmt: skip
         return out

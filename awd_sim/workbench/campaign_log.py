@@ -1,8 +1,8 @@
 """One log of a campaign and one hypothesis' campaign result (:mod:`awd_sim.workbench.campaign`, steps 1-2).
 
-A log: its measurement, its sidecar's conditions C_l, the vehicle as driven on it V_l = apply_conditions(V, C_l),
-the single-log diagnosis' evaluator with the starting model's nuisance terms fitted (initial speed, time offset,
-mass), and its part table. A hypothesis about a test condition (:data:`CONDITION_HYPOTHESES`) is fitted per log.
+A log: its sidecar's conditions C_l, the vehicle as driven on it V_l = apply_conditions(V, C_l), the starting
+model's figures and its part table; its evaluator and runs live in its LogHost (:mod:`awd_sim.workbench.campaign_host`).
+A hypothesis about a test condition (:data:`CONDITION_HYPOTHESES`) is fitted per log.
 """
 
 from __future__ import annotations
@@ -12,12 +12,10 @@ from typing import Any
 
 from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.diagnosis.search import _HypothesisSearch, evaluator_for
 from awd_sim.workbench.estimators.hypotheses import Hypothesis
-from awd_sim.workbench.replay.conditions import Conditions, apply_conditions
-from awd_sim.workbench.residual.measurement import Measurement
+from awd_sim.workbench.replay.conditions import Conditions
 
-__all__ = ["CONDITION_HYPOTHESES", "condition_of", "CampaignLog", "prepare_log", "CampaignResult"]
+__all__ = ["CONDITION_HYPOTHESES", "condition_of", "CampaignLog", "CampaignResult"]
 
 
 #: hypotheses about a test condition (fitted per log) -> the condition key that, stated in a sidecar, holds them
@@ -31,46 +29,32 @@ def condition_of(h: Hypothesis) -> str | None:
 
 @dataclass
 class CampaignLog:
-    """One log of a campaign: its measurement, conditions, vehicle as driven, evaluator and starting search."""
+    """One log of a campaign as the joint search sees it: its name, conditions, the vehicle as driven on it
+    V_l = apply_conditions(V, C_l), its sizes and the starting model's figures. Its evaluator, start fit and runs
+    stay in its :class:`~awd_sim.workbench.campaign_host.LogHost`, resident on a worker of the campaign's back
+    end; ``base_within``, ``q0`` and ``n_sims`` are updated from there."""
 
     name: str
-    meas: Measurement
+    source: str
     conditions: Conditions | None
-    vehicle: Vehicle  # V_l = apply_conditions(V, C_l)
-    search: _HypothesisSearch  # the single-log search after fit_start: the nuisance terms, held
+    vehicle: Vehicle
+    n: int  # samples of the log's grid
+    n_signals: int
+    dt: float  # [s] the grid's step
+    n_valid: int  # valid samples over all signals
+    n_eff0: float  # the starting model's N_eff
+    q0: float  # the starting model's profiled SSR
+    base_within: tuple = (False, "", 0.0)  # verdict.signals_within of the starting model
+    n_sims: int = 0  # simulations run on the log so far
     parts: list = field(default_factory=list)  # hierarchy.SubsystemResult per part
-    base_within: tuple = (False, "", 0.0)
 
-    @property
-    def ev(self) -> Any:
-        """The log's evaluator (nuisance.Evaluator)."""
-        return self.search.ev
-
-    def compare_parts(self) -> None:
-        """The log's part table (hierarchy.compare_subsystems) at its current time offset."""
-        from awd_sim.workbench.replay.hierarchy import compare_subsystems
-
-        self.parts = compare_subsystems(self.meas, self.vehicle, time_offset=self.ev.time_offset)
+    def data_part(self, r: Any) -> Any:
+        """The data rows of a profiled residual (Evaluator.data_part): the first n x signals entries."""
+        return r[: self.n * self.n_signals]
 
     def states(self, key: str) -> bool:
         """Whether the log's sidecar states condition ``key``."""
         return self.conditions is not None and getattr(self.conditions, key, None) is not None
-
-
-def prepare_log(
-    name: str, meas: Measurement, vehicle: Vehicle, conditions: Conditions | None, *, processes: int | None = 1,
-    floor: str = "model-form", time_offset: float | str | None = "auto", parts: bool = True,
-) -> CampaignLog:  # fmt: skip
-    """Step 1 of the module doc for one log (``vehicle`` is the file's; the log's conditions are applied here)."""
-    veh_l = apply_conditions(vehicle, conditions)
-    ev = evaluator_for(meas, veh_l, processes=processes, floor=floor, time_offset=time_offset)
-    s = _HypothesisSearch(ev, meas, veh_l, None, fd_step=0.04, auto_offset=time_offset == "auto", progress=None)
-    s.fit_start(meas)
-    log = CampaignLog(name, meas, conditions, veh_l, s)
-    log.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
-    if parts:
-        log.compare_parts()
-    return log
 
 
 @dataclass

@@ -1,0 +1,146 @@
+"""One log of a campaign where it lives: its evaluator, start fit and every run of the search (issue 18).
+
+A :class:`LogHost` is resident on a worker of the campaign's back end (awd_sim.resident: in this process, on a
+forked process, on a Dask worker). It does step 1 of :mod:`awd_sim.workbench.campaign` for its log (the vehicle as
+driven on it, the single-log diagnosis' evaluator, the starting model's nuisance terms fitted and held) and then
+everything the joint search (:mod:`awd_sim.workbench.campaign_fit`) needs of the log: runs and their profiled
+residuals, the time offset re-estimated, the floor widened, the floor tests, the part table. What travels back
+is small: a residual vector and figures per run, never the evaluator or a run's table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+import pandas as pd
+
+from awd_sim.params import Vehicle
+from awd_sim.workbench import verdict as V
+from awd_sim.workbench.campaign_log import CampaignLog
+from awd_sim.workbench.diagnosis.constants import OFFSET_MOVE_S
+from awd_sim.workbench.diagnosis.offsets import _reestimated_offset
+from awd_sim.workbench.diagnosis.search import _HypothesisSearch, _testable_on, evaluator_for
+from awd_sim.workbench.estimators.hypotheses import Hypothesis
+from awd_sim.workbench.replay.conditions import Conditions, apply_conditions
+from awd_sim.workbench.residual.measurement import Measurement
+
+__all__ = ["LogHost", "Residual", "Run"]
+
+#: the base key of a log's runs: the starting model (as driven on the log) at mass factor 1
+BASE_KEY = ("base", 1.0)
+
+
+class Residual(NamedTuple):
+    """A run's profiled residual ``r`` (floor-normalised, priors last) and its SSR."""
+
+    r: np.ndarray
+    ssr: float
+
+
+class Run(NamedTuple):
+    """A run asked of a log: its cache ``key``, the vehicle (used when the key has no run yet), whether the
+    hypothesis fits the mass itself (no mass nuisance then) and the mass change already in the vehicle [1]."""
+
+    key: tuple
+    vehicle: Vehicle
+    own_mass: bool
+    mass_offset: float
+
+
+class LogHost:
+    """One log's evaluator, start fit and runs (module doc)."""
+
+    def __init__(
+        self, name: str, meas: Measurement, vehicle: Vehicle, conditions: Conditions | None,
+        floor: str = "model-form", time_offset: float | str | None = "auto",
+    ) -> None:  # fmt: skip
+        """Step 1 for one log: ``vehicle`` is the file's; the log's conditions are applied here."""
+        self.name, self.meas, self.conditions = name, meas, conditions
+        self.vehicle = apply_conditions(vehicle, conditions)
+        ev = evaluator_for(meas, self.vehicle, processes=1, floor=floor, time_offset=time_offset)
+        self.search = _HypothesisSearch(ev, meas, self.vehicle, None, fd_step=0.04,
+                                        auto_offset=time_offset == "auto", progress=None)  # fmt: skip
+        self.search.fit_start(meas)
+        self.sims: dict[tuple, pd.DataFrame | None] = {BASE_KEY: ev.obj.base_table}
+        self.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
+
+    @property
+    def ev(self) -> Any:
+        """The log's evaluator (nuisance.Evaluator)."""
+        return self.search.ev
+
+    def record(self) -> CampaignLog:
+        """The log as the joint search sees it (campaign_log.CampaignLog)."""
+        ev = self.ev
+        return CampaignLog(
+            self.name, self.meas.source, self.conditions, self.vehicle, n=ev.n, n_signals=len(ev.signals), dt=ev.dt,
+            n_valid=ev.n_valid, n_eff0=self.search.n_eff0, q0=ev.base.ssr, base_within=self.base_within,
+            n_sims=ev.n_sims,
+        )  # fmt: skip
+
+    def testable(self, hyps: Sequence[Hypothesis]) -> list[bool]:
+        """Whether each hypothesis is testable on this log (the single-log diagnosis' rule)."""
+        ok = _testable_on(self.ev, self.meas)
+        return [ok(h) for h in hyps]
+
+    def run(self, runs: Sequence[Run]) -> tuple[dict[tuple, Residual], int]:
+        """Each run's profiled residual (the runs without a cached table simulated first, in one batch), and the
+        log's simulation count after them."""
+        new = {r.key: r.vehicle for r in runs if r.key not in self.sims}
+        for k, sim in zip(new, self.ev.simulate(list(new.values())) if new else [], strict=True):
+            self.sims[k] = sim
+        out = {}
+        for r in runs:
+            e = self.ev.evaluate(self.sims[r.key], mass=not r.own_mass, mass_offset=r.mass_offset)
+            out[r.key] = Residual(e.r, e.ssr)
+        return out, self.ev.n_sims
+
+    def new_offset(self, key: tuple) -> tuple[bool, float]:
+        """The time offset re-estimated on the run ``key`` (diagnosis.offsets._reestimated_offset); (whether it
+        moved by OFFSET_MOVE_S or more and was taken, the starting model's SSR then)."""
+        ev, sim = self.ev, self.sims.get(key)
+        if sim is None:
+            return False, ev.base.ssr
+        o = _reestimated_offset(ev, sim)
+        if abs(o - ev.time_offset) < OFFSET_MOVE_S:
+            return False, ev.base.ssr
+        ev.set_time_offset(o)
+        self.search.evaluate_base()
+        return True, ev.base.ssr
+
+    def settle_floor(self, key: tuple, vehicle: Vehicle) -> tuple[tuple, bool, float]:
+        """The starting model judged against the floor, then the floor widened by the events of the run ``key``
+        of ``vehicle`` (Evaluator.widen_floor); (that judgement, whether the floor changed, the starting model's
+        SSR then)."""
+        ev, sim = self.ev, self.sims.get(key)
+        self.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
+        changed = sim is not None and ev.widen_floor(vehicle, sim)
+        if changed:
+            self.search.evaluate_base()
+        return self.base_within, changed, ev.base.ssr
+
+    def floor_tests(self, rs: Sequence[np.ndarray]) -> list[tuple[bool, str, float]]:
+        """Per residual: whether every signal reaches verdict.COMPLETE_FACTOR x its floor, the worst, its ratio."""
+        return [V.signals_within(self.ev.per_signal_floor(r), V.COMPLETE_FACTOR) for r in rs]
+
+    def n_eff(self, r: np.ndarray) -> float:
+        """N_eff of the data part of ``r`` (Evaluator.n_eff)."""
+        return self.ev.n_eff(r)
+
+    def compare_parts(self) -> list:
+        """The log's part table (hierarchy.compare_subsystems) at its current time offset."""
+        from awd_sim.workbench.replay.hierarchy import compare_subsystems
+
+        return compare_subsystems(self.meas, self.vehicle, time_offset=self.ev.time_offset)
+
+    def baseline(self) -> dict[str, Any]:
+        """The held nuisance terms and the starting model's SSR (the campaign's baseline table)."""
+        ev = self.ev
+        return {"time_offset": ev.time_offset, "initial_speed": ev.obj.scenario.initial_speed,
+                "mass_factor": self.search.base_factor, "ssr": ev.base.ssr, "n_valid": ev.n_valid}  # fmt: skip
+
+    def simulations(self) -> int:
+        """The simulations run on this log so far."""
+        return self.ev.n_sims

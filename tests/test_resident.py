@@ -1,0 +1,78 @@
+"""Objects resident on an executor's workers (awd_sim.resident): state stays where it was made, every back end
+answers as this process does, errors come back as the caller's."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from awd_sim.executor import DaskExecutor, LocalExecutor, SerialExecutor
+from awd_sim.resident import InProcess, ProcessHosts
+
+
+class Counter:
+    """A resident object with state: a running sum, the process it lives in, a BLAS product of its own."""
+
+    def __init__(self, start: float, fail_on: float | None = None) -> None:
+        self.total, self.fail_on = start, fail_on
+
+    def add(self, x: float) -> float:
+        if x == self.fail_on:
+            raise ValueError(f"refused {x}")
+        self.total += x
+        return self.total
+
+    def pid(self) -> int:
+        return os.getpid()
+
+    def product(self, n: int) -> float:
+        rng = np.random.default_rng(n)
+        a = rng.standard_normal((n, n))
+        return float(np.sum(a @ a.T @ a))
+
+
+def _exercise(hosts) -> list:
+    out = [hosts.call("add", {0: (1.0,), 2: (3.0,)}), hosts.call_all("add", 10.0), hosts.call_all("product", 300)]
+    return out
+
+
+def test_resident_objects_keep_their_state_and_answer_as_in_process_on_local_processes():
+    args = [(0.0,), (100.0,), (200.0,)]
+    with InProcess(Counter, args) as here, LocalExecutor(2).host(Counter, args) as there:
+        assert isinstance(there, ProcessHosts) and len(there) == 3
+        want, got = _exercise(here), _exercise(there)
+        assert got == want  # the BLAS product too, bit for bit (one BLAS thread everywhere)
+        assert got[1] == [11.0, 110.0, 213.0]  # each object's own running sum: 0+1+10, 100+10, 200+3+10
+        pids = there.call_all("pid")
+        assert os.getpid() not in pids and pids[0] == pids[2] != pids[1]  # object i on worker i mod 2
+
+
+def test_a_resident_objects_error_is_raised_here_the_lowest_index_first():
+    args = [(0.0, 5.0), (0.0, 5.0), (0.0,)]
+    with LocalExecutor(2).host(Counter, args) as hosts:
+        with pytest.raises(ValueError, match="refused 5.0"):
+            hosts.call_all("add", 5.0)
+        assert hosts.call_all("add", 1.0) == [1.0, 1.0, 6.0]  # the objects outlive a failed call; object 2 took 5
+
+
+def test_the_serial_back_end_hosts_in_this_process():
+    with SerialExecutor().host(Counter, [(1.0,), (2.0,)]) as hosts:
+        assert isinstance(hosts, InProcess) and hosts.call_all("pid") == [os.getpid()] * 2
+
+
+def test_dask_workers_host_the_objects_pinned_and_drop_them_on_close():
+    pytest.importorskip("dask.distributed")
+    args = [(0.0,), (100.0,), (200.0,)]
+    with DaskExecutor(local_workers=2) as ex:
+        with InProcess(Counter, args) as here:
+            want = _exercise(here)
+        hosts = ex.host(Counter, args)
+        assert _exercise(hosts) == want
+        pids = hosts.call_all("pid")
+        assert pids[0] == pids[2] != pids[1]
+        hosts.close()
+        hosts.addresses = sorted(ex.client.scheduler_info()["workers"])  # the same workers, asked again
+        with pytest.raises(KeyError):  # the objects are gone from them
+            hosts.call_all("pid")
