@@ -9,10 +9,14 @@ diagnosis lacks its aero drag: :func:`awd_sim.workbench.testset.campaign_logs`, 
 sidecar stating the surveyed flat track (grade_angle 0: the grade held, the road friction fitted per log).
 
 ``awd-sim diagnose LOG ... --vehicle V --json`` runs with ``--processes 1`` (serial), ``--processes 2`` (the local
-back end, threads) and ``--dask-local 2`` (a LocalCluster of 2 worker processes; its start-up is in the wall
-time). Prints per back end the wall time, this process' CPU time (the Dask workers' is not in it), the speed-up
-over serial, the load average, and whether the campaign's JSON equals the serial one exactly (every number but
-the wall time). Asserts nothing.
+back end: each log resident on one of 2 forked worker processes, awd_sim.resident), ``--dask-local 2`` (a
+LocalCluster of 2 worker processes started by the command: its start-up, the workers' imports and their first
+kernel loads are in the wall time) and ``--scheduler ADDR`` (the same LocalCluster started by this script before
+the timing, its workers warmed by one campaign of one log: a cluster that is up, as a user's real one is).
+Prints per back end the wall time, this process' CPU time (the workers' is not in it), the speed-up over serial,
+the load average, and whether the campaign's JSON equals the serial one exactly (every number but the wall
+time). Asserts nothing; the machine should be quiet (load below 0.5 before), or every figure is the share of two
+cores that other work left.
 """
 
 from __future__ import annotations
@@ -59,20 +63,26 @@ def main() -> int:
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_campaign_"))
     logs, veh = campaign_logs(out, args.logs, args.duration)
+    from dask.distributed import LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
     main_cli = [("serial", ["--processes", "1"], 1), ("local", ["--processes", "2"], 2),
-                ("dask LocalCluster", ["--dask-local", "2"], 2)]  # fmt: skip
+                ("dask LocalCluster, started by the command", ["--dask-local", "2"], 2),
+                ("dask scheduler, cluster up", ["--scheduler", cluster.scheduler_address], 2)]  # fmt: skip
     run("warm-up", logs[:1], veh, ["--processes", "1"], out)  # the kernels compiled or loaded before timing
+    run("warm-up", logs[:2], veh, ["--scheduler", cluster.scheduler_address], out)  # the cluster's workers too
     print(f"{args.logs} logs of {args.duration:g} s, one car ({veh.name}); load average before {load()} on "
           f"{os.cpu_count()} cores; {out}")  # fmt: skip
     print("| back end | workers | wall s | CPU s (this process) | speed-up | load after | identical to serial |")
     print("|---|---|---|---|---|---|---|")
     ref = None
     for name, backend, workers in main_cli:
-        wall, cpu, doc = run(name.split()[0], logs, veh, backend, out)
+        wall, cpu, doc = run(name.split()[0] + name.split()[1][:3], logs, veh, backend, out)
         ref = ref or (wall, doc)
         same = "yes" if doc == ref[1] else "NO"
         print(f"| {name} | {workers} | {wall:.1f} | {cpu:.1f} | {ref[0] / wall:.2f}x | {load()} | {same} |",
               flush=True)  # fmt: skip
+    cluster.close()
     d = ref[1]
     print(f"verdict {d['verdict']}, best {d['results'][0]['name'] if d['results'] else '-'}, "
           f"{d['n_simulations']} simulations")  # fmt: skip

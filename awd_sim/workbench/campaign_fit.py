@@ -231,7 +231,7 @@ class JointSearch:
         if not np.any(jac):
             return None
         r0 = self.stacked(i, f.z)
-        step = bounded_step(jac, r0, f.z[f.live], f.radius)
+        step = bounded_step(jac, r0, f.z[f.live], f.radius, reduce=True)
         f.fdh = float(np.clip(2.0 * np.max(np.abs(step)), FD_MIN, FD_STEP))
         if np.max(np.abs(step)) < 2e-4:
             return None  # (a better end, if any, is taken already)

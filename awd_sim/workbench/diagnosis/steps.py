@@ -47,11 +47,18 @@ def trust_update(
     return u0, shrunk, shrunk > 1e-3
 
 
-def bounded_step(jac: np.ndarray, r0: np.ndarray, u: np.ndarray, radius: float) -> np.ndarray:
+def bounded_step(jac: np.ndarray, r0: np.ndarray, u: np.ndarray, radius: float, reduce: bool = False) -> np.ndarray:
     """The Gauss-Newton step d minimising |r0 + J d|^2 with u + d in [0, 1] and |d_i| <= ``radius`` (normalised
-    parameters u; ``scipy.optimize.lsq_linear``). Used by the single-log search and the campaign's joint fit."""
+    parameters u; ``scipy.optimize.lsq_linear``). Used by the single-log search and the campaign's joint fit.
+
+    ``reduce``: the same problem on J's k x k triangle, |Q^T r0 + R d|^2 with J = Q R (reduced QR; the two differ
+    by the constant |r0|^2 - |Q^T r0|^2): a campaign's stacked J has 10^5 rows and a handful of columns, and
+    lsq_linear on it took 27 ms a step."""
     lo = np.maximum(-u, -radius)
     hi = np.minimum(1.0 - u, radius)
+    if reduce and jac.shape[0] > jac.shape[1]:
+        q, rr = np.linalg.qr(jac)
+        jac, r0 = rr, q.T @ r0
     return lsq_linear(jac, -r0, bounds=(lo - 1e-12, hi + 1e-12)).x
 
 
