@@ -197,8 +197,12 @@ class DaskHosts(_PinnedHosts):
         super().__init__(make, args, len(self.addresses))
 
     def _submit(self, worker: int, fn: Callable[..., Any], *args: Any) -> Any:
-        return self.client.submit(fn, *args, workers=[self.addresses[worker]], allow_other_workers=False,
-                                  pure=False)  # fmt: skip
+        """``fn(*args)`` on the worker; a large argument (the logs a worker is to host: MiB of measured tables) is
+        scattered to it first instead of riding in the task graph."""
+        where = [self.addresses[worker]]
+        if fn is _make_resident:
+            args = (args[0], self.client.scatter(args[1], workers=where, direct=True))
+        return self.client.submit(fn, *args, workers=where, allow_other_workers=False, pure=False)
 
     def close(self) -> None:
         if self.addresses and self.client.status == "running":

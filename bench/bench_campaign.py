@@ -77,7 +77,7 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|")
     ref = None
     for name, backend, workers in main_cli:
-        wall, cpu, doc = run(name.split()[0] + name.split()[1][:3], logs, veh, backend, out)
+        wall, cpu, doc = run("_".join(name.split()[:2]).strip(","), logs, veh, backend, out)
         ref = ref or (wall, doc)
         same = "yes" if doc == ref[1] else "NO"
         print(f"| {name} | {workers} | {wall:.1f} | {cpu:.1f} | {ref[0] / wall:.2f}x | {load()} | {same} |",
