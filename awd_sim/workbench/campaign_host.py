@@ -40,11 +40,11 @@ class Residual(NamedTuple):
 
 
 class Run(NamedTuple):
-    """A run asked of a log: its cache ``key``, the vehicle (used when the key has no run yet), whether the
+    """A run asked of a log: its cache ``key``, the vehicle (None for a key the host has a run of), whether the
     hypothesis fits the mass itself (no mass nuisance then) and the mass change already in the vehicle [1]."""
 
     key: tuple
-    vehicle: Vehicle
+    vehicle: Vehicle | None
     own_mass: bool
     mass_offset: float
 
@@ -89,6 +89,8 @@ class LogHost:
         """Each run's profiled residual (the runs without a cached table simulated first, in one batch), and the
         log's simulation count after them."""
         new = {r.key: r.vehicle for r in runs if r.key not in self.sims}
+        if any(v is None for v in new.values()):
+            raise ValueError(f"{self.name}: a run asked without its vehicle has no kept table")
         for k, sim in zip(new, self.ev.simulate(list(new.values())) if new else [], strict=True):
             self.sims[k] = sim
         out = {}
