@@ -5,11 +5,11 @@
 Columns: case | signature (testset.signature, an oracle that knows the change: does the log carry it, and the
 criterion gain of the true model over the starting one) | verdict(s) per round | hypothesis named | right |
 fitted value [95 % interval] vs truth | NRMSE before/after/true model of the applied hypothesis' observables
-against the noise-free truth | wall [s]. Two-effect cases run up to 3 rounds of diagnose/apply (what
-``awd-sim loop`` does). Summary lines: missing-effect and parameter cases split by what the log can show (a
-signature and nothing alike: right means confident on the truth; alike another by physics: ambiguous naming both
-is right too; no signature: right means nothing claimed), parameter cases within 15 %, interval coverage, NRMSE
-reduction, r of the motion signals.
+against the noise-free truth | wall [s] | simulations (all rounds) | best hypothesis per round. Two-effect cases
+run up to 3 rounds of diagnose/apply (what ``awd-sim loop`` does). Summary lines: missing-effect and parameter
+cases split by what the log can show (a signature and nothing alike: right means confident on the truth; alike
+another by physics: ambiguous naming both is right too; no signature: right means nothing claimed), parameter
+cases within 15 %, interval coverage, NRMSE reduction, r of the motion signals.
 """
 
 from __future__ import annotations
@@ -54,15 +54,16 @@ def main(argv: list[str] | None = None) -> int:
     want = set(args.cases.split(",")) if args.cases else None
     warnings.simplefilter("ignore")
     rows = []
-    print("| case | signature | verdict | named | right | fitted [95 %] vs true | NRMSE before/after/true | wall s |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| case | signature | verdict | named | right | fitted [95 %] vs true | NRMSE before/after/true ", end="")
+    print("| wall s | sims | best |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
     for c in cases(short=args.short, seed_base=args.seed_base):
         if want and c.name not in want:
             continue
         s = score(make_case(c), rounds=3 if c.category == "two" else 1)
         rows.append(s)
-        print(s.row(), flush=True)
+        print(f"{s.row()} {s.n_sims} | {'/'.join(s.bests)} |", flush=True)
         for k, part in s.interval_parts.items():
             print(
                 f"    {k}: statistical sd {part.get('statistical_sd', np.nan):.4g} (offset fixed "
@@ -123,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             for k, r in s.r_after.items():
                 if r < 0.99:
                     print(f"    r {s.name} {k}: {r:.4f} (true model {s.r_true.get(k, np.nan):.4f})")
+    print(f"simulations: {sum(s.n_sims for s in rows)} in all")
     print(
         f"wall time per diagnosed case: median {np.median([s.wall_s for s in rows]):.0f} s; "
         f"total {time.perf_counter() - t0:.0f} s",

@@ -213,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     manifest = yaml.safe_load((out / "cases.yaml").read_text())["cases"]
     want = set(filter(None, a.cases.split(",")))
     print("parts: hydraulics | clutch_pack | powertrain | lateral | vehicle (status, worst output in floors)")
-    right = n = hright = hn = cright = cn = wrong = hwrong = 0
+    right = n = hright = hn = cright = cn = wrong = hwrong = n_sims = 0
     for case in manifest:
         if want and case["name"] not in want:
             continue
@@ -230,7 +230,10 @@ def main(argv: list[str] | None = None) -> int:
             false = d.verdict == "confident" and _false_claim(case, _claimed(d))
             wrong += false
             text += " [FALSE CLAIM]" if false else ""
-            line += f"  || {'RIGHT' if ok else 'wrong'}: {text} ({time.perf_counter() - t0:.0f} s)"
+            best = d.best.name if d.best is not None else "-"
+            line += f"  || {'RIGHT' if ok else 'wrong'}: {text} (best {best}; {time.perf_counter() - t0:.0f} s, "
+            line += f"{d.n_simulations} sims)"
+            n_sims += d.n_simulations
         if a.hierarchy:
             from awd_sim.workbench.diagnose_hierarchy import diagnose_hierarchy
 
@@ -250,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.campaign:
         print(f"alike cases as a campaign strictly right: {cright} of {cn}")
     if a.diagnose:
-        print(f"whole-vehicle diagnosis strictly right: {right} of {n}; false confident claims: {wrong}")
+        print(f"whole-vehicle diagnosis strictly right: {right} of {n}; false confident claims: {wrong}; {n_sims} sims")
     if a.hierarchy:
         print(f"hierarchical diagnosis strictly right: {hright} of {hn}; false confident claims: {hwrong}")
     return 0

@@ -60,6 +60,8 @@ class Score:
     r_true: dict[str, float] = field(default_factory=dict)
     #: the first round's criterion gap between the second-best hypothesis and the best
     gap: float = float("nan")
+    #: each round's best hypothesis (the first of its ranking, whatever the verdict; "-" without one)
+    bests: list[str] = field(default_factory=list)
 
     def coverage(self, kind: str = "total") -> dict[str, tuple[bool, float]]:
         """Per parameter with a known truth: (the truth inside the 95 % interval, relative half-width |half / true|).
@@ -134,11 +136,13 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
     verdicts, named, statements, values, obs, parts = [], [], [], {}, [], {}
     n_sims, t0 = 0, time.perf_counter()
     ambiguous: list[str] = []
+    bests: list[str] = []
     gap = float("nan")
     for k in range(rounds):
         d = diagnose(meas, veh, processes=processes)
         n_sims += d.n_simulations
         verdicts.append(d.verdict)
+        bests.append(d.best.name if d.best is not None else "-")
         if k == 0 and len(d.effects) > 1:
             gap = d.effects[1].bic - d.effects[0].bic
         if d.verdict == "ambiguous":
@@ -204,4 +208,4 @@ def score(made: MadeCase, rounds: int = 1, processes: int | None = 2) -> Score:
         tm = compare(meas, true_sim, time_offset="auto")
         r_true = {s: tm.signals[s].metrics.r for s in r_after if s in tm.signals}
     return Score(case.name, cat, verdicts, named, statements, right, values, covered, within, nrmse, r_after, wall,
-                 n_sims, parts, detectable, gain, ambiguous, found, case.alike, r_true, gap)  # fmt: skip
+                 n_sims, parts, detectable, gain, ambiguous, found, case.alike, r_true, gap, bests)  # fmt: skip
