@@ -32,7 +32,9 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
+import pickle
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -196,6 +198,7 @@ class Evaluator:
         self.mass_column: np.ndarray | None = None
         self._mass_cache: dict[bool, tuple[np.ndarray, np.ndarray, float]] = {}  # mass -> (column, cm, |cm|^2)
         self._heavier: pd.DataFrame | None = None
+        self._runs: dict[bytes, pd.DataFrame | None] = {}  # every run so far, by _run_key (simulate)
         self.vehicle = vehicle
         self.n_sims = obj.n_sims
         base_raw = self.raw(obj.base_table)
@@ -257,9 +260,15 @@ class Evaluator:
         return self.obj.dt
 
     def simulate(self, vehicles: Sequence[Vehicle]) -> list[pd.DataFrame | None]:
-        out = self.obj.simulate(vehicles)
+        """The open-loop tables of ``vehicles`` on this log (None where a run failed). A vehicle already run on
+        the same scenario is not run again (the replay is deterministic and its tables are never modified): its
+        table is reused and counts no simulation (a pair started from a fit re-ran that fit's run)."""
+        keys = [_run_key(self.obj.scenario, v) for v in vehicles]
+        new = {k: v for k, v in zip(keys, vehicles, strict=True) if k not in self._runs}
+        if new:
+            self._runs.update(zip(new, self.obj.simulate(list(new.values())), strict=True))
         self.n_sims = self.obj.n_sims
-        return out
+        return [self._runs[k] for k in keys]
 
     def jobs(self, vehicles: Sequence[Vehicle]) -> list[OpenLoopJob]:
         """The open-loop jobs of ``vehicles`` on this log, counted as :meth:`simulate` counts them (fit.Objective.jobs;
@@ -462,6 +471,12 @@ class Evaluator:
             e = d[i * self.n : (i + 1) * self.n][ok]
             out[c] = float(np.sqrt(np.mean(e * e))) if e.size else 0.0
         return out
+
+
+def _run_key(scenario: object, veh: Vehicle) -> bytes:
+    """The identity of a run: the digest of the pickled scenario and vehicle (equal values, equal bytes; a vehicle
+    built otherwise, its effects in another order, only misses the reuse)."""
+    return hashlib.sha256(pickle.dumps((scenario, veh), protocol=pickle.HIGHEST_PROTOCOL)).digest()
 
 
 def _with_mass(veh: Vehicle, mass: float) -> Vehicle:
