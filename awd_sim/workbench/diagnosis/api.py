@@ -71,6 +71,7 @@ def diagnose(
     floor_fraction: float | None = None,
     floor: str = "model-form",
     progress: Callable[[str, int], None] | None = None,
+    stop_early: bool = True,
     **_ignored: Any,
 ) -> Diagnosis:
     """Test every hypothesis about ``vehicle`` against ``measured`` and give a verdict (module doc).
@@ -78,7 +79,9 @@ def diagnose(
     ``effects``: only the hypotheses with these names or effects (``hypotheses(..., only=)``).
     ``floor``: ``"model-form"`` (default, :mod:`awd_sim.workbench.nuisance`) or ``"noise"`` (no model-form floor:
     only for a self-consistency check, where the log was made by this very model at these steps).
-    ``progress(stage, n_simulations)`` is called after every batch of simulations."""
+    ``progress(stage, n_simulations)`` is called after every batch of simulations.
+    ``stop_early``: skip the stages that cannot change the verdict (:mod:`awd_sim.workbench.diagnosis.stopping`;
+    off only to measure what the rule saves)."""
     t_start = time.perf_counter()
     meas = measured if isinstance(measured, Measurement) else measurement_from_table(measured)
     if effects is not None:
@@ -88,9 +91,8 @@ def diagnose(
     ff = FLOOR_FRACTION if floor_fraction is None else floor_fraction
     ev = evaluator_for(meas, vehicle, lowpass_hz=lowpass_hz, time_offset=time_offset, processes=processes,
                        floor_fraction=ff, floor=floor)  # fmt: skip
-    s = _HypothesisSearch(
-        ev, meas, vehicle, effects, fd_step=fd_step, auto_offset=time_offset == "auto", progress=progress
-    )
+    s = _HypothesisSearch(ev, meas, vehicle, effects, fd_step=fd_step, auto_offset=time_offset == "auto",
+                          progress=progress, stop_early=stop_early)  # fmt: skip
     v0_logged = ev.obj.scenario.initial_speed
     s.fit_start(meas)  # initial speed, time offset and mass of the starting model
     s.screen(keep_top, screen_iters)
@@ -168,6 +170,7 @@ def _diagnosis(
         untestable=s.untestable,
         start_within_floor=out.start_within_floor,
         part_check=contradiction,
+        stopped=dict(s.stopped),
     )  # fmt: skip
 
 

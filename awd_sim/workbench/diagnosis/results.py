@@ -95,6 +95,8 @@ class Diagnosis:
     start_within_floor: bool = False
     #: the part that contradicts the whole vehicle's claim on its own boundary (diagnosis.part_check), or {}
     part_check: dict[str, Any] = field(default_factory=dict)
+    #: the stages the stopping rule skipped (diagnosis.stopping), each with its bound: {"pairs": 5.7}
+    stopped: dict[str, float] = field(default_factory=dict)
 
     @property
     def best(self) -> Candidate | None:
@@ -124,6 +126,7 @@ class Diagnosis:
                 "untestable": self.untestable,
                 "start_within_floor": self.start_within_floor,
                 "part_check": self.part_check,
+                "stopped": self.stopped,
             }
         )
 

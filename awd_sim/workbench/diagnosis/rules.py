@@ -20,6 +20,7 @@ from awd_sim.workbench.diagnosis.constants import (
 from awd_sim.workbench.diagnosis.pairs import _pairs
 from awd_sim.workbench.diagnosis.results import HypothesisResult
 from awd_sim.workbench.diagnosis.search import _HypothesisSearch
+from awd_sim.workbench.diagnosis.stopping import pairs_out_of_reach
 from awd_sim.workbench.estimators.hypotheses import Hypothesis
 from awd_sim.workbench.residual.measurement import Measurement
 
@@ -97,6 +98,10 @@ def _pair_verdict(
     # no single hypothesis reaches the floor: do two together? a pair that does is confident and applied whole
     # (its lead alone, fitted without the other, compensates for it)
     s.stage = "pairs"
+    bound = pairs_out_of_reach(s, [results.index(r) for r in significant[:PAIR_TOP]])
+    if bound is not None:  # no pair can reach the floor: none can change the verdict (diagnosis.stopping)
+        s.stopped["pairs"] = bound
+        return {}, best, "unexplained"
     pair = _pairs(s.ev, s.vehicle, significant[:PAIR_TOP], fd_step=s.fd_step, tick=s.tick)
     # a member whose fit alone is pinned at a bound (a car 25 % heavier standing in for tyres that saturate)
     # does not lead the pair: it compensates for what the other one explains
@@ -173,6 +178,10 @@ def _anchored_pair(
     the best alone by DELTA_SIGNIFICANT is applied whole (the best alone, fitted without the other, compensates for
     it: a return spring too strong for a missing lag). The applied pair, or {}."""
     s.stage = "pairs"
+    bound = pairs_out_of_reach(s, [results.index(r) for r in [best, *others[: PAIR_TOP - 1]]], anchored=True)
+    if bound is not None:  # no anchored pair can reach the floor: the best alone stays (diagnosis.stopping)
+        s.stopped["anchored pairs"] = bound
+        return {}
     found = _pairs(s.ev, s.vehicle, [best, *others[: PAIR_TOP - 1]], fd_step=s.fd_step, tick=s.tick,
                    anchored=True)  # fmt: skip
     if found:

@@ -72,9 +72,12 @@ class _HypothesisSearch(_Stages, _OffsetStages, _IntervalStages, _SearchCore):
         fd_step: float,
         auto_offset: bool,
         progress: Callable[[str, int], None] | None,
+        stop_early: bool = True,
     ) -> None:
         self.ev, self.vehicle, self.fd_step = ev, vehicle, fd_step
         self.auto_offset, self.progress = auto_offset, progress
+        #: the stopping rule (diagnosis.stopping) on; ``stopped``: each skipped stage and its bound
+        self.stop_early, self.stopped = stop_early, {}
         self.stage = "starting model"
         all_hyps = hypotheses(vehicle, effects)
         testable = _testable_on(ev, meas)
