@@ -38,7 +38,8 @@ Every SSR reported comes from a simulation at the reported values (never a linea
 Modules: :mod:`.constants` (tunables), :mod:`.results` (what a diagnosis returns), :mod:`.signature` (the
 residual's signature), :mod:`.steps` (finite differences, trust-region steps, the mass factor), :mod:`.search`
 with :mod:`.fits`, :mod:`.stages`, :mod:`.offsets` and :mod:`.intervals` (the search, stage by stage),
-:mod:`.pairs` (two hypotheses together), :mod:`.rules` (the verdict rules), :mod:`.api` (the public functions,
+:mod:`.pairs` (two hypotheses together), :mod:`.stopping` (the pair stages skipped when no pair can reach the
+floor: they cannot change the verdict), :mod:`.rules` (the verdict rules), :mod:`.api` (the public functions,
 re-exported here).
 """
 

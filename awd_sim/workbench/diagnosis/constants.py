@@ -51,6 +51,6 @@ MASS_RANGE = (0.88, 1.12)
 NUISANCE_CLAIM = {"body.mass": 0.05, "wheels.radius": SCALE_PRIOR}
 BOUND_MARGIN = 1e-3  # a normalised parameter this close to 0 or 1 is at its bound (_at_bound)
 #: the pair stages are skipped when every pair's linearised bound of its worst signal's mean e^2 exceeds this many
-#: times the reach limit (COMPLETE_FACTOR floor limits) [-] (diagnosis.stopping): the linear model is not exact, and
-#: on the benches a fitted pair's worst signal ended 1.5-2.7 times above its bound, never below it
+#: times the reach limit (COMPLETE_FACTOR floor limits) [-] (diagnosis.stopping): the linear model is not exact; on
+#: the benches a fitted pair's worst signal ended 0.83-2.7 times the bound, and a wrong skip needs below 1 / this
 PAIR_REACH_MARGIN = 2.0

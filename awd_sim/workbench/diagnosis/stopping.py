@@ -14,8 +14,9 @@ start) is their sum. Per signal, the least-squares combination of those four dir
 N_eff of the starting model's and the two fits' residuals (the largest limit: a fitted residual is whiter). The
 pair's bound is the worst signal's ms_s / (COMPLETE_FACTOR limit_s): under the linear model a pair reaches the
 floor only if that is <= 1. The model is not exact (a missing effect's response is not linear in its
-parameters), so the stage is skipped only if every pair's bound exceeds PAIR_REACH_MARGIN (constants; measured
-on the benches, a fitted pair's worst signal ended 1.5-2.7 times above its bound).
+parameters: the fitted pair can end below the bound), so the stage is skipped only if every pair's bound exceeds
+PAIR_REACH_MARGIN (constants). Measured on both benches (2026-12-24), the fitted pair's worst signal over the
+smallest bound of its stage: 0.83 (a hydraulic lag with a return spring, which reaches) to 2.7; a skip needs 0.5.
 """
 
 from __future__ import annotations
