@@ -79,9 +79,9 @@ class Executor:
     def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
         raise NotImplementedError
 
-    def host(self, make: Callable[..., Any], args: Sequence[tuple]) -> Hosted:
-        """Objects ``make(*args_i)`` resident on this back end's workers (awd_sim.resident); in this process unless
-        a back end has workers of its own."""
+    def host(self, make: Callable[..., Any], args: Sequence[tuple], costs: Sequence[float] | None = None) -> Hosted:
+        """Objects ``make(*args_i)`` resident on this back end's workers (awd_sim.resident; ``costs``: each one's
+        expected share of the work, to spread them); in this process unless a back end has workers of its own."""
         from awd_sim.resident import InProcess
 
         return InProcess(make, args)
@@ -122,11 +122,13 @@ class LocalExecutor(Executor):
 
         return parallel_map(fn, jobs, self.processes)
 
-    def host(self, make: Callable[..., Any], args: Sequence[tuple]) -> Hosted:
+    def host(self, make: Callable[..., Any], args: Sequence[tuple], costs: Sequence[float] | None = None) -> Hosted:
         """The objects on ``workers`` processes forked from this one (awd_sim.resident.ProcessHosts)."""
         from awd_sim.resident import InProcess, ProcessHosts
 
-        return ProcessHosts(make, args, self.workers) if self.workers > 1 and len(args) > 1 else InProcess(make, args)
+        if self.workers > 1 and len(args) > 1:
+            return ProcessHosts(make, args, self.workers, costs)
+        return InProcess(make, args)
 
     def __repr__(self) -> str:
         return f"LocalExecutor(processes={self.processes})"
@@ -163,11 +165,11 @@ class DaskExecutor(Executor):
         futures = self.client.map(functools.partial(_run_chunk, fn), chunks, pure=False)
         return [r for part in self.client.gather(futures) for r in part]
 
-    def host(self, make: Callable[..., Any], args: Sequence[tuple]) -> Hosted:
+    def host(self, make: Callable[..., Any], args: Sequence[tuple], costs: Sequence[float] | None = None) -> Hosted:
         """The objects on the cluster's workers, each task pinned to its object's (awd_sim.resident.DaskHosts)."""
         from awd_sim.resident import DaskHosts
 
-        return DaskHosts(self.client, make, args)
+        return DaskHosts(self.client, make, args, costs)
 
     def warm(self, vehicle: Any, scenario: Any) -> dict[str, tuple[int, int]]:
         """Compile or load the kernels of ``vehicle`` on ``scenario`` on every worker (module doc), once each;

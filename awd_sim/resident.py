@@ -6,7 +6,8 @@ that made it lets the per-log work of a campaign (the start fit, the runs, their
 floor updates, the part table) run where the log lives, each worker on its own logs.
 
 :meth:`awd_sim.executor.Executor.host` makes them: ``hosts = ex.host(make, [args_0, args_1, ...])`` builds object
-i = ``make(*args_i)`` on a worker (object i stays on worker i mod W, W the back end's workers);
+i = ``make(*args_i)`` on a worker and keeps it there (:func:`spread`: by the ``costs`` a caller gives, the
+costliest first to the least loaded of the W workers; without costs object i on worker i mod W);
 ``hosts.call(method, {i: args})`` runs ``getattr(object_i, method)(*args)`` for every i given, each worker its own
 objects one after the other and the workers in parallel, and returns ``{i: result}``. An exception is raised
 here, the one of the lowest i. Back ends:
@@ -33,7 +34,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import AbstractContextManager
 from typing import Any
 
-__all__ = ["Hosted", "InProcess", "ProcessHosts", "DaskHosts", "one_blas_thread"]
+__all__ = ["Hosted", "InProcess", "ProcessHosts", "DaskHosts", "one_blas_thread", "spread"]
 
 #: this process' resident objects: (hosting token, index) -> object (a worker's side of ProcessHosts/DaskHosts)
 _RESIDENT: dict[tuple[str, int], Any] = {}
@@ -132,13 +133,26 @@ def _first_error(parts: Sequence[Sequence[tuple]]) -> dict[int, Any]:
     return {r[0]: r[1] for r in rows}
 
 
-class _PinnedHosts(Hosted):
-    """Object i on worker i mod W; one task per worker and call, its objects in index order."""
+def spread(costs: Sequence[float], n_workers: int) -> list[int]:
+    """The worker of each object: the costliest first, each to the worker with the least cost so far (longest
+    processing time first; equal costs: object i on worker i mod W). A call waits for its slowest worker, so alike
+    objects (a campaign's steered logs, which alone run the lateral hypotheses) had better not share one."""
+    load, where = [0.0] * max(1, n_workers), [0] * len(costs)
+    for i in sorted(range(len(costs)), key=lambda i: -costs[i]):
+        w = min(range(len(load)), key=lambda w: load[w])
+        where[i], load[w] = w, load[w] + costs[i]
+    return where
 
-    def __init__(self, make: Callable[..., Any], args: Sequence[tuple], n_workers: int):
+
+class _PinnedHosts(Hosted):
+    """Object i on the worker :func:`spread` gives it; one task per worker and call, its objects in index order."""
+
+    def __init__(
+        self, make: Callable[..., Any], args: Sequence[tuple], n_workers: int, costs: Sequence[float] | None = None
+    ):
         self.token = uuid.uuid4().hex
         self.n = len(args)
-        self.where = [i % max(1, n_workers) for i in range(self.n)]
+        self.where = spread([1.0] * self.n if costs is None else list(costs), n_workers)
         per: dict[int, list] = {}
         for i, a in enumerate(args):
             per.setdefault(self.where[i], []).append((i, make, tuple(a)))
@@ -166,13 +180,15 @@ class _PinnedHosts(Hosted):
 class ProcessHosts(_PinnedHosts):
     """``workers`` single-process pools forked from this process (spawned where fork is not available)."""
 
-    def __init__(self, make: Callable[..., Any], args: Sequence[tuple], workers: int):
+    def __init__(
+        self, make: Callable[..., Any], args: Sequence[tuple], workers: int, costs: Sequence[float] | None = None
+    ):
         import sys
 
         ctx = mp.get_context("fork" if sys.platform != "win32" else "spawn")
         self.pools = [ProcessPoolExecutor(1, mp_context=ctx) for _ in range(max(1, min(workers, len(args))))]
         try:
-            super().__init__(make, args, len(self.pools))
+            super().__init__(make, args, len(self.pools), costs)
         except BaseException:
             self.close()
             raise
@@ -189,12 +205,14 @@ class ProcessHosts(_PinnedHosts):
 class DaskHosts(_PinnedHosts):
     """The objects on the workers of ``client`` (object i on the i mod W-th worker by address)."""
 
-    def __init__(self, client: Any, make: Callable[..., Any], args: Sequence[tuple]):
+    def __init__(
+        self, client: Any, make: Callable[..., Any], args: Sequence[tuple], costs: Sequence[float] | None = None
+    ):
         self.client = client
         self.addresses = sorted(client.scheduler_info().get("workers", {}))
         if not self.addresses:
             raise RuntimeError(f"the Dask scheduler {client.scheduler.address} has no worker to host objects on")
-        super().__init__(make, args, len(self.addresses))
+        super().__init__(make, args, len(self.addresses), costs)
 
     def _submit(self, worker: int, fn: Callable[..., Any], *args: Any) -> Any:
         """``fn(*args)`` on the worker; a large argument (the logs a worker is to host: MiB of measured tables) is

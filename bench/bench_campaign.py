@@ -1,6 +1,6 @@
 """Campaign scaling: a 20-log campaign diagnosis on the serial, local and Dask back ends (issue 18).
 
-    .venv/bin/python bench/bench_campaign.py [--logs N] [--duration S] [--out DIR]
+    .venv/bin/python bench/bench_campaign.py [--logs N] [--duration S] [--repeat R] [--out DIR]
 
 The logs: one car, the ICE SUV of params/ice_suv.yaml as the proving ground ran it (the truth: the file's car with
 the test set's truth-model variant), measured by the test set's imperfect sensors, a seed per log; the model under
@@ -12,11 +12,12 @@ sidecar stating the surveyed flat track (grade_angle 0: the grade held, the road
 back end: each log resident on one of 2 forked worker processes, awd_sim.resident), ``--dask-local 2`` (a
 LocalCluster of 2 worker processes started by the command: its start-up, the workers' imports and their first
 kernel loads are in the wall time) and ``--scheduler ADDR`` (the same LocalCluster started by this script before
-the timing, its workers warmed by one campaign of one log: a cluster that is up, as a user's real one is).
+the timing, its workers warmed by one campaign of two logs: a cluster that is up, as a user's real one is).
 Prints per back end the wall time, this process' CPU time (the workers' is not in it), the speed-up over serial,
 the load average, and whether the campaign's JSON equals the serial one exactly (every number but the wall
-time). Asserts nothing; the machine should be quiet (load below 0.5 before), or every figure is the share of two
-cores that other work left.
+time). ``--repeat R``: every back end R times in turn, the fastest kept (the least disturbed by other loads of a
+shared machine; the speed-up is of the fastest runs). Asserts nothing; the machine should be quiet (load below
+0.5 before), or every figure is the share of two cores that other work left.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--logs", type=int, default=20, help="logs in the campaign (default 20)")
     ap.add_argument("--duration", type=float, default=6.0, help="seconds per log (default 6)")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per back end, the fastest kept (default 1)")
     ap.add_argument("--out", help="folder for the logs and results (default: a temporary one)")
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_campaign_"))
@@ -76,8 +78,14 @@ def main() -> int:
     print("| back end | workers | wall s | CPU s (this process) | speed-up | load after | identical to serial |")
     print("|---|---|---|---|---|---|---|")
     ref = None
-    for name, backend, workers in main_cli:
-        wall, cpu, doc = run("_".join(name.split()[:2]).strip(","), logs, veh, backend, out)
+    best: dict[str, tuple[float, float, dict]] = {}
+    for _ in range(args.repeat):  # the back ends in turn, so a disturbance spreads over all of them
+        for name, backend, _w in main_cli:
+            got = run("_".join(name.split()[:2]).strip(","), logs, veh, backend, out)
+            if name not in best or got[0] < best[name][0]:
+                best[name] = got
+    for name, _b, workers in main_cli:
+        wall, cpu, doc = best[name]
         ref = ref or (wall, doc)
         same = "yes" if doc == ref[1] else "NO"
         print(f"| {name} | {workers} | {wall:.1f} | {cpu:.1f} | {ref[0] / wall:.2f}x | {load()} | {same} |",

@@ -76,3 +76,16 @@ def test_dask_workers_host_the_objects_pinned_and_drop_them_on_close():
         hosts.addresses = sorted(ex.client.scheduler_info()["workers"])  # the same workers, asked again
         with pytest.raises(KeyError):  # the objects are gone from them
             hosts.call_all("pid")
+
+
+def test_spread_puts_the_costliest_objects_on_different_workers_and_balances_the_rest():
+    from awd_sim.resident import spread
+
+    assert spread([1.0] * 5, 2) == [0, 1, 0, 1, 0]  # equal costs: object i on worker i mod W
+    # a campaign cycling tip-in, step steer, coast-down, tip-in: the steered logs (cost 2) were all on worker 1
+    costs = [2.0 if i % 4 == 1 else 1.0 for i in range(20)]
+    where = spread(costs, 2)
+    steered = [where[i] for i in range(20) if costs[i] == 2.0]
+    assert sorted(steered.count(w) for w in (0, 1)) == [2, 3]
+    load = [sum(c for c, w in zip(costs, where, strict=True) if w == k) for k in (0, 1)]
+    assert abs(load[0] - load[1]) <= 1.0

@@ -32,6 +32,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from awd_sim.executor import Executor, as_executor
 from awd_sim.params import Vehicle
 from awd_sim.resident import Hosted
@@ -39,6 +41,7 @@ from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_fit import JointSearch, judge
 from awd_sim.workbench.campaign_host import LogHost
 from awd_sim.workbench.campaign_log import CONDITION_HYPOTHESES, CampaignLog, CampaignResult, condition_of
+from awd_sim.workbench.diagnosis.constants import STEER_EXCITED_RAD
 from awd_sim.workbench.estimators.hypotheses import Hypothesis, hypotheses
 from awd_sim.workbench.replay.conditions import Conditions
 from awd_sim.workbench.residual.compare import clean_json
@@ -147,7 +150,8 @@ def diagnose_campaign(
     measurement, conditions) per log; ``effects`` restricts the hypotheses as in diagnose."""
     t0 = time.perf_counter()
     made = [(n, m, vehicle, c, floor, time_offset) for n, m, c in measurements]
-    with as_executor(processes).host(LogHost, made) as hosts:  # step 1 on the logs' workers
+    costs = [log_cost(m) for _, m, _ in measurements]
+    with as_executor(processes).host(LogHost, made, costs) as hosts:  # step 1 on the logs' workers
         logs = hosts.call_all("record")
         hyps, untestable = _campaign_hypotheses(vehicle, logs, hosts, effects)
         js = JointSearch(logs, hosts, vehicle, hyps, progress=progress)
@@ -167,6 +171,14 @@ def diagnose_campaign(
         n_simulations=n_sims, wall_time_s=time.perf_counter() - t0,
         parts={lg.name: [r.to_dict() for r in lg.parts] for lg in logs}, untestable=untestable,
     )  # fmt: skip
+
+
+def log_cost(meas: Measurement) -> float:
+    """A log's expected share of a campaign's work, to spread the logs over the workers: its samples, twice for a
+    steered log (the lateral hypotheses run on it alone, about half the catalogue)."""
+    steer = meas.table["steer"].to_numpy(dtype=float) if "steer" in meas.table.columns else np.zeros(1)
+    steered = bool(np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD) if np.isfinite(steer).any() else False
+    return float(len(meas.table)) * (2.0 if steered else 1.0)
 
 
 def _campaign_hypotheses(
