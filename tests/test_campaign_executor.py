@@ -24,7 +24,7 @@ class _Recording(Executor):
     def __init__(self) -> None:
         self.calls: list[tuple[str, set[int]]] = []
 
-    def host(self, make: Callable[..., Any], args: Sequence[tuple]) -> Hosted:
+    def host(self, make: Callable[..., Any], args: Sequence[tuple], costs: Sequence[float] | None = None) -> Hosted:
         rec, inner = self.calls, InProcess(make, args)
 
         class _Recorded(Hosted):
