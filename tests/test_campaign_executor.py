@@ -14,7 +14,6 @@ from awd_sim.resident import Hosted, InProcess
 from awd_sim.workbench.campaign import diagnose_campaign
 from awd_sim.workbench.campaign_cli import load_campaign
 from awd_sim.workbench.campaign_host import BASE_KEY, LogHost, Run
-from awd_sim.workbench.diagnosis.steps import _mass_scaled
 from awd_sim.workbench.testset import campaign_logs
 
 
@@ -80,12 +79,15 @@ def test_a_log_host_simulates_only_the_runs_it_has_not_kept_and_counts_them(camp
     measurements, vehicle = campaign
     name, meas, cond = measurements[0]
     host = LogHost(name, meas, vehicle, cond)
-    heavy = _mass_scaled(host.vehicle, 1.05)
+    as_driven, heavy = (0, None, 1.0), (0, None, 1.05)  # the car as driven on the log, and 5 % heavier
     n0 = host.simulations()
-    first, n1 = host.run([Run(("a",), host.vehicle, False, 0.0), Run(("b",), heavy, False, 0.0)])
-    again, n2 = host.run([Run(("a",), heavy, False, 0.0)])  # the key's kept run, not this vehicle
+    first, n1 = host.run([Run(("a",), as_driven, False, 0.0), Run(("b",), heavy, False, 0.0)])
+    again, n2 = host.run([Run(("a",), None, False, 0.0)])  # the key's kept run, nothing to build
     assert (n1 - n0, n2 - n1) == (2, 0)
     assert np.array_equal(again[("a",)].r, first[("a",)].r)
     assert not np.array_equal(first[("a",)].r, first[("b",)].r)  # the heavier car's run is its own
-    base, _ = host.run([Run(BASE_KEY, heavy, False, 0.0)])  # the starting model's run, made by the start fit
+    assert host.build(*heavy).body.mass == pytest.approx(1.05 * host.vehicle.body.mass)
+    base, _ = host.run([Run(BASE_KEY, None, False, 0.0)])  # the starting model's run, made by the start fit
     assert np.array_equal(base[BASE_KEY].r, first[("a",)].r) and host.simulations() == n2
+    with pytest.raises(ValueError, match="nothing to build|without what to build"):
+        host.run([Run(("c",), None, False, 0.0)])

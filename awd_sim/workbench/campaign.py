@@ -154,7 +154,8 @@ def diagnose_campaign(
     with as_executor(processes).host(LogHost, made, costs) as hosts:  # step 1 on the logs' workers
         logs = hosts.call_all("record")
         hyps, untestable = _campaign_hypotheses(vehicle, logs, hosts, effects)
-        js = JointSearch(logs, hosts, vehicle, hyps, progress=progress)
+        js = JointSearch(logs, hosts, hyps, progress=progress)
+        hosts.call_all("use_hypotheses", [f.h for f in js.fits])
         js.screen()
         js.mass_stage()
         js.refine_nuisance()

@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
-from awd_sim.params import Vehicle
 from awd_sim.resident import Hosted
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_host import BASE_KEY, Residual, Run
@@ -38,14 +37,12 @@ from awd_sim.workbench.diagnosis.constants import (
 )
 from awd_sim.workbench.diagnosis.steps import (
     _mass_factor,
-    _mass_scaled,
     _mass_u,
     _owns_mass,
     bounded_step,
     trust_update,
 )
 from awd_sim.workbench.estimators.hypotheses import Hypothesis
-from awd_sim.workbench.replay.conditions import apply_conditions
 
 __all__ = ["JointSearch", "judge"]
 
@@ -80,11 +77,12 @@ class JointSearch:
     """The joint fits of every hypothesis over the campaign's logs (module doc)."""
 
     def __init__(
-        self, logs: Sequence[CampaignLog], hosts: Hosted, vehicle: Vehicle, hyps: list[tuple[Hypothesis, list[int]]],
+        self, logs: Sequence[CampaignLog], hosts: Hosted, hyps: list[tuple[Hypothesis, list[int]]],
         progress: Callable[[str, int], None] | None = None,
     ) -> None:  # fmt: skip
-        """``logs[l]``: log l as the search sees it, its evaluator and runs in ``hosts`` object l (a LogHost)."""
-        self.logs, self.hosts, self.vehicle, self.progress = list(logs), hosts, vehicle, progress
+        """``logs[l]``: log l as the search sees it, its evaluator and runs in ``hosts`` object l (a LogHost, which
+        builds each run's vehicle from the fit's hypothesis, LogHost.use_hypotheses)."""
+        self.logs, self.hosts, self.progress = list(logs), hosts, progress
         self.fits: list[_JFit] = []
         for h, free in hyps:
             coords: list[tuple[str, int | None]] = (
@@ -117,12 +115,9 @@ class JointSearch:
         pu, mf = self.point(i, l, z)
         return ("base", round(mf, 10)) if pu is None else (i, round(pu, 10), round(mf, 10))
 
-    def build(self, i: int, l: int, z: np.ndarray) -> Vehicle:
-        """Log l's vehicle for fit i at z: the hypothesis on the car, then the log's conditions, then its mass."""
-        h, (pu, mf) = self.fits[i].h, self.point(i, l, z)
-        veh = self.logs[l].vehicle if pu is None else apply_conditions(
-            h.vehicle(self.vehicle, [h.params[0].to_x(pu)]), self.logs[l].conditions)  # fmt: skip
-        return _mass_scaled(veh, mf)
+    def spec(self, i: int, l: int, z: np.ndarray) -> tuple[int, float | None, float]:
+        """What log l's host builds for fit i at z (LogHost.build): (i, its primary in u or None, mass factor)."""
+        return (i, *self.point(i, l, z))
 
     def run(self, jobs: list[tuple[int, np.ndarray]]) -> None:
         """Every (fit, z) not yet evaluated, on every log: one call of the hosts, each log's runs in one batch."""
@@ -132,8 +127,8 @@ class JointSearch:
                 k = self.key(i, l, z)
                 if k not in self.cache[l] and k not in need[l]:
                     own = isinstance(k[0], int) and self.fits[k[0]].own_mass
-                    veh = None if k in self.kept[l] else self.build(i, l, z)
-                    need[l][k] = Run(k, veh, own, k[-1] - 1.0)
+                    spec = None if k in self.kept[l] else self.spec(i, l, z)
+                    need[l][k] = Run(k, spec, own, k[-1] - 1.0)
         asked = {l: (list(d.values()),) for l, d in need.items() if d}
         if not asked:
             return
@@ -159,7 +154,7 @@ class JointSearch:
             self.gn(self.top, 2)
         b = min(self.top, key=self.ic)
         z = self.fits[b].z
-        settled = self.hosts.call("settle_floor", {l: (self.key(b, l, z), self.build(b, l, z))
+        settled = self.hosts.call("settle_floor", {l: (self.key(b, l, z), self.spec(b, l, z))
                                                    for l in range(len(self.logs))})  # fmt: skip
         for l, (within, _, _) in settled.items():
             self.logs[l].base_within = within

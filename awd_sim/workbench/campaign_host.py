@@ -22,6 +22,7 @@ from awd_sim.workbench.campaign_log import CampaignLog
 from awd_sim.workbench.diagnosis.constants import OFFSET_MOVE_S
 from awd_sim.workbench.diagnosis.offsets import _reestimated_offset
 from awd_sim.workbench.diagnosis.search import _HypothesisSearch, _testable_on, evaluator_for
+from awd_sim.workbench.diagnosis.steps import _mass_scaled
 from awd_sim.workbench.estimators.hypotheses import Hypothesis
 from awd_sim.workbench.replay.conditions import Conditions, apply_conditions
 from awd_sim.workbench.residual.measurement import Measurement
@@ -40,11 +41,12 @@ class Residual(NamedTuple):
 
 
 class Run(NamedTuple):
-    """A run asked of a log: its cache ``key``, the vehicle (None for a key the host has a run of), whether the
-    hypothesis fits the mass itself (no mass nuisance then) and the mass change already in the vehicle [1]."""
+    """A run asked of a log: its cache ``key``, what to build (:meth:`LogHost.build`'s arguments; None for a key
+    the host has a run of), whether the hypothesis fits the mass itself (no mass nuisance then) and the mass
+    change already in the vehicle [1]."""
 
     key: tuple
-    vehicle: Vehicle | None
+    spec: tuple[int, float | None, float] | None
     own_mass: bool
     mass_offset: float
 
@@ -57,8 +59,9 @@ class LogHost:
         floor: str = "model-form", time_offset: float | str | None = "auto",
     ) -> None:  # fmt: skip
         """Step 1 for one log: ``vehicle`` is the file's; the log's conditions are applied here."""
-        self.name, self.meas, self.conditions = name, meas, conditions
+        self.name, self.meas, self.conditions, self.car = name, meas, conditions, vehicle
         self.vehicle = apply_conditions(vehicle, conditions)
+        self.hyps: list[Hypothesis] = []  # the campaign's fitted hypotheses, by fit index (use_hypotheses)
         ev = evaluator_for(meas, self.vehicle, processes=1, floor=floor, time_offset=time_offset)
         self.search = _HypothesisSearch(ev, meas, self.vehicle, None, fd_step=0.04,
                                         auto_offset=time_offset == "auto", progress=None)  # fmt: skip
@@ -75,7 +78,7 @@ class LogHost:
         """The log as the joint search sees it (campaign_log.CampaignLog)."""
         ev = self.ev
         return CampaignLog(
-            self.name, self.meas.source, self.conditions, self.vehicle, n=ev.n, n_signals=len(ev.signals), dt=ev.dt,
+            self.name, self.meas.source, self.conditions, n=ev.n, n_signals=len(ev.signals), dt=ev.dt,
             n_valid=ev.n_valid, n_eff0=self.search.n_eff0, q0=ev.base.ssr, base_within=self.base_within,
             n_sims=ev.n_sims,
         )  # fmt: skip
@@ -85,13 +88,28 @@ class LogHost:
         ok = _testable_on(self.ev, self.meas)
         return [ok(h) for h in hyps]
 
+    def use_hypotheses(self, hyps: Sequence[Hypothesis]) -> None:
+        """The campaign's fitted hypotheses, fit i = ``hyps[i]`` (what :meth:`build` puts on the car)."""
+        self.hyps = list(hyps)
+
+    def build(self, i: int, pu: float | None, mass_factor: float) -> Vehicle:
+        """The log's vehicle for fit i with its primary at ``pu`` (normalised; None: the car as driven): the
+        hypothesis on the file's car, then the log's conditions, then the mass factor [1]."""
+        if pu is None:
+            veh = self.vehicle
+        else:
+            h = self.hyps[i]
+            veh = apply_conditions(h.vehicle(self.car, [h.params[0].to_x(pu)]), self.conditions)
+        return _mass_scaled(veh, mass_factor)
+
     def run(self, runs: Sequence[Run]) -> tuple[dict[tuple, Residual], int]:
-        """Each run's profiled residual (the runs without a cached table simulated first, in one batch), and the
-        log's simulation count after them."""
-        new = {r.key: r.vehicle for r in runs if r.key not in self.sims}
+        """Each run's profiled residual (the runs without a kept table built and simulated first, in one batch),
+        and the log's simulation count after them."""
+        new = {r.key: r.spec for r in runs if r.key not in self.sims}
         if any(v is None for v in new.values()):
-            raise ValueError(f"{self.name}: a run asked without its vehicle has no kept table")
-        for k, sim in zip(new, self.ev.simulate(list(new.values())) if new else [], strict=True):
+            raise ValueError(f"{self.name}: a run asked without what to build has no kept table")
+        vehicles = [self.build(*spec) for spec in new.values()]
+        for k, sim in zip(new, self.ev.simulate(vehicles) if new else [], strict=True):
             self.sims[k] = sim
         out = {}
         for r in runs:
@@ -112,13 +130,13 @@ class LogHost:
         self.search.evaluate_base()
         return True, ev.base.ssr
 
-    def settle_floor(self, key: tuple, vehicle: Vehicle) -> tuple[tuple, bool, float]:
+    def settle_floor(self, key: tuple, spec: tuple[int, float | None, float]) -> tuple[tuple, bool, float]:
         """The starting model judged against the floor, then the floor widened by the events of the run ``key``
-        of ``vehicle`` (Evaluator.widen_floor); (that judgement, whether the floor changed, the starting model's
-        SSR then)."""
+        of the vehicle built from ``spec`` (Evaluator.widen_floor); (that judgement, whether the floor changed,
+        the starting model's SSR then)."""
         ev, sim = self.ev, self.sims.get(key)
         self.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
-        changed = sim is not None and ev.widen_floor(vehicle, sim)
+        changed = sim is not None and ev.widen_floor(self.build(*spec), sim)
         if changed:
             self.search.evaluate_base()
         return self.base_within, changed, ev.base.ssr

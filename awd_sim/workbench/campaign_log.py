@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from awd_sim.params import Vehicle
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.estimators.hypotheses import Hypothesis
 from awd_sim.workbench.replay.conditions import Conditions
@@ -29,15 +28,14 @@ def condition_of(h: Hypothesis) -> str | None:
 
 @dataclass
 class CampaignLog:
-    """One log of a campaign as the joint search sees it: its name, conditions, the vehicle as driven on it
-    V_l = apply_conditions(V, C_l), its sizes and the starting model's figures. Its evaluator, start fit and runs
-    stay in its :class:`~awd_sim.workbench.campaign_host.LogHost`, resident on a worker of the campaign's back
+    """One log of a campaign as the joint search sees it: its name, conditions, sizes and the starting model's
+    figures. The vehicle as driven on it V_l = apply_conditions(V, C_l), its evaluator, start fit and runs stay in
+    its :class:`~awd_sim.workbench.campaign_host.LogHost`, resident on a worker of the campaign's back
     end; ``base_within``, ``q0`` and ``n_sims`` are updated from there."""
 
     name: str
     source: str
     conditions: Conditions | None
-    vehicle: Vehicle
     n: int  # samples of the log's grid
     n_signals: int
     dt: float  # [s] the grid's step
