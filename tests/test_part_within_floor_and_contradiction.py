@@ -111,3 +111,23 @@ def test_a_whole_vehicle_claim_its_observing_part_does_not_support_is_not_made(t
     pc = d["part_check"]
     assert pc["kind"] == "unsupported" and pc["part"] == "powertrain", pc
     assert pc["gain"] < 10.0 and pc["observed_share"] >= 0.5
+
+
+def test_a_claim_its_part_cannot_tell_from_another_is_ambiguous_naming_both(tmp_path):
+    """CommonRoad's multi-body BMW 320i (a third-party truth, not our model) on steer steps, the model file's CG
+    0.15 m further back than the truth's: the whole vehicle took a rear cornering stiffness 17 % high (C_r leads the CG position by 12.6).
+    The lateral part, replayed on its measured boundary (steer and vx in), explains ay, yaw_rate and vy by either
+    alike, and those carry most of the claim's evidence (62 %): the claim is not confident, both are named."""
+    pytest.importorskip("vehiclemodels")
+    from truthsim.make_cases import main as make
+
+    make([str(tmp_path), "--short", "--only", "cr_param_cg_position"])
+    out = tmp_path / "d.json"
+    log, veh = tmp_path / "cr_param_cg_position.csv", tmp_path / "cr_param_cg_position.vehicle.yaml"
+    code = main(["diagnose", str(log), "--vehicle", str(veh), "--quiet", "--json", str(out)])
+    d = json.loads(out.read_text())
+    assert code == 1 and d["verdict"] == "ambiguous", d["verdict"]
+    assert {"tire.cornering_stiffness_rear", "body.cg_to_front_axle"} <= set(d["ambiguous"])
+    pc = d["part_check"]
+    assert pc["kind"] == "alike" and pc["part"] == "lateral" and "body.cg_to_front_axle" in pc["found"]
+    assert pc["observed_share"] >= 0.5

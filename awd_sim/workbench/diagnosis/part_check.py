@@ -8,7 +8,11 @@ the claimed one together with another), the whole vehicle's fit has absorbed wha
 value: the claim is **contradicted** when, fitted alone in the part, it does not explain it by the part's own rule,
 and the diagnosis is then not confident (truthsim's lag + dead time + spring log: the whole vehicle fitted a dead
 time of 0.098 s alone; the hydraulics replay, command to pressure, is explained by time constant 0.100 s and dead
-time 0.040 s together, the truth's 0.10 and 0.04).
+time 0.040 s together, the truth's 0.10 and 0.04). The claim is **alike** another when the part, on its own
+boundary, cannot tell them apart (its verdict ambiguous, the claim in its set) while its outputs carry most of the
+claim's evidence: the whole vehicle's lead then comes from the little evidence outside the part, where a model-form
+error of another part decides (CommonRoad's CG-position log: 62 % of the evidence on ay, yaw_rate and vy, where
+the lateral part cannot tell the CG position from the rear cornering stiffness; the whole vehicle took C_r by 12.6).
 """
 
 from __future__ import annotations
@@ -83,6 +87,24 @@ def _unsupported(row: SubsystemResult, fit: PartFit | None, pv: PartVerdict, min
     }  # fmt: skip
 
 
+def _alike(row: SubsystemResult, pv: PartVerdict, mine: list[str], claimed: Sequence[str],
+           observed: float) -> dict[str, Any]:  # fmt: skip
+    """{kind "alike", ...} when the part (whose outputs carry the share ``observed`` of the claim's evidence, at
+    least OBSERVED_SHARE) is ambiguous between the claim and a hypothesis the claim lacks; else {}. With less of
+    the evidence on the part's outputs the rest of the log may separate them (a road friction moves the wheel
+    slips too, a lateral friction scale does not: truthsim's peak-friction slalom, 46 % on ay, yaw_rate and vy)."""
+    alike = [n for n in pv.ambiguous if n not in claimed]
+    if pv.verdict != "ambiguous" or not set(mine) & set(pv.ambiguous) or not alike:
+        return {}
+    return {
+        "kind": "alike", "part": row.subsystem.name, "claimed": mine, "found": alike, "values": {},
+        "observed_share": observed,
+        "text": f"the {row.subsystem.name} part, replayed on its own measured boundary, cannot tell "
+        f"{' + '.join(mine)} from {', '.join(alike)} ({100 * observed:.0f} % of the claim's evidence is on the "
+        f"part's outputs)",
+    }  # fmt: skip
+
+
 def part_contradiction(
     meas: Measurement, vehicle: Vehicle, claimed: Sequence[str], shares: dict[str, float] | None = None
 ) -> dict[str, Any]:
@@ -90,7 +112,8 @@ def part_contradiction(
     claimed, found, values, text} of the first that does not (module doc): "unsupported" when the part's outputs
     carry OBSERVED_SHARE of the claim's SSR reduction (``shares``: per signal) and the claim, fitted alone in the
     part, gains less than DELTA_SIGNIFICANT there; "contradicted" when the part's own confident finding holds a
-    hypothesis the claim lacks and the claim alone does not explain the part."""
+    hypothesis the claim lacks and the claim alone does not explain the part; "alike" when the part sees OBSERVED_SHARE
+    of the claim's evidence and is ambiguous between the claim and a hypothesis the claim lacks."""
     catalogue = {h.name: h for h in hypotheses(vehicle)}
     parts = tuple(sub.name for sub in SUBSYSTEMS if sub.level != "system")
     for row in compare_subsystems(meas, vehicle, names=parts):
@@ -101,6 +124,7 @@ def part_contradiction(
         observed = sum(v for c, v in (shares or {}).items() if c in row.subsystem.outputs and v > 0)
         if observed >= OBSERVED_SHARE:  # the part sees most of the claim's evidence: it must support it
             weak = _unsupported(row, _claim_fit(row, meas, vehicle, pv, mine, catalogue), pv, mine, observed)
+            weak = weak or _alike(row, pv, mine, claimed, observed)
             if weak:
                 return weak
         if pv.verdict != "confident" or pv.best is None:

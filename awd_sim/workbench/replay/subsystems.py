@@ -147,7 +147,7 @@ SUBSYSTEMS: tuple[Subsystem, ...] = (
     Subsystem("lateral", "subsystem", ("steer", "vx"), ("ay", "yaw_rate", "vy"),
               ("tire_lateral_saturation", "tire_relaxation"),
               ("tire.cornering_stiffness_front", "tire.cornering_stiffness_rear", "body.yaw_inertia",
-               "tire.peak_friction"),
+               "tire.peak_friction", "body.mass", "body.cg_to_front_axle"),
               "tyres and body in yaw and sideslip, the measured vx tracked", optional=("awd_pressure_cmd",)),
     Subsystem("vehicle", "system", ("throttle", "brake", "steer"),
               ("vx", "ax", "ay", "yaw_rate", "vy", *WHEEL_SPEEDS, "engine_speed", "gear", "awd_pressure", "awd_torque"),
