@@ -115,9 +115,10 @@ def test_a_whole_vehicle_claim_its_observing_part_does_not_support_is_not_made(t
 
 def test_a_claim_its_part_cannot_tell_from_another_is_ambiguous_naming_both(tmp_path):
     """CommonRoad's multi-body BMW 320i (a third-party truth, not our model) on steer steps, the model file's CG
-    0.15 m further back than the truth's: the whole vehicle took a rear cornering stiffness 17 % high (C_r leads the CG position by 12.6).
-    The lateral part, replayed on its measured boundary (steer and vx in), explains ay, yaw_rate and vy by either
-    alike, and those carry most of the claim's evidence (62 %): the claim is not confident, both are named."""
+    0.15 m further back than the truth's: the whole vehicle took a rear cornering stiffness 17 % high (C_r leads
+    the CG position by 12.6). The lateral part, replayed on its measured boundary (steer and vx in), explains ay,
+    yaw_rate and vy by either alike, and those carry most of the claim's evidence (62 %): the claim is not
+    confident, both are named."""
     pytest.importorskip("vehiclemodels")
     from truthsim.make_cases import main as make
 
