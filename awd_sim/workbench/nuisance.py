@@ -55,7 +55,7 @@ from awd_sim.workbench.estimators.fit import (
     _lowpass_rows,
     effective_samples,
 )
-from awd_sim.workbench.replay.openloop import OpenLoopJob, open_loop_batch
+from awd_sim.workbench.replay.openloop import open_loop_batch
 from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["FLOOR_FRACTION", "BIAS_PRIOR", "SCALE_PRIOR", "MASS_PRIOR", "Evaluator", "Evaluation", "n_effective"]
@@ -269,13 +269,6 @@ class Evaluator:
             self._runs.update(zip(new, self.obj.simulate(list(new.values())), strict=True))
         self.n_sims = self.obj.n_sims
         return [self._runs[k] for k in keys]
-
-    def jobs(self, vehicles: Sequence[Vehicle]) -> list[OpenLoopJob]:
-        """The open-loop jobs of ``vehicles`` on this log, counted as :meth:`simulate` counts them (fit.Objective.jobs;
-        a campaign runs every log's jobs in one executor map)."""
-        out = self.obj.jobs(vehicles)
-        self.n_sims = self.obj.n_sims
-        return out
 
     def set_initial_speed(self, v0: float, base: pd.DataFrame) -> None:
         """Replay from the initial speed ``v0`` [m/s] from now on; ``base`` is the starting model's run from it. The

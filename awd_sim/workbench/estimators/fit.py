@@ -271,8 +271,8 @@ class Objective:
 
     # -- simulation --------------------------------------------------------------------------
     def jobs(self, vehicles: Sequence[Vehicle]) -> list[OpenLoopJob]:
-        """The open-loop jobs of ``vehicles`` on this log (counted in :attr:`n_sims`), to run in one
-        :func:`~awd_sim.workbench.replay.openloop.run_open_loop_jobs` with other logs' jobs (a campaign)."""
+        """The open-loop jobs of ``vehicles`` on this log (counted in :attr:`n_sims`), for
+        :func:`~awd_sim.workbench.replay.openloop.run_open_loop_jobs`."""
         self.n_sims += len(vehicles)
         return open_loop_jobs(self.table, vehicles, scenario=self.scenario, replay=self.replay)
 
