@@ -25,7 +25,7 @@ from scipy.ndimage import maximum_filter1d
 
 from awd_sim.resident import Hosted
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.campaign_host import BASE_KEY, Residual, Run
+from awd_sim.workbench.campaign_host import Residual, Run
 from awd_sim.workbench.campaign_log import CampaignLog, CampaignResult, condition_of
 from awd_sim.workbench.diagnosis.constants import (
     BOUND_MARGIN,
@@ -93,7 +93,6 @@ class JointSearch:
         #: per log, the profiled residual of every run by key (emptied when the log's time offset or floor moves:
         #: its host re-evaluates its runs, which it keeps)
         self.cache: list[dict[tuple, Residual]] = [{} for _ in self.logs]
-        self.kept: list[set[tuple]] = [{BASE_KEY} for _ in self.logs]  # the keys each host has a run of
         self.n_eff = [lg.n_eff0 for lg in self.logs]
         self.nv = [lg.n_valid for lg in self.logs]
         self.q0 = [lg.q0 for lg in self.logs]
@@ -127,14 +126,12 @@ class JointSearch:
                 k = self.key(i, l, z)
                 if k not in self.cache[l] and k not in need[l]:
                     own = isinstance(k[0], int) and self.fits[k[0]].own_mass
-                    spec = None if k in self.kept[l] else self.spec(i, l, z)
-                    need[l][k] = Run(k, spec, own, k[-1] - 1.0)
+                    need[l][k] = Run(k, self.spec(i, l, z), own, k[-1] - 1.0)
         asked = {l: (list(d.values()),) for l, d in need.items() if d}
         if not asked:
             return
         for l, (res, n_sims) in self.hosts.call("run", asked).items():
             self.cache[l].update(res)
-            self.kept[l].update(res)
             self.logs[l].n_sims = n_sims
         if self.progress is not None:
             self.progress(self.stage, sum(lg.n_sims for lg in self.logs))
