@@ -32,8 +32,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from awd_sim.executor import Executor, as_executor
 from awd_sim.params import Vehicle
 from awd_sim.resident import Hosted
@@ -41,7 +39,7 @@ from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_fit import JointSearch, judge
 from awd_sim.workbench.campaign_host import LogHost
 from awd_sim.workbench.campaign_log import CONDITION_HYPOTHESES, CampaignLog, CampaignResult, condition_of
-from awd_sim.workbench.diagnosis.constants import STEER_EXCITED_RAD
+from awd_sim.workbench.diagnosis.search import is_steered
 from awd_sim.workbench.estimators.hypotheses import Hypothesis, hypotheses
 from awd_sim.workbench.replay.conditions import Conditions
 from awd_sim.workbench.residual.compare import clean_json
@@ -177,9 +175,7 @@ def diagnose_campaign(
 def log_cost(meas: Measurement) -> float:
     """A log's expected share of a campaign's work, to spread the logs over the workers: its samples, twice for a
     steered log (the lateral hypotheses run on it alone, about half the catalogue)."""
-    steer = meas.table["steer"].to_numpy(dtype=float) if "steer" in meas.table.columns else np.zeros(1)
-    steered = bool(np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD) if np.isfinite(steer).any() else False
-    return float(len(meas.table)) * (2.0 if steered else 1.0)
+    return float(len(meas.table)) * (2.0 if is_steered(meas) else 1.0)
 
 
 def _campaign_hypotheses(

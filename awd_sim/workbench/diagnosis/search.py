@@ -38,11 +38,16 @@ def evaluator_for(
     )  # fmt: skip
 
 
+def is_steered(meas: Measurement) -> bool:
+    """Whether the log's |steer| exceeds STEER_EXCITED_RAD somewhere (it tests the lateral-only hypotheses)."""
+    steer = meas.table["steer"].to_numpy(dtype=float) if "steer" in meas.table.columns else np.zeros(1)
+    return bool(np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD) if np.isfinite(steer).any() else False
+
+
 def _testable_on(ev: Evaluator, meas: Measurement) -> Callable[[Hypothesis], bool]:
     """Whether a hypothesis is testable on this log: it has an observable in the log; a lateral-only one needs
     steering."""
-    steer = meas.table["steer"].to_numpy(dtype=float) if "steer" in meas.table.columns else np.zeros(1)
-    steered = bool(np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD) if np.isfinite(steer).any() else False
+    steered = is_steered(meas)
     # lateral motion the starting model misses counts as excitation too: a side force on a straight run moves
     # ay, yaw_rate, vy, y and yaw without any steering, and a lateral-only hypothesis is what can explain it
     lateral_floor = {c: v for c, v in ev.per_signal_floor(ev.base.r).items() if c in LATERAL_SIGNALS}
