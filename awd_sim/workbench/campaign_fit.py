@@ -8,9 +8,11 @@ V_l(z) = m(apply_conditions(h(V, x), C_l)), evaluated by the log's own
 offset and initial speed held, re-estimated on the best fit). The stacked residual R(z) = [r_1(z); ...; r_L(z)] is
 minimised by bounded Gauss-Newton steps (:func:`~awd_sim.workbench.diagnosis.bounded_step`; central differences,
 a shared column moves every log, a per-log column only its own, so a log's cached run is reused). Each log's
-evaluator and runs stay in its :class:`~awd_sim.workbench.campaign_host.LogHost`, resident on a worker of the
-campaign's back end (awd_sim.resident): a step asks every log for its runs in one call of the hosts, the logs'
-workers simulate and evaluate in parallel, and only the residual vectors come back.
+evaluator, runs and residuals stay in its :class:`~awd_sim.workbench.campaign_host.LogHost`, resident on a worker
+of the campaign's back end (awd_sim.resident): a step asks every log for its runs in one call of the hosts, the
+logs' workers simulate and evaluate in parallel, and what comes back is each run's SSR and each log's block of the
+step's Jacobian reduced to a triangle (LogHost.reduce: J_l = Q_l R_l, so |R + J s|^2 = sum_l |Q_l^T r_l + R_l s|^2
++ const): the 10^5-row stacked residual and its Jacobian are formed here only for the intervals.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from scipy.ndimage import maximum_filter1d
 
 from awd_sim.resident import Hosted
 from awd_sim.workbench import verdict as V
-from awd_sim.workbench.campaign_host import Residual, Run
+from awd_sim.workbench.campaign_host import Column, Reduction, Run
 from awd_sim.workbench.campaign_log import CampaignLog, CampaignResult, condition_of
 from awd_sim.workbench.diagnosis.constants import (
     BOUND_MARGIN,
@@ -90,9 +92,9 @@ class JointSearch:
             )
             u0 = h.params[0].to_u(h.params[0].nominal)
             self.fits.append(_JFit(h, coords, np.full(len(coords), u0), list(range(len(coords))), _owns_mass(h)))
-        #: per log, the profiled residual of every run by key (emptied when the log's time offset or floor moves:
-        #: its host re-evaluates its runs, which it keeps)
-        self.cache: list[dict[tuple, Residual]] = [{} for _ in self.logs]
+        #: per log, the SSR of every run by key (its residual kept on the log's host; emptied when the log's time
+        #: offset or floor moves: its host re-evaluates its runs, which it keeps)
+        self.cache: list[dict[tuple, float]] = [{} for _ in self.logs]
         self.n_eff = [lg.n_eff0 for lg in self.logs]
         self.nv = [lg.n_valid for lg in self.logs]
         self.q0 = [lg.q0 for lg in self.logs]
@@ -118,8 +120,11 @@ class JointSearch:
         """What log l's host builds for fit i at z (LogHost.build): (i, its primary in u or None, mass factor)."""
         return (i, *self.point(i, l, z))
 
-    def run(self, jobs: list[tuple[int, np.ndarray]]) -> None:
-        """Every (fit, z) not yet evaluated, on every log: one call of the hosts, each log's runs in one batch."""
+    def run(
+        self, jobs: list[tuple[int, np.ndarray]], reductions: dict[int, list[Reduction]] | None = None
+    ) -> dict[int, dict[int, tuple[np.ndarray, list[np.ndarray]]]]:
+        """Every (fit, z) not yet evaluated, on every log, and the ``reductions`` asked of each log: one call of
+        the hosts, each log's runs in one batch; {log: {tag: LogHost.reduce's answer}}."""
         need: dict[int, dict[tuple, Run]] = {l: {} for l in range(len(self.logs))}
         for i, z in jobs:
             for l in range(len(self.logs)):
@@ -127,14 +132,17 @@ class JointSearch:
                 if k not in self.cache[l] and k not in need[l]:
                     own = isinstance(k[0], int) and self.fits[k[0]].own_mass
                     need[l][k] = Run(k, self.spec(i, l, z), own, k[-1] - 1.0)
-        asked = {l: (list(d.values()),) for l, d in need.items() if d}
+        red = reductions or {}
+        asked = {l: (list(need[l].values()), red.get(l, [])) for l in range(len(self.logs)) if need[l] or red.get(l)}
         if not asked:
-            return
-        for l, (res, n_sims) in self.hosts.call("run", asked).items():
-            self.cache[l].update(res)
-            self.logs[l].n_sims = n_sims
-        if self.progress is not None:
+            return {}
+        out = {}
+        for l, (ssr, n_sims, reduced) in self.hosts.call("run", asked).items():
+            self.cache[l].update(ssr)
+            self.logs[l].n_sims, out[l] = n_sims, reduced
+        if self.progress is not None and any(need.values()):
             self.progress(self.stage, sum(lg.n_sims for lg in self.logs))
+        return out
 
     def refine_nuisance(self) -> None:
         """Per log, on the best hypothesis' run: the time offset re-estimated (diagnose's _reestimated_offset; the
@@ -167,23 +175,23 @@ class JointSearch:
                 self.q0[l], self.cache[l] = q0[l], {}
         return any(moved.values())
 
-    def evals(self, i: int, z: np.ndarray) -> list[Any]:
-        """Every log's evaluation of fit i at z (after run)."""
+    def ssrs(self, i: int, z: np.ndarray) -> list[float]:
+        """Every log's SSR Q_l of fit i at z (after run)."""
         return [self.cache[l][self.key(i, l, z)] for l in range(len(self.logs))]
 
-    def stacked(self, i: int, z: np.ndarray) -> np.ndarray:
-        """The stacked profiled residual R(z) of fit i, log after log."""
-        return np.concatenate([e.r for e in self.evals(i, z)])
+    def keys(self, i: int, z: np.ndarray) -> dict[int, tuple]:
+        """Every log's key of fit i at z: {log: key}."""
+        return {l: self.key(i, l, z) for l in range(len(self.logs))}
 
     def ssr(self, i: int, z: np.ndarray) -> float:
         """The stacked SSR sum_l Q_l of fit i at z."""
-        return float(sum(e.ssr for e in self.evals(i, z)))
+        return float(sum(self.ssrs(i, z)))
 
     def ic(self, i: int, z: np.ndarray | None = None, n_eff: Sequence[float] | None = None) -> float:
         """IC = sum_l N_eff,l ln(Q_l / N_l) + k ln(sum_l N_eff,l) of fit i at z (default: its best point)."""
         f = self.fits[i]
         ne = self.n_eff if n_eff is None else n_eff
-        q = [e.ssr for e in self.evals(i, f.z if z is None else z)]
+        q = self.ssrs(i, f.z if z is None else z)
         k = f.n_params() + f.h.k_structure
         return _criterion(q, self.nv, ne) + k * math.log(max(sum(ne), 2.0))
 
@@ -200,32 +208,58 @@ class JointSearch:
             if not active:
                 return
             pts = {i: _fd(self.fits[i]) for i in active}
-            self.run([(i, self.fits[i].z) for i in active] + [(i, z) for i in active for _, _, z in pts[i]])
-            steps = {i: z1 for i in active if (z1 := self._step(i, pts[i])) is not None}
+            asked: dict[int, list[Reduction]] = {l: [] for l in range(len(self.logs))}
+            for i in active:
+                for l, d in self._reductions(i, pts[i]).items():
+                    asked[l].append(d)
+            reduced = self.run([(i, self.fits[i].z) for i in active] + [(i, z) for i in active for _, _, z in pts[i]],
+                               asked)  # fmt: skip
+            steps = {}
+            for i in active:
+                z1 = self._step(i, pts[i], [reduced[l][i] for l in range(len(self.logs))])
+                if z1 is not None:
+                    steps[i] = z1
             self.run(list(steps.items()))
             active = self._accept(steps)
 
-    def _step(self, i: int, pts: list[tuple[int, float, np.ndarray]]) -> np.ndarray | None:
-        """Fit i's Gauss-Newton step from its difference points (central where both ends are inside the bounds: a
-        grade's residual is far from linear over a forward step); a one-coordinate fit first moves to the better
-        end if that beats its point. None when it does not move."""
+    def _candidates(self, i: int, pts: list[tuple[int, float, np.ndarray]]) -> list[np.ndarray]:
+        """The points fit i's step may start from: its point, and for a one-coordinate fit the ends of its
+        difference too (it first moves to the better end if that beats its point: :meth:`_step`)."""
+        return [self.fits[i].z] + ([z for _, _, z in pts] if len(self.fits[i].live) == 1 else [])
+
+    def _reductions(self, i: int, pts: list[tuple[int, float, np.ndarray]]) -> dict[int, Reduction]:
+        """Per log, fit i's step as its host reduces it: one column per live coordinate, the central difference
+        where both ends are inside the bounds (a grade's residual is far from linear over a forward step), the
+        forward one from the fit's point otherwise; projected at every :meth:`_candidates` point."""
         f = self.fits[i]
-        z0 = f.z.copy()
-        r0 = self.stacked(i, z0)
-        cols = []
-        for j in f.live:
-            ends = [(h, z) for jj, h, z in pts if jj == j]
-            (h1, z1), *rest = ends
-            cols.append((self.stacked(i, z1) - (self.stacked(i, rest[0][1]) if rest else r0)) / (h1 - (rest[0][0]
-                        if rest else 0.0)))  # fmt: skip
-            if len(f.live) == 1:
-                best = min((z for _, z in ends), key=lambda z: self.ssr(i, z))
-                if self.ssr(i, best) < self.ssr(i, f.z):
-                    f.z = best.copy()
-        jac = np.column_stack(cols)
+        ends = [[(h, z) for jj, h, z in pts if jj == j] for j in f.live]
+        at = self._candidates(i, pts)
+        out = {}
+        for l in range(len(self.logs)):
+            cols = []
+            for (h1, z1), *rest in ends:
+                minus, h2 = (rest[0][1], rest[0][0]) if rest else (f.z, 0.0)
+                cols.append(Column(self.key(i, l, z1), self.key(i, l, minus), h1 - h2))
+            out[l] = Reduction(i, cols, [self.key(i, l, z) for z in at])
+        return out
+
+    def _step(
+        self, i: int, pts: list[tuple[int, float, np.ndarray]], reduced: Sequence[tuple[np.ndarray, list[np.ndarray]]]
+    ) -> np.ndarray | None:
+        """Fit i's Gauss-Newton step from its logs' reduced blocks ``reduced`` (:meth:`_reductions`, log after
+        log); a one-coordinate fit first moves to the better end if that beats its point. None when it does not
+        move."""
+        f = self.fits[i]
+        at = self._candidates(i, pts)
+        m = 0
+        if len(f.live) == 1:
+            best = min(range(1, len(at)), key=lambda a: self.ssr(i, at[a]))
+            if self.ssr(i, at[best]) < self.ssr(i, f.z):
+                m, f.z = best, at[best].copy()
+        jac = np.vstack([rr for rr, _ in reduced])
         if not np.any(jac):
             return None
-        r0 = self.stacked(i, f.z)
+        r0 = np.concatenate([qr[m] for _, qr in reduced])
         step = bounded_step(jac, r0, f.z[f.live], f.radius, reduce=True)
         f.fdh = float(np.clip(2.0 * np.max(np.abs(step)), FD_MIN, FD_STEP))
         if np.max(np.abs(step)) < 2e-4:
@@ -279,10 +313,10 @@ class JointSearch:
         """Every hypothesis at its fit, its criterion with each log's N_eff from the best one's residual."""
         b = min(range(len(self.fits)), key=self.ic) if self.fits else None
         if b is not None:
-            ne = self.hosts.call("n_eff", {l: (e.r,) for l, e in enumerate(self.evals(b, self.fits[b].z))})
+            ne = self.hosts.call("n_eff", {l: (k,) for l, k in self.keys(b, self.fits[b].z).items()})
             self.n_eff = [ne[l] for l in range(len(self.logs))]
-        at = [self.evals(i, f.z) for i, f in enumerate(self.fits)]
-        tests = self.hosts.call("floor_tests", {l: ([e[l].r for e in at],) for l in range(len(self.logs))})
+        at = [self.keys(i, f.z) for i, f in enumerate(self.fits)]
+        tests = self.hosts.call("floor_tests", {l: ([k[l] for k in at],) for l in range(len(self.logs))})
         return [self._result(i, [tests[l][i] for l in range(len(self.logs))]) for i in range(len(self.fits))]
 
     def _result(self, i: int, tests: Sequence[tuple[bool, str, float]]) -> CampaignResult:
@@ -297,10 +331,10 @@ class JointSearch:
             elif kind == "p":
                 res.per_log[logs[l].name] = {p.short: p.to_x(zc)}
             res.at_bound |= kind == "p" and not BOUND_MARGIN < zc < 1.0 - BOUND_MARGIN
-        for l, e in enumerate(self.evals(i, f.z)):
+        for l, q in enumerate(self.ssrs(i, f.z)):
             lg = logs[l]
-            res.ssr[lg.name] = e.ssr
-            res.gain[lg.name] = self.n_eff[l] * math.log(max(self.q0[l], 1e-300) / max(e.ssr, 1e-300))
+            res.ssr[lg.name] = q
+            res.gain[lg.name] = self.n_eff[l] * math.log(max(self.q0[l], 1e-300) / max(q, 1e-300))
             ok, worst, ratio = tests[l]
             res.reaches[lg.name], res.worst[lg.name] = ok, (worst, ratio)
             res.mass_factor[lg.name] = self.point(i, l, f.z)[1]
@@ -313,15 +347,19 @@ class JointSearch:
         idx = [next(i for i, f in enumerate(self.fits) if f.h is r.hypothesis) for r in results]
         pts = {i: _fd(self.fits[i], central=False) for i in idx}
         self.run([(i, z) for i in idx for _, _, z in pts[i]])
+        zs = [(i, z) for i in idx for z in [self.fits[i].z, *(z for _, _, z in pts[i])]]
+        keys = {l: sorted({self.key(i, l, z) for i, z in zs}, key=repr) for l in range(len(self.logs))}
+        got = self.hosts.call("residuals", {l: (k,) for l, k in keys.items()})
+        vec = [dict(zip(keys[l], got[l], strict=True)) for l in range(len(self.logs))]
         for i, r in zip(idx, results, strict=True):
             f = self.fits[i]
-            cols = [(self._rows(i, z) - self._rows(i, f.z)) / h for _, h, z in pts[i]]
+            cols = [(self._rows(vec, i, z) - self._rows(vec, i, f.z)) / h for _, h, z in pts[i]]
             if not cols:
                 continue
-            jac, r0 = np.column_stack(cols), self._rows(i, f.z)
+            jac, r0 = np.column_stack(cols), self._rows(vec, i, f.z)
             nd = sum(lg.n * lg.n_signals for lg in self.logs)
             cov = V.interval_covariance(r0, jac, sum(self.nv), sum(self.n_eff))
-            mf = V.model_form_bound(jac, self._levels(i), nd)
+            mf = V.model_form_bound(jac, self._levels(vec, i), nd)
             p = f.h.params[0]
             span = p.high - p.low
             for a, (j, _, _) in enumerate(pts[i]):
@@ -331,17 +369,18 @@ class JointSearch:
                 name = p.short if l is None else f"{p.short}@{self.logs[l].name}"
                 r.interval[name] = (max(p.low, x - half), min(p.high, x + half))
 
-    def _rows(self, i: int, z: np.ndarray) -> np.ndarray:
-        """The stacked residual with every log's data rows first, then every log's prior rows."""
-        ev = list(zip(self.logs, [e.r for e in self.evals(i, z)], strict=True))
+    def _rows(self, vec: Sequence[dict[tuple, np.ndarray]], i: int, z: np.ndarray) -> np.ndarray:
+        """The stacked residual of fit i at z (``vec``: per log, residual vectors by key) with every log's data
+        rows first, then every log's prior rows."""
+        ev = [(lg, vec[l][self.key(i, l, z)]) for l, lg in enumerate(self.logs)]
         return np.concatenate([lg.data_part(r) for lg, r in ev] + [r[lg.n * lg.n_signals :] for lg, r in ev])
 
-    def _levels(self, i: int) -> np.ndarray:
+    def _levels(self, vec: Sequence[dict[tuple, np.ndarray]], i: int) -> np.ndarray:
         """Model-form level per data row: max(1, max |e| within +- MODEL_FORM_WINDOW_S) of the fit's residual."""
         out = []
-        for lg, e in zip(self.logs, self.evals(i, self.fits[i].z), strict=True):
+        for l, lg in enumerate(self.logs):
             win = max(1, int(round(MODEL_FORM_WINDOW_S / lg.dt)))
-            left = np.abs(lg.data_part(e.r)).reshape(lg.n_signals, lg.n)
+            left = np.abs(lg.data_part(vec[l][self.key(i, l, self.fits[i].z)])).reshape(lg.n_signals, lg.n)
             out.append(np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel())
         return np.concatenate(out)
 

@@ -4,8 +4,10 @@ A :class:`LogHost` is resident on a worker of the campaign's back end (awd_sim.r
 forked process, on a Dask worker). It does step 1 of :mod:`awd_sim.workbench.campaign` for its log (the vehicle as
 driven on it, the single-log diagnosis' evaluator, the starting model's nuisance terms fitted and held) and then
 everything the joint search (:mod:`awd_sim.workbench.campaign_fit`) needs of the log: runs and their profiled
-residuals, the time offset re-estimated, the floor widened, the floor tests, the part table. What travels back
-is small: a residual vector and figures per run, never the evaluator or a run's table.
+residuals, the time offset re-estimated, the floor widened, the floor tests, the part table, and its share of
+each Gauss-Newton step (:class:`Reduction`: its block of the stacked Jacobian reduced to a k x k triangle). What
+travels back is small: a run's SSR, k x k triangles and k-vectors, never the evaluator, a run's table or (but for
+the intervals) a residual vector.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from awd_sim.workbench.estimators.hypotheses import Hypothesis
 from awd_sim.workbench.replay.conditions import Conditions, apply_conditions
 from awd_sim.workbench.residual.measurement import Measurement
 
-__all__ = ["LogHost", "Residual", "Run"]
+__all__ = ["Column", "LogHost", "Reduction", "Residual", "Run"]
 
 #: the base key of a log's runs: the starting model (as driven on the log) at mass factor 1
 BASE_KEY = ("base", 1.0)
@@ -51,6 +53,23 @@ class Run(NamedTuple):
     mass_offset: float
 
 
+class Column(NamedTuple):
+    """A column of a log's Jacobian: (r[plus] - r[minus]) / step, of two runs' residuals (their keys)."""
+
+    plus: tuple
+    minus: tuple
+    step: float
+
+
+class Reduction(NamedTuple):
+    """A fit's Gauss-Newton step, the share of one log (:meth:`LogHost.reduce`): its Jacobian ``columns`` and the
+    runs (keys) ``at`` whose residual is projected on them."""
+
+    tag: int
+    columns: Sequence[Column]
+    at: Sequence[tuple]
+
+
 class LogHost:
     """One log's evaluator, start fit and runs (module doc)."""
 
@@ -67,6 +86,8 @@ class LogHost:
                                         auto_offset=time_offset == "auto", progress=None)  # fmt: skip
         self.search.fit_start(meas)
         self.sims: dict[tuple, pd.DataFrame | None] = {BASE_KEY: ev.obj.base_table}
+        #: the profiled residual of every run evaluated since the time offset or the floor last moved, by key
+        self.res: dict[tuple, Residual] = {}
         self.base_within = V.signals_within(ev.per_signal_floor(ev.base.r))
 
     @property
@@ -102,20 +123,36 @@ class LogHost:
             veh = apply_conditions(h.vehicle(self.car, [h.params[0].to_x(pu)]), self.conditions)
         return _mass_scaled(veh, mass_factor)
 
-    def run(self, runs: Sequence[Run]) -> tuple[dict[tuple, Residual], int]:
-        """Each run's profiled residual (the runs without a kept table built and simulated first, in one batch),
-        and the log's simulation count after them."""
+    def run(
+        self, runs: Sequence[Run], reductions: Sequence[Reduction] = ()
+    ) -> tuple[dict[tuple, float], int, dict[int, tuple[np.ndarray, list[np.ndarray]]]]:
+        """Each run's SSR (its profiled residual kept; the runs without a kept table built and simulated first, in
+        one batch), the log's simulation count after them, and each of ``reductions`` (:meth:`reduce`) by tag."""
         new = {r.key: r.spec for r in runs if r.key not in self.sims}
         if any(v is None for v in new.values()):
             raise ValueError(f"{self.name}: a run asked without what to build has no kept table")
         vehicles = [self.build(*spec) for spec in new.values()]
         for k, sim in zip(new, self.ev.simulate(vehicles) if new else [], strict=True):
             self.sims[k] = sim
-        out = {}
         for r in runs:
             e = self.ev.evaluate(self.sims[r.key], mass=not r.own_mass, mass_offset=r.mass_offset)
-            out[r.key] = Residual(e.r, e.ssr)
-        return out, self.ev.n_sims
+            self.res[r.key] = Residual(e.r, e.ssr)
+        return {r.key: self.res[r.key].ssr for r in runs}, self.ev.n_sims, {d.tag: self.reduce(d) for d in reductions}
+
+    def reduce(self, d: Reduction) -> tuple[np.ndarray, list[np.ndarray]]:
+        """This log's block J of a stacked Gauss-Newton problem |r + J s|^2, reduced: (R, [Q^T r for each run of
+        ``d.at``]) with J = Q R (reduced QR, k x k). The stacked problem's sum over the logs of |Q^T r + R s|^2
+        differs from it by a constant, so the command's step needs only these (diagnosis.bounded_step)."""
+        jac = np.column_stack([(self.res[c.plus].r - self.res[c.minus].r) / c.step for c in d.columns])
+        at = [self.res[k].r for k in d.at]
+        if jac.shape[0] <= jac.shape[1]:
+            return jac, at
+        q, rr = np.linalg.qr(jac)
+        return rr, [q.T @ r for r in at]
+
+    def residuals(self, keys: Sequence[tuple]) -> list[np.ndarray]:
+        """The profiled residual vectors of the runs ``keys`` (the intervals' Jacobian and model-form levels)."""
+        return [self.res[k].r for k in keys]
 
     def new_offset(self, key: tuple) -> tuple[bool, float]:
         """The time offset re-estimated on the run ``key`` (diagnosis.offsets._reestimated_offset); (whether it
@@ -128,6 +165,7 @@ class LogHost:
             return False, ev.base.ssr
         ev.set_time_offset(o)
         self.search.evaluate_base()
+        self.res.clear()
         return True, ev.base.ssr
 
     def settle_floor(self, key: tuple, spec: tuple[int, float | None, float]) -> tuple[tuple, bool, float]:
@@ -139,15 +177,16 @@ class LogHost:
         changed = sim is not None and ev.widen_floor(self.build(*spec), sim)
         if changed:
             self.search.evaluate_base()
+            self.res.clear()
         return self.base_within, changed, ev.base.ssr
 
-    def floor_tests(self, rs: Sequence[np.ndarray]) -> list[tuple[bool, str, float]]:
-        """Per residual: whether every signal reaches verdict.COMPLETE_FACTOR x its floor, the worst, its ratio."""
-        return [V.signals_within(self.ev.per_signal_floor(r), V.COMPLETE_FACTOR) for r in rs]
+    def floor_tests(self, keys: Sequence[tuple]) -> list[tuple[bool, str, float]]:
+        """Per run (key): whether every signal reaches verdict.COMPLETE_FACTOR x its floor, the worst, its ratio."""
+        return [V.signals_within(self.ev.per_signal_floor(self.res[k].r), V.COMPLETE_FACTOR) for k in keys]
 
-    def n_eff(self, r: np.ndarray) -> float:
-        """N_eff of the data part of ``r`` (Evaluator.n_eff)."""
-        return self.ev.n_eff(r)
+    def n_eff(self, key: tuple) -> float:
+        """N_eff of the data part of the run ``key``'s residual (Evaluator.n_eff)."""
+        return self.ev.n_eff(self.res[key].r)
 
     def compare_parts(self) -> list:
         """The log's part table (hierarchy.compare_subsystems) at its current time offset."""
