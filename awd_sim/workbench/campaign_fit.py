@@ -34,9 +34,9 @@ from awd_sim.workbench.diagnosis.constants import (
     FD_MIN,
     MASS_TOP_NEAR,
     MODEL_FORM_WINDOW_S,
-    NUISANCE_CLAIM,
     OFFSET_ROUNDS,
 )
+from awd_sim.workbench.diagnosis.rules import tolerated
 from awd_sim.workbench.diagnosis.steps import (
     _mass_factor,
     _mass_u,
@@ -417,11 +417,10 @@ def _fd(f: _JFit, central: bool = True) -> list[tuple[int, float, np.ndarray]]:
 
 
 def _within_nuisance(r: CampaignResult) -> bool:
-    """A shared base parameter (mass, rolling radius) fitted within diagnosis.NUISANCE_CLAIM of its file value."""
+    """A shared base parameter (mass, rolling radius, a cornering stiffness) fitted within its tolerance
+    (diagnosis.rules.tolerated)."""
     p = r.hypothesis.params[0]
-    if r.scope != "shared" or p.path not in NUISANCE_CLAIM or r.hypothesis.switch_on or p.nominal == 0:
-        return False
-    return abs(r.values[p.short] / p.nominal - 1.0) <= NUISANCE_CLAIM[p.path]
+    return r.scope == "shared" and tolerated(r.hypothesis, r.values[p.short]) is not None
 
 
 @dataclass

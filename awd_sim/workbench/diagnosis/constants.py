@@ -47,8 +47,17 @@ MASS_RANGE = (0.88, 1.12)
 #: within it a nuisance covers it, and if it alone brings the starting model within its floor the verdict is
 #: consistent (the change reported as the nuisance's). The mass: a car loaded 3 % heavier than its file is not a
 #: wrong parameter. The rolling radius: one change of every wheel speed within the sensors' scale prior is a
-#: calibration matter (and a tyre's radius moves 1-2 % with its pressure, load and speed).
-NUISANCE_CLAIM = {"body.mass": 0.05, "wheels.radius": SCALE_PRIOR}
+#: calibration matter (and a tyre's radius moves 1-2 % with its pressure, load and speed). An axle's cornering
+#: stiffness: a datasheet's value (flat-track rig, nominal pressure and load) holds on the car to about +-10 %
+#: (inflation +-0.3 bar, temperature, wear, camber and toe move it that much), so a smaller change is the tyre's
+#: tolerance, not a finding (CommonRoad's step-steer control, its tyre translated into the datasheet: C_f +4.8 %).
+CORNERING_TOLERANCE = 0.10
+NUISANCE_CLAIM = {
+    "body.mass": 0.05,
+    "wheels.radius": SCALE_PRIOR,
+    "tire.cornering_stiffness_front": CORNERING_TOLERANCE,
+    "tire.cornering_stiffness_rear": CORNERING_TOLERANCE,
+}
 BOUND_MARGIN = 1e-3  # a normalised parameter this close to 0 or 1 is at its bound (_at_bound)
 #: the pair stages are skipped when every pair's linearised bound of its worst signal's mean e^2 exceeds this many
 #: times the reach limit (COMPLETE_FACTOR floor limits) [-] (diagnosis.stopping): the linear model is not exact; on

@@ -161,7 +161,7 @@ class Diagnosis:
         if self.verdict == "consistent":
             within = self.baseline_nuisance.get("within_nuisance") or {}
             mass = "".join(
-                f" once its {BASE_PARAMETERS[k][2]} may differ by {100 * dx:+.1f} % (within the nuisance's +-"
+                f" once its {BASE_PARAMETERS[k][2]} may differ by {100 * dx:+.1f} % (within its tolerance, +-"
                 f"{100 * NUISANCE_CLAIM[k]:.0f} %)"
                 for k, dx in within.items()
             )
@@ -211,6 +211,10 @@ class Diagnosis:
             f"verdict: UNEXPLAINED - no hypothesis explains the residual ({floor}; the best, {best.name}, removes "
             f"{100 * best.excess_removed:.0f} % of the excess over the floor); no effect is forced"
         ]
+        if self.pair.get("refused"):
+            ivs = "; ".join(f"{k} 95 % [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in self.pair.get("intervals", {}).items())
+            lines.append(f"  {' and '.join(self.pair['names'])} together reach the floor ({ivs}), but for "
+                         f"{self.pair['refused']}: the log does not show that change")  # fmt: skip
         return lines
 
 

@@ -3,6 +3,7 @@ nuisance-sized changes, fits at a bound, a start within its floor."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -84,8 +85,43 @@ def _judge(
     if best is not None:
         complete = V.signals_within(ev.per_signal_floor(resid[best.name]))[0]
     if verdict == "confident" and not complete and not pair:
-        pair = _anchored_pair(s, best, [r for r in significant if r is not best], results, n_eff, reaches)
+        # a partner may be a change within its tolerance (no finding alone, but what the best may stand in for)
+        partners = [r for r in ordered if r is not best and ic0 - r.bic >= V.DELTA_SIGNIFICANT]
+        pair = _anchored_pair(s, best, partners, results, n_eff, reaches)
+    if verdict == "confident" and not start_within:
+        verdict, pair = _change_shown(best, pair, results, reaches(resid[best.name]) if best else False)
     return _Verdict(ordered, best, verdict, ambiguous, pair, complete, within, start_within)
+
+
+def _change_shown(
+    best: HypothesisResult | None, pair: dict[str, Any], results: list[HypothesisResult], best_reaches: bool
+) -> tuple[str, dict[str, Any]]:
+    """(verdict, pair) of a confident claim once a pair must show every change it claims of a parameter the model
+    has: the pair's 95 % interval of each such member must not hold the file's value. A pair with a member that
+    does is not applied. If that member is the best, its change alone is not claimed either: the pair fits
+    significantly better and does not show it, so alone it compensates for the partner (CommonRoad's
+    steering-sweep control: "a mass 20 % low with C_f", the pair's mass 95 % [875, 1151] for the file's 1093 kg,
+    the mass alone 883 kg): unexplained. If it is the partner, the best alone stays confident where it reaches
+    the floor. A single claim is not held to the rule: its interval's model-form bound is the largest shift a
+    model-form error at the floor could cause, and CommonRoad's yaw-inertia log, fitted 1628 for the truth's 1792
+    kg m^2, has 95 % [1344, 2476] about the file's 2239."""
+    if not pair.get("applied"):
+        return "confident", pair
+    held = [n for n in pair["names"] if _pair_member_holds_start(pair, next(r for r in results if r.name == n))]
+    if not held:
+        return "confident", pair
+    pair = {**pair, "applied": False, "refused": f"{', '.join(held)} the pair's 95 % interval holds the file's value"}
+    alone = best is not None and best.name not in held and best_reaches
+    return ("confident" if alone else "unexplained"), pair
+
+
+def _pair_member_holds_start(pair: dict[str, Any], r: HypothesisResult) -> bool:
+    """Whether the pair's 95 % interval of member ``r``'s primary (a parameter the model has) holds its start."""
+    if not r.was_enabled or not r.hypothesis.params:
+        return False
+    p = r.hypothesis.params[0]
+    lo, hi = pair.get("intervals", {}).get(p.path, (math.inf, -math.inf))
+    return lo <= p.nominal <= hi
 
 
 def _pair_verdict(
@@ -214,14 +250,20 @@ def _pair_gain(lead: HypothesisResult, partner: HypothesisResult, ssr: float, nv
     return lead.bic - V.information_criterion(ssr, nv, n_eff, k_pair)
 
 
-def _within_nuisance(r: HypothesisResult) -> float | None:
-    """The relative change [-] of a base parameter fitted within :data:`NUISANCE_CLAIM` of its file value (a
-    nuisance, not a finding), else None."""
-    p = r.hypothesis.params[0] if r.hypothesis.params else None
-    if p is None or p.path not in NUISANCE_CLAIM or r.hypothesis.switch_on or p.nominal == 0:
+def tolerated(h: Hypothesis, x: float) -> float | None:
+    """The relative change [-] of ``h``'s base parameter fitted at ``x`` [SI] when it is within its tolerance
+    :data:`NUISANCE_CLAIM` of the file's value (a nuisance or the part's tolerance, not a finding), else None.
+    One rule for the single-log diagnosis, the part diagnosis and the campaign."""
+    p = h.params[0] if h.params else None
+    if p is None or p.path not in NUISANCE_CLAIM or h.switch_on or p.nominal == 0:
         return None
-    rel = r.values[p.short] / p.nominal - 1.0
+    rel = x / p.nominal - 1.0
     return rel if abs(rel) <= NUISANCE_CLAIM[p.path] else None
+
+
+def _within_nuisance(r: HypothesisResult) -> float | None:
+    """:func:`tolerated` of a fitted hypothesis."""
+    return tolerated(r.hypothesis, r.values[r.hypothesis.params[0].short]) if r.hypothesis.params else None
 
 
 def _at_bound(r: HypothesisResult) -> bool:

@@ -18,7 +18,10 @@ scale, held at the starting model's), and judges (each fit re-judged with the hi
   :func:`awd_sim.workbench.estimators.fit.effective_samples`, summed over the outputs) -- the criterion of the
   whole-vehicle verdict (:mod:`awd_sim.workbench.verdict`);
 * **ambiguous**: several explain within that lead (the set is named); **unexplained**: none explains (a model-form
-  error of the part that no hypothesis covers: its outputs are then kept out of the whole-vehicle diagnosis).
+  error of the part that no hypothesis covers: its outputs are then kept out of the whole-vehicle diagnosis);
+* **consistent** too when the best that explains is a base parameter changed within its tolerance (the rule of
+  the whole-vehicle verdict, diagnosis.rules.tolerated: a cornering stiffness within 10 %), and such a change is
+  never a finding (CommonRoad's yaw-inertia log: its lateral part took C_r +2.8 % for the yaw inertia).
 
 Two parameters of one effect at once: the best fit is refitted together with each of the next ``PAIR_TRY``
 hypotheses of the part that are parameters of the same effect; the pair replaces it when it leads it by
@@ -242,6 +245,13 @@ def diagnose_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, ve
     if within:
         explaining = [f for f in explaining if f.n_eff * math.log(max(q0, 1e-300) / max(f.ssr, 1e-300))
                       >= DELTA_SIGNIFICANT]  # fmt: skip
+    from awd_sim.workbench.diagnosis.rules import tolerated
+
+    tolerance = [f for f in explaining if f.hypothesis.params and tolerated(f.hypothesis, f.values[
+        f.hypothesis.params[0].path]) is not None]  # fmt: skip
+    if explaining and explaining[0] in tolerance:  # the best is a change within the part's tolerance: no finding
+        return PartVerdict(sub, "consistent", fits, [], q0, start_worst)
+    explaining = [f for f in explaining if f not in tolerance]
     if not explaining:
         return PartVerdict(sub, "consistent" if within else "unexplained", fits, [], q0, start_worst)
     best = explaining[0]
