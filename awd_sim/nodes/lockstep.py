@@ -41,6 +41,7 @@ QoS of every topic comes from signals.yaml (``lockstep``: reliable, volatile, ke
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import importlib
 import os
@@ -595,6 +596,10 @@ class Lockstep:
         watchdog = threading.Timer(self.step_timeout + SHUTDOWN_GRACE_S, self._stuck, args=(stage,))
         watchdog.daemon = True
         watchdog.start()
+        # the watchdog is a Python thread: a middleware call that blocks holding the GIL starves it too (seen once
+        # on a starved machine: a node hung in the delivery check, no "delivered" line, the watchdog silent).
+        # faulthandler's timer is a C thread: it dumps every thread's stack and exits 1 without the GIL
+        faulthandler.dump_traceback_later(self.step_timeout + SHUTDOWN_GRACE_S + GIL_BACKSTOP_S, exit=True)
         t0 = time.monotonic()
         deadline = t0 + self.step_timeout
         now = Duration(seconds=0)
@@ -620,6 +625,7 @@ class Lockstep:
         stage[0] = "closing"
         self.close()
         watchdog.cancel()
+        faulthandler.cancel_dump_traceback_later()
         sys.stderr.write(
             f"awd_sim {self.name}: delivered in {t1 - t0:.3f} s, closed in {time.monotonic() - t1:.3f} s\n"
         )
@@ -651,6 +657,8 @@ class Lockstep:
 
 #: [s] beyond step_timeout that finish() may take before its watchdog ends the process (Lockstep._stuck)
 SHUTDOWN_GRACE_S = 10.0
+#: [s] after the watchdog's time, the GIL-free backstop (faulthandler) ends a process whose watchdog could not run
+GIL_BACKSTOP_S = 5.0
 
 
 #: environment variable the launcher sets to its pid: a node it started ends when that process is gone
