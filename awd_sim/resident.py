@@ -197,8 +197,10 @@ class ProcessHosts(_PinnedHosts):
         return self.pools[worker].submit(fn, *args)
 
     def close(self) -> None:
+        """Stop the pools without waiting for their processes to exit (they hold nothing the caller needs; an
+        exit takes ~40 ms, the command's JSON and report are written meanwhile)."""
         for p in self.pools:
-            p.shutdown(wait=True, cancel_futures=True)
+            p.shutdown(wait=False, cancel_futures=True)
         self.pools = []
 
 
