@@ -11,8 +11,9 @@ sidecar stating the surveyed flat track (grade_angle 0: the grade held, the road
 ``awd-sim diagnose LOG ... --vehicle V --json`` runs with ``--processes 1`` (serial), ``--processes 2`` (the local
 back end: each log resident on one of 2 forked worker processes, awd_sim.resident), ``--dask-local 2`` (a
 LocalCluster of 2 worker processes started by the command: its start-up, the workers' imports and their first
-kernel loads are in the wall time) and ``--scheduler ADDR`` (the same LocalCluster started by this script before
-the timing, its workers warmed by one campaign of two logs: a cluster that is up, as a user's real one is).
+kernel loads are in the wall time) and ``--scheduler ADDR`` (a LocalCluster started by this script before the
+timing, its workers warmed by one campaign of two logs: a cluster that is up, as a user's real one is; it runs
+only for its own row, since even idle it takes ~6 % of a core that the other rows' two processes would share).
 Prints per back end the wall time, this process' CPU time (the workers' is not in it), the speed-up over serial,
 the load average, and whether the campaign's JSON equals the serial one exactly (every number but the wall
 time). ``--repeat R``: every back end R times in turn, the fastest kept (the least disturbed by other loads of a
@@ -67,12 +68,16 @@ def main() -> int:
     logs, veh = campaign_logs(out, args.logs, args.duration)
     from dask.distributed import LocalCluster
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    def up() -> LocalCluster:
+        """The shared cluster, its workers warmed by a campaign of two logs (a cluster that is up)."""
+        c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+        run("warm-up", logs[:2], veh, ["--scheduler", c.scheduler_address], out)
+        return c
+
     main_cli = [("serial", ["--processes", "1"], 1), ("local", ["--processes", "2"], 2),
                 ("dask LocalCluster, started by the command", ["--dask-local", "2"], 2),
-                ("dask scheduler, cluster up", ["--scheduler", cluster.scheduler_address], 2)]  # fmt: skip
+                ("dask scheduler, cluster up", None, 2)]  # fmt: skip
     run("warm-up", logs[:1], veh, ["--processes", "1"], out)  # the kernels compiled or loaded before timing
-    run("warm-up", logs[:2], veh, ["--scheduler", cluster.scheduler_address], out)  # the cluster's workers too
     print(f"{args.logs} logs of {args.duration:g} s, one car ({veh.name}); load average before {load()} on "
           f"{os.cpu_count()} cores; {out}")  # fmt: skip
     print("| back end | workers | wall s | CPU s (this process) | speed-up | load after | identical to serial |")
@@ -81,7 +86,13 @@ def main() -> int:
     best: dict[str, tuple[float, float, dict]] = {}
     for _ in range(args.repeat):  # the back ends in turn, so a disturbance spreads over all of them
         for name, backend, _w in main_cli:
-            got = run("_".join(name.split()[:2]).strip(","), logs, veh, backend, out)
+            # the shared cluster is up only for its own row: idle, its scheduler, nannies and workers still take
+            # ~6 % of a core, which the other rows' two busy processes would share
+            cluster = up() if backend is None else None
+            got = run("_".join(name.split()[:2]).strip(","), logs, veh, backend or
+                      ["--scheduler", cluster.scheduler_address], out)  # fmt: skip
+            if cluster is not None:
+                cluster.close()
             if name not in best or got[0] < best[name][0]:
                 best[name] = got
     for name, _b, workers in main_cli:
@@ -90,7 +101,6 @@ def main() -> int:
         same = "yes" if doc == ref[1] else "NO"
         print(f"| {name} | {workers} | {wall:.1f} | {cpu:.1f} | {ref[0] / wall:.2f}x | {load()} | {same} |",
               flush=True)  # fmt: skip
-    cluster.close()
     d = ref[1]
     print(f"verdict {d['verdict']}, best {d['results'][0]['name'] if d['results'] else '-'}, "
           f"{d['n_simulations']} simulations")  # fmt: skip

@@ -172,10 +172,16 @@ def diagnose_campaign(
     )  # fmt: skip
 
 
+#: a steered log's work per sample over an unsteered one's [-]: the lateral hypotheses run on it alone (measured
+#: on bench/bench_campaign.py's 20 logs of 6 s, each log's calls and start fit timed on its worker: steered
+#: 0.67-0.89 s, mean 0.73 s; unsteered 0.58-0.75 s, mean 0.62 s)
+STEERED_COST = 1.2
+
+
 def log_cost(meas: Measurement) -> float:
-    """A log's expected share of a campaign's work, to spread the logs over the workers: its samples, twice for a
-    steered log (the lateral hypotheses run on it alone, about half the catalogue)."""
-    return float(len(meas.table)) * (2.0 if is_steered(meas) else 1.0)
+    """A log's expected share of a campaign's work, to spread the logs over the workers (resident.spread, longest
+    first): its samples, times STEERED_COST for a steered log."""
+    return float(len(meas.table)) * (STEERED_COST if is_steered(meas) else 1.0)
 
 
 def _campaign_hypotheses(
