@@ -213,7 +213,7 @@ class Diagnosis:
         ]
         if self.pair.get("refused"):
             ivs = "; ".join(f"{k} 95 % [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in self.pair.get("intervals", {}).items())
-            lines.append(f"  {' and '.join(self.pair['names'])} together reach the floor ({ivs}), but for "
+            lines.append(f"  {' and '.join(self.pair['names'])} together reach the floor ({ivs}), but "
                          f"{self.pair['refused']}: the log does not show that change")  # fmt: skip
         return lines
 

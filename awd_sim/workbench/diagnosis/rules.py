@@ -110,7 +110,8 @@ def _change_shown(
     held = [n for n in pair["names"] if _pair_member_holds_start(pair, next(r for r in results if r.name == n))]
     if not held:
         return "confident", pair
-    pair = {**pair, "applied": False, "refused": f"{', '.join(held)} the pair's 95 % interval holds the file's value"}
+    why = f"for {', '.join(held)}, the pair's 95 % interval holds the file's value"
+    pair = {**pair, "applied": False, "refused": why}
     alone = best is not None and best.name not in held and best_reaches
     return ("confident" if alone else "unexplained"), pair
 
