@@ -16,9 +16,13 @@ timing, its workers warmed by one campaign of two logs: a cluster that is up, as
 only for its own row, since even idle it takes ~6 % of a core that the other rows' two processes would share).
 Prints per back end the wall time, this process' CPU time (the workers' is not in it), the speed-up over serial,
 the load average, and whether the campaign's JSON equals the serial one exactly (every number but the wall
-time). ``--repeat R``: every back end R times in turn, the fastest kept (the least disturbed by other loads of a
-shared machine; the speed-up is of the fastest runs). Asserts nothing; the machine should be quiet (load below
-0.5 before), or every figure is the share of two cores that other work left.
+time). ``--where``: then where the local back end's time goes: one more run with every call of the hosts timed
+on its worker (each worker's busy time, the calls' waits for the slower worker, the command's own time: the wall
+time less the slower worker's time per call), and the CPU share of an idle LocalCluster of 2 workers (the reason
+the shared cluster is up only for its own row). ``--repeat R``: every back end R times in turn, the fastest kept
+(the least disturbed by other loads of a shared machine; the speed-up is of the fastest runs). Asserts nothing;
+the machine should be quiet (load below 0.5 before), or every figure is the share of two cores that other work
+left.
 """
 
 from __future__ import annotations
@@ -57,12 +61,86 @@ def run(name: str, logs: list[Path], veh: Path, backend: list[str], out: Path) -
     return wall, cpu, doc
 
 
+#: (the log file, resident's own _call_resident and _make_resident) while --where times the hosts' calls
+_TIMING: dict = {}
+
+
+def _note(method: str, t0: float) -> None:
+    with _TIMING["log"].open("a") as f:
+        f.write(f"{os.getpid()} {method} {t0:.6f} {time.perf_counter():.6f}\n")
+
+
+def _timed_call(token, method, items):
+    """resident._call_resident, its time on the worker noted (module level: the pools pickle it by name)."""
+    t0 = time.perf_counter()
+    try:
+        return _TIMING["call"](token, method, items)
+    finally:
+        _note(method, t0)
+
+
+def _timed_make(token, items):
+    """resident._make_resident, timed as _timed_call."""
+    t0 = time.perf_counter()
+    try:
+        return _TIMING["make"](token, items)
+    finally:
+        _note("make", t0)
+
+
+def where_time_goes(logs: list[Path], veh: Path, out: Path) -> None:
+    """The local back end's time, split (module doc, --where): the timing wrappers are installed before the
+    workers are forked, so they run there."""
+    import awd_sim.resident as R
+
+    log = out / "host_calls.txt"
+    log.unlink(missing_ok=True)
+    _TIMING.update(log=log, call=R._call_resident, make=R._make_resident)
+    R._call_resident, R._make_resident = _timed_call, _timed_make
+    try:
+        wall, _, _ = run("where", logs, veh, ["--processes", "2"], out)
+    finally:
+        R._call_resident, R._make_resident = _TIMING["call"], _TIMING["make"]
+    rows = sorted((float(t0), float(t1), pid) for pid, _, t0, t1 in (ln.split() for ln in log.read_text().splitlines()))
+    busy: dict[str, float] = {}
+    for t0, t1, pid in rows:
+        busy[pid] = busy.get(pid, 0.0) + t1 - t0
+    calls: list[list[tuple[float, float, str]]] = []  # one call of the hosts: its tasks start before any ends
+    for row in rows:  # (perf_counter is the system's monotonic clock: one time base for every process)
+        if calls and row[0] < max(t1 for _, t1, _ in calls[-1]):
+            calls[-1].append(row)
+        else:
+            calls.append([row])
+    slowest = sum(max(t1 - t0 for t0, t1, _ in c) for c in calls)
+    # a worker asked nothing in a call waited for the whole of it
+    waits = sum(len(busy) * max(t1 - t0 for t0, t1, _ in c) - sum(t1 - t0 for t0, t1, _ in c) for c in calls)
+    print(f"where the local back end's time goes ({len(calls)} calls of the hosts): wall {wall:.2f} s; workers busy "
+          f"{', '.join(f'{b:.2f}' for b in busy.values())} s; the slower worker per call {slowest:.2f} s, of it "
+          f"{waits:.2f} s a worker waited for the other; the command's own {wall - slowest:.2f} s")  # fmt: skip
+    import psutil
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None):
+        time.sleep(3.0)
+        me = psutil.Process()
+        procs = [me, *me.children(recursive=True)]
+
+        def cpu() -> float:
+            return sum(sum(p.cpu_times()[:2]) for p in procs)
+
+        c0, t0 = cpu(), time.perf_counter()
+        time.sleep(10.0)
+        share = (cpu() - c0) / (time.perf_counter() - t0)
+    print(f"an idle LocalCluster of 2 workers (and this process, idle) takes {100 * share:.1f} % of a core")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--logs", type=int, default=20, help="logs in the campaign (default 20)")
     ap.add_argument("--duration", type=float, default=6.0, help="seconds per log (default 6)")
     ap.add_argument("--repeat", type=int, default=1, help="runs per back end, the fastest kept (default 1)")
     ap.add_argument("--out", help="folder for the logs and results (default: a temporary one)")
+    ap.add_argument("--where", action="store_true", help="then where the local back end's time goes (module doc)")
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_campaign_"))
     logs, veh = campaign_logs(out, args.logs, args.duration)
@@ -104,6 +182,8 @@ def main() -> int:
     d = ref[1]
     print(f"verdict {d['verdict']}, best {d['results'][0]['name'] if d['results'] else '-'}, "
           f"{d['n_simulations']} simulations")  # fmt: skip
+    if args.where:
+        where_time_goes(logs, veh, out)
     return 0
 
 
