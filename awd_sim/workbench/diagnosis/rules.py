@@ -57,7 +57,8 @@ def _judge(
         return V.signals_within(ev.per_signal_floor(r_vec), V.COMPLETE_FACTOR)[0]
 
     resid = {results[i].name: s.final(i).r for i in range(len(s.hyps))}
-    significant = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT and _within_nuisance(r) is None]
+    ahead = [r for r in ordered if ic0 - r.bic >= V.DELTA_SIGNIFICANT]  # significantly better than the start
+    significant = [r for r in ahead if _within_nuisance(r) is None]  # ... and not a tolerance-sized change
     explaining = [r for r in significant if reaches(resid[r.name])]
     best = ordered[0] if ordered else None
     pair: dict[str, Any] = {}
@@ -86,8 +87,7 @@ def _judge(
         complete = V.signals_within(ev.per_signal_floor(resid[best.name]))[0]
     if verdict == "confident" and not complete and not pair:
         # a partner may be a change within its tolerance (no finding alone, but what the best may stand in for)
-        partners = [r for r in ordered if r is not best and ic0 - r.bic >= V.DELTA_SIGNIFICANT]
-        pair = _anchored_pair(s, best, partners, results, n_eff, reaches)
+        pair = _anchored_pair(s, best, [r for r in ahead if r is not best], results, n_eff, reaches)
     if verdict == "confident" and not start_within:
         verdict, pair = _change_shown(best, pair, results, reaches(resid[best.name]) if best else False)
     return _Verdict(ordered, best, verdict, ambiguous, pair, complete, within, start_within)
