@@ -79,6 +79,11 @@ class Executor:
     def map(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
         raise NotImplementedError
 
+    def map_reading(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
+        """``[fn(j) for j in jobs]`` for jobs that hold the GIL and read this machine's files (a campaign's logs):
+        in this thread unless a back end has processes of this machine (the local one)."""
+        return [fn(j) for j in jobs]
+
     def host(self, make: Callable[..., Any], args: Sequence[tuple], costs: Sequence[float] | None = None) -> Hosted:
         """Objects ``make(*args_i)`` resident on this back end's workers (awd_sim.resident; ``costs``: each one's
         expected share of the work, to spread them); in this process unless a back end has workers of its own."""
@@ -121,6 +126,21 @@ class LocalExecutor(Executor):
         from awd_sim.simulation import parallel_map
 
         return parallel_map(fn, jobs, self.processes)
+
+    def map_reading(self, fn: Callable[[Any], Any], jobs: Sequence) -> list:
+        """``[fn(j) for j in jobs]`` on ``workers`` processes forked from this one (parsing a file holds the GIL, so
+        threads would not share it; forked, a process starts in milliseconds), consecutive jobs per process. A job
+        that raises there is run again here, so that its exception is raised as itself (some do not pickle)."""
+        if self.workers <= 1 or len(jobs) <= 1:
+            return super().map_reading(fn, jobs)
+        from awd_sim.resident import forked_pool
+
+        pool = forked_pool(min(self.workers, len(jobs)))
+        try:
+            done = list(pool.map(functools.partial(_or_none, fn), jobs, chunksize=math.ceil(len(jobs) / self.workers)))
+        finally:
+            pool.shutdown(wait=False)  # (its processes exit meanwhile: ~40 ms each)
+        return [fn(j) if d is None else d[0] for j, d in zip(jobs, done, strict=True)]
 
     def host(self, make: Callable[..., Any], args: Sequence[tuple], costs: Sequence[float] | None = None) -> Hosted:
         """The objects on ``workers`` processes forked from this one (awd_sim.resident.ProcessHosts)."""
@@ -186,6 +206,14 @@ class DaskExecutor(Executor):
 
     def __repr__(self) -> str:
         return f"DaskExecutor({self.client.scheduler.address}, {self.workers} workers)"
+
+
+def _or_none(fn: Callable[[Any], Any], job: Any) -> tuple[Any] | None:
+    """(fn(job),), or None when it raises (LocalExecutor.map_reading runs it again in the caller)."""
+    try:
+        return (fn(job),)
+    except Exception:
+        return None
 
 
 def _run_chunk(fn: Callable[[Any], Any], chunk: Sequence) -> list:

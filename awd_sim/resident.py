@@ -34,7 +34,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import AbstractContextManager
 from typing import Any
 
-__all__ = ["Hosted", "InProcess", "ProcessHosts", "DaskHosts", "one_blas_thread", "spread"]
+__all__ = ["Hosted", "InProcess", "ProcessHosts", "DaskHosts", "forked_pool", "one_blas_thread", "spread"]
 
 #: this process' resident objects: (hosting token, index) -> object (a worker's side of ProcessHosts/DaskHosts)
 _RESIDENT: dict[tuple[str, int], Any] = {}
@@ -53,6 +53,13 @@ class Hosted:
     def call(self, method: str, args: Mapping[int, tuple]) -> dict[int, Any]:
         """``{i: getattr(object_i, method)(*args[i])}`` for every i of ``args``."""
         raise NotImplementedError
+
+    def submit(self, method: str, args: Mapping[int, tuple]) -> Callable[[], dict[int, Any]]:
+        """:meth:`call` started, its answer when the returned function is called. The calls made meanwhile queue
+        behind it on each worker, so a worker that ends its share early goes on with theirs instead of waiting for
+        the others. For a method whose answer no later call changes (this back end computes it at once)."""
+        out = self.call(method, args)
+        return lambda: out
 
     def call_all(self, method: str, *args: Any) -> list[Any]:
         """``[getattr(object_i, method)(*args) for every i]``: the same arguments for every object."""
@@ -167,14 +174,26 @@ class _PinnedHosts(Hosted):
         return future.result()
 
     def call(self, method: str, args: Mapping[int, tuple]) -> dict[int, Any]:
+        return self.submit(method, args)()
+
+    def submit(self, method: str, args: Mapping[int, tuple]) -> Callable[[], dict[int, Any]]:
+        """(Hosted.submit) Each worker's task queued now."""
         per: dict[int, list] = {}
         for i in sorted(args):
             per.setdefault(self.where[i], []).append((i, tuple(args[i])))
         futures = [self._submit(w, _call_resident, self.token, method, items) for w, items in per.items()]
-        return _first_error([self._result(f) for f in futures])
+        return lambda: _first_error([self._result(f) for f in futures])
 
     def __len__(self) -> int:
         return self.n
+
+
+def forked_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` processes forked from this one (spawned where fork is not available): a forked worker
+    has this process' imports and compiled kernels already, so it starts in milliseconds."""
+    import sys
+
+    return ProcessPoolExecutor(workers, mp_context=mp.get_context("fork" if sys.platform != "win32" else "spawn"))
 
 
 class ProcessHosts(_PinnedHosts):
@@ -183,10 +202,7 @@ class ProcessHosts(_PinnedHosts):
     def __init__(
         self, make: Callable[..., Any], args: Sequence[tuple], workers: int, costs: Sequence[float] | None = None
     ):
-        import sys
-
-        ctx = mp.get_context("fork" if sys.platform != "win32" else "spawn")
-        self.pools = [ProcessPoolExecutor(1, mp_context=ctx) for _ in range(max(1, min(workers, len(args))))]
+        self.pools = [forked_pool(1) for _ in range(max(1, min(workers, len(args))))]
         try:
             super().__init__(make, args, len(self.pools), costs)
         except BaseException:

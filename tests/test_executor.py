@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -71,3 +72,26 @@ def test_dask_workers_load_the_kernels_from_the_on_disk_cache_and_compile_none(i
     counts = dask_executor.warm(ice, sc)
     assert len(counts) == 2
     assert all(hits > 0 and compiled == 0 for hits, compiled in counts.values()), counts
+
+
+def _read_or_refuse(job: tuple[str, int]) -> tuple[int, int]:
+    """A job of map_reading: (its number, the pid that ran it); a BagError (which does not survive pickling: its
+    constructor takes two arguments) for a name starting with 'bad'."""
+    from awd_sim.bag.errors import BagError
+
+    name, n = job
+    if name.startswith("bad"):
+        raise BagError(name, "refused as expected")
+    return n, os.getpid()
+
+
+def test_local_map_reading_runs_in_other_processes_in_input_order_and_raises_a_jobs_own_error_here():
+    jobs = [(f"log{i}", i) for i in range(6)]
+    got = LocalExecutor(2).map_reading(_read_or_refuse, jobs)
+    assert [n for n, _ in got] == list(range(6))
+    assert os.getpid() not in {p for _, p in got}
+    assert SerialExecutor().map_reading(_read_or_refuse, jobs)[0] == (0, os.getpid())
+    from awd_sim.bag.errors import BagError
+
+    with pytest.raises(BagError, match="bad3: refused as expected"):
+        LocalExecutor(2).map_reading(_read_or_refuse, [*jobs[:3], ("bad3", 3), *jobs[4:]])

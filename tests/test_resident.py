@@ -89,3 +89,31 @@ def test_spread_puts_the_costliest_objects_on_different_workers_and_balances_the
     assert sorted(steered.count(w) for w in (0, 1)) == [2, 3]
     load = [sum(c for c, w in zip(costs, where, strict=True) if w == k) for k in (0, 1)]
     assert abs(load[0] - load[1]) <= 1.0
+
+
+class Diary(Counter):
+    """A Counter that notes every method it ran, in order."""
+
+    def __init__(self, start: float) -> None:
+        super().__init__(start)
+        self.seen: list[str] = []
+
+    def add(self, x: float) -> float:
+        self.seen.append(f"add {x}")
+        return super().add(x)
+
+    def diary(self) -> list[str]:
+        return list(self.seen)
+
+
+def test_a_submitted_call_answers_as_a_call_and_the_calls_made_meanwhile_queue_behind_it_on_each_worker():
+    args = [(0.0,), (100.0,), (200.0,)]
+    with InProcess(Diary, args) as here, LocalExecutor(2).host(Diary, args) as there:
+        answers = []
+        for hosts in (here, there):
+            pending = hosts.submit("add", {0: (1.0,), 1: (2.0,), 2: (3.0,)})
+            later = hosts.call_all("add", 10.0)  # made before the submitted call's answer is taken
+            answers.append((pending(), later, hosts.call_all("diary")))
+        assert answers[1] == answers[0]
+        assert answers[0][0] == {0: 1.0, 1: 102.0, 2: 203.0} and answers[0][1] == [11.0, 112.0, 213.0]
+        assert answers[1][2] == [["add 1.0", "add 10.0"], ["add 2.0", "add 10.0"], ["add 3.0", "add 10.0"]]

@@ -157,13 +157,15 @@ def diagnose_campaign(
         js.screen()
         js.mass_stage()
         js.refine_nuisance()
-        if parts:  # the part tables at the offsets the campaign ends with
-            for lg, rows in zip(logs, hosts.call_all("compare_parts"), strict=True):
-                lg.parts = rows
+        # the part tables at the offsets the campaign ends with (nothing after changes them), computed while the
+        # results are: a worker whose part tables are done goes on with the results' runs meanwhile
+        part_tables = hosts.submit("compare_parts", {i: () for i in range(len(logs))}) if parts else (lambda: {})
         results = js.results()
         verdict, ordered, amb = judge(js, results, logs)
         js.intervals([r for r in ordered[:3]])
         baseline, n_sims = js.baseline_table(), sum(hosts.call_all("simulations"))
+        for i, rows in part_tables().items():
+            logs[i].parts = rows
     return Campaign(
         logs=[lg.name for lg in logs], verdict=verdict, results=ordered, ambiguous=[r.name for r in amb],
         separating=separating(amb, logs) if len(amb) > 1 else "", baseline=baseline, ic0=js.ic0,

@@ -1,6 +1,6 @@
 """``awd-sim diagnose|loop LOG LOG ... --vehicle V``: the campaign branch of the CLI (awd_sim.workbench.campaign).
 
-Each log is loaded and checked as a single log is (:func:`awd_sim.workbench.cli_io.load_checked`), against the
+Each log is loaded and checked as a single log is (:func:`awd_sim.workbench.cli_io.load_quietly`), against the
 vehicle as driven on it (its sidecar's conditions applied). Exit codes as ``diagnose``'s: 0 consistent or
 confident, 1 unexplained or ambiguous, 2 bad input (naming the file), 3 a model run diverged.
 """
@@ -14,12 +14,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from awd_sim.executor import executor_of
+from awd_sim.executor import Executor, as_executor, executor_of
 from awd_sim.params import Vehicle, load_vehicle, save_vehicle
 from awd_sim.progress import Progress
 from awd_sim.simulation import SimulationError
 from awd_sim.workbench.campaign import Campaign, CampaignResult, condition_of, diagnose_campaign, format_campaign
-from awd_sim.workbench.cli_io import InputError, load_checked
+from awd_sim.workbench.cli_io import InputError, Loaded, announce, load_quietly
 from awd_sim.workbench.replay.conditions import Conditions, apply_conditions, conditions_for_log
 from awd_sim.workbench.residual.measurement import Measurement, MeasurementError
 
@@ -34,19 +34,24 @@ def log_names(paths: Sequence[Path]) -> list[str]:
 
 def load_campaign(
     paths: Sequence[Path], vehicle: Vehicle, channels: str | None = None, dbc: Sequence[str] | None = (),
-    sensors: str | None = None,
+    sensors: str | None = None, processes: int | Executor | None = 1,
 ) -> list[tuple[str, Measurement, Conditions | None]]:  # fmt: skip
     """(name, checked measurement, conditions) of every log: its sidecar read, the logger's sensors file applied
     (``sensors`` or ``sensors.yaml`` in the log's folder, awd_sim.workbench.residual.sensors), the log checked
-    against the vehicle as driven on it."""
+    against the vehicle as driven on it; read on the back end ``processes`` (Executor.map_reading: the local one
+    reads the logs in forked processes), the warnings and notes printed here in the logs' order."""
     from awd_sim.workbench.residual.sensors import sensors_for_log
 
-    out = []
-    for name, p in zip(log_names(paths), paths, strict=True):
-        cond = conditions_for_log(p)
-        meas = load_checked(p, apply_conditions(vehicle, cond), channels, dbc, sensors_for_log(p, sensors))
-        out.append((name, meas, cond))
-    return out
+    conds = [conditions_for_log(p) for p in paths]
+    jobs = [(p, apply_conditions(vehicle, c), channels, dbc, sensors_for_log(p, sensors)) for p, c in
+            zip(paths, conds, strict=True)]  # fmt: skip
+    read = as_executor(processes).map_reading(_load_job, jobs)
+    return [(name, announce(got), c) for name, got, c in zip(log_names(paths), read, conds, strict=True)]
+
+
+def _load_job(job: tuple) -> Loaded:
+    """One log of :func:`load_campaign` (module level: a forked worker unpickles it by name)."""
+    return load_quietly(*job)
 
 
 def _refuse_single_log_options(args: argparse.Namespace) -> None:
@@ -65,7 +70,7 @@ def diagnose_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> in
     _refuse_single_log_options(args)
     veh = load_vehicle(args.vehicle)
     logs = load_campaign(paths, veh, getattr(args, "channels", None), getattr(args, "dbc", None),
-                         getattr(args, "sensors", None))  # fmt: skip
+                         getattr(args, "sensors", None), executor_of(args))  # fmt: skip
     effects = [e.strip() for e in args.effects.split(",") if e.strip()] if args.effects else None
     bar = Progress("diagnose", args.quiet)
     try:
@@ -151,7 +156,7 @@ def loop_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
     _refuse_single_log_options(args)
     veh = load_vehicle(args.vehicle)
     logs = load_campaign(paths, veh, getattr(args, "channels", None), getattr(args, "dbc", None),
-                         getattr(args, "sensors", None))  # fmt: skip
+                         getattr(args, "sensors", None), executor_of(args))  # fmt: skip
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     history, bar, cp = [], Progress("loop", args.quiet), None

@@ -10,6 +10,7 @@ import sys
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,7 +29,17 @@ from awd_sim.workbench.residual.measurement import (
 from awd_sim.workbench.residual.sensors import Sensors, apply_sensors
 from awd_sim.workbench.residual.thresholds import ThresholdsError
 
-__all__ = ["InputError", "load_any_measurement", "load_checked", "expand_logs", "refuse_conditions", "LOG_SUFFIXES"]
+__all__ = [
+    "InputError",
+    "Loaded",
+    "load_any_measurement",
+    "load_checked",
+    "load_quietly",
+    "announce",
+    "expand_logs",
+    "refuse_conditions",
+    "LOG_SUFFIXES",
+]
 
 #: inputs a log must carry; the open loop takes a missing ``awd_pressure_cmd`` as 0 Pa
 #: (awd_sim.workbench.replay.openloop)
@@ -188,11 +199,37 @@ def load_checked(
     """:func:`load_any_measurement` (corrected by ``sensors``, announced as a ``note:`` line) checked against
     ``vehicle``, its warnings printed as one ``warning:`` line each (a damaged bag's TruncatedBagWarning included,
     not Python's warning format)."""
+    return announce(load_quietly(path, vehicle, channels, dbc, sensors))
+
+
+class Loaded(NamedTuple):
+    """A log read by :func:`load_quietly`: the measurement, its warnings and the sensors' note (None: no sensors
+    file), to be printed by :func:`announce` (so that logs read in worker processes print in the logs' order)."""
+
+    meas: Measurement
+    warnings: list[str]
+    note: str | None
+
+
+def load_quietly(
+    path: str | Path,
+    vehicle: Vehicle,
+    channels: str | Path | None = None,
+    dbc: Sequence[str | Path] | None = (),
+    sensors: Sensors | None = None,
+) -> Loaded:
+    """:func:`load_checked` without printing: what it would print comes back with the measurement."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         meas = load_any_measurement(path, channels, dbc, vehicle, sensors)
-    for w in caught:
-        _warn(str(w.message))
-    if sensors is not None:
-        print(f"note: {sensors.describe(tuple(meas.table.columns))}")
-    return meas
+    note = sensors.describe(tuple(meas.table.columns)) if sensors is not None else None
+    return Loaded(meas, [str(w.message) for w in caught], note)
+
+
+def announce(loaded: Loaded) -> Measurement:
+    """Print a :class:`Loaded` log's ``warning:`` and ``note:`` lines; its measurement."""
+    for w in loaded.warnings:
+        _warn(w)
+    if loaded.note is not None:
+        print(f"note: {loaded.note}")
+    return loaded.meas
