@@ -20,7 +20,9 @@ the *car*. :func:`diagnose_campaign`:
    log); a log carries evidence for h when N_eff,l ln(Q_0,l / Q_h,l) >= verdict.DELTA_SIGNIFICANT. Verdict:
    **consistent** every log within its floor; h **explains** when IC_0 - IC_h >= DELTA_SIGNIFICANT and every
    signal of every log reaches COMPLETE_FACTOR x its floor (a hypothesis must explain every log); **ambiguous**
-   explaining hypotheses within DELTA_AMBIGUOUS, with the manoeuvre that separates them (:func:`separating`);
+   explaining hypotheses within DELTA_AMBIGUOUS, or predicting the same on every log to within verdict.ALIKE_SHARE
+   of its floor (the single-log rule: verdict.indistinguishable), with the manoeuvre that separates them
+   (:func:`separating`);
    **confident** one; else **unexplained** (pairs of hypotheses are not tried in a campaign).
 """
 

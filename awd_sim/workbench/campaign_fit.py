@@ -369,6 +369,13 @@ class JointSearch:
                 name = p.short if l is None else f"{p.short}@{self.logs[l].name}"
                 r.interval[name] = (max(p.low, x - half), min(p.high, x + half))
 
+    def alike(self, a: CampaignResult, b: CampaignResult) -> bool:
+        """Whether the fits of ``a`` and ``b`` predict the same on every log to within verdict.ALIKE_SHARE of its
+        floor (LogHost.alike): then no criterion gap separates them (the single-log rule)."""
+        ia, ib = (next(i for i, f in enumerate(self.fits) if f.h is r.hypothesis) for r in (a, b))
+        ka, kb = self.keys(ia, self.fits[ia].z), self.keys(ib, self.fits[ib].z)
+        return all(self.hosts.call("alike", {l: (ka[l], kb[l]) for l in range(len(self.logs))}).values())
+
     def _rows(self, vec: Sequence[dict[tuple, np.ndarray]], i: int, z: np.ndarray) -> np.ndarray:
         """The stacked residual of fit i at z (``vec``: per log, residual vectors by key) with every log's data
         rows first, then every log's prior rows."""
@@ -445,7 +452,8 @@ def judge(
         return "unexplained", ordered, []
     ordered = explaining + [r for r in ordered if r not in explaining]
     ref = next((r for r in explaining if not r.at_bound), explaining[0])
-    amb = [r for r in explaining if r is ref or (r.ic - ref.ic < V.DELTA_AMBIGUOUS and not r.at_bound)]
+    amb = [r for r in explaining if r is ref or (not r.at_bound and (r.ic - ref.ic < V.DELTA_AMBIGUOUS or
+                                                                     js.alike(ref, r)))]  # fmt: skip
     if ref is not ordered[0]:
         ordered.remove(ref)
         ordered.insert(0, ref)

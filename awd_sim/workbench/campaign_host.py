@@ -184,6 +184,11 @@ class LogHost:
         """Per run (key): whether every signal reaches verdict.COMPLETE_FACTOR x its floor, the worst, its ratio."""
         return [V.signals_within(self.ev.per_signal_floor(self.res[k].r), V.COMPLETE_FACTOR) for k in keys]
 
+    def alike(self, a: tuple, b: tuple) -> bool:
+        """Whether the runs ``a`` and ``b`` predict the same on this log to within verdict.ALIKE_SHARE of its floor
+        on every signal (verdict.indistinguishable)."""
+        return V.indistinguishable(self.ev.per_signal_floor(self.res[a].r - self.res[b].r))
+
     def n_eff(self, key: tuple) -> float:
         """N_eff of the data part of the run ``key``'s residual (Evaluator.n_eff)."""
         return self.ev.n_eff(self.res[key].r)

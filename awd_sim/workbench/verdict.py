@@ -20,7 +20,9 @@ autocorrelation of the best hypothesis' residual, :func:`awd_sim.workbench.nuisa
   effect outside every hypothesis, which no single hypothesis or pair brings to the floor;
 * **unexplained** -- neither: the residual's signature is reported instead;
 * **ambiguous** -- more than one explaining hypothesis within :data:`DELTA_AMBIGUOUS` of the best IC (the data
-  cannot separate them); the verdict names the set and a manoeuvre that separates them (:func:`separating`);
+  cannot separate them), or one whose fit predicts what the best's predicts to within :data:`ALIKE_SHARE` of the
+  floor on every signal (:func:`indistinguishable`: the criterion gap then measures the model's form, not the
+  hypotheses); the verdict names the set and a manoeuvre that separates them (:func:`separating`);
 * **confident** -- one hypothesis explains and no other is within DELTA_AMBIGUOUS; ``complete`` when its
   residual is within the floor itself.
 
@@ -56,6 +58,8 @@ __all__ = [
     "DELTA_SIGNIFICANT",
     "DELTA_AMBIGUOUS",
     "EXCESS_SHARE",
+    "ALIKE_SHARE",
+    "indistinguishable",
     "information_criterion",
     "floor_test",
     "interval_covariance",
@@ -72,6 +76,13 @@ DELTA_SIGNIFICANT = 10.0
 DELTA_AMBIGUOUS = DELTA_SIGNIFICANT
 EXCESS_SHARE = 0.5  # reported only
 COMPLETE_FACTOR = 2.0
+#: two explaining fits whose residuals differ by less than this mean square on every signal (1 = the floor: a
+#: tenth of the floor's RMS) are alike on the log, whatever their criterion gap. The floor is the stated accuracy
+#: of the model's form; a difference an order of magnitude below it cannot be told from a model-form error. (A
+#: rear-axle drag of another simulator, 10 N m + 0.25 N m s/rad, on a coast at 18-20 m/s: drag coefficient and
+#: rolling resistance 43 apart, their fits 0.0024 apart; the closest confident and right claims on both test sets:
+#: 0.066 and 0.105.)
+ALIKE_SHARE = 0.01
 
 
 def information_criterion(q: float, n: int, n_eff: float, k: int) -> float:
@@ -115,6 +126,13 @@ def signals_within(per_signal: dict[str, tuple[float, float]], factor: float = 1
         if ms / lim > worst_ratio:
             worst, worst_ratio = c, ms / lim
     return worst_ratio <= 1.0, worst, worst_ratio
+
+
+def indistinguishable(per_signal_diff: dict[str, tuple[float, float]]) -> bool:
+    """Whether two fits are alike on the log (module doc): ``per_signal_diff`` is the per-signal floor table
+    (Evaluator.per_signal_floor) of the difference of their residuals; every signal within ALIKE_SHARE x its floor
+    limit (:func:`signals_within`)."""
+    return signals_within(per_signal_diff, ALIKE_SHARE)[0]
 
 
 def project_out(jac: np.ndarray, nuisance: np.ndarray) -> np.ndarray:

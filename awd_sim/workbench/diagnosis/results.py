@@ -203,8 +203,8 @@ class Diagnosis:
         if self.verdict == "ambiguous":
             return [
                 f"verdict: AMBIGUOUS - the log cannot separate {', '.join(self.ambiguous)} (each explains it "
-                f"to its floor; within {V.DELTA_AMBIGUOUS:.0f} of the best criterion, or alike by physics on a log "
-                "without the manoeuvre below)",
+                f"to its floor; within {V.DELTA_AMBIGUOUS:.0f} of the best criterion, predicting the same to a tenth "
+                "of the floor, or alike by physics on a log without the manoeuvre below)",
                 f"  to separate them: {self.separating}",
             ]
         lines = [

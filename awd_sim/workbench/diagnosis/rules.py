@@ -76,7 +76,8 @@ def _judge(
         # the ambiguous set is counted from the best fit inside its range
         ref = next((r for r in explaining if not _at_bound(r)), best) if _at_bound(best) else best
         ambiguous = [r for r in explaining if r is best or r.bic - ref.bic < V.DELTA_AMBIGUOUS]
-        ambiguous += [r for r in explaining if r not in ambiguous and not separable({best.name, r.name})]
+        ambiguous += [r for r in explaining if r not in ambiguous and (not separable({best.name, r.name}) or
+                      V.indistinguishable(ev.per_signal_floor(resid[best.name] - resid[r.name])))]  # fmt: skip
         verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
     else:
         pair, best, verdict = _pair_verdict(s, results, ordered, significant, best, n_eff, reaches)
