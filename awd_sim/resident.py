@@ -15,8 +15,8 @@ here, the one of the lowest i. Back ends:
 * :class:`InProcess`: the objects in this process (the serial back end, and any executor without its own).
 * :class:`ProcessHosts`: W single-process pools forked from this process (the local back end): a forked worker
   has the compiled kernels already, so it starts in milliseconds.
-* :class:`DaskHosts`: the objects on the workers of a ``dask.distributed.Client``, each task pinned to its
-  object's worker (``workers=[address]``, no stealing).
+* :class:`DaskHosts`: the objects on the workers of a ``dask.distributed.Client``, called through a Dask actor
+  on each worker (calls go to the worker directly, not through the scheduler).
 
 ``make``, its arguments, the methods' arguments and results must pickle for the last two; the objects themselves
 never travel. Every back end runs the same code on the same inputs, so the results are identical bit for bit:
@@ -220,8 +220,24 @@ class ProcessHosts(_PinnedHosts):
         self.pools = []
 
 
+class _WorkerDesk:
+    """A Dask actor, one per worker: the worker's side of :class:`DaskHosts`. Its methods run on the worker's actor
+    thread and are called directly from the caller (no scheduler round trip per call: 16 ms per call of the hosts
+    as pinned tasks, bench/bench_campaign.py's machine under load)."""
+
+    def make(self, token: str, items: Sequence[tuple[int, Callable[..., Any], tuple]]) -> list[tuple[int, Any]]:
+        return _make_resident(token, items)
+
+    def call(self, token: str, method: str, items: Sequence[tuple[int, tuple]]) -> list[tuple[int, Any, Any]]:
+        return _call_resident(token, method, items)
+
+    def drop(self, token: str) -> int:
+        return _drop_resident(token)
+
+
 class DaskHosts(_PinnedHosts):
-    """The objects on the workers of ``client`` (object i on the i mod W-th worker by address)."""
+    """The objects on the workers of ``client`` (placed by :func:`spread` over the workers sorted by address),
+    called through one actor per worker (:class:`_WorkerDesk`)."""
 
     def __init__(
         self, client: Any, make: Callable[..., Any], args: Sequence[tuple], costs: Sequence[float] | None = None
@@ -230,17 +246,18 @@ class DaskHosts(_PinnedHosts):
         self.addresses = sorted(client.scheduler_info().get("workers", {}))
         if not self.addresses:
             raise RuntimeError(f"the Dask scheduler {client.scheduler.address} has no worker to host objects on")
+        desks = [client.submit(_WorkerDesk, actor=True, workers=[a], allow_other_workers=False, pure=False)
+                 for a in self.addresses]  # fmt: skip
+        self.desks = [d.result() for d in desks]
         super().__init__(make, args, len(self.addresses), costs)
 
     def _submit(self, worker: int, fn: Callable[..., Any], *args: Any) -> Any:
-        """``fn(*args)`` on the worker; a large argument (the logs a worker is to host: MiB of measured tables) is
-        scattered to it first instead of riding in the task graph."""
-        where = [self.addresses[worker]]
-        if fn is _make_resident:
-            args = (args[0], self.client.scatter(args[1], workers=where, direct=True))
-        return self.client.submit(fn, *args, workers=where, allow_other_workers=False, pure=False)
+        """``fn(*args)`` on the worker, through its actor (an ActorFuture)."""
+        desk = self.desks[worker]
+        return desk.make(*args) if fn is _make_resident else desk.call(*args)
 
     def close(self) -> None:
         if self.addresses and self.client.status == "running":
-            self.client.run(_drop_resident, self.token, workers=self.addresses)
-        self.addresses = []
+            for f in [d.drop(self.token) for d in self.desks]:
+                f.result()
+        self.addresses, self.desks = [], []

@@ -72,10 +72,16 @@ def test_dask_workers_host_the_objects_pinned_and_drop_them_on_close():
         assert _exercise(hosts) == want
         pids = hosts.call_all("pid")
         assert pids[0] == pids[2] != pids[1]
+        assert sum(ex.client.run(_resident_count, hosts.token).values()) == 3
         hosts.close()
-        hosts.addresses = sorted(ex.client.scheduler_info()["workers"])  # the same workers, asked again
-        with pytest.raises(KeyError):  # the objects are gone from them
-            hosts.call_all("pid")
+        assert sum(ex.client.run(_resident_count, hosts.token).values()) == 0  # the objects are gone from them
+
+
+def _resident_count(token: str) -> int:
+    """On a worker: how many objects of the hosting ``token`` it holds."""
+    from awd_sim.resident import _RESIDENT
+
+    return sum(1 for k in _RESIDENT if k[0] == token)
 
 
 def test_spread_puts_the_costliest_objects_on_different_workers_and_balances_the_rest():
