@@ -61,3 +61,5 @@ def test_a_pair_that_does_not_show_its_best_members_change_claims_nothing(tmp_pa
     assert lo <= m0 <= hi and "body.mass" in pair["refused"]
     text = capsys.readouterr().out
     assert "the log does not show that change" in text
+    # the total is within the floor (one signal is not): no "0 % of the excess over the floor", which has none
+    assert "% of the excess over the floor" not in text and "the total is within the floor" in text

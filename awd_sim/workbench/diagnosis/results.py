@@ -207,9 +207,14 @@ class Diagnosis:
                 "of the floor, or alike by physics on a log without the manoeuvre below)",
                 f"  to separate them: {self.separating}",
             ]
+        if fl.get("baseline_ratio", math.inf) > 1.0:
+            removes = f"{100 * best.excess_removed:.0f} % of the excess over the floor"
+        else:  # the total is within the floor, so there is no excess over it to share: one signal is above
+            removes = (f"{100 * best.explained_fraction:.0f} % of the residual; the total is within the floor, "
+                       f"the excess is on single signals, the worst {fl.get('worst_signal', '?')}")  # fmt: skip
         lines = [
             f"verdict: UNEXPLAINED - no hypothesis explains the residual ({floor}; the best, {best.name}, removes "
-            f"{100 * best.excess_removed:.0f} % of the excess over the floor); no effect is forced"
+            f"{removes}); no effect is forced"
         ]
         if self.pair.get("refused"):
             ivs = "; ".join(f"{k} 95 % [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in self.pair.get("intervals", {}).items())
