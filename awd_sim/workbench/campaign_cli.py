@@ -23,7 +23,9 @@ from awd_sim.workbench.cli_io import InputError, Loaded, announce, load_quietly
 from awd_sim.workbench.replay.conditions import Conditions, apply_conditions, conditions_for_log
 from awd_sim.workbench.residual.measurement import Measurement, MeasurementError
 
-__all__ = ["load_campaign", "diagnose_campaign_cmd", "loop_campaign_cmd", "log_names", "campaign_vehicle"]
+__all__ = [
+    "load_campaign", "reading_processes", "diagnose_campaign_cmd", "loop_campaign_cmd", "log_names", "campaign_vehicle",
+]  # fmt: skip
 
 
 def log_names(paths: Sequence[Path]) -> list[str]:
@@ -49,6 +51,18 @@ def load_campaign(
     return [(name, announce(got), c) for name, got, c in zip(log_names(paths), read, conds, strict=True)]
 
 
+def reading_processes(args: argparse.Namespace) -> int:
+    """The processes of this machine that read a campaign's logs (its files): ``--processes``, or every core with a
+    Dask back end (whose workers may be elsewhere). Called before the Dask client exists, so that the reading
+    processes are forked from a process without the client's threads."""
+    import os
+
+    if getattr(args, "scheduler", None) or getattr(args, "dask_local", None):
+        return os.cpu_count() or 1
+    n = getattr(args, "processes", 2)
+    return (os.cpu_count() or 1) if n is None else n
+
+
 def _load_job(job: tuple) -> Loaded:
     """One log of :func:`load_campaign` (module level: a forked worker unpickles it by name)."""
     return load_quietly(*job)
@@ -70,7 +84,7 @@ def diagnose_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> in
     _refuse_single_log_options(args)
     veh = load_vehicle(args.vehicle)
     logs = load_campaign(paths, veh, getattr(args, "channels", None), getattr(args, "dbc", None),
-                         getattr(args, "sensors", None), executor_of(args))  # fmt: skip
+                         getattr(args, "sensors", None), reading_processes(args))  # fmt: skip
     effects = [e.strip() for e in args.effects.split(",") if e.strip()] if args.effects else None
     bar = Progress("diagnose", args.quiet)
     try:
@@ -156,7 +170,7 @@ def loop_campaign_cmd(args: argparse.Namespace, paths: Sequence[Path]) -> int:
     _refuse_single_log_options(args)
     veh = load_vehicle(args.vehicle)
     logs = load_campaign(paths, veh, getattr(args, "channels", None), getattr(args, "dbc", None),
-                         getattr(args, "sensors", None), executor_of(args))  # fmt: skip
+                         getattr(args, "sensors", None), reading_processes(args))  # fmt: skip
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     history, bar, cp = [], Progress("loop", args.quiet), None
