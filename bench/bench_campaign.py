@@ -111,9 +111,11 @@ def where_time_goes(logs: list[Path], veh: Path, out: Path) -> None:
             calls[-1].append(row)
         else:
             calls.append([row])
-    slowest = sum(max(t1 - t0 for t0, t1, _ in c) for c in calls)
-    # a worker asked nothing in a call waited for the whole of it
-    waits = sum(len(busy) * max(t1 - t0 for t0, t1, _ in c) - sum(t1 - t0 for t0, t1, _ in c) for c in calls)
+    # a call's time is its busier worker's (the tasks a worker ran in it summed: a submitted call and the calls
+    # queued behind it overlap, Hosted.submit); a worker asked nothing in a call waited for the whole of it
+    per_worker = [[sum(t1 - t0 for t0, t1, p in c if p == pid) for pid in busy] for c in calls]
+    slowest = sum(max(w) for w in per_worker)
+    waits = sum(len(busy) * max(w) - sum(w) for w in per_worker)
     print(f"where the local back end's time goes ({len(calls)} calls of the hosts): wall {wall:.2f} s; workers busy "
           f"{', '.join(f'{b:.2f}' for b in busy.values())} s; the slower worker per call {slowest:.2f} s, of it "
           f"{waits:.2f} s a worker waited for the other; the command's own {wall - slowest:.2f} s")  # fmt: skip
