@@ -81,7 +81,7 @@ COMPLETE_FACTOR = 2.0
 #: of the model's form; a difference an order of magnitude below it cannot be told from a model-form error. (A
 #: rear-axle drag of another simulator, 10 N m + 0.25 N m s/rad, on a coast at 18-20 m/s: drag coefficient and
 #: rolling resistance 43 apart, their fits 0.0024 apart; the closest confident and right claims on both test sets:
-#: 0.066 and 0.105.)
+#: 0.066 and 0.105. Chosen with those figures in view: a round value about a factor 4 from each.)
 ALIKE_SHARE = 0.01
 
 
