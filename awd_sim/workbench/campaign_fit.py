@@ -344,7 +344,7 @@ class JointSearch:
         """95 % intervals of ``results``' values: cov = s^2 (J^T J)^-1 N / N_eff of the stacked residual
         (verdict.interval_covariance) plus the model-form bound (verdict.model_form_bound, levels as diagnose's)."""
         self.stage = "intervals"
-        idx = [next(i for i, f in enumerate(self.fits) if f.h is r.hypothesis) for r in results]
+        idx = [self._index(r) for r in results]
         pts = {i: _fd(self.fits[i], central=False) for i in idx}
         self.run([(i, z) for i in idx for _, _, z in pts[i]])
         zs = [(i, z) for i in idx for z in [self.fits[i].z, *(z for _, _, z in pts[i])]]
@@ -369,10 +369,14 @@ class JointSearch:
                 name = p.short if l is None else f"{p.short}@{self.logs[l].name}"
                 r.interval[name] = (max(p.low, x - half), min(p.high, x + half))
 
+    def _index(self, r: CampaignResult) -> int:
+        """The fit of the result ``r``."""
+        return next(i for i, f in enumerate(self.fits) if f.h is r.hypothesis)
+
     def alike(self, a: CampaignResult, b: CampaignResult) -> bool:
         """Whether the fits of ``a`` and ``b`` predict the same on every log to within verdict.ALIKE_SHARE of its
         floor (LogHost.alike): then no criterion gap separates them (the single-log rule)."""
-        ia, ib = (next(i for i, f in enumerate(self.fits) if f.h is r.hypothesis) for r in (a, b))
+        ia, ib = self._index(a), self._index(b)
         ka, kb = self.keys(ia, self.fits[ia].z), self.keys(ib, self.fits[ib].z)
         return all(self.hosts.call("alike", {l: (ka[l], kb[l]) for l in range(len(self.logs))}).values())
 

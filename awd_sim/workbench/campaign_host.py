@@ -23,6 +23,7 @@ from awd_sim.workbench import verdict as V
 from awd_sim.workbench.campaign_log import CampaignLog
 from awd_sim.workbench.diagnosis.constants import OFFSET_MOVE_S
 from awd_sim.workbench.diagnosis.offsets import _reestimated_offset
+from awd_sim.workbench.diagnosis.rules import alike
 from awd_sim.workbench.diagnosis.search import _HypothesisSearch, _testable_on, evaluator_for
 from awd_sim.workbench.diagnosis.steps import _mass_scaled
 from awd_sim.workbench.estimators.hypotheses import Hypothesis
@@ -185,9 +186,8 @@ class LogHost:
         return [V.signals_within(self.ev.per_signal_floor(self.res[k].r), V.COMPLETE_FACTOR) for k in keys]
 
     def alike(self, a: tuple, b: tuple) -> bool:
-        """Whether the runs ``a`` and ``b`` predict the same on this log to within verdict.ALIKE_SHARE of its floor
-        on every signal (verdict.indistinguishable)."""
-        return V.indistinguishable(self.ev.per_signal_floor(self.res[a].r - self.res[b].r))
+        """Whether the runs ``a`` and ``b`` predict the same on this log (diagnosis.rules.alike)."""
+        return alike(self.ev, self.res[a].r, self.res[b].r)
 
     def n_eff(self, key: tuple) -> float:
         """N_eff of the data part of the run ``key``'s residual (Evaluator.n_eff)."""

@@ -77,7 +77,7 @@ def _judge(
         ref = next((r for r in explaining if not _at_bound(r)), best) if _at_bound(best) else best
         ambiguous = [r for r in explaining if r is best or r.bic - ref.bic < V.DELTA_AMBIGUOUS]
         ambiguous += [r for r in explaining if r not in ambiguous and (not separable({best.name, r.name}) or
-                      V.indistinguishable(ev.per_signal_floor(resid[best.name] - resid[r.name])))]  # fmt: skip
+                      alike(ev, resid[best.name], resid[r.name]))]  # fmt: skip
         verdict = "ambiguous" if len(ambiguous) > 1 else "confident"
     else:
         pair, best, verdict = _pair_verdict(s, results, ordered, significant, best, n_eff, reaches)
@@ -261,6 +261,13 @@ def tolerated(h: Hypothesis, x: float) -> float | None:
         return None
     rel = x / p.nominal - 1.0
     return rel if abs(rel) <= NUISANCE_CLAIM[p.path] else None
+
+
+def alike(ev: Any, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two fits, by their profiled residuals ``a`` and ``b`` of the evaluator ``ev``, predict the same to
+    within verdict.ALIKE_SHARE of the floor on every signal (verdict.indistinguishable). One rule for the single
+    log and each log of a campaign (campaign_host.LogHost.alike)."""
+    return V.indistinguishable(ev.per_signal_floor(a - b))
 
 
 def _within_nuisance(r: HypothesisResult) -> float | None:
