@@ -440,7 +440,9 @@ class Lockstep:
             foreign = self.guard.scan(self.inbox, self.pubs)
             if foreign:
                 raise self.guard.error(self.name, foreign)
-            missing = self._unmatched() + self._barrier()
+            # a match (the DDS count) can precede the graph's record of the matched node, so the scan above may
+            # not have seen a matched foreign endpoint yet: done only once the graph names every matched one
+            missing = self._unmatched() + self._barrier() + self._unidentified()
             if not missing:
                 gc.freeze()  # set-up objects (models, imports) leave the collector's scans: no long pauses in the loop
                 self.discovery_s = time.monotonic() - t0
@@ -455,6 +457,17 @@ class Lockstep:
                 self.spin(0.02)
             else:
                 time.sleep(0.02)
+
+    def _unidentified(self) -> list[str]:
+        """Topics with more matched endpoints than the graph has recorded yet (their nodes unknown to the scan)."""
+        out = []
+        for topic, pub in self.pubs.items():
+            if pub.get_subscription_count() > len(self.node.get_subscriptions_info_by_topic(topic)):
+                out.append(f"{topic}: a matched reader not yet in the graph")
+        for topic, sub in self.subs.items():
+            if sub.get_publisher_count() > len(self.node.get_publishers_info_by_topic(topic)):
+                out.append(f"{topic}: a matched writer not yet in the graph")
+        return out
 
     def _unmatched(self) -> list[str]:
         out = []
