@@ -314,9 +314,10 @@ _CATALOGUE = (
         summary="Gear shifts take time: an inertia phase of shift_time in which the slipping shift clutches bring "
         "the turbine to the new gear's speed (friction work booked), with a torque reduction on the engine. Off: "
         "the same energy-consistent shift with a short inertia phase (0.15 s) and no torque reduction.",
-        equation="T_e' = T_e (1 - dip sin(pi t / shift_time)), dip = torque_dip (x downshift_dip on a downshift); "
-        "I_t d omega_t/dt = T_turbine - T_lo - T_hi, clutch "
-        "torques set so omega_t reaches N_new N_f omega_carrier at t = shift_time; T_out = N_f sum N_i eta_i T_i",
+        equation="T_e' = T_e (1 - dip sin(pi u)), u = t / shift_time over the inertia phase, dip = torque_dip "
+        "(x downshift_dip on a downshift); I_t d omega_t/dt = T_turbine - T_lo - T_hi, clutch torques set so omega_t "
+        "reaches N_new N_f omega_carrier at its end (linearly, or along the cosine blend speed_blend); a torque phase "
+        "of torque_phase_time (turbine rigid, torque handed over linearly); T_out = N_f sum N_i eta_i T_i",
         signature="Dips of ax at every upshift, lasting the shift time; vx shows flats at shift points; "
         "engine_speed moves continuously to the new gear's speed over the shift.",
         params=(
@@ -329,6 +330,26 @@ _CATALOGUE = (
                 1.0,
                 1.0,
                 "share of torque_dip applied on downshifts (0: the torque is cut on upshifts only)",
+                optional=True,
+            ),
+            EffectParam(
+                "torque_phase_time",
+                "s",
+                0.0,
+                0.3,
+                0.0,
+                "torque phase of a shift, before the inertia phase on an upshift and after it on a downshift: the "
+                "turbine stays on a gear's synchronous speed while the torque passes linearly to the oncoming clutch",
+                optional=True,
+            ),
+            EffectParam(
+                "speed_blend",
+                "1",
+                0.0,
+                1.0,
+                0.0,
+                "shape of the turbine speed over the inertia phase: 0 linear, 1 cosine blend (1 - cos(pi u)) / 2 of "
+                "the two gears' synchronous speeds (u the phase's elapsed share; no slip-speed jump at either end)",
                 optional=True,
             ),
         ),

@@ -167,6 +167,14 @@ class TorqueConverter:
     lockup_ramp_time: float = spec(
         "s", "lock-up clutch capacity ramp 0 -> 2 max engine torque when it engages (friction element)", 0.01, 5.0, 0.2
     )
+    lockup_min_speed_ratio: float = spec(
+        "1",
+        "speed ratio SR = omega_t / omega_e the converter must reach before the lock-up starts to engage (0: as soon "
+        "as gear and turbine speed allow, the capacity ramp pulling the engine down)",
+        0.0,
+        0.99,
+        0.0,
+    )
     coupling_zone: float = spec(
         "1",
         "width of the coupling zone below SR = 1 where the pump torque falls linearly to 0 at SR = 1",

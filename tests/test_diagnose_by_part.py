@@ -44,19 +44,29 @@ def test_a_hidden_hydraulic_lag_is_found_in_the_hydraulics_with_its_dead_time(tr
     )
 
 
-def test_a_part_claim_that_does_not_predict_the_other_half_of_the_log_is_not_made(tmp_path, capsys):
-    """Issue 17, 5: a confident claim must predict data it was not fitted on. On truthsim's flat-road launch (the
-    datasheet car: nothing to find) the powertrain part fails on the truth's shift law, and an engine inertia
-    brought it within its floors on the whole log; fitted on either half it predicts the other worse than the
-    file's value, so the part is unexplained and nothing is claimed about the car."""
-    from truthsim.make_cases import main as make
+def test_a_lag_that_only_half_of_the_log_shows_does_not_predict_the_other_half():
+    """Issue 17, 5: a claim must predict data it was not fitted on. A hydraulics log whose first half has a lag
+    of 0.12 s and whose second half has none: fitted on either half, the lag predicts the other no better than the
+    file's value (the test that kept an engine inertia standing in for a foreign shift law from being claimed)."""
+    import numpy as np
+    import pandas as pd
 
-    make([str(tmp_path), "--short", "--only", "control_launch_flat"])
-    out = tmp_path / "d.json"
-    log, veh = tmp_path / "control_launch_flat.csv", tmp_path / "control_launch_flat.vehicle.yaml"
-    main(["diagnose", str(log), "--vehicle", str(veh), "--by-part", "--quiet", "--json", str(out)])
-    d = json.loads(out.read_text())
-    (pt,) = [p for p in d["part_verdicts"] if p["subsystem"] == "powertrain"]
-    assert pt["verdict"] == "unexplained" and pt["held_out_gains"], pt
-    assert min(pt["held_out_gains"]) <= 0.0
-    assert d["verdict"] != "confident"
+    from awd_sim.params import with_effect
+    from awd_sim.workbench.estimators.hypotheses import hypotheses
+    from awd_sim.workbench.estimators.part_diagnosis import held_out_gains
+    from awd_sim.workbench.replay.subsystems import replay_subsystem, subsystem
+
+    vehicle = with_effect(load_vehicle("params/ice_suv.yaml"), "hydraulic_lag", False)  # the file: no lag
+    t = np.round(np.arange(0.0, 8.0, 0.01), 10)
+    cmd = np.where((t % 1.0) < 0.5, 2.0e6, 2.0e5)  # Pa, a step every 0.5 s
+    tab = pd.DataFrame({"t": t, "awd_pressure_cmd": cmd})
+    lagged = with_effect(vehicle, "hydraulic_lag", True, time_constant=0.12, dead_time=0.0)
+    p_lag = replay_subsystem("hydraulics", tab.assign(awd_pressure=0.0), lagged)["awd_pressure"].to_numpy()
+    p_none = replay_subsystem("hydraulics", tab.assign(awd_pressure=0.0), vehicle)["awd_pressure"].to_numpy()
+    tab["awd_pressure"] = np.where(t < 4.0, p_lag, p_none)
+    (lag,) = [h for h in hypotheses(vehicle, only=["hydraulic_lag"]) if h.name == "hydraulic_lag"]
+    whole = held_out_gains(subsystem("hydraulics"), tab.assign(awd_pressure=p_lag), vehicle, lag, ["awd_pressure"], {})
+    assert min(whole) > 100.0  # a lag the whole log shows carries over both ways
+    gains = held_out_gains(subsystem("hydraulics"), tab, vehicle, lag, ["awd_pressure"], {})
+    assert gains[0] < -min(whole)  # the first half's lag makes the lag-free second half worse
+    assert gains[1] < 0.01 * min(whole)  # the second half finds no lag: the first half predicted as by the file

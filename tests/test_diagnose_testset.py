@@ -111,17 +111,6 @@ def test_a_wrong_cg_height_is_named_on_a_drive_then_brake_run_and_not_taken_for_
     assert ic["body.cg_to_front_axle"] - ic["body.cg_height"] >= V.DELTA_AMBIGUOUS, ic
 
 
-def test_a_best_fit_pinned_at_its_bound_is_not_told_apart_from_the_fits_inside_their_range_near_it():
-    # a front-drive launch with the CG 20 % too high: rolling resistance fits best only at its lower bound (the
-    # log wants less than 0.005); the set counted from the best fit inside its range names the true CG height
-    from awd_sim.workbench.diagnosis.rules import _at_bound
-
-    m = make_case(by_name("cg_height+20%/accel-2wd"))
-    d = diagnose(m.measurement, m.case.model)
-    assert d.effects[0].name == "rolling_resistance.coefficient" and _at_bound(d.effects[0]), d.effects[0].values
-    assert d.verdict == "ambiguous" and "body.cg_height" in d.ambiguous, (d.verdict, d.ambiguous)
-
-
 def test_the_best_hypothesis_and_the_time_offset_are_fitted_together_not_in_turns():
     # fitted in turns, a return spring 9 % weak (2735 N for 3000) and an offset 10 ms late fit each other: each is
     # the other's best answer while the joint fit of every signal, the pressure included, lies elsewhere

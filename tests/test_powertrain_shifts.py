@@ -48,9 +48,14 @@ def test_engine_speed_stays_continuous_through_every_shift(ice, name):
     assert rate.max() <= 5000.0  # rad/s^2; a ratio-scaled engine speed jumped 22 700 rad/s^2
 
 
-@pytest.mark.parametrize("converter, shift_dynamics", [(True, True), (False, True), (True, False), (False, False)])
-def test_combustion_work_equals_kinetic_energy_plus_all_losses_over_a_drive_cycle(ice, converter, shift_dynamics):
-    v = with_effect(with_effect(ice, "torque_converter", converter), "shift_dynamics", shift_dynamics)
+@pytest.mark.parametrize(
+    "converter, shift_dynamics, form",
+    [(True, True, {}), (False, True, {}), (True, False, {}), (False, False, {}),
+     (True, True, {"torque_phase_time": 0.08, "speed_blend": 1.0}),
+     (False, True, {"torque_phase_time": 0.08, "speed_blend": 0.5})],
+)  # fmt: skip
+def test_combustion_work_equals_kinetic_energy_plus_all_losses_over_a_drive_cycle(ice, converter, shift_dynamics, form):
+    v = with_effect(with_effect(ice, "torque_converter", converter), "shift_dynamics", shift_dynamics, **form)
     table = _drive_cycle()
     sc = dataclasses.replace(scenario("ice_acceleration_2wd"), kind="replay", duration=40.0, replay_file="")
     c0 = build_components(v, sc, table)

@@ -95,13 +95,16 @@ def manifest_entry(case: Case, short: bool) -> dict:
 def _tcu_conventions(raw: dict) -> None:
     """What this truth's TCU and converter documentation says, in the vehicle file under test (a translation of the
     datasheet by the integrating developer, like the converter case's K): the logged gear is the target gear from a
-    shift's start, the engine torque is cut on upshifts only, and the converter's overrun (coasting) K factor is
-    the drive one times converter_reverse_k (README: "coasting mirrored ... K x 1.3")."""
+    shift's start, the engine torque is cut on upshifts only, a shift has a torque phase of torque_phase_time
+    (README: "80 ms torque phase") and a cosine speed blend through its inertia phase, and the converter's overrun
+    (coasting) K factor is the drive one times converter_reverse_k (README: "coasting mirrored ... K x 1.3")."""
     set_dotted(raw, "vehicle.ice.transmission.gear_signal", "target")
     effects = raw["/**"]["ros__parameters"]["effects"]
     sd = effects.get("shift_dynamics")
     if isinstance(sd, dict):
         sd["downshift_dip"] = 0.0
+        sd["torque_phase_time"] = TruthExtras().torque_phase_time
+        sd["speed_blend"] = 1.0
     tc = effects.get("torque_converter")
     if isinstance(tc, dict):
         tc["coast_capacity_scale"] = TruthExtras().converter_reverse_k

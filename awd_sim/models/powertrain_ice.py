@@ -48,7 +48,7 @@ __all__ = [
 ]
 
 LOCKUP_RELEASE_MARGIN = 20.0  # [rad/s] the lock-up opens below lockup_speed minus this
-LOCKUP_START_SPEED_RATIO = 0.9  # the lock-up starts engaging only above this speed ratio SR
+SLIPPING_START_SPEED_RATIO = 0.9  # a logged start below this speed ratio SR shows the converter slipping (open)
 MIN_SHIFT_TIME = 0.15  # [s] inertia phase without shift_dynamics (a quick clutch-to-clutch shift)
 STABILITY_MARGIN = 0.02  # spurious growth per co-simulation step the stability check accepts
 ROAD_SPEED = 60.0  # [m/s] speed of the weakest tyre damping assumed by the co-simulation stability check
@@ -83,11 +83,14 @@ ICE_PARAMS = make_dtype([
     ("downshift_dip", "f8"),  # shift_dynamics downshift_dip: share of the dip on a downshift
     ("gear_target", "b1"),  # transmission gear_signal == "target": the gear output reports the target gear
     ("shift_duration", "f8"),  # [s] inertia phase: shift_time (or MIN_SHIFT_TIME) in whole co-simulation steps
+    ("torque_phase", "f8"),  # [s] shift_dynamics torque_phase_time in whole co-simulation steps (0: none)
+    ("speed_blend", "f8"),  # shift_dynamics speed_blend: 0 linear, 1 cosine turbine speed over the inertia phase
     ("final_drive", "f8"),  # N_f
     ("lockup_max", "f8"),  # [N*m] fully engaged lock-up capacity
     ("lockup_speed", "f8"),  # [rad/s]
     ("lockup_gear", "i8"),
     ("lockup_ramp_time", "f8"),  # [s]
+    ("lockup_min_sr", "f8"),  # torque_converter lockup_min_speed_ratio: SR the lock-up waits for
     ("min_time_between_shifts", "f8"),  # [s]
     ("control_steps", "i8"),  # co-simulation steps per transmission controller period
     ("engine_inertia", "f8"),  # I_e [kg*m^2]
@@ -109,7 +112,7 @@ ICE_STATE = make_dtype([
     ("target_gear", "i8"),  # gear being shifted into (== gear when not shifting)
     ("shifting", "b1"),  # inertia phase under way: turbine free, shift clutches slipping
     ("shift_elapsed", "f8"),  # [s] time since the shift began
-    ("shift_duration", "f8"),  # [s] length of this shift's inertia phase
+    ("shift_duration", "f8"),  # [s] length of this shift: its inertia phase plus its torque phase
     ("since_shift", "f8"),  # [s] time since the last shift ended
     ("locked", "b1"),  # lock-up clutch stuck (engine rigid with the turbine)
     ("lockup_capacity", "f8"),  # [N*m] lock-up clutch capacity (ramps while engaging; 0 = open)
@@ -262,13 +265,79 @@ def _schedule_speed(p_arr, gear, throttle, up):
 
 
 @kernel
+def _inertia_phase(p, s):
+    """(t0, t1) [s after the shift began] of the inertia phase of the shift under way: the torque phase
+    (p.torque_phase) comes before it on an upshift, after it on a downshift."""
+    if s.target_gear > s.gear:
+        return p.torque_phase, s.shift_duration
+    return 0.0, s.shift_duration - p.torque_phase
+
+
+@kernel
+def _in_torque_phase(p, s, elapsed):
+    """Whether ``elapsed`` [s] of the shift under way lies in its torque phase (both phases are whole steps)."""
+    if not s.shifting or p.torque_phase <= 0.0:
+        return False
+    t0, t1 = _inertia_phase(p, s)
+    return elapsed < t0 - 0.25 * p.h or elapsed > t1 - 0.25 * p.h
+
+
+@kernel
+def _rigid_gear(p, s, elapsed):
+    """The gear the turbine is rigid with: the engaged one, or the new one in a downshift's torque phase."""
+    if _in_torque_phase(p, s, elapsed) and s.target_gear < s.gear:
+        return s.target_gear
+    return s.gear
+
+
+@kernel
 def _reduction(p, s, elapsed):
-    """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi t / shift_time) (dip x downshift_dip on a
-    downshift)."""
+    """Torque-reduction factor on T_e during a shift: 1 - dip sin(pi u), u the share of the inertia phase
+    elapsed (dip x downshift_dip on a downshift)."""
     if not (s.shifting and p.shift_dyn):
         return 1.0
     dip = p.dip * (p.downshift_dip if s.target_gear < s.gear else 1.0)
-    return 1.0 - dip * math.sin(math.pi * min(elapsed / s.shift_duration, 1.0))
+    t0, t1 = _inertia_phase(p, s)
+    return 1.0 - dip * math.sin(math.pi * min(max((elapsed - t0) / (t1 - t0), 0.0), 1.0))
+
+
+@kernel
+def _torque_phase_flow(p, s, drive, elapsed):
+    """(t_lo, t_hi, t_out) in a torque phase: the turbine rigid with _rigid_gear while the off-going clutch hands
+    the (driving) torque linearly over to the oncoming one; the slipping clutch is the lower-ratio one (the new gear
+    of an upshift, the old gear of a downshift), the other is locked and carries the rest."""
+    t0, t1 = _inertia_phase(p, s)
+    up = s.target_gear > s.gear
+    x = elapsed / t0 if up else (elapsed - t1) / (s.shift_duration - t1)  # share handed over, 0 -> 1
+    x = min(max(x, 0.0), 1.0)
+    t_lo = (x if up else 1.0 - x) * max(drive, 0.0)
+    t_hi = drive - t_lo
+    g_lo, g_hi = _by_ratio(p, s.gear, s.target_gear)
+    t_out = p.final_drive * (
+        _ratio(p, g_lo) * _eta(p, g_lo, t_lo) * t_lo + _ratio(p, g_hi) * _eta(p, g_hi, t_hi) * t_hi
+    )
+    return t_lo, t_hi, t_out
+
+
+@kernel
+def _inertia_torque(p, s, wc, wt, drive, i_free, elapsed):
+    """Net shift-clutch torque [N*m] of the inertia phase: omega_t brought to the new gear's synchronous speed
+    omega_b at its end along the blend c(u) = u + b ((1 - cos pi u) / 2 - u) of the way from the old one (u the
+    phase's elapsed share, b = speed_blend): each internal step closes the share (c(u1) - c(u0)) / (1 - c(u0)) of
+    the remaining gap omega_b - omega_t (b = 0: the gap closed linearly over the remaining time). Closing a share
+    of the gap keeps the torque's sensitivity to the carrier speed near the linear law's (at most about twice it,
+    near the end); tracking a target speed each internal step made it I_t N^2 / h and the co-simulation diverged."""
+    h = p.h
+    t0, t1 = _inertia_phase(p, s)
+    sync = p.final_drive * _ratio(p, s.target_gear) * wc
+    if p.speed_blend <= 0.0:
+        return drive - i_free * (sync - wt) / max(t1 - elapsed, h)
+    u0 = min(max((elapsed - t0) / (t1 - t0), 0.0), 1.0)
+    u1 = min(max((elapsed + h - t0) / (t1 - t0), 0.0), 1.0)
+    c0 = u0 + p.speed_blend * (0.5 * (1.0 - math.cos(math.pi * u0)) - u0)
+    c1 = u1 + p.speed_blend * (0.5 * (1.0 - math.cos(math.pi * u1)) - u1)
+    share = (c1 - c0) / (1.0 - c0) if c0 < 1.0 - 1e-12 else 1.0
+    return drive - i_free * share * (sync - wt) / h
 
 
 # -- one internal step ----------------------------------------------------------------------------------------
@@ -302,10 +371,12 @@ def _flow(p, s, throttle, wc, we, wt, elapsed):
     if not s.shifting:
         t_out = p.final_drive * _ratio(p, g) * _eta(p, g, drive) * drive
         return t_comb, tp, tt, t_lu, drive, 0.0, 0.0, t_out, alpha_e, 0.0, held
+    if _in_torque_phase(p, s, elapsed):
+        t_lo, t_hi, t_out = _torque_phase_flow(p, s, drive, elapsed)
+        return t_comb, tp, tt, t_lu, drive, t_lo, t_hi, t_out, alpha_e, 0.0, False
     joined = (not p.has_tc) and wt >= p.idle_speed
     i_free = p.gear_inertia[g - 1] + (p.engine_inertia if joined else 0.0)
-    tau = max(s.shift_duration - elapsed, h)
-    t_net = drive - i_free * (p.final_drive * _ratio(p, s.target_gear) * wc - wt) / tau
+    t_net = _inertia_torque(p, s, wc, wt, drive, i_free, elapsed)
     t_lo, t_hi = max(t_net, 0.0), min(t_net, 0.0)
     g_lo, g_hi = _by_ratio(p, g, s.target_gear)
     t_out = p.final_drive * (
@@ -320,9 +391,9 @@ def _start_speeds(p, s, wc):
     """(omega_e, omega_t, lock_snap) at the start of the step: free bodies from the state, rigid ones from the
     carrier speed wc; lock_snap [J] the kinetic energy a body that was free and is now rigid gains."""
     i_t = p.gear_inertia[s.gear - 1]
-    wt_rigid = wc * p.final_drive * _ratio(p, s.gear)
+    wt_rigid = wc * p.final_drive * _ratio(p, _rigid_gear(p, s, s.shift_elapsed))
     snap = 0.0
-    if s.shifting and s.turbine_free:
+    if s.shifting and s.turbine_free and not _in_torque_phase(p, s, s.shift_elapsed):
         wt = s.turbine_speed
     else:
         wt = wt_rigid
@@ -363,14 +434,15 @@ def _book(p, led, s, wc, t_comb, t_pump, t_turb, t_lockup, t_in, t_lo, t_hi, t_o
 
 @kernel
 def _update_lockup(p, s, omega_t):
-    """Lock-up command: engage (capacity ramp) in gear >= lockup_gear above lockup_speed, open otherwise."""
+    """Lock-up command: engage (capacity ramp) in gear >= lockup_gear above lockup_speed once the speed ratio is
+    above lockup_min_speed_ratio (default 0: at once), open otherwise (and during a shift)."""
     if not p.has_tc:
         return
     allowed = 0 < p.lockup_gear <= s.gear and not s.shifting
     if not allowed or omega_t < p.lockup_speed - LOCKUP_RELEASE_MARGIN:
         s.locked, s.lockup_capacity = False, 0.0
     elif not s.locked and (s.lockup_capacity > 0.0 or omega_t > p.lockup_speed):
-        if s.lockup_capacity > 0.0 or omega_t > LOCKUP_START_SPEED_RATIO * s.engine_speed:
+        if s.lockup_capacity > 0.0 or omega_t > p.lockup_min_sr * s.engine_speed:
             s.lockup_capacity = min(s.lockup_capacity + p.lockup_max * p.dt / p.lockup_ramp_time, p.lockup_max)
 
 
@@ -395,7 +467,7 @@ def _update_shift(p, s, throttle, speed):
         return
     s.locked, s.lockup_capacity = False, 0.0
     s.target_gear, s.shifting, s.shift_elapsed = new, True, 0.0
-    s.shift_duration = p.shift_duration
+    s.shift_duration = p.shift_duration + p.torque_phase
 
 
 @kernel
@@ -407,9 +479,11 @@ def _advance(p, s, led, throttle, wc):
     led.lock_snap += snap
     engine_free, sync = p.has_tc and not s.locked, wc * p.final_drive * _ratio(p, s.target_gear)
     torque, lock = 0.0, False
-    rigid_turbine = not s.shifting
+    torque_phase = _in_torque_phase(p, s, s.shift_elapsed)  # a whole step is in it or not
+    rigid_turbine = torque_phase or not s.shifting
+    t_end = _inertia_phase(p, s)[1] if s.shifting else 0.0
     accel = predicted_acceleration(s.carrier_count, s.carrier_older, s.carrier_old, wc, p.dt)  # as the chassis
-    dwt = p.final_drive * _ratio(p, s.gear) * accel if rigid_turbine else 0.0
+    dwt = p.final_drive * _ratio(p, _rigid_gear(p, s, s.shift_elapsed)) * accel if rigid_turbine else 0.0
     for j in range(p.n_sub):
         elapsed = s.shift_elapsed + j * h
         # a turbine rigid with the carrier follows the carrier's predicted (extrapolated) speed
@@ -417,7 +491,7 @@ def _advance(p, s, led, throttle, wc):
             p, s, throttle, wc, we, wt + 0.5 * h * dwt, elapsed
         )
         we1, wt1 = we + h * alpha_e, wt + h * (alpha_t if not rigid_turbine else dwt)
-        if s.shifting and s.shift_duration - elapsed <= 1.001 * h:
+        if s.shifting and not torque_phase and t_end - elapsed <= 1.001 * h:
             wt1 = sync  # the last internal step of the inertia phase lands on the synchronous speed
         lock = held
         if lock:
@@ -428,7 +502,7 @@ def _advance(p, s, led, throttle, wc):
         torque += t_out
         we, wt = we1, wt1
     s.engine_speed, s.turbine_speed = we, wt
-    s.engine_free, s.turbine_free = engine_free, s.shifting
+    s.engine_free, s.turbine_free = engine_free, s.shifting and not torque_phase
     s.carrier_older, s.carrier_old, s.carrier_count = s.carrier_old, wc, min(s.carrier_count + 1, 2)
     s.steps += 1
     s.locked = s.locked or lock
@@ -480,7 +554,10 @@ def _outputs(params, state, pending_state, pending_energy, throttle, wc, advance
     we = _start_speeds(p, s, wc)[0]
     g = s.gear
     n = p.final_drive * _ratio(p, g)
-    if s.shifting:
+    if _in_torque_phase(p, s, s.shift_elapsed):  # the turbine rigid with the carrier through _rigid_gear
+        n_r = p.final_drive * _ratio(p, _rigid_gear(p, s, s.shift_elapsed))
+        inertia = p.gear_inertia[g - 1] * n_r * n_r
+    elif s.shifting:
         inertia = 0.0
     else:
         engine_rigid = s.locked or ((not p.has_tc) and n * wc >= p.idle_speed)
@@ -537,13 +614,16 @@ class IcePowertrainModel:
         self.shift_time = vehicle.value("shift_dynamics", "shift_time")
         self.dip = vehicle.value("shift_dynamics", "torque_dip")
         self.downshift_dip = vehicle.value("shift_dynamics", "downshift_dip")
+        self.torque_phase = vehicle.value("shift_dynamics", "torque_phase_time") if self.shift_dyn else 0.0
+        self.speed_blend = vehicle.value("shift_dynamics", "speed_blend") if self.shift_dyn else 0.0
         self.nf = vehicle.driveline.final_drive_ratio
         self.lockup_max = 2.0 * max(self.e.map_torque)  # [N*m] fully engaged lock-up capacity
         self.control_steps = max(1, round(self.tr.control_period / cosim_step))  # steps per controller period
         self._p = self._params(vehicle.source or vehicle.name)
         self._pr = self._p[0]  # the parameters record, for the Python-side helpers
+        # at rest the engine idles free of the standing turbine (through the open converter)
         self._s = (record(ICE_STATE, engine_speed=self.e.idle_speed, gear=1, target_gear=1,
-                                     since_shift=10.0))  # fmt: skip
+                                     since_shift=10.0, engine_free=self.has_tc))  # fmt: skip
         self._ps = record(ICE_STATE)  # the pending step's state
         self._e, self._pe = (record(ICE_ENERGY)), (record(ICE_ENERGY))
         self._state = fields_of(self._s)
@@ -584,8 +664,9 @@ class IcePowertrainModel:
             coupling_zone=tc.coupling_zone, dip=self.dip, downshift_dip=self.downshift_dip,
             gear_target=tr.gear_signal == "target",
             shift_duration=self.dt * max(1, round(shift_time / self.dt)),
+            torque_phase=self.dt * round(self.torque_phase / self.dt), speed_blend=self.speed_blend,
             final_drive=self.nf, lockup_max=self.lockup_max, lockup_speed=tc.lockup_speed,
-            lockup_gear=tc.lockup_gear, lockup_ramp_time=tc.lockup_ramp_time,
+            lockup_gear=tc.lockup_gear, lockup_ramp_time=tc.lockup_ramp_time, lockup_min_sr=tc.lockup_min_speed_ratio,
             min_time_between_shifts=tr.min_time_between_shifts, control_steps=self.control_steps,
             engine_inertia=e.inertia, idle_speed=e.idle_speed, max_speed=e.max_speed, idle_gain=e.idle_gain,
             wheel_radius=self.v.wheels.radius, diff_inertia_front=self.v.driveline.diff_inertia_front,
@@ -621,7 +702,7 @@ class IcePowertrainModel:
         omega_t = omega_c * self.nf * self._ratio(int(st.gear))
         tc = self.tc
         lock_ok = self.has_tc and 0 < tc.lockup_gear <= st.gear and omega_t > tc.lockup_speed
-        if engine_speed is not None and abs(engine_speed - omega_t) > (1.0 - LOCKUP_START_SPEED_RATIO) * omega_t:
+        if engine_speed is not None and abs(engine_speed - omega_t) > (1.0 - SLIPPING_START_SPEED_RATIO) * omega_t:
             lock_ok = False  # the log shows the converter slipping
         st.locked = lock_ok
         st.lockup_capacity = self.lockup_max if lock_ok else 0.0
