@@ -74,6 +74,8 @@ def test_verdict_statistics():
     assert "step steer" in separating(["tire.cornering_stiffness_rear", "body.cg_to_front_axle"])
     assert "brakes" in separating(["body.cg_height", "tire.peak_friction"])
     assert "brakes" in separating(["body.cg_to_front_axle", "body.cg_height"])
+    three = separating(["aero_drag.drag_coefficient", "rolling_resistance.coefficient", "road_grade"])
+    assert "roll-away" in three and "two speeds" in three  # every pair of three road loads told apart
 
 
 def test_the_model_form_bound_is_the_largest_shift_an_error_at_the_floor_can_cause():

@@ -273,12 +273,15 @@ def _family(name: str) -> str:
 
 
 def separating(names: Sequence[str]) -> str:
-    """A manoeuvre that would separate the hypotheses ``names`` (first matching rule, or a generic advice)."""
+    """A manoeuvre that would separate the hypotheses ``names``: the first matching rule, or, when more than one
+    pair rule lies within them (three road loads), every such pair's (each pair must be told apart); else a
+    generic advice."""
     fam = {_family(n) for n in names}
+    pairs = [text for keys, text in _SEPARATE if len(keys) >= 2 and keys <= fam]
+    if len(pairs) >= 2:
+        return "; and ".join(pairs)
     for keys, text in _SEPARATE:
         if keys <= fam or (len(keys) == 1 and fam <= keys):
-            return text
-        if len(keys & fam) >= 2:
             return text
     return (
         "a manoeuvre that excites the candidates differently (compare their observables in the table: "
