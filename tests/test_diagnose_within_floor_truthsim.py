@@ -16,7 +16,7 @@ def truth_logs(tmp_path_factory):
     from truthsim.make_cases import main as make
 
     out = tmp_path_factory.mktemp("truthsim")
-    for case in ("control_rolling_4th", "control_low_mu", "missing_tire_relaxation"):
+    for case in ("control_rolling_4th", "control_low_mu", "missing_tire_relaxation", "control_launch_flat"):
         make([str(out), "--short", "--only", case])
     return out
 
@@ -37,8 +37,8 @@ def test_a_missing_tyre_relaxation_within_the_floor_is_claimed(truth_logs, tmp_p
 
 
 def test_the_rolling_control_is_consistent_although_its_powertrain_part_fails(truth_logs, tmp_path):
-    # the truth's shift and lock-up law differ from the model's: a converter capacity 1.22 led by 16 in the
-    # criterion with the start at 0.12 of its floor; the powertrain part fails on its own boundary (4 floors)
+    # the truth's shift and lock-up law differed from the model's: a converter capacity 1.22 led by 16 in the
+    # criterion with the start at 0.12 of its floor, the powertrain part failing on its own boundary (4 floors)
     code, d = _diagnose(truth_logs, tmp_path, "control_rolling_4th")
     assert code == 0 and d["verdict"] == "consistent", d["verdict"]
 
@@ -46,4 +46,11 @@ def test_the_rolling_control_is_consistent_although_its_powertrain_part_fails(tr
 def test_the_low_mu_control_is_consistent(truth_logs, tmp_path):
     # a return-spring preload 2148 N for 1500 led the criterion: 648 N from the start, its model-form bound 474 N
     code, d = _diagnose(truth_logs, tmp_path, "control_low_mu")
+    assert code == 0 and d["verdict"] == "consistent", d["verdict"]
+
+
+def test_a_control_whose_best_fit_cannot_pin_its_size_is_consistent(truth_logs, tmp_path):
+    # the flat-road launch: "driveline compliance missing, stiffness 4590 N m/rad" led the criterion with a 95 %
+    # statistical sd of 4132 N m/rad: a size the log does not pin is no finding (rules._pinned)
+    code, d = _diagnose(truth_logs, tmp_path, "control_launch_flat")
     assert code == 0 and d["verdict"] == "consistent", d["verdict"]

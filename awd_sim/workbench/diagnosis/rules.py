@@ -176,6 +176,25 @@ def _in_failing_part(meas: Measurement, vehicle: Vehicle, h: Hypothesis) -> bool
     return any(r.status == "failing" and belongs(h, r.subsystem) for r in rows)
 
 
+#: a missing effect claimed although the starting model is within its floor must pin its size: the statistical
+#: sd of its primary parameter at most this share of its value (the value 3 sd from the effect-off end, 0 or infinity)
+WITHIN_FLOOR_PINNED_SD = 1.0 / 3.0
+
+
+def _pinned(r: HypothesisResult) -> bool:
+    """Whether a missing effect's primary parameter is pinned by the log (WITHIN_FLOOR_PINNED_SD; a relative sd is
+    the same for a stiffness and its compliance, so either end may switch the effect off); True for a parameter
+    change (its own within-floor rules apply). With the start within its floor the criterion's gain is the only
+    evidence, and any lag-like term buys some of it: truthsim's flat-road launch control gave "driveline compliance
+    missing, stiffness 4590 N m/rad" with a statistical sd of 4132, the right tyre relaxation 0.609 m one of 0.044."""
+    if r.was_enabled or not r.hypothesis.params:
+        return True
+    p = r.hypothesis.params[0]
+    sd = r.interval_parts.get(p.short, {}).get("statistical_sd")
+    x = r.values[p.short]
+    return sd is None or x == 0 or sd <= WITHIN_FLOOR_PINNED_SD * abs(x)
+
+
 #: a change claimed although the starting model is within its floor must exceed this many model-form bounds
 WITHIN_FLOOR_MODEL_FORM = 2.0
 
@@ -200,7 +219,7 @@ def _leads_within_floor(
     its floor. Not for a fit pinned at its bound or a nuisance-sized base parameter change, nor for a change of a
     parameter the model has whose 95 % interval holds its starting value (the data do not show a change) or that
     is within WITHIN_FLOOR_MODEL_FORM model-form bounds of it."""
-    if best is None or not significant or significant[0] is not best or _at_bound(best):
+    if best is None or not significant or significant[0] is not best or _at_bound(best) or not _pinned(best):
         return False
     if best.was_enabled and (_interval_holds_start(best) or not _beyond_model_form(best)):
         return False
