@@ -51,6 +51,9 @@ def test_hydraulics_within_its_floors_is_explained_by_time_constant_and_dead_tim
 
 
 def test_whole_vehicle_dead_time_alone_is_not_claimed_when_the_hydraulics_part_says_otherwise(case, tmp_path, capsys):
+    # the whole vehicle once claimed "dead time 0.098 s" alone; with the truth's shift form in the model its lead
+    # over the time constant is 6.5 in the criterion, so the log itself leaves them ambiguous; the part check that
+    # caught it is asserted directly below
     log, veh_file = case
     out = tmp_path / "d.json"
     code = main(["diagnose", str(log), "--vehicle", str(veh_file), "--quiet", "--json", str(out)])
@@ -58,9 +61,17 @@ def test_whole_vehicle_dead_time_alone_is_not_claimed_when_the_hydraulics_part_s
     text = capsys.readouterr().out
     assert d["verdict"] == "ambiguous", text[-2000:]
     assert code != 0
-    pc = d["part_check"]
-    assert pc["part"] == "hydraulics" and set(pc["found"]) == {"hydraulic_lag.time_constant", "hydraulic_lag.dead_time"}
     assert "hydraulic_lag.dead_time" in d["ambiguous"] and "hydraulic_lag.time_constant" in d["ambiguous"]
+
+
+def test_a_dead_time_alone_is_contradicted_by_the_hydraulics_part_explained_by_both(case):
+    from awd_sim.workbench.diagnosis.part_check import part_contradiction
+
+    log, veh_file = case
+    pc = part_contradiction(load_measurement(log), load_vehicle(veh_file), ["hydraulic_lag.dead_time"])
+    assert pc["kind"] == "contradicted" and pc["part"] == "hydraulics", pc
+    assert set(pc["found"]) == {"hydraulic_lag.time_constant", "hydraulic_lag.dead_time"}
+    assert pc["values"]["effects.hydraulic_lag.time_constant"] == pytest.approx(0.10, rel=0.05)
 
 
 def test_by_part_finds_the_lag_in_the_hydraulics_although_the_part_is_within_its_floors(case, tmp_path):
@@ -96,16 +107,24 @@ def test_a_part_that_cannot_separate_two_hypotheses_leaves_them_to_the_whole_veh
 
 
 def test_a_whole_vehicle_claim_its_observing_part_does_not_support_is_not_made(tmp_path):
-    """truthsim's rolling 4th-gear control at full length (the datasheet car: nothing to find): the whole vehicle
-    took up the two simulators' different shift and lock-up laws with a converter capacity 1.25, its evidence mostly
-    on engine_speed, the powertrain part's output; fitted in that part on its measured boundary (throttle and wheel
-    speeds in) the same hypothesis gains 2.4 over the file's value, so the claim is unsupported: unexplained."""
+    """truthsim's rolling 4th-gear control at full length (the datasheet car: nothing to find) with a vehicle file
+    that leaves out the truth's shift form (no torque phase, a linear speed blend, a lock-up waiting for speed ratio
+    0.9): the whole vehicle took up the two shift and lock-up laws with a converter capacity, its evidence mostly on
+    engine_speed, the powertrain part's output; fitted in that part on its measured boundary (throttle and wheel
+    speeds in) the same hypothesis gains 2.4 over the file's value, so the claim is unsupported: unexplained. With
+    the file as truthsim states its shift form, the control is consistent."""
     from truthsim.make_cases import main as make
 
     make([str(tmp_path), "--only", "control_rolling_4th"])
     out = tmp_path / "d.json"
     log, veh = tmp_path / "control_rolling_4th.csv", tmp_path / "control_rolling_4th.vehicle.yaml"
     main(["diagnose", str(log), "--vehicle", str(veh), "--quiet", "--json", str(out)])
+    assert json.loads(out.read_text())["verdict"] == "consistent"
+    text = veh.read_text().replace("torque_phase_time: 0.08", "torque_phase_time: 0.0")
+    text = text.replace("speed_blend: 1.0", "speed_blend: 0.0")
+    old = tmp_path / "old_form.vehicle.yaml"
+    old.write_text(text.replace("lockup_gear: 3", "lockup_gear: 3\n          lockup_min_speed_ratio: 0.9"))
+    main(["diagnose", str(log), "--vehicle", str(old), "--quiet", "--json", str(out)])
     d = json.loads(out.read_text())
     assert d["verdict"] == "unexplained", d["effects"][0]
     pc = d["part_check"]

@@ -130,7 +130,14 @@ def _diagnosis(
     out = _judge(s, results, [results[i] for i in rank], ic0, n_eff, base_ok,
                  suspect=lambda h: _in_failing_part(meas, s.vehicle, h),
                  separable=lambda names: V.separable_on(names, meas.table))  # fmt: skip
-    contradiction = _part_contradiction(meas, s.vehicle, out, results, _reduction_shares(s, out, results))
+    contradiction = _part_contradiction(
+        meas,
+        s.vehicle,
+        out,
+        results,
+        _reduction_shares(s, out, results),
+        lambda other, outputs: _outside_gap(s, out, results, n_eff, other, outputs),
+    )
     best = out.best
     s.stage = "confirming"
     s.tick()
@@ -210,6 +217,24 @@ def write_diagnosis(diagnosis: Diagnosis, path: str | Path) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(diagnosis.to_json() + "\n")
     return p
+
+
+def _outside_gap(
+    s: _HypothesisSearch, out: Any, results: list[HypothesisResult], n_eff: float, other: str, outputs: Sequence[str]
+) -> float | None:
+    """How far ahead of hypothesis ``other`` the best is in the criterion on the signals outside ``outputs`` (a
+    part's): N_eff (Q_other,out - Q_best,out) / Q_best, the first-order share of the criterion gap those signals
+    carry; None without both fits. Tells whether the rest of the log separates two hypotheses a part cannot."""
+    names = [r.name for r in results]
+    if out.best is None or out.best not in results or other not in names:
+        return None
+    ev = s.ev
+    d_b = ev.data_part(s.final(results.index(out.best)).r).reshape(len(ev.signals), ev.n)
+    d_o = ev.data_part(s.final(names.index(other)).r).reshape(len(ev.signals), ev.n)
+    outside = [i for i, c in enumerate(ev.signals) if c not in outputs]
+    q_b = float(np.sum(d_b**2))
+    diff = float(sum(np.sum(d_o[i] ** 2) - np.sum(d_b[i] ** 2) for i in outside))
+    return n_eff * diff / q_b if q_b > 0 else None
 
 
 def _reduction_shares(s: _HypothesisSearch, out: Any, results: list[HypothesisResult]) -> dict[str, float]:

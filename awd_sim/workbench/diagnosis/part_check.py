@@ -10,15 +10,16 @@ and the diagnosis is then not confident (truthsim's lag + dead time + spring log
 time of 0.098 s alone; the hydraulics replay, command to pressure, is explained by time constant 0.100 s and dead
 time 0.040 s together, the truth's 0.10 and 0.04). The claim is **alike** another when the part, on its own
 boundary, cannot tell them apart (its verdict ambiguous, the claim in its set) while its outputs carry most of the
-claim's evidence: the whole vehicle's lead then comes from the little evidence outside the part, where a model-form
-error of another part decides (CommonRoad's CG-position log: 62 % of the evidence on ay, yaw_rate and vy, where
-the lateral part cannot tell the CG position from the rear cornering stiffness; the whole vehicle took C_r by 12.6).
+claim's evidence and the signals outside it do not separate them either: the whole vehicle's lead then comes from
+how the model's form leans, not from the log (CommonRoad's CG-position log: 62 % of the evidence on ay, yaw_rate
+and vy, where the lateral part cannot tell the CG position from the rear cornering stiffness; the whole vehicle
+took C_r by 12.6, the signals outside the part put it 0.3 behind).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from awd_sim.params import Vehicle
@@ -88,14 +89,19 @@ def _unsupported(row: SubsystemResult, fit: PartFit | None, pv: PartVerdict, min
 
 
 def _alike(row: SubsystemResult, pv: PartVerdict, mine: list[str], claimed: Sequence[str],
-           observed: float) -> dict[str, Any]:  # fmt: skip
+           observed: float, outside_gap: Callable | None = None) -> dict[str, Any]:  # fmt: skip
     """{kind "alike", ...} when the part (whose outputs carry the share ``observed`` of the claim's evidence, at
-    least OBSERVED_SHARE) is ambiguous between the claim and a hypothesis the claim lacks; else {}. With less of
-    the evidence on the part's outputs the rest of the log may separate them (a road friction moves the wheel
-    slips too, a lateral friction scale does not: truthsim's peak-friction slalom, 46 % on ay, yaw_rate and vy)."""
+    least OBSERVED_SHARE) is ambiguous between the claim and a hypothesis the claim lacks; else {}. Not alike when
+    the signals outside the part put the claim DELTA_SIGNIFICANT ahead of each of them (``outside_gap``: name,
+    part outputs -> criterion gap on the other signals): a road friction moves the wheel slips too, a lateral
+    friction scale does not (truthsim's peak-friction slalom: 51 % of the claim's evidence on ay, yaw_rate and vy,
+    the rest of the log 134 ahead; CommonRoad's CG-position log: -0.3, alike)."""
     alike = [n for n in pv.ambiguous if n not in claimed]
     if pv.verdict != "ambiguous" or not set(mine) & set(pv.ambiguous) or not alike:
         return {}
+    gaps = [outside_gap(n, row.subsystem.outputs) for n in alike] if outside_gap is not None else [None]
+    if all(g is not None and g >= DELTA_SIGNIFICANT for g in gaps):
+        return {}  # the signals outside the part separate the claim from each of them
     return {
         "kind": "alike", "part": row.subsystem.name, "claimed": mine, "found": alike, "values": {},
         "observed_share": observed,
@@ -106,8 +112,9 @@ def _alike(row: SubsystemResult, pv: PartVerdict, mine: list[str], claimed: Sequ
 
 
 def part_contradiction(
-    meas: Measurement, vehicle: Vehicle, claimed: Sequence[str], shares: dict[str, float] | None = None
-) -> dict[str, Any]:
+    meas: Measurement, vehicle: Vehicle, claimed: Sequence[str], shares: dict[str, float] | None = None,
+    outside_gap: Callable[[str, Sequence[str]], float | None] | None = None,
+) -> dict[str, Any]:  # fmt: skip
     """{} when every part that holds one of the ``claimed`` hypothesis names supports the claim, else {kind, part,
     claimed, found, values, text} of the first that does not (module doc): "unsupported" when the part's outputs
     carry OBSERVED_SHARE of the claim's SSR reduction (``shares``: per signal) and the claim, fitted alone in the
@@ -124,7 +131,7 @@ def part_contradiction(
         observed = sum(v for c, v in (shares or {}).items() if c in row.subsystem.outputs and v > 0)
         if observed >= OBSERVED_SHARE:  # the part sees most of the claim's evidence: it must support it
             weak = _unsupported(row, _claim_fit(row, meas, vehicle, pv, mine, catalogue), pv, mine, observed)
-            weak = weak or _alike(row, pv, mine, claimed, observed)
+            weak = weak or _alike(row, pv, mine, claimed, observed, outside_gap)
             if weak:
                 return weak
         if pv.verdict != "confident" or pv.best is None:

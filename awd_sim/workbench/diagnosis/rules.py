@@ -4,7 +4,7 @@ nuisance-sized changes, fits at a bound, a start within its floor."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -306,7 +306,7 @@ def _at_bound(r: HypothesisResult) -> bool:
 
 def _part_contradiction(
     meas: Measurement, vehicle: Vehicle, out: _Verdict, results: list[HypothesisResult],
-    shares: dict[str, float] | None = None,
+    shares: dict[str, float] | None = None, outside_gap: Callable[[str, Sequence[str]], float | None] | None = None,
 ) -> dict:  # fmt: skip
     """A confident claim its part does not support on its own boundary (diagnosis.part_check; ``shares``: each
     signal's share of the claim's SSR reduction): unexplained; one whose part is explained by something else:
@@ -316,7 +316,7 @@ def _part_contradiction(
     if out.verdict != "confident" or out.best is None:
         return {}
     claimed = list(out.pair["names"]) if out.pair.get("applied") else [out.best.name]
-    found = part_contradiction(meas, vehicle, claimed, shares or {})
+    found = part_contradiction(meas, vehicle, claimed, shares or {}, outside_gap)
     if found.get("kind") == "unsupported":
         out.verdict, out.ambiguous, out.start_within_floor, out.pair = "unexplained", [], False, {}
     elif found:
