@@ -441,6 +441,15 @@ class _Judged:
     ambiguous: list[CampaignResult] = field(default_factory=list)
 
 
+def _alike_by_physics(a: CampaignResult, b: CampaignResult, logs: Sequence[CampaignLog]) -> bool:
+    """Whether ``a`` and ``b`` are alike by physics on every log (the single-log rule, verdict.separable_on): no
+    log holds the manoeuvre that separates them. A criterion gap between a shared and a per-log parameter then
+    comes from their counts and the model's form, not from the logs (truthsim's two rolling-resistance launches,
+    the flat one's grade not stated: rolling resistance 33 ahead of a grade per log)."""
+    names = (a.hypothesis.name, b.hypothesis.name)
+    return V.alike_by_physics(names) and not any(lg.separates_alike for lg in logs)
+
+
 def judge(
     js: JointSearch, results: list[CampaignResult], logs: Sequence[CampaignLog]
 ) -> tuple[str, list[CampaignResult], list[CampaignResult]]:
@@ -457,7 +466,8 @@ def judge(
     ordered = explaining + [r for r in ordered if r not in explaining]
     ref = next((r for r in explaining if not r.at_bound), explaining[0])
     amb = [r for r in explaining if r is ref or (not r.at_bound and (r.ic - ref.ic < V.DELTA_AMBIGUOUS or
-                                                                     js.alike(ref, r)))]  # fmt: skip
+                                                                     js.alike(ref, r) or
+                                                                     _alike_by_physics(ref, r, logs)))]  # fmt: skip
     if ref is not ordered[0]:
         ordered.remove(ref)
         ordered.insert(0, ref)

@@ -179,13 +179,19 @@ STANDSTILL_MPS, PEDAL_OFF = 0.1, 0.05  # [m/s], [0-1]
 REVERSAL_RAD = 2.5  # [rad] heading change while moving: the run was driven in both directions
 
 
+def alike_by_physics(names: set[str] | Sequence[str]) -> bool:
+    """Whether hypotheses ``names`` are alike by physics on any log without the manoeuvre of :func:`separable_on`
+    (rolling resistance and grade: both a constant longitudinal force once rolling)."""
+    return {_family(n) for n in names} == _LONGITUDINAL_CONSTANT
+
+
 def separable_on(names: set[str] | Sequence[str], table: pd.DataFrame) -> bool:
     """Whether ``table`` holds the manoeuvre that separates hypotheses alike by physics (the rule's text in
     :func:`separating`). Rolling resistance vs grade, both a constant longitudinal force once rolling: only a
     standstill with brakes and throttle released for ROLL_AWAY_S (a grade starts a roll, rolling resistance acts
     on no stationary wheel) or a run driven in both directions (a grade changes sign) separates them. Other pairs:
     True (their criterion gap decides)."""
-    if {_family(n) for n in names} != _LONGITUDINAL_CONSTANT:
+    if not alike_by_physics(names):
         return True
     t = table["t"].to_numpy()
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
