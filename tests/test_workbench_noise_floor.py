@@ -93,8 +93,10 @@ def test_forty_percent_more_drag_fails_vx_on_the_same_log(straight):
     assert not vx.passed and vx.status == "above noise" and vx.error_to_noise > 3.0
     assert vx.windows, "a failing signal lists the time windows outside its corridor"
     assert not res.passed
-    # at most 0.1 m/s^2 more deceleration against 0.05 m/s^2 sensor noise: visible, but within 3 sigma
-    assert res.signals["ax"].error_to_noise > 2.0 * exact.signals["ax"].error_to_noise
+    # at most 0.1 m/s^2 more deceleration against 0.05 m/s^2 sensor noise: visible, but within 3 sigma (1.99 x
+    # noise against the exact model's 1.08; 2.18 and 1.05 while the lock-up waited for speed ratio 0.9)
+    assert res.signals["ax"].error_to_noise > 1.5 * exact.signals["ax"].error_to_noise
+    assert res.signals["ax"].passed
 
 
 def test_noise_criterion_off_falls_back_to_the_configured_checks(straight):

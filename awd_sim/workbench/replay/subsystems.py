@@ -99,8 +99,8 @@ def _clutch_pack(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
 
 
 def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
-    """The run at the carrier-speed scale of :data:`CARRIER_SCALES` whose engine speed is closest (least squares)
-    to the logged one, when it is logged (the wheel-speed sensors' scale error moves every shift point); at
+    """The run at the carrier-speed scale of :data:`CARRIER_SCALES` whose engine speed is closest (median absolute
+    error) to the logged one, when it is logged (the wheel-speed sensors' scale error moves every shift point); at
     ``start["carrier_scale"]`` when that is given (a fit holds the starting model's)."""
     if "carrier_scale" in start:
         scales: tuple[float, ...] = (start["carrier_scale"],)
@@ -111,7 +111,9 @@ def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
         return runs[0]
     we = u["engine_speed"]
     ok = np.isfinite(we)
-    return min(runs, key=lambda y: float(np.sum((y["engine_speed"][ok] - we[ok]) ** 2)))
+    # the median absolute error: the scale shows in the long stretches where engine speed follows the wheels, a
+    # square sum lets a launch flare or one shift's transient pick it
+    return min(runs, key=lambda y: float(np.median(np.abs(y["engine_speed"][ok] - we[ok]))))
 
 
 def _powertrain_at(vehicle: Vehicle, u: dict, dt: float, start: dict, scale: float) -> dict:
