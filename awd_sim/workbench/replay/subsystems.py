@@ -99,9 +99,9 @@ def _clutch_pack(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
 
 
 def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
-    """The run at the carrier-speed scale of :data:`CARRIER_SCALES` whose engine speed is closest (median absolute
-    error) to the logged one, when it is logged (the wheel-speed sensors' scale error moves every shift point); at
-    ``start["carrier_scale"]`` when that is given (a fit holds the starting model's)."""
+    """The run at the carrier-speed scale of :data:`CARRIER_SCALES`, refined by half a step, whose engine speed is
+    closest (least squares) to the logged one, when it is logged (the wheel-speed sensors' scale error moves every
+    shift point); at ``start["carrier_scale"]`` when that is given (a fit holds the starting model's)."""
     if "carrier_scale" in start:
         scales: tuple[float, ...] = (start["carrier_scale"],)
     else:
@@ -111,9 +111,13 @@ def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
         return runs[0]
     we = u["engine_speed"]
     ok = np.isfinite(we)
-    # the median absolute error: the scale shows in the long stretches where engine speed follows the wheels, a
-    # square sum lets a launch flare or one shift's transient pick it
-    return min(runs, key=lambda y: float(np.median(np.abs(y["engine_speed"][ok] - we[ok]))))
+
+    def ssr(y: dict) -> float:
+        return float(np.sum((y["engine_speed"][ok] - we[ok]) ** 2))
+
+    best = min(runs, key=ssr)  # then a half step either side: a shift point moves with the scale
+    q, half = float(best["carrier_scale"][0]), 0.5 * (CARRIER_SCALES[1] - CARRIER_SCALES[0])
+    return min([best, *(_powertrain_at(vehicle, u, dt, start, q + d) for d in (-half, half))], key=ssr)
 
 
 def _powertrain_at(vehicle: Vehicle, u: dict, dt: float, start: dict, scale: float) -> dict:
