@@ -101,3 +101,33 @@ def test_the_lock_up_engages_at_any_speed_ratio_unless_the_file_asks_for_one(ice
     pt.state.since_shift = 0.0
     pt.step(1.0, (wc, wc, wc, wc))
     assert not pt.state.shifting and pt.state.lockup_capacity == 0.0
+
+
+def test_a_logged_start_on_the_old_gears_speed_with_the_target_gear_logged_replays_the_shift(ice):
+    # the uncut run: 3rd, lock-up closed, throttle released above the 3-4 line; the log starts where the shift does
+    tr = dataclasses.replace(ice.ice.transmission, gear_signal="target")
+    veh = with_effect(dataclasses.replace(ice, ice=dataclasses.replace(ice.ice, transmission=tr)), "shift_dynamics",
+                      True, torque_phase_time=0.08, speed_blend=1.0)  # fmt: skip
+    v = 1.05 * tr.upshift_speed_low_throttle[2]  # [m/s] above the 3 -> 4 line at throttle 0
+    wc = v / veh.wheels.radius
+    whole = IcePowertrainModel(veh, 0.01, 0.0025)
+    whole.start_rolling(v, 0.6, gear=3)
+    whole.state.since_shift = 0.0  # the shift waits for min_time_between_shifts
+    assert whole.state.locked
+    while not whole.state.shifting:
+        we0 = whole.outputs(0.0, (wc,) * 4)["engine_speed"]
+        whole.step(0.0, (wc,) * 4)
+    cut = IcePowertrainModel(veh, 0.01, 0.0025)
+    cut.start_rolling(v, 0.0, gear=4, engine_speed=we0)  # the log: target gear 4, the engine on 3rd's speed
+    assert cut.state.shifting and (cut.state.gear, cut.state.target_gear) == (3, 4)
+    a, b = [], []
+    for _ in range(60):
+        a.append(whole.outputs(0.0, (wc,) * 4)["engine_speed"])
+        b.append(cut.outputs(0.0, (wc,) * 4)["engine_speed"])
+        whole.step(0.0, (wc,) * 4)
+        cut.step(0.0, (wc,) * 4)
+    n4 = wc * veh.driveline.final_drive_ratio * tr.gear_ratios[3]
+    assert np.max(np.abs(np.array(a) - np.array(b))) < 0.02 * n4  # within 2 % of 4th's speed through the shift
+    plain = IcePowertrainModel(veh, 0.01, 0.0025)  # a log in 4th whose engine is on 4th's speed: no shift
+    plain.start_rolling(v, 0.0, gear=4, engine_speed=n4)
+    assert not plain.state.shifting

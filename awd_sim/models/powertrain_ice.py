@@ -712,6 +712,35 @@ class IcePowertrainModel:
         st.turbine_speed = omega_t
         st.engine_free = self.has_tc and not lock_ok
         st.since_shift = self.tr.min_time_between_shifts
+        old_gear = self._shift_under_way(omega_c, int(st.gear), engine_speed)
+        if old_gear:
+            st.gear, st.target_gear, st.shifting, st.shift_elapsed = old_gear, st.gear, True, 0.0
+            st.shift_duration = float(self._pr["shift_duration"] + self._pr["torque_phase"])
+            st.locked, st.lockup_capacity, st.engine_free = False, 0.0, self.has_tc
+            st.turbine_speed = omega_c * self.nf * self._ratio(old_gear)
+            st.engine_speed = engine_speed
+
+    #: a logged start whose engine speed is this close (relative) to a neighbouring gear's synchronous speed
+    SHIFT_START_MATCH = 0.02
+
+    def _shift_under_way(self, omega_c: float, gear: int, engine_speed: float | None) -> int:
+        """The gear a logged start is shifting from (0: none). With ``gear`` the target gear from a shift's start
+        (transmission gear_signal "target"), an engine on a neighbouring gear's synchronous speed (within
+        SHIFT_START_MATCH) where that gear would hold the lock-up closed is still rigid in it: the shift to
+        ``gear`` has just begun (truthsim's coast from 12 m/s: logged 4th, the engine on 3rd's 191 rad/s)."""
+        if engine_speed is None or self.tr.gear_signal != "target" or not self.has_tc:
+            return 0
+        tc = self.tc
+        for old in (gear - 1, gear + 1):
+            if not 1 <= old <= len(self.tr.gear_ratios):
+                continue
+            w_old = omega_c * self.nf * self._ratio(old)
+            locked = 0 < tc.lockup_gear <= old and w_old > tc.lockup_speed
+            near = abs(engine_speed - w_old) <= self.SHIFT_START_MATCH * w_old
+            w_new = omega_c * self.nf * self._ratio(gear)
+            if locked and near and abs(engine_speed - w_old) < abs(engine_speed - w_new):
+                return old
+        return 0
 
     # -- engine, converter, schedule (Python faces of the kernels) ---------------------------------------------
     def engine_torque(self, omega_e: float, throttle: float) -> float:
