@@ -70,3 +70,23 @@ def test_a_lag_that_only_half_of_the_log_shows_does_not_predict_the_other_half()
     gains = held_out_gains(subsystem("hydraulics"), tab, vehicle, lag, ["awd_pressure"], {})
     assert gains[0] < -min(whole)  # the first half's lag makes the lag-free second half worse
     assert gains[1] < 0.01 * min(whole)  # the second half finds no lag: the first half predicted as by the file
+
+
+def test_a_part_finding_the_whole_log_does_not_confirm_is_not_claimed(tmp_path):
+    """Issue 17, 4: the system-level run confirms a part's finding. CommonRoad's multi-body BMW 320i (a third-party
+    truth) with the model file's yaw inertia 25 % high: the lateral part, on its boundary, took a rear cornering
+    stiffness 19 % high; the whole log prefers the yaw inertia, so the part is ambiguous and the whole vehicle
+    finds the yaw inertia (truth 1792 kg m^2)."""
+    pytest.importorskip("vehiclemodels")
+    from truthsim.make_cases import main as make
+
+    make([str(tmp_path), "--short", "--only", "cr_param_yaw_inertia"])
+    out = tmp_path / "d.json"
+    log, veh = tmp_path / "cr_param_yaw_inertia.csv", tmp_path / "cr_param_yaw_inertia.vehicle.yaml"
+    main(["diagnose", str(log), "--vehicle", str(veh), "--by-part", "--quiet", "--json", str(out)])
+    d = json.loads(out.read_text())
+    (lat,) = [p for p in d["part_verdicts"] if p["subsystem"] == "lateral"]
+    assert lat["verdict"] == "ambiguous" and lat["system_pick"] == "body.yaw_inertia", lat["verdict"]
+    best = d["system"]["effects"][0]
+    assert d["verdict"] == "confident" and best["name"] == "body.yaw_inertia"
+    assert best["parameters"]["yaw_inertia"] == pytest.approx(1792.0, rel=0.15)

@@ -81,6 +81,28 @@ def _system_hypotheses(diagnosed: list[PartVerdict], vehicle: Vehicle) -> list[s
     return [h.name for h in hypotheses(vehicle) if h.name in alike or not any(belongs(h, sub) for sub in judged)]
 
 
+#: the part's runners-up the system-level run weighs against its claim
+SYSTEM_CHECK_RIVALS = 2
+
+
+def _confirmed_by_system(
+    pv: PartVerdict, meas: Measurement, vehicle: Vehicle, processes: Any, diagnose_kw: dict
+) -> PartVerdict:
+    """Issue 17, 4: a part's finding is confirmed by the system-level run. The whole-vehicle diagnosis on the whole
+    log weighs the part's claim against its SYSTEM_CHECK_RIVALS runners-up; when it confidently prefers a rival,
+    the part is ambiguous between the two (its set goes to the whole-vehicle search, step 3). CommonRoad's
+    yaw-inertia log: the lateral part took a rear cornering stiffness 19 % high, the whole log the yaw inertia."""
+    claim = pv.best.hypothesis.name
+    rivals = [f.hypothesis.name for f in pv.fits[1:] if not f.failed and " + " not in f.hypothesis.name]
+    if " + " in claim or not rivals:
+        return pv
+    d = diagnose(meas, vehicle, effects=[claim, *rivals[:SYSTEM_CHECK_RIVALS]], processes=processes,
+                 **diagnose_kw)  # fmt: skip
+    if d.verdict != "confident" or d.best is None or d.best.name == claim:
+        return pv
+    return dataclasses.replace(pv, verdict="ambiguous", ambiguous=[claim, d.best.name], system_pick=d.best.name)
+
+
 def _verdict(part_verdicts: list[PartVerdict], system: Diagnosis | None) -> str:
     verdicts = [p.verdict for p in part_verdicts] + ([system.verdict] if system is not None else [])
     for v in ("confident", "ambiguous", "unexplained"):
@@ -108,6 +130,8 @@ def diagnose_hierarchy(
         pv = diagnose_part(r, meas, fixed)
         if pv.verdict == "consistent":  # within its floors and nothing claimed: its hypotheses stay for the vehicle
             continue
+        if pv.verdict == "confident" and pv.best is not None:
+            pv = _confirmed_by_system(pv, meas, fixed, processes, diagnose_kw)
         verdicts.append(pv)
         if pv.verdict == "confident" and pv.best is not None:
             fixed = pv.best.hypothesis.vehicle(fixed, list(pv.best.values.values()))

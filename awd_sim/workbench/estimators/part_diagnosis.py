@@ -127,6 +127,9 @@ class PartVerdict:
     #: other); empty when no hypothesis explains the part
     held_out: list[float] = field(default_factory=list)
     held_out_hypothesis: str = ""
+    #: the hypothesis the whole vehicle confidently prefers among the part's claim and its runners-up (the claim
+    #: then not confirmed at system level: diagnose_hierarchy), else ""
+    system_pick: str = ""
 
     @property
     def best(self) -> PartFit | None:
@@ -138,6 +141,9 @@ class PartVerdict:
             vals = ", ".join(f"{p.split('.')[-1]} = {v:.4g}" for p, v in self.best.values.items())
             return f"{name}: CONFIDENT - {self.best.hypothesis.name} ({vals}); {self.start_worst:.1f} -> " \
                    f"{self.best.worst:.1f} floors"  # fmt: skip
+        if self.verdict == "ambiguous" and self.system_pick:
+            return (f"{name}: AMBIGUOUS - the part points to {self.ambiguous[0]}, the whole log to "
+                    f"{self.system_pick} (the system-level run does not confirm the part's finding)")  # fmt: skip
         if self.verdict == "ambiguous":
             return f"{name}: AMBIGUOUS - {{{', '.join(self.ambiguous)}}} explain it alike"
         if self.verdict == "consistent":
@@ -155,7 +161,7 @@ class PartVerdict:
         return {"subsystem": self.subsystem.name, "verdict": self.verdict, "ambiguous": self.ambiguous,
                 "start_ssr": self.start_ssr, "start_worst_floor": self.start_worst,
                 "fits": [f.to_dict() for f in self.fits], "held_out_gains": self.held_out,
-                "held_out_hypothesis": self.held_out_hypothesis}  # fmt: skip
+                "held_out_hypothesis": self.held_out_hypothesis, "system_pick": self.system_pick}  # fmt: skip
 
 
 def _residuals(tab: pd.DataFrame, sim: pd.DataFrame | None, names: list[str], latency: float) -> list[np.ndarray]:
