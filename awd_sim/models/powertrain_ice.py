@@ -110,7 +110,7 @@ ICE_STATE = make_dtype([
     ("turbine_speed", "f8"),  # omega_t at the gearbox input, a state during a shift's inertia phase
     ("gear", "i8"),  # engaged gear, 1-based (the old gear until the oncoming clutch locks)
     ("target_gear", "i8"),  # gear being shifted into (== gear when not shifting)
-    ("shifting", "b1"),  # inertia phase under way: turbine free, shift clutches slipping
+    ("shifting", "b1"),  # a shift under way: its torque phase (turbine rigid) or inertia phase (turbine free)
     ("shift_elapsed", "f8"),  # [s] time since the shift began
     ("shift_duration", "f8"),  # [s] length of this shift: its inertia phase plus its torque phase
     ("since_shift", "f8"),  # [s] time since the last shift ended
