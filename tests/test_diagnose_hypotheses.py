@@ -157,3 +157,15 @@ def test_the_mass_nuisance_absorbs_a_mass_error_unless_the_hypothesis_fits_the_m
     free = ev.evaluate(ev.obj.base_table, mass=False)
     assert free.mass == 0.0 and free.r.size == ev.base.r.size
     assert free.ssr > 2.0 * ev.base.ssr
+
+
+def test_a_missing_effect_is_fitted_with_its_model_form_options_at_their_defaults(ice):
+    # shift_dynamics has three options (downshift_dip, torque_phase_time, speed_blend): fitted with the effect they
+    # took a missing shift-dynamics diagnosis from 272 to 581 simulations on a 20 s launch
+    from awd_sim.params import with_effect
+    from awd_sim.workbench.estimators.hypotheses import hypotheses
+
+    (h,) = [h for h in hypotheses(with_effect(ice, "shift_dynamics", False)) if h.name == "shift_dynamics"]
+    assert [p.short for p in h.params] == ["shift_time", "torque_dip"]
+    on = {x.name for x in hypotheses(ice)}  # switched on, each option is a parameter hypothesis of its own
+    assert {"shift_dynamics.torque_phase_time", "shift_dynamics.speed_blend"} <= on

@@ -187,9 +187,9 @@ def hypotheses(vehicle: Vehicle, only: typing.Iterable[str] | None = None) -> li
     for name, e in CATALOGUE.items():
         if ptype not in e.applies_to or name in vehicle.stated:  # stated: fixed by the log's test conditions
             continue
-        if not vehicle.on(name):
+        if not vehicle.on(name):  # switched on with its model-form options (optional) at their defaults
             prim = e.primary_param
-            order = ([prim] if prim else []) + [p.name for p in e.params if p.name != prim]
+            order = ([prim] if prim else []) + [p.name for p in e.params if p.name != prim and not p.optional]
             params = tuple(_effect_param(vehicle, name, p) for p in order)
             out.append(Hypothesis(name, "missing effect", params, name, e.signals, e.summary))
             continue
