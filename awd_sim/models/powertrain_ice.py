@@ -49,6 +49,7 @@ __all__ = [
 
 LOCKUP_RELEASE_MARGIN = 20.0  # [rad/s] the lock-up opens below lockup_speed minus this
 SLIPPING_START_SPEED_RATIO = 0.9  # a logged start below this speed ratio SR shows the converter slipping (open)
+SHIFT_START_MATCH = 0.02  # a logged start this close (relative) to a neighbouring gear's synchronous speed
 MIN_SHIFT_TIME = 0.15  # [s] inertia phase without shift_dynamics (a quick clutch-to-clutch shift)
 STABILITY_MARGIN = 0.02  # spurious growth per co-simulation step the stability check accepts
 ROAD_SPEED = 60.0  # [m/s] speed of the weakest tyre damping assumed by the co-simulation stability check
@@ -447,6 +448,14 @@ def _update_lockup(p, s, omega_t):
 
 
 @kernel
+def _begin_shift(p, s, new):
+    """A shift from the engaged gear into ``new`` begins: the lock-up opens, the shift's clock starts."""
+    s.locked, s.lockup_capacity = False, 0.0
+    s.target_gear, s.shifting, s.shift_elapsed = new, True, 0.0
+    s.shift_duration = p.shift_duration + p.torque_phase
+
+
+@kernel
 def _update_shift(p, s, throttle, speed):
     """Shift schedule; a shift opens the lock-up and starts an inertia phase (shift_time, else MIN_SHIFT_TIME)."""
     if s.shifting:
@@ -463,11 +472,8 @@ def _update_shift(p, s, throttle, speed):
         new = s.gear + 1
     elif s.gear > 1 and speed < _downshift_speed(p, s.gear - 1, thr):
         new = s.gear - 1
-    if new == s.gear:
-        return
-    s.locked, s.lockup_capacity = False, 0.0
-    s.target_gear, s.shifting, s.shift_elapsed = new, True, 0.0
-    s.shift_duration = p.shift_duration + p.torque_phase
+    if new != s.gear:
+        _begin_shift(p, s, new)
 
 
 @kernel
@@ -700,8 +706,7 @@ class IcePowertrainModel:
             gear = 1 + sum(speed > self._upshift_speed(g, throttle) for g in range(1, n))
         st.gear = st.target_gear = min(max(int(gear), 1), n)
         omega_t = omega_c * self.nf * self._ratio(int(st.gear))
-        tc = self.tc
-        lock_ok = self.has_tc and 0 < tc.lockup_gear <= st.gear and omega_t > tc.lockup_speed
+        lock_ok = self._locks(int(st.gear), omega_t)
         if engine_speed is not None and abs(engine_speed - omega_t) > (1.0 - SLIPPING_START_SPEED_RATIO) * omega_t:
             lock_ok = False  # the log shows the converter slipping
         st.locked = lock_ok
@@ -714,31 +719,30 @@ class IcePowertrainModel:
         st.since_shift = self.tr.min_time_between_shifts
         old_gear = self._shift_under_way(omega_c, int(st.gear), engine_speed)
         if old_gear:
-            st.gear, st.target_gear, st.shifting, st.shift_elapsed = old_gear, st.gear, True, 0.0
-            st.shift_duration = float(self._pr["shift_duration"] + self._pr["torque_phase"])
-            st.locked, st.lockup_capacity, st.engine_free = False, 0.0, self.has_tc
+            new, st.gear = int(st.gear), old_gear
+            _begin_shift(self._pr, self._s[0], new)
+            st.engine_free = self.has_tc
             st.turbine_speed = omega_c * self.nf * self._ratio(old_gear)
             st.engine_speed = engine_speed
 
-    #: a logged start whose engine speed is this close (relative) to a neighbouring gear's synchronous speed
-    SHIFT_START_MATCH = 0.02
+    def _locks(self, gear: int, omega_t: float) -> bool:
+        """Whether the lock-up would be closed in ``gear`` at turbine speed ``omega_t`` [rad/s]."""
+        return self.has_tc and 0 < self.tc.lockup_gear <= gear and omega_t > self.tc.lockup_speed
 
     def _shift_under_way(self, omega_c: float, gear: int, engine_speed: float | None) -> int:
         """The gear a logged start is shifting from (0: none). With ``gear`` the target gear from a shift's start
         (transmission gear_signal "target"), an engine on a neighbouring gear's synchronous speed (within
         SHIFT_START_MATCH) where that gear would hold the lock-up closed is still rigid in it: the shift to
         ``gear`` has just begun (truthsim's coast from 12 m/s: logged 4th, the engine on 3rd's 191 rad/s)."""
-        if engine_speed is None or self.tr.gear_signal != "target" or not self.has_tc:
+        if engine_speed is None or self.tr.gear_signal != "target":
             return 0
-        tc = self.tc
+        w_new = omega_c * self.nf * self._ratio(gear)
         for old in (gear - 1, gear + 1):
             if not 1 <= old <= len(self.tr.gear_ratios):
                 continue
             w_old = omega_c * self.nf * self._ratio(old)
-            locked = 0 < tc.lockup_gear <= old and w_old > tc.lockup_speed
-            near = abs(engine_speed - w_old) <= self.SHIFT_START_MATCH * w_old
-            w_new = omega_c * self.nf * self._ratio(gear)
-            if locked and near and abs(engine_speed - w_old) < abs(engine_speed - w_new):
+            near = abs(engine_speed - w_old) <= SHIFT_START_MATCH * w_old
+            if self._locks(old, w_old) and near and abs(engine_speed - w_old) < abs(engine_speed - w_new):
                 return old
         return 0
 
