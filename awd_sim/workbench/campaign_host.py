@@ -103,7 +103,7 @@ class LogHost:
             self.name, self.meas.source, self.conditions, n=ev.n, n_signals=len(ev.signals), dt=ev.dt,
             n_valid=ev.n_valid, n_eff0=self.search.n_eff0, q0=ev.base.ssr, base_within=self.base_within,
             n_sims=ev.n_sims,
-            separates_alike=V.separable_on(("rolling_resistance.coefficient", "road_grade"), self.meas.table),
+            separates_alike=V.holds_separating_manoeuvre(self.meas.table),
         )  # fmt: skip
 
     def testable(self, hyps: Sequence[Hypothesis]) -> list[bool]:

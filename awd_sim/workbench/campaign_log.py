@@ -45,8 +45,8 @@ class CampaignLog:
     base_within: tuple = (False, "", 0.0)  # verdict.signals_within of the starting model
     n_sims: int = 0  # simulations run on the log so far
     parts: list = field(default_factory=list)  # hierarchy.SubsystemResult per part
-    #: the log holds the manoeuvre that separates the pairs alike by physics (verdict.separable_on: a roll-away
-    #: or a run driven both ways, for rolling resistance and grade)
+    #: the log holds the manoeuvre that separates the pairs alike by physics (verdict.holds_separating_manoeuvre:
+    #: a roll-away or a run driven both ways, for rolling resistance and grade)
     separates_alike: bool = True
 
     def data_part(self, r: Any) -> Any:

@@ -66,6 +66,9 @@ __all__ = [
     "model_form_bound",
     "project_out",
     "separating",
+    "separable_on",
+    "alike_by_physics",
+    "holds_separating_manoeuvre",
 ]
 
 Z_FLOOR = 3.0
@@ -186,13 +189,17 @@ def alike_by_physics(names: set[str] | Sequence[str]) -> bool:
 
 
 def separable_on(names: set[str] | Sequence[str], table: pd.DataFrame) -> bool:
-    """Whether ``table`` holds the manoeuvre that separates hypotheses alike by physics (the rule's text in
-    :func:`separating`). Rolling resistance vs grade, both a constant longitudinal force once rolling: only a
-    standstill with brakes and throttle released for ROLL_AWAY_S (a grade starts a roll, rolling resistance acts
-    on no stationary wheel) or a run driven in both directions (a grade changes sign) separates them. Other pairs:
-    True (their criterion gap decides)."""
-    if not alike_by_physics(names):
-        return True
+    """Whether ``table`` can tell the hypotheses ``names`` apart: they are not alike by physics, or it holds the
+    manoeuvre that separates them (the rule's text in :func:`separating`). Rolling resistance vs grade, both a
+    constant longitudinal force once rolling: only a standstill with brakes and throttle released for ROLL_AWAY_S
+    (a grade starts a roll, rolling resistance acts on no stationary wheel) or a run driven in both directions (a
+    grade changes sign) separates them. Other pairs: True (their criterion gap decides)."""
+    return not alike_by_physics(names) or holds_separating_manoeuvre(table)
+
+
+def holds_separating_manoeuvre(table: pd.DataFrame) -> bool:
+    """Whether ``table`` holds the manoeuvre that separates the hypotheses alike by physics (:func:`separable_on`):
+    a standstill with brakes and throttle released for ROLL_AWAY_S, or a run driven in both directions."""
     t = table["t"].to_numpy()
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     cols = table.columns
