@@ -228,13 +228,18 @@ def _outside_gap(
     names = [r.name for r in results]
     if out.best is None or out.best not in results or other not in names:
         return None
+    q_b = _signal_ssr(s, s.final(results.index(out.best)).r)
+    q_o = _signal_ssr(s, s.final(names.index(other)).r)
+    total = sum(q_b.values())
+    diff = sum(q_o[c] - q_b[c] for c in q_b if c not in outputs)
+    return n_eff * diff / total if total > 0 else None
+
+
+def _signal_ssr(s: _HypothesisSearch, r: np.ndarray) -> dict[str, float]:
+    """The data part's square sum per signal of the profiled residual ``r``."""
     ev = s.ev
-    d_b = ev.data_part(s.final(results.index(out.best)).r).reshape(len(ev.signals), ev.n)
-    d_o = ev.data_part(s.final(names.index(other)).r).reshape(len(ev.signals), ev.n)
-    outside = [i for i, c in enumerate(ev.signals) if c not in outputs]
-    q_b = float(np.sum(d_b**2))
-    diff = float(sum(np.sum(d_o[i] ** 2) - np.sum(d_b[i] ** 2) for i in outside))
-    return n_eff * diff / q_b if q_b > 0 else None
+    d = ev.data_part(r).reshape(len(ev.signals), ev.n)
+    return {c: float(np.sum(d[i] ** 2)) for i, c in enumerate(ev.signals)}
 
 
 def _reduction_shares(s: _HypothesisSearch, out: Any, results: list[HypothesisResult]) -> dict[str, float]:
@@ -242,9 +247,7 @@ def _reduction_shares(s: _HypothesisSearch, out: Any, results: list[HypothesisRe
     grows); {} without a best. Tells which signals carry a claim's evidence (diagnosis.part_check)."""
     if out.best is None or out.best not in results:
         return {}
-    ev = s.ev
-    d0 = ev.data_part(ev.base.r).reshape(len(ev.signals), ev.n)
-    d1 = ev.data_part(s.final(results.index(out.best)).r).reshape(len(ev.signals), ev.n)
-    drop = {c: float(np.sum(d0[i] ** 2) - np.sum(d1[i] ** 2)) for i, c in enumerate(ev.signals)}
+    q0, q1 = _signal_ssr(s, s.ev.base.r), _signal_ssr(s, s.final(results.index(out.best)).r)
+    drop = {c: q0[c] - q1[c] for c in q0}
     total = sum(v for v in drop.values() if v > 0)
     return {c: v / total for c, v in drop.items()} if total > 0 else {}

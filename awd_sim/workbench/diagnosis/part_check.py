@@ -99,9 +99,10 @@ def _alike(row: SubsystemResult, pv: PartVerdict, mine: list[str], claimed: Sequ
     alike = [n for n in pv.ambiguous if n not in claimed]
     if pv.verdict != "ambiguous" or not set(mine) & set(pv.ambiguous) or not alike:
         return {}
-    gaps = [outside_gap(n, row.subsystem.outputs) for n in alike] if outside_gap is not None else [None]
-    if all(g is not None and g >= DELTA_SIGNIFICANT for g in gaps):
-        return {}  # the signals outside the part separate the claim from each of them
+    if outside_gap is not None:
+        gaps = [outside_gap(n, row.subsystem.outputs) for n in alike]
+        if all(g is not None and g >= DELTA_SIGNIFICANT for g in gaps):
+            return {}  # the signals outside the part separate the claim from each of them
     return {
         "kind": "alike", "part": row.subsystem.name, "claimed": mine, "found": alike, "values": {},
         "observed_share": observed,
