@@ -64,10 +64,15 @@ def assert_only_own_rows(bag: Path, scenario: Path, partial: bool = False) -> in
     # a bag cut short by the collision (``partial``) may hold only some topics: every column it has is checked
     assert partial or "yaw" in graph.columns
     exact = [c for c in graph.columns if c not in ("t", "yaw")]
-    pd.testing.assert_frame_equal(graph[exact], own[exact], check_exact=True)
+    if partial:  # a cut step may hold only some topics: a missing message (NaN) is no foreign one
+        got, want = graph[exact].to_numpy(), own[exact].to_numpy()
+        assert np.all(np.isnan(got) | (got == want)), "a recorded value differs from the run's own"
+    else:
+        pd.testing.assert_frame_equal(graph[exact], own[exact], check_exact=True)
     if "yaw" in graph.columns:
         yaw_g, yaw_r = graph["yaw"].to_numpy(), own["yaw"].to_numpy()
-        assert np.all(np.abs(yaw_g - yaw_r) <= 8 * np.finfo(float).eps * np.maximum(1.0, np.abs(yaw_r)))
+        close = np.abs(yaw_g - yaw_r) <= 8 * np.finfo(float).eps * np.maximum(1.0, np.abs(yaw_r))
+        assert np.all(close | (partial & np.isnan(yaw_g)))
     return len(graph)
 
 
