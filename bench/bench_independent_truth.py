@@ -5,7 +5,9 @@
 
 Strict score (issue 17): missing/parameter/two_effect -> confident, naming an expected parameter, fitted within
 15 % of the truth; alike -> ambiguous naming the alike set, or confident and right; control -> consistent;
-foreign -> unexplained (never confident). Every case is printed, found or not.
+foreign -> unexplained (never confident); a foreign effect with a parameter error (CommonRoad's tyre with its
+sign(camber) force, ``cr_foreign_camber_*``) -> nothing confident, or the expected parameter found within 15 %.
+Every case is printed, found or not.
 
 --campaign: every alike case diagnosed as a campaign with the manoeuvre that separates the pair, taken from the
 test set by its data: a case of the same truth car (the truth's edits but the road's grade) whose sidecar states
@@ -74,12 +76,12 @@ def _family(p: str) -> str:
 
 def _false_claim(case: dict, got: dict[str, float]) -> bool:
     """Whether confident findings ``got`` ({parameter path: value}) claim something false: anything on a control
-    or a foreign log; else a parameter the truth did not change, or an expected one more than 15 % off (a right
-    but incomplete claim, one of two effects, is not false)."""
+    or a foreign log without a parameter error; else a parameter the truth did not change, or an expected one more
+    than 15 % off (a right but incomplete claim, one of two effects, is not false)."""
     if not got:
         return False
     cat, exp = case["category"], {e["parameter"]: e["value"] for e in case.get("expected", [])}
-    if cat in ("control", "foreign"):
+    if cat == "control" or (cat == "foreign" and not exp):
         return True
     fam = {_family(p) for p in exp}
     off = [p for p in got if p in exp and abs(got[p] - exp[p]) > 0.15 * abs(exp[p])]
@@ -127,7 +129,7 @@ def _score_hierarchy(case: dict, hd) -> tuple[bool, str]:
     )
     if cat == "control":
         return hd.verdict == "consistent", text
-    if cat == "foreign":
+    if cat == "foreign" and (hd.verdict != "confident" or not exp):  # with a parameter error: found, or nothing
         return hd.verdict != "confident", text
     if cat == "alike" and hd.verdict == "ambiguous":
         return set(case.get("alike", [])) <= _families(amb), text
@@ -144,7 +146,7 @@ def _score(case: dict, d) -> tuple[bool, str]:
     cat, exp = case["category"], {e["parameter"]: e["value"] for e in case.get("expected", [])}
     if cat == "control":
         return d.verdict == "consistent", d.verdict
-    if cat == "foreign":
+    if cat == "foreign" and (d.verdict != "confident" or not exp):  # with a parameter error: found, or nothing
         return d.verdict != "confident", d.verdict
     if d.verdict == "ambiguous":
         alike = set(case.get("alike", []))

@@ -74,15 +74,15 @@ def test_a_lag_that_only_half_of_the_log_shows_does_not_predict_the_other_half()
 
 def test_a_part_finding_the_whole_log_does_not_confirm_is_not_claimed(tmp_path):
     """Issue 17, 4: the system-level run confirms a part's finding. CommonRoad's multi-body BMW 320i (a third-party
-    truth) with the model file's yaw inertia 25 % high: the lateral part, on its boundary, took a rear cornering
-    stiffness 19 % high; the whole log prefers the yaw inertia, so the part is ambiguous and the whole vehicle
-    finds the yaw inertia (truth 1792 kg m^2)."""
+    truth; its tyre's sign(camber) force kept, a foreign effect) with the model file's yaw inertia 25 % high: the
+    lateral part, on its boundary, took a rear cornering stiffness 19 % high; the whole log prefers the yaw
+    inertia, so the part is ambiguous and the whole vehicle finds the yaw inertia (truth 1792 kg m^2)."""
     pytest.importorskip("vehiclemodels")
     from truthsim.make_cases import main as make
 
-    make([str(tmp_path), "--short", "--only", "cr_param_yaw_inertia"])
+    make([str(tmp_path), "--short", "--only", "cr_foreign_camber_yaw_inertia"])
     out = tmp_path / "d.json"
-    log, veh = tmp_path / "cr_param_yaw_inertia.csv", tmp_path / "cr_param_yaw_inertia.vehicle.yaml"
+    log, veh = tmp_path / "cr_foreign_camber_yaw_inertia.csv", tmp_path / "cr_foreign_camber_yaw_inertia.vehicle.yaml"
     main(["diagnose", str(log), "--vehicle", str(veh), "--by-part", "--quiet", "--json", str(out)])
     d = json.loads(out.read_text())
     (lat,) = [p for p in d["part_verdicts"] if p["subsystem"] == "lateral"]

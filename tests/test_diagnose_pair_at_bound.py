@@ -1,7 +1,7 @@
 """A pair whose member is fitted at its bound is not applied (it wants a value outside its range and stands in for
-something else), on a log of CommonRoad's multi-body model (a third-party truth): the model file's rear cornering
-stiffness is 20 % low; fitted alone it comes out at the truth's value, and paired with the mass the mass went to
-its lower bound (0.8 x the file's) and the pair was claimed."""
+something else), on a log of CommonRoad's multi-body model (a third-party truth, its tyre with the sign(camber)
+force): the file's rear cornering stiffness is 20 % low; fitted alone it comes out at the truth's value, and paired
+with the mass the mass went to its lower bound (0.8 x the file's) and the pair was claimed."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import json
 
 from awd_sim.cli import main
 
-CASE = "cr_param_cornering_stiffness_rear"
+CASE = "cr_foreign_camber_cornering_stiffness_rear"
 
 
 def test_a_pair_with_the_mass_at_its_bound_is_not_claimed(tmp_path, capsys):

@@ -133,7 +133,8 @@ def test_a_whole_vehicle_claim_its_observing_part_does_not_support_is_not_made(t
 
 
 def test_a_claim_its_part_cannot_tell_from_another_is_ambiguous_naming_both(tmp_path):
-    """CommonRoad's multi-body BMW 320i (a third-party truth, not our model) on steer steps, the model file's CG
+    """CommonRoad's multi-body BMW 320i (a third-party truth, not our model; its tyre's sign(camber) force kept, a
+    foreign effect) on steer steps, the model file's CG
     0.15 m further back than the truth's: the whole vehicle took a rear cornering stiffness 17 % high (C_r leads
     the CG position by 12.6). The lateral part, replayed on its measured boundary (steer and vx in), explains ay,
     yaw_rate and vy by either alike, and those carry most of the claim's evidence (62 %): the claim is not
@@ -141,9 +142,9 @@ def test_a_claim_its_part_cannot_tell_from_another_is_ambiguous_naming_both(tmp_
     pytest.importorskip("vehiclemodels")
     from truthsim.make_cases import main as make
 
-    make([str(tmp_path), "--short", "--only", "cr_param_cg_position"])
+    make([str(tmp_path), "--short", "--only", "cr_foreign_camber_cg_position"])
     out = tmp_path / "d.json"
-    log, veh = tmp_path / "cr_param_cg_position.csv", tmp_path / "cr_param_cg_position.vehicle.yaml"
+    log, veh = tmp_path / "cr_foreign_camber_cg_position.csv", tmp_path / "cr_foreign_camber_cg_position.vehicle.yaml"
     code = main(["diagnose", str(log), "--vehicle", str(veh), "--quiet", "--json", str(out)])
     d = json.loads(out.read_text())
     assert code == 1 and d["verdict"] == "ambiguous", d["verdict"]

@@ -9,7 +9,7 @@ values of the parameters the model file gets wrong or lacks.  Programs take a ti
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 BAR = 1e5
 OFF = {"enabled": False}
@@ -558,7 +558,7 @@ def all_cases() -> list[Case]:
     cs.extend(commonroad_cases())
     for i, c in enumerate(cs):
         c.seed = 1000 + i
-    return cs
+    return cs + camber_shift_cases(cs)
 
 
 # ---------------------------------------------------------------------------- third-party truth: CommonRoad MB
@@ -589,6 +589,7 @@ def commonroad_cases() -> list[Case]:
     25 m/s in the throttle front-end's 6th gear; the vehicle file under test is the translation with model_edits."""
     tr = _cr_translation()
     v, common = 25.0, {"v0": 25.0, "gear0": 6, "t_pre": 2.0, "truth": "commonroad"}
+    tyre = {"camber_shifts": False}  # the package's tyre without its sign(camber) force (commonroad.py)
     sweep_text = "sine sweep 0.2-1.5 Hz, 0.012 rad at 25 m/s (ay < 3 m/s^2), speed hold"
     step_text = "step steer +-0.015 rad at 25 m/s (0.2 rad/s ramps, ay ~3.7 m/s^2), speed hold"
 
@@ -608,6 +609,7 @@ def commonroad_cases() -> list[Case]:
             sweep_prog,
             12.0,
             verdict="consistent",
+            extras=tyre,
             **common,
         ),
         Case(
@@ -619,6 +621,7 @@ def commonroad_cases() -> list[Case]:
             step_prog,
             9.0,
             verdict="consistent",
+            extras=tyre,
             **common,
         ),
     ]
@@ -633,6 +636,7 @@ def commonroad_cases() -> list[Case]:
             sweep_prog,
             12.0,
             model_edits={"vehicle.body.yaw_inertia": round(1.25 * iz, 3)},
+            extras=tyre,
             expected=[_e("body.yaw_inertia", iz)],
             **common,
         ),
@@ -646,6 +650,7 @@ def commonroad_cases() -> list[Case]:
             sweep_prog,
             12.0,
             model_edits={"vehicle.tire.cornering_stiffness_rear": round(0.8 * cr, 3)},
+            extras=tyre,
             expected=[_e("tire.cornering_stiffness_rear", cr)],
             **common,
         ),
@@ -659,6 +664,7 @@ def commonroad_cases() -> list[Case]:
             step_prog,
             9.0,
             model_edits={"vehicle.body.cg_to_front_axle": round(a + 0.15, 6)},
+            extras=tyre,
             expected=[_e("body.cg_to_front_axle", a)],
             **common,
         ),
@@ -672,9 +678,30 @@ def commonroad_cases() -> list[Case]:
             "(dry, p_dy1); the tyre-road peak of the truth is 0.7 p_dy1",
             lambda ts: cr_steer_program(ts, v, slalom(ts, 0.04, 0.5)),
             12.0,
-            extras={"road_friction": 0.7},
-            expected=[_e("tire.peak_friction", round(0.7 * tr["tire.peak_friction"], 6))],
+            extras={"road_friction": 0.7} | tyre,
+            # the slalom at constant speed loads the tyres laterally only: the road's friction is found as the
+            # lateral peak, either by the peak friction or by the lateral-to-longitudinal ratio (mu_y = 0.7 p_dy1)
+            expected=[
+                _e("tire.peak_friction", round(0.7 * tr["tire.peak_friction"], 6)),
+                _e("effects.tire_lateral_saturation.lateral_friction_scale", 0.7),
+            ],
             **common,
         ),
     ]
+    return out
+
+
+def camber_shift_cases(cases: list[Case]) -> list[Case]:
+    """Each CommonRoad case again with the package's tyre as it is (``camber_shifts`` on: a lateral force of
+    sign(camber) 3.7 % Fz per tyre, a ~1.4 Hz limit cycle in straight running and ~5 % more yaw gain in a turn), a
+    foreign effect for any datasheet model: right is no confident claim, or the case's own parameter found; each
+    keeps its case's seed (the same sensor errors)."""
+    out = []
+    for c in cases:
+        if c.truth != "commonroad":
+            continue
+        name = "cr_foreign_camber_" + c.name.removeprefix("cr_").removeprefix("control_").removeprefix("param_")
+        text = c.text + "; the package's tyre with its sign(camber) shifts (foreign)"
+        extras = c.extras | {"camber_shifts": True}
+        out.append(replace(c, name=name, category="foreign", verdict="unexplained", text=text, extras=extras))
     return out

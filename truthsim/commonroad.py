@@ -31,6 +31,11 @@ to the front).  Adapter choices:
 Road friction (a truth condition, ``road_friction``): PAC2002's friction scaling lambda_mu on the peak factors,
 p_dx1 and p_dy1 x mu (the cornering and slip stiffness K = p_k1 Fz are unchanged, as in PAC2002).
 
+The tyre's camber shifts (``camber_shifts``, a case extra, default off): the package's PAC2002 multiplies its
+horizontal and vertical camber shifts by sign(camber), not by camber (below).  No datasheet model has that force,
+so a control or parameter case with it is no control: those cases zero p_hy1, p_hy3, p_vy1, p_vy3, and the
+``cr_foreign_camber_*`` cases keep the package's tyre as it is (a foreign effect for the workbench).
+
 Translation into the datasheet schema (``translate``; the committed file ``commonroad_bmw320i.yaml``) -- see there.
 
 Properties of the MB found while writing this (kept: the MB is the truth): its planar terms put the "left" wheels at
@@ -79,7 +84,8 @@ def cr_parameters(road_friction: float = 1.0, camber_shifts: bool = True):
     """CommonRoad parameter set 2 (BMW 320i) with its tyre; a road friction scales the tyre's peak factors.
 
     ``camber_shifts=False`` zeroes the tyre's camber-signed horizontal/vertical shifts (p_hy1, p_hy3, p_vy1, p_vy3):
-    a test hook that leaves the pure bicycle physics of the MB, never used for a case."""
+    the package's tyre without the force that switches with sign(camber) (see the module docstring), the tyre of
+    every case but the ``cr_foreign_camber_*`` ones (``extras.camber_shifts``)."""
     p = copy.deepcopy(parameters_vehicle2())
     if road_friction != 1.0:
         p.tire.p_dx1 *= road_friction
@@ -315,8 +321,9 @@ def run_case(case, short: bool = False, dt: float = DT) -> tuple[dict, dict]:
     errors).  The front-end takes the translation's powertrain numbers (the truth car's, not the model file's)."""
     from .sensors import apply_sensors
 
-    if case.truth_edits or set(case.extras) - {"road_friction"}:
-        raise ValueError(f"{case.name}: the CommonRoad truth takes only extras.road_friction")
+    if case.truth_edits or set(case.extras) - {"road_friction", "camber_shifts"}:
+        raise ValueError(f"{case.name}: the CommonRoad truth takes only extras.road_friction and camber_shifts")
+    p = cr_parameters(float(case.extras.get("road_friction", 1.0)), bool(case.extras.get("camber_shifts", False)))
     ts = 0.6 if short else 1.0
     true = simulate(
         case.program(ts),
@@ -324,7 +331,7 @@ def run_case(case, short: bool = False, dt: float = DT) -> tuple[dict, dict]:
         t_pre=case.t_pre,
         v0=case.v0,
         gear=case.gear0,
-        road_friction=float(case.extras.get("road_friction", 1.0)),
+        p=p,
         raw=load_raw(VEHICLE_FILE),
         dt=dt,
     )
