@@ -262,20 +262,21 @@ def _root_cause(
     :func:`_rank_failures`. A chain of waits that ends at a node still running (neither stopped nor failed) is
     read again for up to ``chain_s`` [s wall]: that node is most likely waiting itself and times out within its
     step timeout (on a loaded machine the nodes waiting for one stopped node time out seconds apart: with 2 s
-    here a CI run blamed the stopped driver as "took no part" with the awd_controller as reporter).
+    here a CI run blamed the stopped driver as "took no part" with the awd_controller as reporter; with a node of
+    the run stopped, twice that: a loaded CI run blamed it so after 7 s with the chassis as reporter).
     A node of the run found stopped (SIGSTOP) while another one crashed or timed out waiting for someone else
     is blamed (``what`` "stopped"): a stopped recorder, say, acknowledges nothing, and the chassis then fails to
     publish."""
     time.sleep(settle_s)
-    deadline = time.monotonic() + chain_s
+    start = time.monotonic()
     while True:
         blamed, reporter, what, chain = _rank_failures(procs, log_dir, names)
         proc = procs.get(blamed)
         running = proc is not None and proc.poll() is None and not _stopped(proc)
-        if what != "timeout" or not running or time.monotonic() > deadline:
+        stopped = [n for n, p in procs.items() if p.poll() is None and _stopped(p)]
+        if what != "timeout" or not running or time.monotonic() - start > chain_s * (2 if stopped else 1):
             break
         time.sleep(0.1)
-    stopped = [n for n, p in procs.items() if p.poll() is None and _stopped(p)]
     if what in ("timeout", "crash") and stopped and blamed not in stopped:
         return stopped[0], reporter, "stopped", [reporter, stopped[0]]
     return blamed, reporter, what, chain
