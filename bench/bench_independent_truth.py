@@ -4,7 +4,8 @@
     python bench/bench_independent_truth.py [--short] [--diagnose] [--campaign] [--cases NAME,NAME] [--out DIR]
 
 Strict score (issue 17): missing/parameter/two_effect -> confident, naming an expected parameter, fitted within
-15 % of the truth; alike -> ambiguous naming the alike set, or confident and right; control -> consistent;
+15 % of the truth; alike (or a case whose log leaves its effect alike by physics: ``alike`` set) -> ambiguous
+naming the alike set, or confident and right; control -> consistent;
 foreign -> unexplained (never confident); a foreign effect with a parameter error (CommonRoad's tyre with its
 sign(camber) force, ``cr_foreign_camber_*``) -> nothing confident, or the expected parameter found within 15 %.
 Every case is printed, found or not.
@@ -131,7 +132,7 @@ def _score_hierarchy(case: dict, hd) -> tuple[bool, str]:
         return hd.verdict == "consistent", text
     if cat == "foreign" and (hd.verdict != "confident" or not exp):  # with a parameter error: found, or nothing
         return hd.verdict != "confident", text
-    if cat == "alike" and hd.verdict == "ambiguous":
+    if case.get("alike") and hd.verdict == "ambiguous":
         return set(case.get("alike", [])) <= _families(amb), text
     hits = [p for p in exp if p in got and abs(got[p] - exp[p]) <= 0.15 * abs(exp[p])]
     # a confident finding about something the truth did not change (another parameter of an expected effect, such
@@ -150,7 +151,7 @@ def _score(case: dict, d) -> tuple[bool, str]:
         return d.verdict != "confident", d.verdict
     if d.verdict == "ambiguous":
         alike = set(case.get("alike", []))
-        return cat == "alike" and bool(alike) and alike <= _families(d.ambiguous), "{" + ",".join(d.ambiguous) + "}"
+        return bool(alike) and alike <= _families(d.ambiguous), "{" + ",".join(d.ambiguous) + "}"
     if d.verdict != "confident" or d.best is None:
         return False, d.verdict
     b = d.best

@@ -249,6 +249,9 @@ def all_cases() -> list[Case]:
             truth_edits={"effects.rolling_resistance": {"enabled": True, "coefficient": 0.013}},
             model_edits={"effects.rolling_resistance": OFF},
             expected=[_e("effects.rolling_resistance.coefficient", 0.013)],
+            # a coast-down on a road of unstated grade: the missing force is constant, as a grade's (issue 17, 5:
+            # physics alike on this log is never confident)
+            alike=["road_grade", "rolling_resistance"],
         )
     )
     lag_steps = [
