@@ -77,34 +77,6 @@ def test_an_upshift_torque_phase_holds_the_turbine_on_the_old_gear_then_the_cosi
     assert wt[-1] == pytest.approx(w_b, rel=1e-9)
 
 
-def test_the_cosine_blend_is_one_of_the_speed_ratio_while_the_carrier_accelerates(ice):
-    """A 1 -> 2 upshift with the carrier speed rising at 8 rad/s^2 (a full-throttle launch's): after the torque
-    phase the turbine is at (N_1 + (N_2 - N_1) (1 - cos pi u) / 2) N_f omega_c(t), the truth's blended ratio on the
-    moving carrier (the gap of the speeds alone fell 5.6 % of the ratio gap behind it at u = 1/4)."""
-    veh = with_effect(ice, "shift_dynamics", True, torque_phase_time=0.08, speed_blend=1.0)
-    pt = IcePowertrainModel(veh, 0.01, 0.0025)
-    nf, ratios, accel, wc0 = veh.driveline.final_drive_ratio, veh.ice.transmission.gear_ratios, 8.0, 30.0
-    pt.start_rolling(wc0 * veh.wheels.radius, 0.9, gear=1)
-    s = pt._s[0]
-    s["target_gear"], s["shifting"], s["shift_elapsed"] = 2, True, 0.0
-    s["shift_duration"] = pt._p[0]["shift_duration"] + pt._p[0]["torque_phase"]
-    t_inertia = float(pt._p[0]["shift_duration"])
-    wcs, wt = [], []
-    k = 0
-    while pt.state.shifting:
-        wc = wc0 + accel * 0.01 * k
-        pt.outputs(0.9, (wc, wc, wc, wc))
-        pt.step(0.9, (wc, wc, wc, wc))
-        k += 1
-        wcs.append(wc0 + accel * 0.01 * k)  # the carrier at the step's end
-        wt.append(pt.state.turbine_speed)
-    for share in (0.25, 0.5, 0.75):
-        j = 7 + round(share * t_inertia / 0.01)
-        ratio = ratios[0] + (ratios[1] - ratios[0]) * 0.5 * (1.0 - math.cos(math.pi * share))
-        gap = (ratios[0] - ratios[1]) * nf * wcs[j]
-        assert abs(wt[j] - ratio * nf * wcs[j]) <= 0.01 * gap, (share, wt[j], ratio * nf * wcs[j])
-
-
 def test_without_the_options_the_inertia_phase_is_linear_and_starts_at_once(ice):
     wt, w_a, w_b, t_inertia = _turbine_through_an_upshift(ice)
     assert len(wt) == round(t_inertia / 0.01)

@@ -321,53 +321,34 @@ def _torque_phase_flow(p, s, drive, elapsed):
 
 
 @kernel
-def _inertia_torque(p, s, wc, wt, drive, i_free, elapsed, accel):
+def _inertia_torque(p, s, wc, wt, drive, i_free, elapsed):
     """Net shift-clutch torque [N*m] of the inertia phase: omega_t brought to the new gear's synchronous speed
     omega_b at its end along the blend c(u) = u + b ((1 - cos pi u) / 2 - u) of the way from the old one (u the
-    phase's elapsed share, b = speed_blend), a blend of the speed ratio r = omega_t / omega_c: each internal step
-    closes the share k = (c(u1) - c(u0)) / (1 - c(u0)) of the remaining ratio gap, r1 = r0 + k (N_b - r0), and
-    the turbine follows the carrier's predicted acceleration ``accel`` [rad/s^2] at r1 (truthsim's README: "speed
-    ratio cosine blend"; the gap of the speeds alone left the turbine 20 rad/s below it in a launch's 1-2
-    upshift). Returns (net clutch torque [N*m], ``follow`` = I r1 accel, the share of it that makes the turbine
-    follow the carrier: an inertia reaction the chassis takes implicitly, published as driveline inertia by
-    :func:`_outputs` and added back to the published torque; explicit in the torque, it made the co-simulation
-    diverge in a drive cycle's shift).
-    b = 0: the speed gap closed linearly over the remaining time. Closing a share of the gap keeps the torque's
-    sensitivity to the carrier speed near the linear law's (at most about twice it, near the end); tracking a
-    target speed each internal step made it I_t N^2 / h and the co-simulation diverged."""
+    phase's elapsed share, b = speed_blend): each internal step closes the share (c(u1) - c(u0)) / (1 - c(u0)) of
+    the remaining gap omega_b - omega_t (b = 0: the gap closed linearly over the remaining time). Closing a share
+    of the gap keeps the torque's sensitivity to the carrier speed near the linear law's (at most about twice it,
+    near the end); tracking a target speed each internal step made it I_t N^2 / h and the co-simulation diverged."""
     h = p.h
     t0, t1 = _inertia_phase(p, s)
-    n_b = p.final_drive * _ratio(p, s.target_gear)
-    sync = n_b * wc
+    sync = p.final_drive * _ratio(p, s.target_gear) * wc
     if p.speed_blend <= 0.0:
-        return drive - i_free * (sync - wt) / max(t1 - elapsed, h), 0.0
+        return drive - i_free * (sync - wt) / max(t1 - elapsed, h)
     u0 = min(max((elapsed - t0) / (t1 - t0), 0.0), 1.0)
     u1 = min(max((elapsed + h - t0) / (t1 - t0), 0.0), 1.0)
     c0 = u0 + p.speed_blend * (0.5 * (1.0 - math.cos(math.pi * u0)) - u0)
     c1 = u1 + p.speed_blend * (0.5 * (1.0 - math.cos(math.pi * u1)) - u1)
     share = (c1 - c0) / (1.0 - c0) if c0 < 1.0 - 1e-12 else 1.0
-    r1 = (1.0 - share) * (wt / wc if wc > 1e-6 else n_b) + share * n_b
-    follow = i_free * r1 * accel
-    return drive - i_free * share * (sync - wt) / h - follow, follow
-
-
-@kernel
-def _follow_ratio(p, s):
-    """Carrier torque per unit of the inertia phase's follow reaction [-]: N_f N eta of the lower-ratio gear, whose
-    clutch carries a driving shift's torque (the oncoming one of an upshift, the old one of a downshift)."""
-    g_lo = _by_ratio(p, s.gear, s.target_gear)[0]
-    return p.final_drive * _ratio(p, g_lo) * _eta(p, g_lo, 1.0)
+    return drive - i_free * share * (sync - wt) / h
 
 
 # -- one internal step ----------------------------------------------------------------------------------------
 @kernel
-def _flow(p, s, throttle, wc, we, wt, elapsed, accel):
+def _flow(p, s, throttle, wc, we, wt, elapsed):
     """Torques [N*m] and accelerations [rad/s^2] over one internal step h with the carrier speed wc held:
     (t_comb, t_pump, t_turb, t_lockup, t_in, t_lo, t_hi, t_out, alpha_e, alpha_t, held) — combustion after
     torque reduction, pump (effective, incl. the implicit term), turbine, lock-up (engine -> turbine), gearbox
     input, shift clutch of the lower ratio (>= 0) and of the higher ratio (<= 0), front carrier; held: the
-    lock-up clutch sticks over this step (slip ends at zero); t_pub: the carrier torque published to the chassis
-    (t_out but the inertia reaction the published driveline inertia carries)."""
+    lock-up clutch sticks over this step (slip ends at zero)."""
     h = p.h
     f = _reduction(p, s, elapsed)
     t_lu = tp = tt = alpha_e = 0.0
@@ -390,21 +371,20 @@ def _flow(p, s, throttle, wc, we, wt, elapsed, accel):
     g = s.gear
     if not s.shifting:
         t_out = p.final_drive * _ratio(p, g) * _eta(p, g, drive) * drive
-        return t_comb, tp, tt, t_lu, drive, 0.0, 0.0, t_out, alpha_e, 0.0, held, t_out
+        return t_comb, tp, tt, t_lu, drive, 0.0, 0.0, t_out, alpha_e, 0.0, held
     if _in_torque_phase(p, s, elapsed):
         t_lo, t_hi, t_out = _torque_phase_flow(p, s, drive, elapsed)
-        return t_comb, tp, tt, t_lu, drive, t_lo, t_hi, t_out, alpha_e, 0.0, False, t_out
+        return t_comb, tp, tt, t_lu, drive, t_lo, t_hi, t_out, alpha_e, 0.0, False
     joined = (not p.has_tc) and wt >= p.idle_speed
     i_free = p.gear_inertia[g - 1] + (p.engine_inertia if joined else 0.0)
-    t_net, follow = _inertia_torque(p, s, wc, wt, drive, i_free, elapsed, accel)
+    t_net = _inertia_torque(p, s, wc, wt, drive, i_free, elapsed)
     t_lo, t_hi = max(t_net, 0.0), min(t_net, 0.0)
     g_lo, g_hi = _by_ratio(p, g, s.target_gear)
     t_out = p.final_drive * (
         _ratio(p, g_lo) * _eta(p, g_lo, t_lo) * t_lo + _ratio(p, g_hi) * _eta(p, g_hi, t_hi) * t_hi
     )
     alpha_t = (drive - t_net) / i_free
-    t_pub = t_out + _follow_ratio(p, s) * follow  # the follow reaction comes back through the published inertia
-    return t_comb, tp, tt, t_lu, drive, t_lo, t_hi, t_out, (alpha_e if not joined else alpha_t), alpha_t, False, t_pub
+    return t_comb, tp, tt, t_lu, drive, t_lo, t_hi, t_out, (alpha_e if not joined else alpha_t), alpha_t, False
 
 
 @kernel
@@ -513,8 +493,8 @@ def _advance(p, s, led, throttle, wc):
     for j in range(p.n_sub):
         elapsed = s.shift_elapsed + j * h
         # a turbine rigid with the carrier follows the carrier's predicted (extrapolated) speed
-        t_comb, t_pump, t_turb, t_lu, t_in, t_lo, t_hi, t_out, alpha_e, alpha_t, held, t_pub = _flow(
-            p, s, throttle, wc, we, wt + 0.5 * h * dwt, elapsed, accel
+        t_comb, t_pump, t_turb, t_lu, t_in, t_lo, t_hi, t_out, alpha_e, alpha_t, held = _flow(
+            p, s, throttle, wc, we, wt + 0.5 * h * dwt, elapsed
         )
         we1, wt1 = we + h * alpha_e, wt + h * (alpha_t if not rigid_turbine else dwt)
         if s.shifting and not torque_phase and t_end - elapsed <= 1.001 * h:
@@ -525,7 +505,7 @@ def _advance(p, s, led, throttle, wc):
         if not p.has_tc:
             we1 = max(wt1, p.idle_speed)
         _book(p, led, s, wc, t_comb, t_pump, t_turb, t_lu, t_in, t_lo, t_hi, t_out, we, wt, we1, wt1)
-        torque += t_pub
+        torque += t_out
         we, wt = we1, wt1
     s.engine_speed, s.turbine_speed = we, wt
     s.engine_free, s.turbine_free = engine_free, s.shifting and not torque_phase
@@ -583,10 +563,6 @@ def _outputs(params, state, pending_state, pending_energy, throttle, wc, advance
     if _in_torque_phase(p, s, s.shift_elapsed):  # the turbine rigid with the carrier through _rigid_gear
         n_r = p.final_drive * _ratio(p, _rigid_gear(p, s, s.shift_elapsed))
         inertia = p.gear_inertia[g - 1] * n_r * n_r
-    elif s.shifting and p.speed_blend > 0.0:  # the turbine follows the carrier at its ratio r (_inertia_torque)
-        joined = (not p.has_tc) and s.turbine_speed >= p.idle_speed
-        i_free = p.gear_inertia[g - 1] + (p.engine_inertia if joined else 0.0)
-        inertia = i_free * (s.turbine_speed / wc if wc > 1e-6 else 0.0) * _follow_ratio(p, s)
     elif s.shifting:
         inertia = 0.0
     else:
@@ -620,13 +596,6 @@ def _padded(values, size: int, what: str, source: str) -> np.ndarray:
     return out
 
 
-def lockup_closes(vehicle: Vehicle, gear: int, omega_t: float) -> bool:
-    """Whether the lock-up of ``vehicle``'s converter is closed, steady, in ``gear`` at turbine speed ``omega_t``
-    [rad/s]: gear >= lockup_gear and omega_t > lockup_speed (the lock-up command, _update_lockup)."""
-    tc = vehicle.ice.torque_converter
-    return vehicle.on("torque_converter") and 0 < tc.lockup_gear <= gear and omega_t > tc.lockup_speed
-
-
 class IcePowertrainModel:
     """The ``powertrain`` node's model for an ICE vehicle (front-based: drives the front carrier).
 
@@ -642,7 +611,6 @@ class IcePowertrainModel:
             raise ValueError(f"{vehicle.source}: vehicle {vehicle.name!r} has no ICE powertrain")
         self.v = vehicle
         self.e, self.tc, self.tr = vehicle.ice.engine, vehicle.ice.torque_converter, vehicle.ice.transmission
-        self.vehicle = vehicle
         self.dt, self.n_sub = cosim_step, max(1, int(round(cosim_step / internal_step)))
         self.h = cosim_step / self.n_sub
         self.has_tc = vehicle.on("torque_converter")
@@ -759,7 +727,7 @@ class IcePowertrainModel:
 
     def _locks(self, gear: int, omega_t: float) -> bool:
         """Whether the lock-up would be closed in ``gear`` at turbine speed ``omega_t`` [rad/s]."""
-        return lockup_closes(self.vehicle, gear, omega_t)
+        return self.has_tc and 0 < self.tc.lockup_gear <= gear and omega_t > self.tc.lockup_speed
 
     def _shift_under_way(self, omega_c: float, gear: int, engine_speed: float | None) -> int:
         """The gear a logged start is shifting from (0: none). With ``gear`` the target gear from a shift's start

@@ -38,7 +38,7 @@ import pandas as pd
 
 from awd_sim.conventions import INPUT_SIGNALS, OUTPUT_SIGNALS
 from awd_sim.models.coupling import AwdModule, clutch_capacity
-from awd_sim.models.powertrain_ice import IcePowertrainModel, lockup_closes
+from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import SignalFilters
 from awd_sim.params import Vehicle
 from awd_sim.simulation import logged_start
@@ -51,9 +51,6 @@ SCALE_SLIP = 0.04  # [1] ... plus this share of the carrier speed: two sensors' 
 #: the powertrain replay profiles the measured carrier speed's scale error (its sensors' 2 % sd, two averaged):
 #: the replay is run at each of these scale factors and the one closest to the logged engine speed kept
 CARRIER_SCALES = tuple(1.0 + 0.005 * i for i in range(-6, 7))
-#: ... or read off the log where the lock-up holds the engine to the wheels (rigid_carrier_scale): the logged gear
-#: unchanged RIGID_SETTLE_S [s] either side, the ratio within RIGID_BAND of 1, at least RIGID_MIN_S [s] of it
-RIGID_SETTLE_S, RIGID_BAND, RIGID_MIN_S = 0.5, 0.03, 1.0
 REPLAY_STEP = 0.01  # [s] step of the component replays (the default co-simulation step)
 WHEELS = ("fl", "fr", "rl", "rr")
 WHEEL_SPEEDS = tuple(f"wheel_speed_{w}" for w in WHEELS)
@@ -101,43 +98,12 @@ def _clutch_pack(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
     return {"awd_torque": torque}
 
 
-def rigid_carrier_scale(vehicle: Vehicle, u: dict, dt: float) -> float | None:
-    """The carrier-speed scale q [-] read off the log's kinematics where the closed lock-up holds the engine to
-    the front carrier: omega_e = q N_g N_f (w_fl + w_fr) / 2 (the logged gear's ratio N_g, final drive N_f), in
-    a gear the logged gear holds RIGID_SETTLE_S either side (no shift, the lock-up's ramp over), where the lock-up
-    closes (powertrain_ice.lockup_closes at the logged engine speed) and the ratio is within RIGID_BAND of 1; the
-    median there. None with less than RIGID_MIN_S of such samples, or without a logged gear and engine speed.
-    Read from the kinematics alone, it is not moved by a shift law's error (truthsim's shift-time log: the
-    least-squares scale 0.995 for none, which put the model's 2-3 upshift 0.12 s late)."""
-    gear, we = u.get("gear"), u.get("engine_speed")
-    if gear is None or we is None or not vehicle.on("torque_converter"):
-        return None
-    g = np.rint(gear).astype(int)
-    n = max(1, int(round(RIGID_SETTLE_S / dt)))
-    steady = np.zeros(g.size, dtype=bool)
-    for k in range(n, g.size - n):
-        steady[k] = g[k - n] == g[k] == g[k + n] and (g[k - n : k + n + 1] == g[k]).all()
-    ratios = vehicle.ice.transmission.gear_ratios
-    ok = steady & (g >= 1) & (g <= len(ratios))
-    wc = 0.5 * (u["wheel_speed_fl"] + u["wheel_speed_fr"])
-    kin = np.where(ok, wc * vehicle.driveline.final_drive_ratio * np.take(ratios, np.clip(g, 1, len(ratios)) - 1), 0)
-    locked = np.array([o and lockup_closes(vehicle, int(gk), float(w)) for o, gk, w in zip(ok, g, we, strict=True)])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = we / kin
-    use = locked & np.isfinite(q) & (np.abs(q - 1.0) < RIGID_BAND)
-    if use.sum() * dt < RIGID_MIN_S:
-        return None
-    return float(np.median(q[use]))
-
-
 def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
-    """The run at the carrier-speed scale read off the log's rigid stretches (:func:`rigid_carrier_scale`), else
-    at the one of :data:`CARRIER_SCALES`, refined by half a step, whose engine speed is closest (least squares)
-    to the logged one, when it is logged (the wheel-speed sensors' scale error moves every shift point); at
-    ``start["carrier_scale"]`` when that is given (a fit holds the starting model's)."""
-    rigid = None if "carrier_scale" in start else rigid_carrier_scale(vehicle, u, dt)
-    if "carrier_scale" in start or rigid is not None:
-        scales: tuple[float, ...] = (start.get("carrier_scale", rigid),)
+    """The run at the carrier-speed scale of :data:`CARRIER_SCALES`, refined by half a step, whose engine speed is
+    closest (least squares) to the logged one, when it is logged (the wheel-speed sensors' scale error moves every
+    shift point); at ``start["carrier_scale"]`` when that is given (a fit holds the starting model's)."""
+    if "carrier_scale" in start:
+        scales: tuple[float, ...] = (start["carrier_scale"],)
     else:
         scales = CARRIER_SCALES if "engine_speed" in u else (1.0,)
     runs = [_powertrain_at(vehicle, u, dt, start, q) for q in scales]
@@ -256,8 +222,6 @@ def replay_subsystem(
     u = _inputs(tab, (*sub.inputs, *sub.optional), REPLAY_STEP)
     if sub.name == "powertrain" and _logged(tab, "engine_speed"):
         u["engine_speed"] = _inputs(tab, ("engine_speed",), REPLAY_STEP)["engine_speed"]
-        if _logged(tab, "gear"):
-            u["gear"] = _inputs(tab, ("gear",), REPLAY_STEP)["gear"]
     y = _REPLAYS[sub.name](vehicle, u, REPLAY_STEP, {**logged_start(tab), **(nuisance or {})})
     out = pd.DataFrame({"t": u["t"], **{k: v for k, v in y.items() if k in sub.outputs}})
     out.attrs["nuisance"] = {k: float(v[0]) for k, v in y.items() if k not in sub.outputs}
