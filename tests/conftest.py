@@ -1,4 +1,4 @@
-"""Shared fixtures: the reference params files."""
+"""Shared fixtures: the reference params files; a truthsim case diagnosed through the CLI."""
 
 from __future__ import annotations
 
@@ -27,6 +27,22 @@ def scenario(name: str, **changes):
 
     sc = load_scenario(PARAMS / "scenarios" / f"{name}.yaml")
     return dataclasses.replace(sc, **changes) if changes else sc
+
+
+def diagnose_truth_case(tmp_path: Path, case: str, *extra: str) -> tuple[int, dict]:
+    """The independent-truth ``case`` (``truthsim.make_cases --short``) written to ``tmp_path`` and diagnosed as a
+    user would, ``awd-sim diagnose LOG --vehicle V --quiet --json OUT`` with ``extra`` options: (exit code, the
+    JSON)."""
+    import json
+
+    from awd_sim.cli import main
+    from truthsim.make_cases import main as make
+
+    make([str(tmp_path), "--short", "--only", case])
+    out = tmp_path / "d.json"
+    log, veh = tmp_path / f"{case}.csv", tmp_path / f"{case}.vehicle.yaml"
+    code = main(["diagnose", str(log), "--vehicle", str(veh), *extra, "--quiet", "--json", str(out)])
+    return code, json.loads(out.read_text())
 
 
 @pytest.fixture

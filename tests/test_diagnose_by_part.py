@@ -9,6 +9,7 @@ import pytest
 
 from awd_sim.cli import main
 from awd_sim.params import load_vehicle
+from tests.conftest import diagnose_truth_case
 
 
 @pytest.fixture(scope="module")
@@ -78,13 +79,7 @@ def test_a_part_finding_the_whole_log_does_not_confirm_is_not_claimed(tmp_path):
     lateral part, on its boundary, took a rear cornering stiffness 19 % high; the whole log prefers the yaw
     inertia, so the part is ambiguous and the whole vehicle finds the yaw inertia (truth 1792 kg m^2)."""
     pytest.importorskip("vehiclemodels")
-    from truthsim.make_cases import main as make
-
-    make([str(tmp_path), "--short", "--only", "cr_foreign_camber_yaw_inertia"])
-    out = tmp_path / "d.json"
-    log, veh = tmp_path / "cr_foreign_camber_yaw_inertia.csv", tmp_path / "cr_foreign_camber_yaw_inertia.vehicle.yaml"
-    main(["diagnose", str(log), "--vehicle", str(veh), "--by-part", "--quiet", "--json", str(out)])
-    d = json.loads(out.read_text())
+    _, d = diagnose_truth_case(tmp_path, "cr_foreign_camber_yaw_inertia", "--by-part")
     (lat,) = [p for p in d["part_verdicts"] if p["subsystem"] == "lateral"]
     assert lat["verdict"] == "ambiguous" and lat["system_pick"] == "body.yaw_inertia", lat["verdict"]
     best = d["system"]["effects"][0]

@@ -5,21 +5,13 @@ with the mass the mass went to its lower bound (0.8 x the file's) and the pair w
 
 from __future__ import annotations
 
-import json
-
-from awd_sim.cli import main
+from tests.conftest import diagnose_truth_case
 
 CASE = "cr_foreign_camber_cornering_stiffness_rear"
 
 
 def test_a_pair_with_the_mass_at_its_bound_is_not_claimed(tmp_path, capsys):
-    from truthsim.make_cases import main as make
-
-    make([str(tmp_path), "--short", "--only", CASE])
-    out = tmp_path / "d.json"
-    main(["diagnose", str(tmp_path / f"{CASE}.csv"), "--vehicle", str(tmp_path / f"{CASE}.vehicle.yaml"), "--quiet",
-          "--json", str(out)])  # fmt: skip
-    d = json.loads(out.read_text())
+    _, d = diagnose_truth_case(tmp_path, CASE)
     assert not d["pair"].get("applied"), d["pair"]
     rear = next(e for e in d["effects"] if e["name"] == "tire.cornering_stiffness_rear")
     assert abs(rear["parameters"]["cornering_stiffness_rear"] / 1.068e5 - 1.0) < 0.05  # alone: the truth's value

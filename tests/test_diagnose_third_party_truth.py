@@ -5,22 +5,14 @@ whose vehicle file is the datasheet translated, is consistent, and a CG position
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from awd_sim.cli import main
+from tests.conftest import diagnose_truth_case
 
 
 def _diagnose(tmp_path, case: str) -> tuple[int, dict]:
     pytest.importorskip("vehiclemodels")
-    from truthsim.make_cases import main as make
-
-    make([str(tmp_path), "--short", "--only", case])
-    out = tmp_path / "d.json"
-    log, veh = tmp_path / f"{case}.csv", tmp_path / f"{case}.vehicle.yaml"
-    code = main(["diagnose", str(log), "--vehicle", str(veh), "--quiet", "--json", str(out)])
-    return code, json.loads(out.read_text())
+    return diagnose_truth_case(tmp_path, case)
 
 
 def test_a_step_steer_control_of_a_third_party_car_is_consistent(tmp_path):

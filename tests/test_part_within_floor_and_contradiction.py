@@ -14,6 +14,7 @@ from awd_sim.workbench.estimators.hypotheses import hypotheses
 from awd_sim.workbench.estimators.part_diagnosis import FLOOR_TIGHT, diagnose_part, joint
 from awd_sim.workbench.replay.hierarchy import compare_subsystems
 from awd_sim.workbench.residual.measurement import load_measurement
+from tests.conftest import diagnose_truth_case
 
 CASE = "two_effect_lag_spring"
 
@@ -90,13 +91,7 @@ def test_a_part_that_cannot_separate_two_hypotheses_leaves_them_to_the_whole_veh
     """truthsim's road friction 0.85 (model file 1.0) on a slalom with a launch: on the lateral part's boundary
     (steer and measured vx) a road friction and a lateral friction scale explain it alike; the whole log (the
     longitudinal slip too) separates them, so both stay in the whole-vehicle search and the road friction is found."""
-    from truthsim.make_cases import main as make
-
-    make([str(tmp_path), "--short", "--only", "param_peak_friction"])
-    out = tmp_path / "d.json"
-    log, veh = tmp_path / "param_peak_friction.csv", tmp_path / "param_peak_friction.vehicle.yaml"
-    main(["diagnose", str(log), "--vehicle", str(veh), "--by-part", "--quiet", "--json", str(out)])
-    d = json.loads(out.read_text())
+    _, d = diagnose_truth_case(tmp_path, "param_peak_friction", "--by-part")
     (lat,) = [p for p in d["part_verdicts"] if p["subsystem"] == "lateral"]
     assert lat["verdict"] == "ambiguous"
     assert {"tire.peak_friction", "tire_lateral_saturation.lateral_friction_scale"} <= set(lat["ambiguous"])
@@ -134,19 +129,12 @@ def test_a_whole_vehicle_claim_its_observing_part_does_not_support_is_not_made(t
 
 def test_a_claim_its_part_cannot_tell_from_another_is_ambiguous_naming_both(tmp_path):
     """CommonRoad's multi-body BMW 320i (a third-party truth, not our model; its tyre's sign(camber) force kept, a
-    foreign effect) on steer steps, the model file's CG
-    0.15 m further back than the truth's: the whole vehicle took a rear cornering stiffness 17 % high (C_r leads
-    the CG position by 12.6). The lateral part, replayed on its measured boundary (steer and vx in), explains ay,
-    yaw_rate and vy by either alike, and those carry most of the claim's evidence (62 %): the claim is not
-    confident, both are named."""
+    foreign effect) on steer steps, the model file's CG 0.15 m further back than the truth's: the whole vehicle
+    took a rear cornering stiffness 17 % high (C_r leads the CG position by 12.6). The lateral part, replayed on
+    its measured boundary (steer and vx in), explains ay, yaw_rate and vy by either alike, and those carry most
+    of the claim's evidence (62 %): the claim is not confident, both are named."""
     pytest.importorskip("vehiclemodels")
-    from truthsim.make_cases import main as make
-
-    make([str(tmp_path), "--short", "--only", "cr_foreign_camber_cg_position"])
-    out = tmp_path / "d.json"
-    log, veh = tmp_path / "cr_foreign_camber_cg_position.csv", tmp_path / "cr_foreign_camber_cg_position.vehicle.yaml"
-    code = main(["diagnose", str(log), "--vehicle", str(veh), "--quiet", "--json", str(out)])
-    d = json.loads(out.read_text())
+    code, d = diagnose_truth_case(tmp_path, "cr_foreign_camber_cg_position")
     assert code == 1 and d["verdict"] == "ambiguous", d["verdict"]
     assert {"tire.cornering_stiffness_rear", "body.cg_to_front_axle"} <= set(d["ambiguous"])
     pc = d["part_check"]

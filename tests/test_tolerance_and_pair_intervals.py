@@ -6,25 +6,13 @@ sign(camber) terms give ~5 % more yaw gain in a steady turn than the translated 
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from awd_sim.cli import main
 from awd_sim.params import load_vehicle
 from awd_sim.workbench.diagnosis.constants import CORNERING_TOLERANCE
 from awd_sim.workbench.diagnosis.rules import tolerated
 from awd_sim.workbench.estimators.hypotheses import hypotheses
-
-
-def _diagnose(tmp_path, case: str) -> tuple[int, dict]:
-    from truthsim.make_cases import main as make
-
-    make([str(tmp_path), "--short", "--only", case])
-    out = tmp_path / "d.json"
-    log, veh = tmp_path / f"{case}.csv", tmp_path / f"{case}.vehicle.yaml"
-    code = main(["diagnose", str(log), "--vehicle", str(veh), "--quiet", "--json", str(out)])
-    return code, json.loads(out.read_text())
+from tests.conftest import diagnose_truth_case
 
 
 def test_a_cornering_stiffness_within_its_tolerance_is_a_tolerance_not_a_finding(ice):
@@ -38,7 +26,7 @@ def test_a_cornering_stiffness_within_its_tolerance_is_a_tolerance_not_a_finding
 def test_a_step_steer_of_a_third_party_car_whose_file_is_right_claims_no_cornering_stiffness(tmp_path):
     """Before: confident "C_f +4.8 % with the CG position". C_f's best fit is within its tolerance: no finding."""
     pytest.importorskip("vehiclemodels")
-    code, d = _diagnose(tmp_path, "cr_foreign_camber_step")
+    code, d = diagnose_truth_case(tmp_path, "cr_foreign_camber_step")
     assert d["verdict"] != "confident" and code != 0, d["verdict"]
     best = d["effects"][0]
     assert best["name"] == "tire.cornering_stiffness_front"
@@ -53,7 +41,7 @@ def test_a_pair_that_does_not_show_its_best_members_change_claims_nothing(tmp_pa
     interval holds the file's 1093 kg, so the pair does not show the change and the mass alone compensates for the
     partner: unexplained, and said why."""
     pytest.importorskip("vehiclemodels")
-    code, d = _diagnose(tmp_path, "cr_foreign_camber_sweep")
+    code, d = diagnose_truth_case(tmp_path, "cr_foreign_camber_sweep")
     assert d["verdict"] == "unexplained" and code != 0, d["verdict"]
     pair, m0 = d["pair"], load_vehicle(tmp_path / "cr_foreign_camber_sweep.vehicle.yaml").body.mass
     assert d["effects"][0]["name"] == "body.mass" and d["effects"][0]["parameters"]["mass"] < 0.85 * m0
