@@ -154,9 +154,7 @@ def build_components(vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame 
     chassis = ChassisModel(vehicle, dt, h, initial_speed=v0)
     if vehicle.powertrain_type == "ice":
         pt = IcePowertrainModel(vehicle, dt, h)
-        gear, we = start["initial_gear"] or None, start["initial_engine_speed"] or None
-        if v0 > 0 or we:  # a standing start with a logged engine speed starts the engine there
-            pt.start_rolling(max(v0, 0.0), throttle, gear=gear, engine_speed=we)
+        pt.start_logged(v0, throttle, start)
     else:
         pt = EvPowertrainModel(vehicle, dt, h)
     awd = AwdModule(vehicle, dt) if vehicle.coupling is not None else None

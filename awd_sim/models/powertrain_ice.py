@@ -457,7 +457,8 @@ def _begin_shift(p, s, new):
 
 @kernel
 def _update_shift(p, s, throttle, speed):
-    """Shift schedule; a shift opens the lock-up and starts an inertia phase (shift_time, else MIN_SHIFT_TIME)."""
+    """Shift schedule; a shift (_begin_shift) opens the lock-up and starts its torque phase, if any, or its inertia
+    phase (shift_time, else MIN_SHIFT_TIME)."""
     if s.shifting:
         s.shift_elapsed += p.dt
         if s.shift_elapsed >= s.shift_duration - 0.5 * p.dt:
@@ -690,6 +691,15 @@ class IcePowertrainModel:
         """Copy the values of another ICE_STATE record (or one-element array) into this model's state."""
         self._s[0] = value[0] if isinstance(value, np.ndarray) else value
         self._key = None
+
+    def start_logged(self, speed: float, throttle: float, start: dict) -> None:
+        """Start as a log shows it: ``start`` the logged start state (simulation.logged_start's ``initial_gear``
+        and ``initial_engine_speed``, 0 or absent where not logged). Rolling at ``speed`` [m/s] > 0, or standing
+        with a logged engine speed (the engine starts there): :meth:`start_rolling`; at rest without one the
+        model's own start (the engine idling free)."""
+        gear, we = start.get("initial_gear") or None, start.get("initial_engine_speed") or None
+        if speed > 0 or we:
+            self.start_rolling(max(speed, 0.0), throttle, gear=gear, engine_speed=we)
 
     def start_rolling(
         self, speed: float, throttle: float = 0.3, gear: int | None = None, engine_speed: float | None = None

@@ -125,9 +125,7 @@ def _powertrain_at(vehicle: Vehicle, u: dict, dt: float, start: dict, scale: flo
     ws = scale * np.column_stack([u[c] for c in WHEEL_SPEEDS])
     thr = np.clip(u["throttle"], 0.0, 1.0)
     v0 = float(np.mean(ws[0, :2])) * vehicle.wheels.radius
-    gear, we = start.get("initial_gear") or None, start.get("initial_engine_speed") or None
-    if v0 > 0.2 or we:  # below 0.2 m/s the wheel speeds are sensor noise: a standing start
-        pt.start_rolling(v0 if v0 > 0.2 else 0.0, float(thr[0]), gear=gear, engine_speed=we)
+    pt.start_logged(v0 if v0 > 0.2 else 0.0, float(thr[0]), start)  # below 0.2 m/s the wheel speeds are noise
     filt = SignalFilters(vehicle, "throttle")
     t = u["t"]
     we_out, gear_out = np.empty(thr.size), np.empty(thr.size)
