@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from awd_sim.models.powertrain_ice import IcePowertrainModel, _reduction
+from awd_sim.models.powertrain_ice import IcePowertrainModel, _begin_shift, _reduction
 from awd_sim.params import with_effect
 from awd_sim.simulation import simulate
 from tests.conftest import scenario
@@ -20,9 +20,9 @@ def _factor(ice, downshift_dip: float, gear: int, target: int, frac: float = 0.5
     veh = with_effect(ice, "shift_dynamics", True, downshift_dip=downshift_dip)
     pt = IcePowertrainModel(veh, 0.01, 0.0025)
     s = pt._s[0]
-    duration = pt._p[0]["shift_duration"]
-    s["gear"], s["target_gear"], s["shifting"], s["shift_duration"] = gear, target, True, duration
-    return float(_reduction(pt._p[0], s, frac * duration))
+    s["gear"] = gear
+    _begin_shift(pt._p[0], s, target)  # no torque phase here: the shift is its inertia phase
+    return float(_reduction(pt._p[0], s, frac * s["shift_duration"]))
 
 
 def test_the_torque_cut_acts_on_upshifts_only_when_downshift_dip_is_zero(ice):
@@ -57,9 +57,7 @@ def _turbine_through_an_upshift(ice, **form) -> tuple[np.ndarray, float, float, 
     pt = IcePowertrainModel(veh, 0.01, 0.0025)
     wc, nf, ratios = 20.0, veh.driveline.final_drive_ratio, veh.ice.transmission.gear_ratios
     pt.start_rolling(wc * veh.wheels.radius, 0.3, gear=2)
-    s = pt._s[0]
-    s["target_gear"], s["shifting"], s["shift_elapsed"] = 3, True, 0.0
-    s["shift_duration"] = pt._p[0]["shift_duration"] + pt._p[0]["torque_phase"]
+    _begin_shift(pt._p[0], pt._s[0], 3)
     out = []
     while pt.state.shifting:
         pt.step(0.3, (wc, wc, wc, wc))
