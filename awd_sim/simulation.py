@@ -11,8 +11,10 @@ Each co-simulation step k (t_k = k * cosim_step):
 A signal-filter plug-in on throttle, steer, brake or awd_pressure_cmd is applied by the component that consumes
 the command (awd_sim.models.signal_filters); the table records the command as published.
 
-The ROS nodes (awd_sim.nodes) call exactly these component methods with exactly these inputs, so a
-run through the graph equals this function bit for bit. Deterministic: no randomness, no wall clock.
+This order is derived from the components' declarations (awd_sim.models.interconnect.schedule); the ROS nodes
+(awd_sim.nodes) and the Python scheduler (interconnect.run) step the blocks of :func:`component_blocks`, the
+compiled loop the same kernels in the same order, so the three agree bit for bit (tests). Deterministic: no
+randomness, no wall clock.
 """
 
 from __future__ import annotations
@@ -33,11 +35,13 @@ import pandas as pd
 from awd_sim.conventions import TABLE_COLUMNS
 from awd_sim.executor import Executor, as_executor
 from awd_sim.models.awd_controller import AwdController
-from awd_sim.models.chassis import WHEELS, ChassisModel, Energy, NonFiniteStateError
+from awd_sim.models.blocks import AwdControllerBlock, AwdModuleBlock, ChassisBlock, DriverBlock, PowertrainBlock
+from awd_sim.models.chassis import ChassisModel, Energy, NonFiniteStateError
 from awd_sim.models.compiled import record, records
 from awd_sim.models.cosim_loop import TABLE, ChassisArgs, CouplingArgs, DriverArgs, EvArgs, IceArgs, run_ev, run_ice
 from awd_sim.models.coupling import COUPLING_PARAMS, COUPLING_STATE, AwdModule
 from awd_sim.models.driver import Driver, follows_speed, replay_inputs
+from awd_sim.models.interconnect import Block
 from awd_sim.models.powertrain_ev import EvPowertrainModel
 from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import InputFilters, SignalFilters, input_filters
@@ -46,7 +50,7 @@ from awd_sim.table import load_csv
 
 __all__ = [
     "Components", "build_components", "SimulationError", "SimResult", "simulate", "simulate_batch", "summary",
-    "compile_kernels", "parallel_map", "logged_start",
+    "compile_kernels", "parallel_map", "logged_start", "component_blocks",
 ]  # fmt: skip
 
 
@@ -75,9 +79,6 @@ class Components:
     n_steps: int
     dt: float
     filters: dict[str, SignalFilters]
-
-
-NO_COUPLING = {"awd_pressure": 0.0, "awd_capacity": 0.0}  # awd_module outputs of a vehicle without coupling
 
 
 def _load_replay(path: str) -> pd.DataFrame:
@@ -165,8 +166,17 @@ def build_components(vehicle: Vehicle, scenario: Scenario, replay: pd.DataFrame 
     return Components(Driver(scenario, dt, rep), controller, awd, pt, chassis, n_steps, dt, input_filters(vehicle))
 
 
-def wheel_speeds_of(y: dict[str, float]) -> tuple[float, float, float, float]:
-    return tuple(y[f"wheel_speed_{w}"] for w in WHEELS)  # type: ignore[return-value]
+def component_blocks(c: Components, replay: bool) -> dict[str, Block]:
+    """The five components of ``c`` as the blocks of awd_sim.models.interconnect, by node name (each with the
+    signal filter its node applies); ``replay``: the scenario replays a log (the controller passes on a logged
+    awd_pressure_cmd)."""
+    return {
+        "chassis": ChassisBlock(c.chassis, c.filters["steer"], c.filters["brake"], c.dt),
+        "awd_module": AwdModuleBlock(c.awd, c.filters["awd_pressure_cmd"], c.dt),
+        "driver": DriverBlock(c.driver),
+        "awd_controller": AwdControllerBlock(c.controller, c.driver, replay),
+        "powertrain": PowertrainBlock(c.powertrain, c.filters["throttle"], c.dt),
+    }
 
 
 @dataclass

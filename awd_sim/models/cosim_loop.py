@@ -33,9 +33,13 @@ from awd_sim.models.powertrain_ice import _commit as ice_commit
 from awd_sim.models.powertrain_ice import _outputs as ice_outputs
 from awd_sim.models.signal_filters import filter_value
 
-__all__ = ["TABLE", "run_ice", "run_ev", "OK", "ChassisArgs", "DriverArgs", "CouplingArgs", "IceArgs", "EvArgs"]
+__all__ = [
+    "TABLE", "ORDER", "run_ice", "run_ev", "OK", "ChassisArgs", "DriverArgs", "CouplingArgs", "IceArgs", "EvArgs",
+]  # fmt: skip
 
 OK = ck.OK
+#: the exchange order written into the kernels below: awd_sim.models.interconnect.schedule of the node blocks
+ORDER = ("chassis", "awd_module", "driver", "awd_controller", "powertrain")
 TABLE = make_dtype([(name, "f8") for name in TABLE_COLUMNS])  # one row per co-simulation step
 
 

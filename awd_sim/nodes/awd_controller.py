@@ -3,35 +3,20 @@
 Inputs: /vehicle/wheels. Outputs: /awd/pressure_cmd. For a replay scenario the replayed command is
 read from the driver model's replay table (``Driver.outputs``; the replay driver does not use vx), as
 awd_sim.simulation.simulate hands it to ``AwdController.outputs``.
+The calls are its block's (awd_sim.models.blocks.AwdControllerBlock), stepped by awd_sim.nodes.lockstep.run_block.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
-from awd_sim.nodes import graph
-from awd_sim.nodes.lockstep import Lockstep, run_main
+from awd_sim.nodes.lockstep import run_block, run_main
 
 NAME = "awd_controller"
 
 
 def run(argv: Sequence[str]) -> None:
-    from awd_sim.simulation import build_components, wheel_speeds_of
-
-    ls = Lockstep(NAME, argv, graph.INPUTS[NAME], graph.outputs_of(NAME))
-    try:
-        c = build_components(ls.vehicle, ls.scenario)
-        replay = ls.scenario.kind == "replay"
-        ls.wait_discovery()
-        for k in range(ls.n_steps + 1):
-            t = ls.t(k)
-            ws = wheel_speeds_of(ls.take(k))
-            replayed = c.driver.outputs(t, math.nan).get("awd_pressure_cmd") if replay else None
-            ls.publish("/awd/pressure_cmd", {"awd_pressure_cmd": c.controller.outputs(ws, replayed)}, k)
-        ls.finish()
-    finally:
-        ls.close()
+    run_block(NAME, argv)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -2,35 +2,20 @@
 
 Inputs: /vehicle/twist. Outputs: /driver/command. Same calls as awd_sim.simulation.simulate:
 ``outputs(t_k, vx)`` then ``step(t_k, vx)``.
+The calls are its block's (awd_sim.models.blocks.DriverBlock), stepped by awd_sim.nodes.lockstep.run_block.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from awd_sim.nodes import graph
-from awd_sim.nodes.lockstep import Lockstep, run_main
+from awd_sim.nodes.lockstep import run_block, run_main
 
 NAME = "driver"
 
 
 def run(argv: Sequence[str]) -> None:
-    from awd_sim.simulation import build_components
-
-    ls = Lockstep(NAME, argv, graph.INPUTS[NAME], graph.outputs_of(NAME))
-    try:
-        driver = build_components(ls.vehicle, ls.scenario).driver
-        ls.wait_discovery()
-        for k in range(ls.n_steps + 1):
-            t = ls.t(k)
-            vx = ls.take(k)["vx"]
-            y = driver.outputs(t, vx)
-            ls.publish("/driver/command", y, k)
-            if k < ls.n_steps:
-                driver.step(t, vx)
-        ls.finish()
-    finally:
-        ls.close()
+    run_block(NAME, argv)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

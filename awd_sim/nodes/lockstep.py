@@ -708,6 +708,33 @@ def die_with_parent(parent_pid: int | None, poll_s: float = 0.5) -> None:
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
+def run_block(name: str, argv: Sequence[str]) -> None:
+    """The body of a simulation node: the block ``name`` (awd_sim.simulation.component_blocks) stepped in
+    lockstep with the graph. At each t_k a feedthrough block first takes its inputs; it publishes its outputs
+    stamped t_k (:func:`graph.publish_order`); then, but after the last step, it advances with its inputs of t_k
+    held (a block without feedthrough takes them only now): the calls of awd_sim.models.interconnect.run."""
+    from awd_sim.simulation import build_components, component_blocks
+
+    order = graph.publish_order(name)
+    ls = Lockstep(name, argv, graph.INPUTS[name], order)
+    try:
+        block = component_blocks(build_components(ls.vehicle, ls.scenario), ls.scenario.kind == "replay")[name]
+        feedthrough = block.declaration.feedthrough
+        ls.wait_discovery()
+        for k in range(ls.n_steps + 1):
+            t = ls.t(k)
+            u = ls.take(k) if feedthrough else None
+            y = block.output(t, u)
+            for topic in order:
+                ls.publish(topic, y, k)
+            if k == ls.n_steps:
+                break
+            block.advance(t, u if u is not None else ls.take(k))
+        ls.finish()
+    finally:
+        ls.close()
+
+
 def run_main(name: str, doc: str, body: Callable[[Sequence[str]], None], argv: Sequence[str] | None = None) -> int:
     """Console entry point wrapper: ``--help``, clean error messages, exit codes (0 ok, 1 error, 2 foreign
     participant on the domain (:class:`CollisionError`), 130 SIGINT)."""

@@ -7,9 +7,11 @@ car, and only its own outputs are compared. Which part fails is then a statement
 
 Each :class:`Subsystem` declares its measured ``inputs`` and predicted ``outputs`` (canonical names of
 ``msg_conventions/signals.yaml``) and the catalogue effects and vehicle parameters that live inside it
-(``effects``, ``params``: what a diagnosis of that subsystem may change). The replays step the same component
-models the in-process loop and the nodes step (awd_sim.models: one implementation), with every input taken from
-the log instead of from the neighbouring models:
+(``effects``, ``params``: what a diagnosis of that subsystem may change). A component-level replay is a chain of
+the blocks of :mod:`awd_sim.models.interconnect` (:data:`CHAINS`), stepped by its one scheduler: its inputs are
+the chain's boundary (every input no block of it writes, from the blocks' declarations), taken from the log
+instead of from the neighbouring models; the blocks are the objects the nodes step (awd_sim.models.blocks). Any
+chain of :data:`CHAIN_BLOCKS` replays the same way (:func:`replay_chain`):
 
 * ``hydraulics`` (component): ``awd_pressure_cmd`` -> ``awd_pressure``; :class:`AwdModule` (hydraulic lag, dead
   time; the vehicle's awd_pressure_cmd signal filters applied as in the coupling);
@@ -37,14 +39,17 @@ import numpy as np
 import pandas as pd
 
 from awd_sim.conventions import INPUT_SIGNALS, OUTPUT_SIGNALS
-from awd_sim.models.coupling import AwdModule, clutch_capacity
+from awd_sim.models import interconnect
+from awd_sim.models.blocks import AwdModuleBlock, ClutchPackBlock, PowertrainBlock
+from awd_sim.models.coupling import AwdModule
 from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import SignalFilters
 from awd_sim.params import Vehicle
 from awd_sim.simulation import logged_start
 from awd_sim.workbench.residual.measurement import Measurement
 
-__all__ = ["Subsystem", "SUBSYSTEMS", "subsystem", "replayable", "replay_subsystem", "SLIP_MIN", "REPLAY_STEP"]
+__all__ = ["Subsystem", "SUBSYSTEMS", "subsystem", "replayable", "replay_subsystem", "replay_chain", "CHAIN_BLOCKS",
+           "SLIP_MIN", "REPLAY_STEP"]  # fmt: skip
 
 SLIP_MIN = 0.5  # [rad/s] pack slip speed above which the clutch pack passes its capacity (wheel-speed noise ~0.1)
 SCALE_SLIP = 0.04  # [1] ... plus this share of the carrier speed: two sensors' scale errors (2 % sd each) apart
@@ -73,29 +78,45 @@ class Subsystem:
     optional: tuple[str, ...] = ()
 
 
+def _block(name: str, vehicle: Vehicle, u: dict, dt: float, start: dict) -> interconnect.Block:
+    """Block ``name`` of a replay on ``vehicle``, started in the log's state ``start`` (its first inputs ``u``)."""
+    if name == "awd_module":
+        awd = AwdModule(vehicle, dt)
+        if start.get("initial_awd_pressure", 0.0) > 0:
+            awd.start(start["initial_awd_pressure"])
+        return AwdModuleBlock(awd, SignalFilters(vehicle, "awd_pressure_cmd"), dt)
+    if name == "clutch_pack":
+        on = vehicle.on("clutch_return_spring")
+        return ClutchPackBlock(vehicle.coupling, vehicle.value("clutch_return_spring", "preload_force") if on else 0.0,
+                               SLIP_MIN, SCALE_SLIP)  # fmt: skip
+    if name == "powertrain":
+        pt = IcePowertrainModel(vehicle, dt, min(0.0025, dt))
+        v0 = 0.5 * (float(u["wheel_speed_fl"][0]) + float(u["wheel_speed_fr"][0])) * vehicle.wheels.radius
+        pt.start_logged(v0 if v0 > 0.2 else 0.0, float(u["throttle"][0]), start)  # below 0.2 m/s: sensor noise
+        return PowertrainBlock(pt, SignalFilters(vehicle, "throttle"), dt)
+    raise KeyError(f"no isolated replay of block {name!r}; expected one of {list(CHAIN_BLOCKS)}")
+
+
+#: the blocks an isolated replay can chain (the lateral and vehicle replays run the compiled whole-car loop)
+CHAIN_BLOCKS = ("awd_module", "clutch_pack", "powertrain")
+
+
+def _run_chain(names: tuple[str, ...], vehicle: Vehicle, u: dict, dt: float, start: dict, record: tuple) -> dict:
+    """``names`` stepped by the one scheduler (awd_sim.models.interconnect.run) on the boundary signals ``u``
+    (``t`` [s] and every input of :func:`interconnect.boundary`, on the ``dt`` grid; the throttle clipped to
+    [0, 1]); the filters see the time since the log's first row."""
+    if "throttle" in u:
+        u = {**u, "throttle": np.clip(u["throttle"], 0.0, 1.0)}
+    blocks = [_block(n, vehicle, u, dt, start) for n in names]
+    return interconnect.run(blocks, u["t"].size - 1, dt, u, record, times=u["t"] - u["t"][0])
+
+
 def _hydraulics(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
-    awd = AwdModule(vehicle, dt)
-    if start.get("initial_awd_pressure", 0.0) > 0:
-        awd.start(start["initial_awd_pressure"])
-    filt = SignalFilters(vehicle, "awd_pressure_cmd")
-    cmd, t = u["awd_pressure_cmd"], u["t"]
-    p = np.empty_like(cmd)
-    for k in range(cmd.size):  # the coupling's own order: outputs at t_k, then the step with the command of t_k
-        p[k] = awd.outputs()["awd_pressure"]
-        awd.step(filt(t[k] - t[0], dt, cmd[k]))
-    return {"awd_pressure": p}
+    return _run_chain(CHAINS["hydraulics"], vehicle, u, dt, start, ("awd_pressure",))
 
 
 def _clutch_pack(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
-    c = vehicle.coupling
-    f_spring = vehicle.value("clutch_return_spring", "preload_force") if vehicle.on("clutch_return_spring") else 0.0
-    front, rear = 0.5 * (u["wheel_speed_fl"] + u["wheel_speed_fr"]), 0.5 * (u["wheel_speed_rl"] + u["wheel_speed_rr"])
-    slip = front - rear
-    cap = np.array([clutch_capacity(p, c, f_spring) for p in u["awd_pressure"]])  # at the pack [N*m]
-    # a stuck pack reads as a slip of the wheel-speed sensors' scale errors (SCALE_SLIP of the speed)
-    slipping = np.abs(slip) >= SLIP_MIN + SCALE_SLIP * 0.5 * np.abs(front + rear)
-    torque = np.where(slipping, cap * np.sign(slip), np.nan)
-    return {"awd_torque": torque}
+    return _run_chain(CHAINS["clutch_pack"], vehicle, u, dt, start, ("awd_torque",))
 
 
 def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
@@ -121,30 +142,39 @@ def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
 
 
 def _powertrain_at(vehicle: Vehicle, u: dict, dt: float, start: dict, scale: float) -> dict:
-    pt = IcePowertrainModel(vehicle, dt, min(0.0025, dt))
-    ws = scale * np.column_stack([u[c] for c in WHEEL_SPEEDS])
-    thr = np.clip(u["throttle"], 0.0, 1.0)
-    v0 = float(np.mean(ws[0, :2])) * vehicle.wheels.radius
-    pt.start_logged(v0 if v0 > 0.2 else 0.0, float(thr[0]), start)  # below 0.2 m/s the wheel speeds are noise
-    filt = SignalFilters(vehicle, "throttle")
-    t = u["t"]
-    we_out, gear_out = np.empty(thr.size), np.empty(thr.size)
-    for k in range(thr.size):
-        wk = tuple(float(x) for x in ws[k])
-        th = filt(t[k] - t[0], dt, thr[k])
-        y = pt.outputs(th, wk)
-        we_out[k], gear_out[k] = y["engine_speed"], y["gear"]
-        pt.step(th, wk)
-    return {"engine_speed": we_out, "gear": gear_out, "carrier_scale": np.full(thr.size, scale)}
+    scaled = {**u, **{c: scale * u[c] for c in WHEEL_SPEEDS}}
+    y = _run_chain(CHAINS["powertrain"], vehicle, scaled, dt, start, ("engine_speed", "gear"))
+    return {**y, "carrier_scale": np.full(u["t"].size, scale)}
 
 
+def replay_chain(
+    names: tuple[str, ...], measured: pd.DataFrame | Measurement, vehicle: Vehicle, record: tuple[str, ...] = ()
+) -> pd.DataFrame:
+    """Any chain of :data:`CHAIN_BLOCKS` replayed open loop: every input that no block of the chain writes
+    (:func:`interconnect.boundary`) taken from ``measured``, on the :data:`REPLAY_STEP` grid from the log's first
+    row, each block started in the log's state (:func:`awd_sim.simulation.logged_start`). Returns ``t`` [s] and
+    ``record`` (default: the chain's outputs that the canonical table carries). E.g. ("awd_module",
+    "clutch_pack"): the measured command and wheel speeds -> predicted pressure -> pack torque. ValueError
+    naming the boundary signals the log lacks."""
+    tab = measured.table if isinstance(measured, Measurement) else measured
+    need = interconnect.boundary(names)
+    missing = [c for c in need if not _logged(tab, c)]
+    if missing:
+        raise ValueError(f"chain {list(names)}: boundary input(s) {missing} not in the log")
+    record = record or tuple(s for s in interconnect.produced(names) if s in OUTPUT_SIGNALS)
+    u = _inputs(tab, need, REPLAY_STEP)
+    return pd.DataFrame({"t": u["t"], **_run_chain(names, vehicle, u, REPLAY_STEP, logged_start(tab), record)})
+
+
+#: the blocks of each component-level replay; their judged outputs are outputs those blocks declare
+CHAINS = {"hydraulics": ("awd_module",), "clutch_pack": ("clutch_pack",), "powertrain": ("powertrain",)}
 SUBSYSTEMS: tuple[Subsystem, ...] = (
-    Subsystem("hydraulics", "component", ("awd_pressure_cmd",), ("awd_pressure",),
+    Subsystem("hydraulics", "component", interconnect.boundary(CHAINS["hydraulics"]), ("awd_pressure",),
               ("hydraulic_lag",), (), "AWD actuator: commanded -> actual piston pressure"),
-    Subsystem("clutch_pack", "component", ("awd_pressure", *WHEEL_SPEEDS), ("awd_torque",),
+    Subsystem("clutch_pack", "component", interconnect.boundary(CHAINS["clutch_pack"]), ("awd_torque",),
               ("clutch_return_spring",), (),
               "multi-plate pack: pressure and slip -> transmitted torque (eqs 13-16), where it slips"),
-    Subsystem("powertrain", "subsystem", ("throttle", *WHEEL_SPEEDS), ("engine_speed", "gear"),
+    Subsystem("powertrain", "subsystem", interconnect.boundary(CHAINS["powertrain"]), ("engine_speed", "gear"),
               ("torque_converter", "shift_dynamics", "driveline_compliance"),
               ("ice.transmission.shift_speed_scale", "ice.engine.inertia"),
               "engine, converter, gearbox and shift logic on the measured wheel speeds"),
@@ -158,6 +188,7 @@ SUBSYSTEMS: tuple[Subsystem, ...] = (
               (), (), "the whole car, open loop on the driver's inputs", optional=("awd_pressure_cmd",)),
 )  # fmt: skip
 _REPLAYS: dict[str, Replay] = {"hydraulics": _hydraulics, "clutch_pack": _clutch_pack, "powertrain": _powertrain}
+assert all(set(sub.outputs) <= set(interconnect.produced(CHAINS[sub.name])) for sub in SUBSYSTEMS if sub.name in CHAINS)
 assert all(s in (*INPUT_SIGNALS, *OUTPUT_SIGNALS) for sub in SUBSYSTEMS for s in (*sub.inputs, *sub.outputs))
 
 
