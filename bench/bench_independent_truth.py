@@ -31,6 +31,7 @@ sys.path.insert(0, str(ROOT))
 from awd_sim.params import load_vehicle  # noqa: E402
 from awd_sim.workbench.replay.conditions import apply_conditions, conditions_for_log  # noqa: E402
 from awd_sim.workbench.replay.hierarchy import compare_subsystems  # noqa: E402
+from awd_sim.workbench.replay.subsystems import SUBSYSTEMS  # noqa: E402
 from awd_sim.workbench.residual.measurement import load_measurement  # noqa: E402
 
 SHORT = {"consistent": "ok", "failing": "FAIL", "not excited": "n/e", "not testable": "-", "diverged": "DIV"}
@@ -215,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     make([str(out), *(["--short"] if a.short else [])])
     manifest = yaml.safe_load((out / "cases.yaml").read_text())["cases"]
     want = set(filter(None, a.cases.split(",")))
-    print("parts: hydraulics | clutch_pack | powertrain | lateral | vehicle (status, worst output in floors)")
+    print(f"parts: {' | '.join(s.name for s in SUBSYSTEMS)} (status, worst output in floors)")
     right = n = hright = hn = cright = cn = wrong = hwrong = n_sims = 0
     for case in manifest:
         if want and case["name"] not in want:

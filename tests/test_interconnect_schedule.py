@@ -59,6 +59,7 @@ def test_a_subsystem_replay_takes_from_the_log_exactly_its_blocks_boundary():
     sub = {s.name: s for s in SUBSYSTEMS}
     assert sub["hydraulics"].inputs == ("awd_pressure_cmd",)
     assert sub["powertrain"].inputs == ("throttle", *interconnect.WHEEL_SPEEDS)
+    assert sub["powertrain_in_gear"].inputs == ("throttle", *interconnect.WHEEL_SPEEDS, "gear")
     assert interconnect.boundary(("awd_module", "clutch_pack")) == ("awd_pressure_cmd", *interconnect.WHEEL_SPEEDS)
 
 

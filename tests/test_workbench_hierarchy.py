@@ -44,6 +44,7 @@ def test_a_hidden_hydraulic_lag_fails_the_hydraulics_and_no_other_part(lag_case)
     model = _status(compare_subsystems(meas, lag_case.case.model))
     assert model["hydraulics"] == "failing"
     assert model["clutch_pack"] == "consistent" and model["powertrain"] == "consistent", model
+    assert model["powertrain_in_gear"] == "consistent", model
     assert model["lateral"] in ("consistent", "not excited")
     truth = compare_subsystems(meas, lag_case.case.truth)
     assert all(r.status in ("consistent", "not excited") for r in truth if r.subsystem.level != "system"), [

@@ -26,7 +26,7 @@ from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import SignalFilters
 
 __all__ = ["ChassisBlock", "AwdModuleBlock", "DriverBlock", "AwdControllerBlock", "PowertrainBlock",
-           "ClutchPackBlock", "NO_COUPLING", "wheel_speeds"]  # fmt: skip
+           "PowertrainInGearBlock", "ClutchPackBlock", "NO_COUPLING", "wheel_speeds"]  # fmt: skip
 
 NO_COUPLING = {"awd_pressure": 0.0, "awd_capacity": 0.0}  # awd_module outputs of a vehicle without coupling
 
@@ -115,6 +115,18 @@ class PowertrainBlock:
 
     def advance(self, t: float, u: Mapping[str, float]) -> None:
         self.model.step(*self._held)
+
+
+class PowertrainInGearBlock(PowertrainBlock):
+    """The ICE powertrain shifting into the ``gear`` input (its shift schedule bypassed: command_gear); a gear
+    that is NaN or below 1 leaves the schedule in charge."""
+
+    declaration = declaration("powertrain_in_logged_gear")
+
+    def output(self, t: float, u: Mapping[str, float] | None) -> dict[str, float]:
+        g = u["gear"]
+        self.model.command_gear(int(round(g)) if g >= 1 else 0)  # NaN >= 1 is False
+        return super().output(t, u)
 
 
 class ClutchPackBlock:

@@ -59,8 +59,8 @@ class Declaration:
         return tuple(n for n, s in c.signals.items() if s.kind != "time" and c.topics[s.topic].publisher == self.name)
 
 
-#: the five nodes of the graph (the ROS nodes and the in-process loop) and the clutch pack, a component of the
-#: chassis that the isolated replays run alone
+#: the five nodes of the graph (the ROS nodes and the in-process loop); the powertrain in the logged gear and the
+#: clutch pack (a component of the chassis), which only the isolated replays run
 DECLARATIONS: tuple[Declaration, ...] = (
     Declaration("chassis", ("steer", "brake", "powertrain_torque_front", "powertrain_torque_rear",
                             "driveline_inertia_front", "driveline_inertia_rear", "driveline_damping_front",
@@ -72,6 +72,9 @@ DECLARATIONS: tuple[Declaration, ...] = (
     Declaration("awd_controller", WHEEL_SPEEDS, True, "torque-transfer controller: wheel speeds -> pressure command"),
     Declaration("powertrain", ("throttle", *WHEEL_SPEEDS), True,
                 "engine, converter, gearbox (eqs 1-5): throttle and carrier speed -> carrier torque"),
+    Declaration("powertrain_in_logged_gear", ("throttle", *WHEEL_SPEEDS, "gear"), True,
+                "the powertrain with the gear as an input: engine, converter, lock-up and shifts, the schedule's "
+                "decisions taken from the log", declared_outputs=("engine_speed",)),
     Declaration("clutch_pack", ("awd_pressure", *WHEEL_SPEEDS), True,
                 "multi-plate pack alone (eqs 13-16): pressure and slip -> torque where it slips",
                 declared_outputs=("awd_torque",)),

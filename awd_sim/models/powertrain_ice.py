@@ -123,6 +123,7 @@ ICE_STATE = make_dtype([
     ("carrier_older", "f8"),  # [rad/s] front carrier speed two exchanges ago
     ("carrier_old", "f8"),  # [rad/s] front carrier speed at the last exchange
     ("carrier_count", "i8"),  # how many of those two exist (0, 1, 2)
+    ("gear_command", "i8"),  # gear given as an input (a replay in the logged gear: command_gear); 0: the schedule
 ])  # fmt: skip
 
 #: powertrain energy ledger [J], see PowertrainEnergy
@@ -465,6 +466,10 @@ def _update_shift(p, s, throttle, speed):
             s.gear, s.shifting, s.shift_elapsed, s.since_shift = s.target_gear, False, 0.0, 0.0
         return
     s.since_shift += p.dt
+    if s.gear_command >= 1:  # the gear is an input (a replay in the logged gear): it decides, not the schedule
+        if s.gear_command != s.gear:
+            _begin_shift(p, s, min(s.gear_command, p.n_gears))
+        return
     if s.since_shift < p.min_time_between_shifts or s.steps % p.control_steps != 0:
         return
     thr = min(max(throttle, 0.0), 1.0)
@@ -734,6 +739,18 @@ class IcePowertrainModel:
             st.engine_free = self.has_tc
             st.turbine_speed = omega_c * self.nf * self._ratio(old_gear)
             st.engine_speed = engine_speed
+
+    def command_gear(self, gear: int) -> None:
+        """Follow ``gear`` (>= 1) instead of the shift schedule: a shift into it begins at the end of the next step
+        where it differs from the engaged gear and none is under way (its torque and inertia phases as the
+        schedule's shifts); 0: the schedule again. The powertrain replayed in a log's gear."""
+        self._s[0]["gear_command"] = int(gear)
+        self._key = None
+
+    @property
+    def shift_length(self) -> float:
+        """[s] length of one shift: its inertia phase plus its torque phase (in whole co-simulation steps)."""
+        return float(self._pr["shift_duration"] + self._pr["torque_phase"])
 
     def _locks(self, gear: int, omega_t: float) -> bool:
         """Whether the lock-up would be closed in ``gear`` at turbine speed ``omega_t`` [rad/s]."""

@@ -67,7 +67,7 @@ __all__ = [
     "FLOOR_TIGHT",
 ]
 
-MAX_NFEV = {"hydraulics": 40, "clutch_pack": 30, "powertrain": 16, "lateral": 10}
+MAX_NFEV = {"hydraulics": 40, "clutch_pack": 30, "powertrain_in_gear": 16, "powertrain": 16, "lateral": 10}
 DIFF_STEP = 0.02  # finite-difference step in the [0, 1]-scaled parameters
 #: a part within FLOOR_OK floors is claimed only for a fix that brings every output within this many floors
 FLOOR_TIGHT = 1.0

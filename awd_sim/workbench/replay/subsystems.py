@@ -32,6 +32,7 @@ Deterministic: no randomness, no wall clock.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -40,7 +41,7 @@ import pandas as pd
 
 from awd_sim.conventions import INPUT_SIGNALS, OUTPUT_SIGNALS
 from awd_sim.models import interconnect
-from awd_sim.models.blocks import AwdModuleBlock, ClutchPackBlock, PowertrainBlock
+from awd_sim.models.blocks import AwdModuleBlock, ClutchPackBlock, PowertrainBlock, PowertrainInGearBlock
 from awd_sim.models.coupling import AwdModule
 from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import SignalFilters
@@ -89,16 +90,17 @@ def _block(name: str, vehicle: Vehicle, u: dict, dt: float, start: dict) -> inte
         on = vehicle.on("clutch_return_spring")
         return ClutchPackBlock(vehicle.coupling, vehicle.value("clutch_return_spring", "preload_force") if on else 0.0,
                                SLIP_MIN, SCALE_SLIP)  # fmt: skip
-    if name == "powertrain":
+    if name in ("powertrain", "powertrain_in_logged_gear"):
         pt = IcePowertrainModel(vehicle, dt, min(0.0025, dt))
         v0 = 0.5 * (float(u["wheel_speed_fl"][0]) + float(u["wheel_speed_fr"][0])) * vehicle.wheels.radius
         pt.start_logged(v0 if v0 > 0.2 else 0.0, float(u["throttle"][0]), start)  # below 0.2 m/s: sensor noise
-        return PowertrainBlock(pt, SignalFilters(vehicle, "throttle"), dt)
+        kind = PowertrainBlock if name == "powertrain" else PowertrainInGearBlock
+        return kind(pt, SignalFilters(vehicle, "throttle"), dt)
     raise KeyError(f"no isolated replay of block {name!r}; expected one of {list(CHAIN_BLOCKS)}")
 
 
 #: the blocks an isolated replay can chain (the lateral and vehicle replays run the compiled whole-car loop)
-CHAIN_BLOCKS = ("awd_module", "clutch_pack", "powertrain")
+CHAIN_BLOCKS = ("awd_module", "clutch_pack", "powertrain", "powertrain_in_logged_gear")
 
 
 def _run_chain(names: tuple[str, ...], vehicle: Vehicle, u: dict, dt: float, start: dict, record: tuple) -> dict:
@@ -107,8 +109,22 @@ def _run_chain(names: tuple[str, ...], vehicle: Vehicle, u: dict, dt: float, sta
     [0, 1]); the filters see the time since the log's first row."""
     if "throttle" in u:
         u = {**u, "throttle": np.clip(u["throttle"], 0.0, 1.0)}
+    if "powertrain_in_logged_gear" in names:
+        u = {**u, "gear": _gear_command(u["gear"], vehicle, dt)}
     blocks = [_block(n, vehicle, u, dt, start) for n in names]
     return interconnect.run(blocks, u["t"].size - 1, dt, u, record, times=u["t"] - u["t"][0])
+
+
+def _gear_command(gear: np.ndarray, vehicle: Vehicle, dt: float) -> np.ndarray:
+    """The logged gear (held, on the ``dt`` grid) as the gear to shift into at each step, so that a shift begins
+    when the log shows it: a step ahead where the log reports a shift's target from its start (transmission
+    gear_signal "target"; the command of step k acts at the end of step k), and one shift length more where it
+    reports the engaged gear, from a shift's end (the model's, IcePowertrainModel.shift_length); the last value
+    held. On the model's own log either way the replay is the model's run, bit for bit (test)."""
+    lead = 1
+    if vehicle.ice is not None and vehicle.ice.transmission.gear_signal != "target":
+        lead += int(round(IcePowertrainModel(vehicle, dt, min(0.0025, dt)).shift_length / dt))
+    return np.concatenate([gear[lead:], np.full(min(lead, gear.size), gear[-1])])
 
 
 def _hydraulics(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
@@ -119,15 +135,16 @@ def _clutch_pack(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
     return _run_chain(CHAINS["clutch_pack"], vehicle, u, dt, start, ("awd_torque",))
 
 
-def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
-    """The run at the carrier-speed scale of :data:`CARRIER_SCALES`, refined by half a step, whose engine speed is
-    closest (least squares) to the logged one, when it is logged (the wheel-speed sensors' scale error moves every
-    shift point); at ``start["carrier_scale"]`` when that is given (a fit holds the starting model's)."""
+def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict, chain: str = "powertrain") -> dict:
+    """The run (of ``CHAINS[chain]``) at the carrier-speed scale of :data:`CARRIER_SCALES`, refined by half a
+    step, whose engine speed is closest (least squares) to the logged one, when it is logged (the wheel-speed
+    sensors' scale error moves every shift point); at ``start["carrier_scale"]`` when that is given (a fit holds
+    the starting model's)."""
     if "carrier_scale" in start:
         scales: tuple[float, ...] = (start["carrier_scale"],)
     else:
         scales = CARRIER_SCALES if "engine_speed" in u else (1.0,)
-    runs = [_powertrain_at(vehicle, u, dt, start, q) for q in scales]
+    runs = [_powertrain_at(vehicle, u, dt, start, q, chain) for q in scales]
     if len(runs) == 1:
         return runs[0]
     we = u["engine_speed"]
@@ -138,12 +155,14 @@ def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
 
     best = min(runs, key=ssr)  # then a half step either side: a shift point moves with the scale
     q, half = float(best["carrier_scale"][0]), 0.5 * (CARRIER_SCALES[1] - CARRIER_SCALES[0])
-    return min([best, *(_powertrain_at(vehicle, u, dt, start, q + d) for d in (-half, half))], key=ssr)
+    refined = (_powertrain_at(vehicle, u, dt, start, q + d, chain) for d in (-half, half))
+    return min([best, *refined], key=ssr)
 
 
-def _powertrain_at(vehicle: Vehicle, u: dict, dt: float, start: dict, scale: float) -> dict:
+def _powertrain_at(vehicle: Vehicle, u: dict, dt: float, start: dict, scale: float, chain: str) -> dict:
     scaled = {**u, **{c: scale * u[c] for c in WHEEL_SPEEDS}}
-    y = _run_chain(CHAINS["powertrain"], vehicle, scaled, dt, start, ("engine_speed", "gear"))
+    record = tuple(c for c in ("engine_speed", "gear") if c in interconnect.produced(CHAINS[chain]))
+    y = _run_chain(CHAINS[chain], vehicle, scaled, dt, start, record)
     return {**y, "carrier_scale": np.full(u["t"].size, scale)}
 
 
@@ -167,13 +186,18 @@ def replay_chain(
 
 
 #: the blocks of each component-level replay; their judged outputs are outputs those blocks declare
-CHAINS = {"hydraulics": ("awd_module",), "clutch_pack": ("clutch_pack",), "powertrain": ("powertrain",)}
+CHAINS = {"hydraulics": ("awd_module",), "clutch_pack": ("clutch_pack",), "powertrain": ("powertrain",),
+          "powertrain_in_gear": ("powertrain_in_logged_gear",)}
 SUBSYSTEMS: tuple[Subsystem, ...] = (
     Subsystem("hydraulics", "component", interconnect.boundary(CHAINS["hydraulics"]), ("awd_pressure",),
               ("hydraulic_lag",), (), "AWD actuator: commanded -> actual piston pressure"),
     Subsystem("clutch_pack", "component", interconnect.boundary(CHAINS["clutch_pack"]), ("awd_torque",),
               ("clutch_return_spring",), (),
               "multi-plate pack: pressure and slip -> transmitted torque (eqs 13-16), where it slips"),
+    Subsystem("powertrain_in_gear", "component", interconnect.boundary(CHAINS["powertrain_in_gear"]),
+              ("engine_speed",), ("torque_converter", "shift_dynamics", "driveline_compliance"),
+              ("ice.engine.inertia",),
+              "engine, converter and shifts in the logged gear: the shift schedule's decisions taken from the log"),
     Subsystem("powertrain", "subsystem", interconnect.boundary(CHAINS["powertrain"]), ("engine_speed", "gear"),
               ("torque_converter", "shift_dynamics", "driveline_compliance"),
               ("ice.transmission.shift_speed_scale", "ice.engine.inertia"),
@@ -187,7 +211,10 @@ SUBSYSTEMS: tuple[Subsystem, ...] = (
               ("vx", "ax", "ay", "yaw_rate", "vy", *WHEEL_SPEEDS, "engine_speed", "gear", "awd_pressure", "awd_torque"),
               (), (), "the whole car, open loop on the driver's inputs", optional=("awd_pressure_cmd",)),
 )  # fmt: skip
-_REPLAYS: dict[str, Replay] = {"hydraulics": _hydraulics, "clutch_pack": _clutch_pack, "powertrain": _powertrain}
+_REPLAYS: dict[str, Replay] = {
+    "hydraulics": _hydraulics, "clutch_pack": _clutch_pack, "powertrain": _powertrain,
+    "powertrain_in_gear": functools.partial(_powertrain, chain="powertrain_in_gear"),
+}  # fmt: skip
 assert all(set(sub.outputs) <= set(interconnect.produced(CHAINS[sub.name])) for sub in SUBSYSTEMS if sub.name in CHAINS)
 assert all(s in (*INPUT_SIGNALS, *OUTPUT_SIGNALS) for sub in SUBSYSTEMS for s in (*sub.inputs, *sub.outputs))
 
@@ -209,7 +236,7 @@ def replayable(sub: Subsystem, measured: pd.DataFrame | Measurement, vehicle: Ve
     tab = measured.table if isinstance(measured, Measurement) else measured
     if sub.name in ("hydraulics", "clutch_pack") and vehicle.coupling is None:
         return "the vehicle has no AWD coupling"
-    if sub.name == "powertrain" and vehicle.powertrain_type != "ice":
+    if sub.name in ("powertrain", "powertrain_in_gear") and vehicle.powertrain_type != "ice":
         return "isolated replay of an EV powertrain not implemented (judged in the vehicle replay)"
     missing = [c for c in sub.inputs if not _logged(tab, c)]
     if missing:
@@ -220,14 +247,21 @@ def replayable(sub: Subsystem, measured: pd.DataFrame | Measurement, vehicle: Ve
 
 
 def _inputs(tab: pd.DataFrame, names: tuple[str, ...], dt: float) -> dict:
-    """The measured ``names`` on a ``dt`` grid from the log's first row, gaps bridged linearly (ends held)."""
+    """The measured ``names`` on a ``dt`` grid from the log's first row, gaps bridged linearly (ends held); the
+    gear, a whole number, held from its last sample (its first one before that)."""
     t_log = tab["t"].to_numpy(dtype=float)
     t = t_log[0] + dt * np.arange(int(np.floor((t_log[-1] - t_log[0]) / dt + 1e-9)) + 1)
     out = {"t": t}
     for c in names:
         y = tab[c].to_numpy(dtype=float) if c in tab.columns else np.zeros_like(t_log)
         ok = np.isfinite(y)
-        out[c] = np.interp(t, t_log[ok], y[ok]) if ok.any() else np.zeros_like(t)
+        if not ok.any():
+            out[c] = np.zeros_like(t)
+        elif c == "gear":
+            i = np.searchsorted(t_log[ok], t + 1e-9, side="right") - 1
+            out[c] = np.round(y[ok][np.maximum(i, 0)])
+        else:
+            out[c] = np.interp(t, t_log[ok], y[ok])
     return out
 
 
@@ -249,7 +283,7 @@ def replay_subsystem(
         sim = simulate_open_loop(tab, vehicle, longitudinal=mode)
         return sim[["t", *[c for c in sub.outputs if c in sim.columns]]]
     u = _inputs(tab, (*sub.inputs, *sub.optional), REPLAY_STEP)
-    if sub.name == "powertrain" and _logged(tab, "engine_speed"):
+    if sub.name in ("powertrain", "powertrain_in_gear") and _logged(tab, "engine_speed"):
         u["engine_speed"] = _inputs(tab, ("engine_speed",), REPLAY_STEP)["engine_speed"]
     y = _REPLAYS[sub.name](vehicle, u, REPLAY_STEP, {**logged_start(tab), **(nuisance or {})})
     out = pd.DataFrame({"t": u["t"], **{k: v for k, v in y.items() if k in sub.outputs}})
