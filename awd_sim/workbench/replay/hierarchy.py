@@ -191,13 +191,15 @@ def compare_subsystems(
 def format_subsystems(rows: list[SubsystemResult]) -> str:
     """The hierarchy table: level, subsystem, status, the output farthest from its floor (in floors), the
     compare verdict of its outputs, and the failing outputs (or why it is not testable)."""
-    lines = [f"{'level':10s} {'subsystem':12s} {'status':13s} {'worst (floors)':24s} {'compare':8s} failing / why"]
+    nw = max([len("subsystem"), *(len(r.subsystem.name) for r in rows)])
+    ww = max([len("worst (floors)"), *(len(f"{w[0]} ({w[1]:.1f})") for r in rows if (w := r.worst()))])
+    lines = [f"{'level':10s} {'subsystem':{nw}s} {'status':13s} {'worst (floors)':{ww}s} {'compare':8s} failing / why"]
     for r in rows:
         w = r.worst()
         worst = f"{w[0]} ({w[1]:.1f})" if w else "-"
         cmp = "-" if r.result is None else ("PASS" if r.result.passed else "FAIL")
         detail = ", ".join(r.failing_signals()) if r.status == "failing" else r.reason
-        lines.append(f"{r.subsystem.level:10s} {r.subsystem.name:12s} {r.status:13s} {worst:24s} {cmp:8s} {detail}")
+        lines.append(f"{r.subsystem.level:10s} {r.subsystem.name:{nw}s} {r.status:13s} {worst:{ww}s} {cmp:8s} {detail}")
     first = next((r for r in rows if r.status == "failing"), None)
     lines.append(
         f"first failing part: {first.subsystem.name} ({first.subsystem.text})" if first else "no part fails on its own"
