@@ -19,6 +19,9 @@ chain of :data:`CHAIN_BLOCKS` replays the same way (:func:`replay_chain`):
   the ``awd_slip_speed`` of the chassis) -> ``awd_torque`` = T_c(p) sign(slip) / rear_drive_ratio at the pack
   (seed 000 eqs 13-16, return spring included); compared only where the pack slips (|slip| >= :data:`SLIP_MIN`),
   since a stuck pack passes the torque the drivelines' dynamics ask for, which the pack alone does not know;
+* ``powertrain_in_gear`` (component): ``throttle``, the measured wheel speeds and the logged ``gear`` ->
+  ``engine_speed``: the powertrain below with the shift schedule's decisions taken from the log (each shift begun
+  when the log shows it, :func:`_gear_command`), so engine, converter and shift execution are judged alone;
 * ``powertrain`` (subsystem): ``throttle`` and the measured wheel speeds -> ``engine_speed``, ``gear``;
   :class:`IcePowertrainModel` stepped with the measured front carrier speed (engine, converter, lock-up, shift
   logic; it starts in the logged gear and engine speed);
