@@ -189,8 +189,12 @@ def replay_chain(
 
 
 #: the blocks of each component-level replay; their judged outputs are outputs those blocks declare
-CHAINS = {"hydraulics": ("awd_module",), "clutch_pack": ("clutch_pack",), "powertrain": ("powertrain",),
-          "powertrain_in_gear": ("powertrain_in_logged_gear",)}
+CHAINS = {
+    "hydraulics": ("awd_module",),
+    "clutch_pack": ("clutch_pack",),
+    "powertrain": ("powertrain",),
+    "powertrain_in_gear": ("powertrain_in_logged_gear",),
+}
 SUBSYSTEMS: tuple[Subsystem, ...] = (
     Subsystem("hydraulics", "component", interconnect.boundary(CHAINS["hydraulics"]), ("awd_pressure",),
               ("hydraulic_lag",), (), "AWD actuator: commanded -> actual piston pressure"),
