@@ -105,9 +105,10 @@ def test_a_whole_vehicle_claim_its_observing_part_does_not_support_is_not_made(t
     """truthsim's rolling 4th-gear control at full length (the datasheet car: nothing to find) with a vehicle file
     that leaves out the truth's shift form (no torque phase, a linear speed blend, a lock-up waiting for speed ratio
     0.9): the whole vehicle took up the two shift and lock-up laws with a converter capacity, its evidence mostly on
-    engine_speed, the powertrain part's output; fitted in that part on its measured boundary (throttle and wheel
-    speeds in) the same hypothesis gains 2.4 over the file's value, so the claim is unsupported: unexplained. With
-    the file as truthsim states its shift form, the control is consistent."""
+    engine_speed, the output of the powertrain parts; fitted in the smallest of them on its measured boundary (the
+    powertrain in the logged gear: throttle, wheel speeds and gear in) the same hypothesis gains little over the
+    file's value (0.1; 2.4 in the powertrain part with its own schedule), so the claim is unsupported: unexplained.
+    With the file as truthsim states its shift form, the control is consistent."""
     from truthsim.make_cases import main as make
 
     make([str(tmp_path), "--only", "control_rolling_4th"])
@@ -123,7 +124,7 @@ def test_a_whole_vehicle_claim_its_observing_part_does_not_support_is_not_made(t
     d = json.loads(out.read_text())
     assert d["verdict"] == "unexplained", d["effects"][0]
     pc = d["part_check"]
-    assert pc["kind"] == "unsupported" and pc["part"] == "powertrain", pc
+    assert pc["kind"] == "unsupported" and pc["part"] == "powertrain_in_gear", pc
     assert pc["gain"] < 10.0 and pc["observed_share"] >= 0.5
 
 
