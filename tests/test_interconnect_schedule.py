@@ -11,7 +11,10 @@ import pytest
 
 from awd_sim.conventions import TABLE_COLUMNS
 from awd_sim.models import cosim_loop, interconnect
+from awd_sim.models.blocks import PowertrainBlock, PowertrainInGearBlock
 from awd_sim.models.interconnect import AlgebraicLoopError, Declaration
+from awd_sim.models.powertrain_ice import IcePowertrainModel
+from awd_sim.models.signal_filters import SignalFilters
 from awd_sim.nodes import graph
 from awd_sim.params import load_scenario, load_vehicle
 from awd_sim.simulation import build_components, component_blocks, simulate
@@ -112,3 +115,25 @@ def test_the_hydraulics_and_clutch_pack_chain_predicts_the_pack_torque_from_the_
     assert np.max(np.abs(torque[slips] - logged[slips])) < 1e-5 * np.max(np.abs(logged))
     with pytest.raises(ValueError, match="awd_pressure_cmd"):
         replay_chain(("awd_module",), log.drop(columns=["awd_pressure_cmd"]), v)
+
+
+@pytest.mark.parametrize("in_gear", [False, True])
+def test_the_compiled_powertrain_replay_equals_the_python_scheduler_bit_for_bit(in_gear):
+    """The replays run the powertrain alone in one compiled call (cosim_loop.run_ice_powertrain); on the logged
+    throttle, wheel speeds (and gear) it gives what interconnect.run gives for the same block, to the bit."""
+    v = load_vehicle(ICE)
+    log = simulate(v, dataclasses.replace(load_scenario("params/scenarios/ice_acceleration_4wd.yaml"), duration=9.0))
+    tab = log.table
+    u = {c: tab[c].to_numpy() for c in ("throttle", *interconnect.WHEEL_SPEEDS, "gear")}
+    kind = PowertrainInGearBlock if in_gear else PowertrainBlock
+
+    def block():
+        return kind(IcePowertrainModel(v, 0.01, 0.0025), SignalFilters(v, "throttle"), 0.01)
+
+    times = tab["t"].to_numpy()
+    record = ("engine_speed",) if in_gear else ("engine_speed", "gear")
+    ref = interconnect.run([block()], times.size - 1, 0.01, u, record, times=times)
+    got = block().run_compiled(times, u)
+    assert np.count_nonzero(np.diff(got["gear"])) == 2  # both upshifts inside
+    for k in record:
+        assert np.array_equal(got[k], ref[k]), k

@@ -16,8 +16,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+import numpy as np
+
 from awd_sim.models.awd_controller import AwdController
 from awd_sim.models.chassis import ChassisInputs, ChassisModel
+from awd_sim.models.cosim_loop import IceArgs, run_ice_powertrain
 from awd_sim.models.coupling import AwdModule, clutch_capacity
 from awd_sim.models.driver import Driver
 from awd_sim.models.interconnect import declaration
@@ -115,6 +118,24 @@ class PowertrainBlock:
 
     def advance(self, t: float, u: Mapping[str, float]) -> None:
         self.model.step(*self._held)
+
+    def run_compiled(self, times: np.ndarray, u: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``engine_speed`` [rad/s] and ``gear`` of this ICE block alone on boundary arrays ``u`` (throttle, wheel
+        speeds; ``times`` [s] handed to the filter): what interconnect.run gives for it, in one compiled call
+        (cosim_loop.run_ice_powertrain; bit for bit, test)."""
+        pt = self.model
+        if not isinstance(pt, IcePowertrainModel):
+            raise TypeError("run_compiled: an ICE powertrain only")
+        n = len(u["throttle"])
+        we, gear = np.empty(n), np.empty(n)
+        args = IceArgs(pt._p, pt._s, pt._ps, pt._pe, pt._e, float(pt.v.driveline.diff_inertia_rear))
+        carrier = 0.5 * (np.asarray(u["wheel_speed_fl"], dtype=float) + np.asarray(u["wheel_speed_fr"], dtype=float))
+        use_gear = "gear" in self.declaration.inputs
+        gear_in = np.asarray(u["gear"], dtype=float) if use_gear else np.zeros(n)
+        run_ice_powertrain(self._dt, args, self._filter.args, np.asarray(times, dtype=float),
+                           np.asarray(u["throttle"], dtype=float), carrier, gear_in, use_gear, we, gear)  # fmt: skip
+        pt._key = None
+        return {"engine_speed": we, "gear": gear}
 
 
 class PowertrainInGearBlock(PowertrainBlock):

@@ -34,7 +34,8 @@ from awd_sim.models.powertrain_ice import _outputs as ice_outputs
 from awd_sim.models.signal_filters import filter_value
 
 __all__ = [
-    "TABLE", "ORDER", "run_ice", "run_ev", "OK", "ChassisArgs", "DriverArgs", "CouplingArgs", "IceArgs", "EvArgs",
+    "TABLE", "ORDER", "run_ice", "run_ev", "run_ice_powertrain", "OK", "ChassisArgs", "DriverArgs", "CouplingArgs",
+    "IceArgs", "EvArgs",
 ]  # fmt: skip
 
 OK = ck.OK
@@ -188,3 +189,23 @@ def run_ev(k0, k1, n_steps, dt, ch, drv, ctl, awd, pt, flt, table) -> int:
         if _advance(k, dt, ch, drv, awd, flt, p_cmd) != OK:
             return k
     return k1
+
+
+@kernel
+def run_ice_powertrain(dt, pt, throttle_filter, times, throttle, carrier, gear, use_gear, engine_speed, shown_gear):
+    """The ICE powertrain alone on measured boundary signals (an isolated replay): at each step k its outputs from
+    the throttle through its filter (at ``times[k]`` [s]) and the front carrier speed ``carrier[k]`` [rad/s], then,
+    but after the last, its step with them held; with ``use_gear`` it shifts into ``gear[k]`` (whole numbers,
+    below 1 the schedule) instead of its schedule. Fills ``engine_speed`` [rad/s] and ``shown_gear``. The compiled
+    twin of awd_sim.models.interconnect.run on a PowertrainBlock or PowertrainInGearBlock alone (bit for bit)."""
+    n = len(throttle)
+    for k in range(n):
+        if use_gear:
+            g = gear[k]
+            pt.s[0].gear_command = int(round(g)) if g >= 1.0 else 0
+        th = filter_value(throttle_filter, times[k], dt, throttle[k])
+        torque, inertia, damping, we, shown = ice_outputs(pt.p, pt.s, pt.pending_state, pt.pending_energy,
+                                                          th, carrier[k], True)  # fmt: skip
+        engine_speed[k], shown_gear[k] = we, shown
+        if k < n - 1:
+            ice_commit(pt.s, pt.pending_state, pt.energy, pt.pending_energy)

@@ -115,7 +115,11 @@ def _run_chain(names: tuple[str, ...], vehicle: Vehicle, u: dict, dt: float, sta
     if "powertrain_in_logged_gear" in names:
         u = {**u, "gear": _gear_command(u["gear"], vehicle, dt)}
     blocks = [_block(n, vehicle, u, dt, start) for n in names]
-    return interconnect.run(blocks, u["t"].size - 1, dt, u, record, times=u["t"] - u["t"][0])
+    times = u["t"] - u["t"][0]
+    if len(blocks) == 1 and isinstance(blocks[0], PowertrainBlock) and set(record) <= {"engine_speed", "gear"}:
+        y = blocks[0].run_compiled(times, u)  # interconnect.run's compiled twin for this block (bit for bit)
+        return {k: y[k] for k in record}
+    return interconnect.run(blocks, u["t"].size - 1, dt, u, record, times=times)
 
 
 def _gear_command(gear: np.ndarray, vehicle: Vehicle, dt: float) -> np.ndarray:
