@@ -38,7 +38,7 @@ from awd_sim.models.awd_controller import AwdController
 from awd_sim.models.blocks import AwdControllerBlock, AwdModuleBlock, ChassisBlock, DriverBlock, PowertrainBlock
 from awd_sim.models.chassis import ChassisModel, Energy, NonFiniteStateError
 from awd_sim.models.compiled import record, records
-from awd_sim.models.cosim_loop import TABLE, ChassisArgs, CouplingArgs, DriverArgs, EvArgs, IceArgs, run_ev, run_ice
+from awd_sim.models.cosim_loop import TABLE, ChassisArgs, CouplingArgs, DriverArgs, EvArgs, ice_args, run_ev, run_ice
 from awd_sim.models.coupling import COUPLING_PARAMS, COUPLING_STATE, AwdModule
 from awd_sim.models.driver import Driver, follows_speed, replay_inputs
 from awd_sim.models.interconnect import Block
@@ -198,8 +198,7 @@ def loop_arguments(c: Components) -> tuple:
     driver = DriverArgs(drv.params, drv._state, drv.grid, drv._y, drv.replays_pressure)
     filters = InputFilters(**{s: f.args for s, f in c.filters.items()})
     if isinstance(pt, IcePowertrainModel):
-        powertrain = IceArgs(pt._p, pt._s, pt._ps, pt._pe, pt._e, float(pt.v.driveline.diff_inertia_rear))
-        return run_ice, (chassis, driver, c.controller._p, awd, powertrain, filters)
+        return run_ice, (chassis, driver, c.controller._p, awd, ice_args(pt), filters)
     ev = pt.ev
     powertrain = EvArgs(pt._p, float(pt.inertia_front), float(pt.inertia_rear),
                         float(ev.motor_front.reduction_ratio), float(ev.motor_rear.reduction_ratio))  # fmt: skip

@@ -20,7 +20,7 @@ import numpy as np
 
 from awd_sim.models.awd_controller import AwdController
 from awd_sim.models.chassis import ChassisInputs, ChassisModel
-from awd_sim.models.cosim_loop import IceArgs, run_ice_powertrain
+from awd_sim.models.cosim_loop import ice_args, run_ice_powertrain
 from awd_sim.models.coupling import AwdModule, clutch_capacity
 from awd_sim.models.driver import Driver
 from awd_sim.models.interconnect import declaration
@@ -128,7 +128,7 @@ class PowertrainBlock:
             raise TypeError("run_compiled: an ICE powertrain only")
         n = len(u["throttle"])
         we, gear = np.empty(n), np.empty(n)
-        args = IceArgs(pt._p, pt._s, pt._ps, pt._pe, pt._e, float(pt.v.driveline.diff_inertia_rear))
+        args = ice_args(pt)
         carrier = 0.5 * (np.asarray(u["wheel_speed_fl"], dtype=float) + np.asarray(u["wheel_speed_fr"], dtype=float))
         use_gear = "gear" in self.declaration.inputs
         gear_in = np.asarray(u["gear"], dtype=float) if use_gear else np.zeros(n)

@@ -35,7 +35,7 @@ from awd_sim.models.signal_filters import filter_value
 
 __all__ = [
     "TABLE", "ORDER", "run_ice", "run_ev", "run_ice_powertrain", "OK", "ChassisArgs", "DriverArgs", "CouplingArgs",
-    "IceArgs", "EvArgs",
+    "IceArgs", "EvArgs", "ice_args",
 ]  # fmt: skip
 
 OK = ck.OK
@@ -87,6 +87,11 @@ class IceArgs(NamedTuple):
     pending_energy: object
     energy: object
     inertia_rear: float
+
+
+def ice_args(pt) -> IceArgs:
+    """The IceArgs of an IcePowertrainModel (its records, which the model's Python face steps too)."""
+    return IceArgs(pt._p, pt._s, pt._ps, pt._pe, pt._e, float(pt.v.driveline.diff_inertia_rear))
 
 
 class EvArgs(NamedTuple):
