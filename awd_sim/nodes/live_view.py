@@ -18,7 +18,8 @@ per topic, and reported in the closing line (``awd_sim live_view: served N ... d
 Parameters: ``port`` (int, default 8765; 0 picks a free one), ``host`` (default 127.0.0.1), ``wait_client``
 (bool, default false: before subscribing to DDS, wait within 0.9 ``discovery_timeout`` for a client to subscribe
 to a channel, then ``settle_s``; the simulation nodes wait for this node's readers, so step 0 waits too),
-``linger_s`` [s wall, default 1.0] the server stays up after the last message, ``drain_s`` as the recorder's.
+``linger_s`` [s wall, default 3.0] the server stays up after the last message (for its writer to flush every
+client's frames; 1.0 lost a run's last 11 steps once in a clean-clone CI), ``drain_s`` as the recorder's.
 With the scenario given (``--params-file``) it ends by itself like the recorder, on SIGINT/SIGTERM early.
 """
 
@@ -140,7 +141,7 @@ class FoxgloveView:
         time.sleep(settle_s)
         return True
 
-    def close(self, linger_s: float = 1.0) -> ViewStats:
+    def close(self, linger_s: float = 3.0) -> ViewStats:
         """Send what is queued, keep the server up ``linger_s`` [s wall] for the clients to receive it, stop it."""
         self._queue.put(None)
         self._sender.join()
@@ -194,7 +195,7 @@ _PARAMS: dict[str, object] = {
     "host": "127.0.0.1",
     "wait_client": False,
     "settle_s": 1.0,
-    "linger_s": 1.0,
+    "linger_s": 3.0,
     "drain_s": 0.3,
     "discovery_timeout": 30.0,
 }
