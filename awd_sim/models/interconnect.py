@@ -37,7 +37,9 @@ __all__ = [
     "boundary", "produced", "wait_topics", "run",
 ]  # fmt: skip
 
-WHEEL_SPEEDS = tuple(f"wheel_speed_{w}" for w in ("fl", "fr", "rl", "rr"))
+#: the four wheel-speed signals of signals.yaml, in its order (fl, fr, rl, rr)
+WHEEL_SPEEDS: tuple[str, ...] = tuple(n for n in conventions().signals if n.startswith("wheel_speed_"))
+assert WHEEL_SPEEDS == ("wheel_speed_fl", "wheel_speed_fr", "wheel_speed_rl", "wheel_speed_rr")
 
 
 @dataclass(frozen=True)

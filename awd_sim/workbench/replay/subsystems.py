@@ -46,6 +46,7 @@ from awd_sim.conventions import INPUT_SIGNALS, OUTPUT_SIGNALS
 from awd_sim.models import interconnect
 from awd_sim.models.blocks import AwdModuleBlock, ClutchPackBlock, PowertrainBlock, PowertrainInGearBlock
 from awd_sim.models.coupling import AwdModule
+from awd_sim.models.interconnect import WHEEL_SPEEDS
 from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import SignalFilters
 from awd_sim.params import Vehicle
@@ -61,8 +62,6 @@ SCALE_SLIP = 0.04  # [1] ... plus this share of the carrier speed: two sensors' 
 #: the replay is run at each of these scale factors and the one closest to the logged engine speed kept
 CARRIER_SCALES = tuple(1.0 + 0.005 * i for i in range(-6, 7))
 REPLAY_STEP = 0.01  # [s] step of the component replays (the default co-simulation step)
-WHEELS = ("fl", "fr", "rl", "rr")
-WHEEL_SPEEDS = tuple(f"wheel_speed_{w}" for w in WHEELS)
 
 Replay = Callable[[Vehicle, dict, float, dict], dict]
 
