@@ -145,8 +145,7 @@ class PowertrainInGearBlock(PowertrainBlock):
     declaration = declaration("powertrain_in_logged_gear")
 
     def output(self, t: float, u: Mapping[str, float] | None) -> dict[str, float]:
-        g = u["gear"]
-        self.model.command_gear(int(round(g)) if g >= 1 else 0)  # NaN >= 1 is False
+        self.model.command_gear(u["gear"])
         return super().output(t, u)
 
 

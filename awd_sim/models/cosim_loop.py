@@ -31,6 +31,7 @@ from awd_sim.models.driver import driver_outputs, driver_step
 from awd_sim.models.powertrain_ev import axle_torques
 from awd_sim.models.powertrain_ice import _commit as ice_commit
 from awd_sim.models.powertrain_ice import _outputs as ice_outputs
+from awd_sim.models.powertrain_ice import commanded_gear
 from awd_sim.models.signal_filters import filter_value
 
 __all__ = [
@@ -206,8 +207,7 @@ def run_ice_powertrain(dt, pt, throttle_filter, times, throttle, carrier, gear, 
     n = len(throttle)
     for k in range(n):
         if use_gear:
-            g = gear[k]
-            pt.s[0].gear_command = int(round(g)) if g >= 1.0 else 0
+            pt.s[0].gear_command = commanded_gear(gear[k])
         th = filter_value(throttle_filter, times[k], dt, throttle[k])
         torque, inertia, damping, we, shown = ice_outputs(pt.p, pt.s, pt.pending_state, pt.pending_energy,
                                                           th, carrier[k], True)  # fmt: skip

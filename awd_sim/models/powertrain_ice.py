@@ -43,6 +43,7 @@ __all__ = [
     "PowertrainEnergy",
     "IcePowertrainModel",
     "converter_torques",
+    "commanded_gear",
     "check_cosim_stability",
     "exchange_spectral_radius",
 ]
@@ -457,6 +458,13 @@ def _begin_shift(p, s, new):
 
 
 @kernel
+def commanded_gear(gear):
+    """The gear command [-] of a gear input (a logged gear, a float): the nearest whole gear, or 0 (the schedule
+    decides) below 1 or NaN."""
+    return int(round(gear)) if gear >= 1.0 else 0
+
+
+@kernel
 def _update_shift(p, s, throttle, speed):
     """Shift schedule; a shift (_begin_shift) opens the lock-up and starts its torque phase, if any, or its inertia
     phase (shift_time, else MIN_SHIFT_TIME)."""
@@ -740,11 +748,12 @@ class IcePowertrainModel:
             st.turbine_speed = omega_c * self.nf * self._ratio(old_gear)
             st.engine_speed = engine_speed
 
-    def command_gear(self, gear: int) -> None:
-        """Follow ``gear`` (>= 1) instead of the shift schedule: a shift into it begins at the end of the next step
-        where it differs from the engaged gear and none is under way (its torque and inertia phases as the
-        schedule's shifts); 0: the schedule again. The powertrain replayed in a log's gear."""
-        self._s[0]["gear_command"] = int(gear)
+    def command_gear(self, gear: float) -> None:
+        """Follow ``gear`` (:func:`commanded_gear`: the nearest whole gear) instead of the shift schedule: a shift
+        into it begins at the end of the next step where it differs from the engaged gear and none is under way
+        (its torque and inertia phases as the schedule's shifts); below 1 or NaN: the schedule again. The
+        powertrain replayed in a log's gear."""
+        self._s[0]["gear_command"] = commanded_gear(float(gear))
         self._key = None
 
     @property

@@ -111,9 +111,10 @@ def _run_chain(names: tuple[str, ...], vehicle: Vehicle, u: dict, dt: float, sta
     [0, 1]); the filters see the time since the log's first row."""
     if "throttle" in u:
         u = {**u, "throttle": np.clip(u["throttle"], 0.0, 1.0)}
-    if "powertrain_in_logged_gear" in names:
-        u = {**u, "gear": _gear_command(u["gear"], vehicle, dt)}
     blocks = [_block(n, vehicle, u, dt, start) for n in names]
+    for b in blocks:
+        if isinstance(b, PowertrainInGearBlock):
+            u = {**u, "gear": _gear_command(u["gear"], b.model, dt)}
     times = u["t"] - u["t"][0]
     if len(blocks) == 1 and isinstance(blocks[0], PowertrainBlock) and set(record) <= {"engine_speed", "gear"}:
         y = blocks[0].run_compiled(times, u)  # interconnect.run's compiled twin for this block (bit for bit)
@@ -121,15 +122,15 @@ def _run_chain(names: tuple[str, ...], vehicle: Vehicle, u: dict, dt: float, sta
     return interconnect.run(blocks, u["t"].size - 1, dt, u, record, times=times)
 
 
-def _gear_command(gear: np.ndarray, vehicle: Vehicle, dt: float) -> np.ndarray:
+def _gear_command(gear: np.ndarray, pt: IcePowertrainModel, dt: float) -> np.ndarray:
     """The logged gear (held, on the ``dt`` grid) as the gear to shift into at each step, so that a shift begins
     when the log shows it: a step ahead where the log reports a shift's target from its start (transmission
     gear_signal "target"; the command of step k acts at the end of step k), and one shift length more where it
-    reports the engaged gear, from a shift's end (the model's, IcePowertrainModel.shift_length); the last value
-    held. On the model's own log either way the replay is the model's run, bit for bit (test)."""
+    reports the engaged gear, from a shift's end (the replayed model's, IcePowertrainModel.shift_length); the last
+    value held. On the model's own log either way the replay is the model's run, bit for bit (test)."""
     lead = 1
-    if vehicle.ice is not None and vehicle.ice.transmission.gear_signal != "target":
-        lead += int(round(IcePowertrainModel(vehicle, dt, min(0.0025, dt)).shift_length / dt))
+    if pt.tr.gear_signal != "target":
+        lead += int(round(pt.shift_length / dt))
     return np.concatenate([gear[lead:], np.full(min(lead, gear.size), gear[-1])])
 
 
