@@ -63,7 +63,7 @@ SCALE_SLIP = 0.04  # [1] ... plus this share of the carrier speed: two sensors' 
 CARRIER_SCALES = tuple(1.0 + 0.005 * i for i in range(-6, 7))
 REPLAY_STEP = 0.01  # [s] step of the component replays (the default co-simulation step)
 
-Replay = Callable[[Vehicle, dict, float, dict], dict]
+Replay = Callable[[Vehicle, dict, float, dict, tuple], dict]  # (vehicle, inputs, dt, start, judged outputs)
 
 
 @dataclass(frozen=True)
@@ -134,15 +134,7 @@ def _gear_command(gear: np.ndarray, pt: IcePowertrainModel, dt: float) -> np.nda
     return np.concatenate([gear[lead:], np.full(min(lead, gear.size), gear[-1])])
 
 
-def _hydraulics(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
-    return _run_chain(CHAINS["hydraulics"], vehicle, u, dt, start, ("awd_pressure",))
-
-
-def _clutch_pack(vehicle: Vehicle, u: dict, dt: float, start: dict) -> dict:
-    return _run_chain(CHAINS["clutch_pack"], vehicle, u, dt, start, ("awd_torque",))
-
-
-def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict, chain: str = "powertrain") -> dict:
+def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict, record: tuple, chain: str = "powertrain") -> dict:
     """The run (of ``CHAINS[chain]``) at the carrier-speed scale of :data:`CARRIER_SCALES`, refined by half a
     step, whose engine speed is closest (least squares) to the logged one, when it is logged (the wheel-speed
     sensors' scale error moves every shift point); at ``start["carrier_scale"]`` when that is given (a fit holds
@@ -151,7 +143,7 @@ def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict, chain: str = 
         scales: tuple[float, ...] = (start["carrier_scale"],)
     else:
         scales = CARRIER_SCALES if "engine_speed" in u else (1.0,)
-    runs = [_powertrain_at(vehicle, u, dt, start, q, chain) for q in scales]
+    runs = [_powertrain_at(vehicle, u, dt, start, q, chain, record) for q in scales]
     if len(runs) == 1:
         return runs[0]
     we = u["engine_speed"]
@@ -162,13 +154,12 @@ def _powertrain(vehicle: Vehicle, u: dict, dt: float, start: dict, chain: str = 
 
     best = min(runs, key=ssr)  # then a half step either side: a shift point moves with the scale
     q, half = float(best["carrier_scale"][0]), 0.5 * (CARRIER_SCALES[1] - CARRIER_SCALES[0])
-    refined = (_powertrain_at(vehicle, u, dt, start, q + d, chain) for d in (-half, half))
+    refined = (_powertrain_at(vehicle, u, dt, start, q + d, chain, record) for d in (-half, half))
     return min([best, *refined], key=ssr)
 
 
-def _powertrain_at(vehicle: Vehicle, u: dict, dt: float, start: dict, scale: float, chain: str) -> dict:
+def _powertrain_at(vehicle: Vehicle, u: dict, dt: float, start: dict, scale: float, chain: str, record: tuple) -> dict:
     scaled = {**u, **{c: scale * u[c] for c in WHEEL_SPEEDS}}
-    record = tuple(c for c in ("engine_speed", "gear") if c in interconnect.produced(CHAINS[chain]))
     y = _run_chain(CHAINS[chain], vehicle, scaled, dt, start, record)
     return {**y, "carrier_scale": np.full(u["t"].size, scale)}
 
@@ -222,10 +213,14 @@ SUBSYSTEMS: tuple[Subsystem, ...] = (
               ("vx", "ax", "ay", "yaw_rate", "vy", *WHEEL_SPEEDS, "engine_speed", "gear", "awd_pressure", "awd_torque"),
               (), (), "the whole car, open loop on the driver's inputs", optional=("awd_pressure_cmd",)),
 )  # fmt: skip
+#: the parts whose chain holds the coupling or a powertrain block: they need a coupling, an ICE (module doc)
+_COUPLING_PARTS = tuple(n for n, c in CHAINS.items() if {"awd_module", "clutch_pack"} & set(c))
+_POWERTRAIN_PARTS = tuple(n for n, c in CHAINS.items() if {"powertrain", "powertrain_in_logged_gear"} & set(c))
+#: the powertrain parts profile the carrier-speed scale (:func:`_powertrain`); the others run their chain once
 _REPLAYS: dict[str, Replay] = {
-    "hydraulics": _hydraulics, "clutch_pack": _clutch_pack, "powertrain": _powertrain,
-    "powertrain_in_gear": functools.partial(_powertrain, chain="powertrain_in_gear"),
-}  # fmt: skip
+    **{n: functools.partial(_run_chain, CHAINS[n]) for n in _COUPLING_PARTS},
+    **{n: functools.partial(_powertrain, chain=n) for n in _POWERTRAIN_PARTS},
+}
 assert all(set(sub.outputs) <= set(interconnect.produced(CHAINS[sub.name])) for sub in SUBSYSTEMS if sub.name in CHAINS)
 assert all(s in (*INPUT_SIGNALS, *OUTPUT_SIGNALS) for sub in SUBSYSTEMS for s in (*sub.inputs, *sub.outputs))
 
@@ -245,9 +240,9 @@ def _logged(tab: pd.DataFrame, c: str) -> bool:
 def replayable(sub: Subsystem, measured: pd.DataFrame | Measurement, vehicle: Vehicle) -> str | None:
     """None if ``sub`` can be replayed and judged on ``measured`` for ``vehicle``, else why not (one line)."""
     tab = measured.table if isinstance(measured, Measurement) else measured
-    if sub.name in ("hydraulics", "clutch_pack") and vehicle.coupling is None:
+    if sub.name in _COUPLING_PARTS and vehicle.coupling is None:
         return "the vehicle has no AWD coupling"
-    if sub.name in ("powertrain", "powertrain_in_gear") and vehicle.powertrain_type != "ice":
+    if sub.name in _POWERTRAIN_PARTS and vehicle.powertrain_type != "ice":
         return "isolated replay of an EV powertrain not implemented (judged in the vehicle replay)"
     missing = [c for c in sub.inputs if not _logged(tab, c)]
     if missing:
@@ -294,9 +289,10 @@ def replay_subsystem(
         sim = simulate_open_loop(tab, vehicle, longitudinal=mode)
         return sim[["t", *[c for c in sub.outputs if c in sim.columns]]]
     u = _inputs(tab, (*sub.inputs, *sub.optional), REPLAY_STEP)
-    if sub.name in ("powertrain", "powertrain_in_gear") and _logged(tab, "engine_speed"):
+    if sub.name in _POWERTRAIN_PARTS and _logged(tab, "engine_speed"):
         u["engine_speed"] = _inputs(tab, ("engine_speed",), REPLAY_STEP)["engine_speed"]
-    y = _REPLAYS[sub.name](vehicle, u, REPLAY_STEP, {**logged_start(tab), **(nuisance or {})})
+    start = {**logged_start(tab), **(nuisance or {})}
+    y = _REPLAYS[sub.name](vehicle, u, REPLAY_STEP, start, sub.outputs)
     out = pd.DataFrame({"t": u["t"], **{k: v for k, v in y.items() if k in sub.outputs}})
     out.attrs["nuisance"] = {k: float(v[0]) for k, v in y.items() if k not in sub.outputs}
     return out
