@@ -107,6 +107,8 @@ class PowertrainBlock:
     """The ICE or EV powertrain; the throttle through its filter once per exchange (in ``output``)."""
 
     declaration = declaration("powertrain")
+    #: the outputs :meth:`run_compiled` gives
+    COMPILED_OUTPUTS = ("engine_speed", "gear")
 
     def __init__(self, model: IcePowertrainModel | EvPowertrainModel, throttle: SignalFilters, dt: float):
         self.model, self._filter, self._dt = model, throttle, dt
@@ -135,7 +137,7 @@ class PowertrainBlock:
         run_ice_powertrain(self._dt, args, self._filter.args, np.asarray(times, dtype=float),
                            np.asarray(u["throttle"], dtype=float), carrier, gear_in, use_gear, we, gear)  # fmt: skip
         pt._key = None
-        return {"engine_speed": we, "gear": gear}
+        return dict(zip(self.COMPILED_OUTPUTS, (we, gear), strict=True))
 
 
 class PowertrainInGearBlock(PowertrainBlock):

@@ -116,7 +116,11 @@ def _run_chain(names: tuple[str, ...], vehicle: Vehicle, u: dict, dt: float, sta
         if isinstance(b, PowertrainInGearBlock):
             u = {**u, "gear": _gear_command(u["gear"], b.model, dt)}
     times = u["t"] - u["t"][0]
-    if len(blocks) == 1 and isinstance(blocks[0], PowertrainBlock) and set(record) <= {"engine_speed", "gear"}:
+    if (
+        len(blocks) == 1
+        and isinstance(blocks[0], PowertrainBlock)
+        and set(record) <= set(PowertrainBlock.COMPILED_OUTPUTS)
+    ):
         y = blocks[0].run_compiled(times, u)  # interconnect.run's compiled twin for this block (bit for bit)
         return {k: y[k] for k in record}
     return interconnect.run(blocks, u["t"].size - 1, dt, u, record, times=times)
