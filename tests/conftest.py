@@ -29,16 +29,16 @@ def scenario(name: str, **changes):
     return dataclasses.replace(sc, **changes) if changes else sc
 
 
-def diagnose_truth_case(tmp_path: Path, case: str, *extra: str) -> tuple[int, dict]:
-    """The independent-truth ``case`` (``truthsim.make_cases --short``) written to ``tmp_path`` and diagnosed as a
-    user would, ``awd-sim diagnose LOG --vehicle V --quiet --json OUT`` with ``extra`` options: (exit code, the
-    JSON)."""
+def diagnose_truth_case(tmp_path: Path, case: str, *extra: str, short: bool = True) -> tuple[int, dict]:
+    """The independent-truth ``case`` (``truthsim.make_cases``, ``--short`` unless ``short`` is False) written to
+    ``tmp_path`` and diagnosed as a user would, ``awd-sim diagnose LOG --vehicle V --quiet --json OUT`` with
+    ``extra`` options: (exit code, the JSON)."""
     import json
 
     from awd_sim.cli import main
     from truthsim.make_cases import main as make
 
-    make([str(tmp_path), "--short", "--only", case])
+    make([str(tmp_path), *(["--short"] if short else []), "--only", case])
     out = tmp_path / "d.json"
     log, veh = tmp_path / f"{case}.csv", tmp_path / f"{case}.vehicle.yaml"
     code = main(["diagnose", str(log), "--vehicle", str(veh), *extra, "--quiet", "--json", str(out)])

@@ -141,3 +141,21 @@ def test_a_claim_its_part_cannot_tell_from_another_is_ambiguous_naming_both(tmp_
     pc = d["part_check"]
     assert pc["kind"] == "alike" and pc["part"] == "lateral" and "body.cg_to_front_axle" in pc["found"]
     assert pc["observed_share"] >= 0.5
+
+
+def test_a_part_lead_that_does_not_carry_over_to_the_other_half_is_ambiguous_and_not_claimed(tmp_path):
+    """The same CommonRoad log at full length (steer steps for 20 s): the lateral part takes the rear cornering
+    stiffness ahead of the CG position on the whole log, and the whole vehicle once claimed it (C_r +21 %, a false
+    claim: the file's error is the CG). Fitted on either half, C_r must predict the other half better than the CG
+    position fitted on the same half; on the second half it does not, so the part is ambiguous between the two and
+    the whole vehicle names both instead of claiming C_r."""
+    pytest.importorskip("vehiclemodels")
+    code, d = diagnose_truth_case(tmp_path, "cr_foreign_camber_cg_position", short=False)
+    assert d["verdict"] != "confident", d["effects"][0]
+    meas = load_measurement(tmp_path / "cr_foreign_camber_cg_position.csv")
+    veh = load_vehicle(tmp_path / "cr_foreign_camber_cg_position.vehicle.yaml")
+    (row,) = [r for r in compare_subsystems(meas, veh) if r.subsystem.name == "lateral"]
+    pv = diagnose_part(row, meas, veh)
+    assert pv.verdict == "ambiguous", pv.text()
+    assert set(pv.ambiguous) == {"tire.cornering_stiffness_rear", "body.cg_to_front_axle"}
+    assert len(pv.rival_gains) == 2 and min(pv.rival_gains) <= 0.0 < min(pv.held_out), pv.text()

@@ -19,6 +19,11 @@ scale, held at the starting model's), and judges (each fit re-judged with the hi
   whole-vehicle verdict (:mod:`awd_sim.workbench.verdict`);
 * **ambiguous**: several explain within that lead (the set is named); **unexplained**: none explains (a model-form
   error of the part that no hypothesis covers: its outputs are then kept out of the whole-vehicle diagnosis);
+* a lead must carry over (issue 17, 5): the best is confident only if, fitted on either half of the log, it
+  predicts the other half better than the start, and better than the runner-up that explains the part too
+  (fitted on the same half); when it does not beat the runner-up there, the part is **ambiguous** between the two
+  (CommonRoad's CG-position log with the tyre's camber force, full length: C_r leads the CG position by 13.6 on
+  the whole log, but fitted on the second half the CG position predicts the first as well, gains 8.2 and -0.1);
 * **consistent** too when the best that explains is a base parameter changed within its tolerance (the rule of
   the whole-vehicle verdict, diagnosis.rules.tolerated: a cornering stiffness within 10 %), and such a change is
   never a finding (CommonRoad's yaw-inertia log: its lateral part took C_r +2.8 % for the yaw inertia).
@@ -130,6 +135,9 @@ class PartVerdict:
     #: the hypothesis the whole vehicle confidently prefers among the part's claim and its runners-up (the claim
     #: then not confirmed at system level: diagnose_hierarchy), else ""
     system_pick: str = ""
+    #: the best's held-out gains against the runner-up that explains the part too, fitted on the same half (one per
+    #: fold; a fold <= 0 made the part ambiguous between the two); empty when it was not judged
+    rival_gains: list[float] = field(default_factory=list)
 
     @property
     def best(self) -> PartFit | None:
@@ -144,6 +152,11 @@ class PartVerdict:
         if self.verdict == "ambiguous" and self.system_pick:
             return (f"{name}: AMBIGUOUS - the part points to {self.ambiguous[0]}, the whole log to "
                     f"{self.system_pick} (the system-level run does not confirm the part's finding)")  # fmt: skip
+        if self.verdict == "ambiguous" and self.rival_gains:
+            gains = ", ".join(f"{g:.1f}" for g in self.rival_gains)
+            return (f"{name}: AMBIGUOUS - {{{', '.join(self.ambiguous)}}}: {self.ambiguous[0]} fits better but, "
+                    f"fitted on either half of the log, does not predict the other half better than "
+                    f"{self.ambiguous[1]} (gains {gains})")  # fmt: skip
         if self.verdict == "ambiguous":
             return f"{name}: AMBIGUOUS - {{{', '.join(self.ambiguous)}}} explain it alike"
         if self.verdict == "consistent":
@@ -161,7 +174,8 @@ class PartVerdict:
         return {"subsystem": self.subsystem.name, "verdict": self.verdict, "ambiguous": self.ambiguous,
                 "start_ssr": self.start_ssr, "start_worst_floor": self.start_worst,
                 "fits": [f.to_dict() for f in self.fits], "held_out_gains": self.held_out,
-                "held_out_hypothesis": self.held_out_hypothesis, "system_pick": self.system_pick}  # fmt: skip
+                "held_out_hypothesis": self.held_out_hypothesis, "system_pick": self.system_pick,
+                "rival_held_out_gains": self.rival_gains}  # fmt: skip
 
 
 def _residuals(tab: pd.DataFrame, sim: pd.DataFrame | None, names: list[str], latency: float) -> list[np.ndarray]:
@@ -270,8 +284,23 @@ def diagnose_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, ve
         best = pair
         fits = [pair, *fits]
     gains = held_out_gains(sub, tab, vehicle, best.hypothesis, names, nuisance)
-    verdict = "confident" if all(g > 0.0 for g in gains) else ("consistent" if within else "unexplained")
-    return PartVerdict(sub, verdict, fits, [], q0, start_worst, gains, best.hypothesis.name)
+    if not all(g > 0.0 for g in gains):
+        return PartVerdict(sub, "consistent" if within else "unexplained", fits, [], q0, start_worst, gains,
+                           best.hypothesis.name)  # fmt: skip
+    rival = _rival(best, explaining)
+    if rival is not None:
+        vs = held_out_gains(sub, tab, vehicle, best.hypothesis, names, nuisance, against=rival.hypothesis)
+        if not all(g > 0.0 for g in vs):
+            return PartVerdict(sub, "ambiguous", fits, [best.hypothesis.name, rival.hypothesis.name], q0,
+                               start_worst, gains, best.hypothesis.name, rival_gains=vs)  # fmt: skip
+    return PartVerdict(sub, "confident", fits, [], q0, start_worst, gains, best.hypothesis.name)
+
+
+def _rival(best: PartFit, explaining: list[PartFit]) -> PartFit | None:
+    """The runner-up that explains the part too: the best of ``explaining`` (SSR order) that is neither the best
+    nor a member of the best's pair; None when only the best explains."""
+    mine = set(best.hypothesis.name.split(" + "))
+    return next((f for f in explaining if f is not best and f.hypothesis.name not in mine), None)
 
 
 def _effect_of(h: Hypothesis) -> str:
