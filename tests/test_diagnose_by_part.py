@@ -73,15 +73,43 @@ def test_a_lag_that_only_half_of_the_log_shows_does_not_predict_the_other_half()
     assert gains[1] < 0.01 * min(whole)  # the second half finds no lag: the first half predicted as by the file
 
 
-def test_a_part_finding_the_whole_log_does_not_confirm_is_not_claimed(tmp_path):
-    """Issue 17, 4: the system-level run confirms a part's finding. CommonRoad's multi-body BMW 320i (a third-party
-    truth; its tyre's sign(camber) force kept, a foreign effect) with the model file's yaw inertia 25 % high: the
-    lateral part, on its boundary, took a rear cornering stiffness 19 % high; the whole log prefers the yaw
-    inertia, so the part is ambiguous and the whole vehicle finds the yaw inertia (truth 1792 kg m^2)."""
+def test_a_part_lead_that_does_not_carry_over_is_not_claimed_and_the_whole_vehicle_finds_the_yaw_inertia(tmp_path):
+    """Issue 17, 4 and 5. CommonRoad's multi-body BMW 320i (a third-party truth; its tyre's sign(camber) force kept,
+    a foreign effect) with the model file's yaw inertia 25 % high: the lateral part, on its boundary, fits a rear
+    cornering stiffness best, but fitted on one half of the log it does not predict the other half better than the
+    yaw inertia does, so the part is ambiguous and the whole vehicle finds the yaw inertia (truth 1792 kg m^2)."""
     pytest.importorskip("vehiclemodels")
     _, d = diagnose_truth_case(tmp_path, "cr_foreign_camber_yaw_inertia", "--by-part")
     (lat,) = [p for p in d["part_verdicts"] if p["subsystem"] == "lateral"]
-    assert lat["verdict"] == "ambiguous" and lat["system_pick"] == "body.yaw_inertia", lat["verdict"]
+    assert lat["verdict"] == "ambiguous", lat["verdict"]
+    assert set(lat["ambiguous"]) == {"tire.cornering_stiffness_rear", "body.yaw_inertia"}
+    assert min(lat["rival_held_out_gains"]) <= 0.0 < min(lat["held_out_gains"])
     best = d["system"]["effects"][0]
     assert d["verdict"] == "confident" and best["name"] == "body.yaw_inertia"
     assert best["parameters"]["yaw_inertia"] == pytest.approx(1792.0, rel=0.15)
+
+
+def test_a_part_claim_the_whole_log_does_not_confirm_becomes_ambiguous_with_the_systems_pick(tmp_path):
+    """Issue 17, 4: the system-level run confirms a part's finding. On the same log the part's rear cornering
+    stiffness taken as its confident claim (the carry-over rule above catches it first): the whole-vehicle run,
+    weighing it against the part's runners-up on the whole log, confidently prefers the yaw inertia, and the
+    part becomes ambiguous between the two with the yaw inertia as the system's pick."""
+    import dataclasses
+
+    from awd_sim.workbench.diagnose_hierarchy import _confirmed_by_system
+    from awd_sim.workbench.estimators.part_diagnosis import diagnose_part
+    from awd_sim.workbench.replay.hierarchy import compare_subsystems
+    from awd_sim.workbench.residual.measurement import load_measurement
+    from truthsim.make_cases import main as make
+
+    pytest.importorskip("vehiclemodels")
+    make([str(tmp_path), "--short", "--only", "cr_foreign_camber_yaw_inertia"])
+    meas = load_measurement(tmp_path / "cr_foreign_camber_yaw_inertia.csv")
+    veh = load_vehicle(tmp_path / "cr_foreign_camber_yaw_inertia.vehicle.yaml")
+    (row,) = [r for r in compare_subsystems(meas, veh) if r.subsystem.name == "lateral"]
+    pv = diagnose_part(row, meas, veh)
+    assert pv.best.hypothesis.name == "tire.cornering_stiffness_rear"
+    claimed = dataclasses.replace(pv, verdict="confident", ambiguous=[], rival_gains=[])
+    out = _confirmed_by_system(claimed, meas, veh, 2, {})
+    assert out.verdict == "ambiguous" and out.system_pick == "body.yaw_inertia"
+    assert out.ambiguous == ["tire.cornering_stiffness_rear", "body.yaw_inertia"]
