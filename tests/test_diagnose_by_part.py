@@ -113,32 +113,3 @@ def test_a_part_claim_the_whole_log_does_not_confirm_becomes_ambiguous_with_the_
     out = _confirmed_by_system(claimed, meas, veh, 2, {})
     assert out.verdict == "ambiguous" and out.system_pick == "body.yaw_inertia"
     assert out.ambiguous == ["tire.cornering_stiffness_rear", "body.yaw_inertia"]
-
-
-def test_a_whole_vehicle_claim_that_does_not_carry_over_in_its_part_is_not_confident():
-    """Issue 17, 5, for a whole-vehicle claim: the part that observes most of its evidence fits it on either half
-    of the log and judges it on the other. The same half-lagged hydraulics log as above: the lag, claimed with all
-    of its evidence on awd_pressure, does not carry over ("not carried over", the gains named); on the log lagged
-    throughout it does, and the part check has nothing against it."""
-    import numpy as np
-    import pandas as pd
-
-    from awd_sim.params import with_effect
-    from awd_sim.workbench.diagnosis.part_check import part_contradiction
-    from awd_sim.workbench.replay.subsystems import replay_subsystem
-    from awd_sim.workbench.residual.measurement import measurement_from_table
-
-    vehicle = with_effect(load_vehicle("params/ice_suv.yaml"), "hydraulic_lag", False)
-    t = np.round(np.arange(0.0, 8.0, 0.01), 10)
-    cmd = np.where((t % 1.0) < 0.5, 2.0e6, 2.0e5)  # Pa; the car held still (the driver's inputs logged at 0)
-    tab = pd.DataFrame({"t": t, "throttle": 0.0, "brake": 0.0, "steer": 0.0, "awd_pressure_cmd": cmd})
-    lagged = with_effect(vehicle, "hydraulic_lag", True, time_constant=0.12, dead_time=0.0)
-    p_lag = replay_subsystem("hydraulics", tab.assign(awd_pressure=0.0), lagged)["awd_pressure"].to_numpy()
-    p_none = replay_subsystem("hydraulics", tab.assign(awd_pressure=0.0), vehicle)["awd_pressure"].to_numpy()
-    shares = {"awd_pressure": 1.0}
-    half = part_contradiction(measurement_from_table(tab.assign(awd_pressure=np.where(t < 4.0, p_lag, p_none))),
-                              vehicle, ["hydraulic_lag"], shares)  # fmt: skip
-    assert half.get("kind") == "not carried over" and half["part"] == "hydraulics", half
-    assert min(half["held_out_gains"]) <= 0.0
-    assert part_contradiction(measurement_from_table(tab.assign(awd_pressure=p_lag)), vehicle, ["hydraulic_lag"],
-                              shares) == {}  # fmt: skip

@@ -13,10 +13,7 @@ boundary, cannot tell them apart (its verdict ambiguous, the claim in its set) w
 claim's evidence and the signals outside it do not separate them either: the whole vehicle's lead then comes from
 how the model's form leans, not from the log (CommonRoad's CG-position log: 62 % of the evidence on ay, yaw_rate
 and vy, where the lateral part cannot tell the CG position from the rear cornering stiffness; the whole vehicle
-took C_r by 12.6, the signals outside the part put it 0.3 behind). The claim **does not carry over** when the part
-that sees most of its evidence, fitting it on either half of the log, does not predict the other half better than
-the file's values (issue 17, 5: a confident claim must predict data it was not fitted on; the part's replay is
-where that costs a few cheap runs, not whole-vehicle fits).
+took C_r by 12.6, the signals outside the part put it 0.3 behind).
 """
 
 from __future__ import annotations
@@ -34,7 +31,6 @@ from awd_sim.workbench.estimators.part_diagnosis import (
     belongs,
     diagnose_part,
     fit_in_part,
-    held_out_in_part,
     joint,
 )
 from awd_sim.workbench.replay.hierarchy import FLOOR_OK, SubsystemResult, compare_subsystems
@@ -92,30 +88,6 @@ def _unsupported(row: SubsystemResult, fit: PartFit | None, pv: PartVerdict, min
     }  # fmt: skip
 
 
-def _not_carried_over(row: SubsystemResult, meas: Measurement, vehicle: Vehicle, pv: PartVerdict, mine: list[str],
-                      catalogue: dict[str, Hypothesis], observed: float) -> dict[str, Any]:  # fmt: skip
-    """{kind "not carried over", ...} when the claim, fitted in the part (whose outputs carry the share ``observed``
-    of its evidence) on either half of the log, does not predict the other half better than the file's values
-    (issue 17, 5: held_out_gains, the part's own rule for its best); else {}."""
-    name = " + ".join(mine)
-    if pv.held_out_hypothesis == name and pv.held_out:
-        gains = pv.held_out
-    else:
-        h = catalogue[mine[0]] if len(mine) == 1 else joint(catalogue[mine[0]], catalogue[mine[1]])
-        if h is None:
-            return {}
-        gains = held_out_in_part(row, meas, vehicle, h)
-    if all(g > 0.0 for g in gains):
-        return {}
-    return {
-        "kind": "not carried over", "part": row.subsystem.name, "claimed": mine, "found": [], "values": {},
-        "held_out_gains": gains, "observed_share": observed,
-        "text": f"the {row.subsystem.name} part, replayed on its own measured boundary ({100 * observed:.0f} % of "
-        f"the claim's evidence is on its outputs): {name} fitted on either half of the log does not predict the "
-        f"other half better than the file's values (gains {', '.join(f'{g:.1f}' for g in gains)})",
-    }  # fmt: skip
-
-
 def _alike(row: SubsystemResult, pv: PartVerdict, mine: list[str], claimed: Sequence[str],
            observed: float, outside_gap: Callable | None = None) -> dict[str, Any]:  # fmt: skip
     """{kind "alike", ...} when the part (whose outputs carry the share ``observed`` of the claim's evidence, at
@@ -149,8 +121,7 @@ def part_contradiction(
     carry OBSERVED_SHARE of the claim's SSR reduction (``shares``: per signal) and the claim, fitted alone in the
     part, gains less than DELTA_SIGNIFICANT there; "contradicted" when the part's own confident finding holds a
     hypothesis the claim lacks and the claim alone does not explain the part; "alike" when the part sees OBSERVED_SHARE
-    of the claim's evidence and is ambiguous between the claim and a hypothesis the claim lacks; "not carried over"
-    when the part sees OBSERVED_SHARE of it and the claim, fitted there on either half, does not predict the other."""
+    of the claim's evidence and is ambiguous between the claim and a hypothesis the claim lacks."""
     catalogue = {h.name: h for h in hypotheses(vehicle)}
     parts = tuple(sub.name for sub in SUBSYSTEMS if sub.level != "system")
     for row in compare_subsystems(meas, vehicle, names=parts):
@@ -162,7 +133,6 @@ def part_contradiction(
         if observed >= OBSERVED_SHARE:  # the part sees most of the claim's evidence: it must support it
             weak = _unsupported(row, _claim_fit(row, meas, vehicle, pv, mine, catalogue), pv, mine, observed)
             weak = weak or _alike(row, pv, mine, claimed, observed, outside_gap)
-            weak = weak or _not_carried_over(row, meas, vehicle, pv, mine, catalogue, observed)
             if weak:
                 return weak
         if pv.verdict != "confident" or pv.best is None:

@@ -317,7 +317,7 @@ def _part_contradiction(
         return {}
     claimed = list(out.pair["names"]) if out.pair.get("applied") else [out.best.name]
     found = part_contradiction(meas, vehicle, claimed, shares or {}, outside_gap)
-    if found.get("kind") in ("unsupported", "not carried over"):
+    if found.get("kind") == "unsupported":
         out.verdict, out.ambiguous, out.start_within_floor, out.pair = "unexplained", [], False, {}
     elif found:
         named = [out.best, *[r for r in results if r.name in found["found"] and r is not out.best]]

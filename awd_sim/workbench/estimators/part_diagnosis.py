@@ -244,14 +244,6 @@ def fit_in_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, vehi
     return _fit(row.subsystem, tab, vehicle, h, names, nuisance, r0.size)
 
 
-def held_out_in_part(row: SubsystemResult, measured: Measurement | pd.DataFrame, vehicle: Vehicle,
-                     h: Hypothesis) -> list[float]:  # fmt: skip
-    """:func:`held_out_gains` of hypothesis ``h`` in the replay of part ``row`` (the part's judged outputs and input
-    nuisance, as diagnose_part judges its own best)."""
-    tab, names, nuisance, _ = _part_inputs(row, measured)
-    return held_out_gains(row.subsystem, tab, vehicle, h, names, nuisance)
-
-
 def _lead(a: PartFit, b: PartFit) -> float:
     """N_eff ln(SSR_b / SSR_a) with a's N_eff: how far fit a leads fit b [criterion units]."""
     return a.n_eff * math.log(max(b.ssr, 1e-300) / max(a.ssr, 1e-300))
