@@ -42,6 +42,8 @@ class _Fit:
     sims: dict[tuple, Any] = field(default_factory=dict)  # simulated tables, re-evaluated when the offset moves
     offset: float | None = None  # its own time offset [s] (joint_offsets), None: the global one
     own: tuple | None = None  # (key of u, its evaluation at its own offset), cached by final()
+    #: keys of runs whose evaluation the last offset change dropped: re-evaluated at the key when next needed
+    stale: set[tuple] = field(default_factory=set)
 
 
 class _SearchCore:
@@ -71,18 +73,35 @@ class _SearchCore:
                 f.sims[_key(f.u)] = sim
 
     def new_offset(self, offset: float) -> None:
+        """Move the time offset: the starting model re-evaluated now, every run when it is next needed (most of
+        them, difference points and earlier iterates, never are: re-evaluating them all was a fifth of a
+        diagnosis)."""
         self.ev.set_time_offset(offset)
         self.evaluate_base()
-        for i, f in enumerate(self.fits):
-            for k, sim in f.sims.items():
-                f.cache[k] = self.evl(i, sim, k)
+        for f in self.fits:
+            f.stale = set(f.sims)
+            f.cache = {}
+
+    def _cached(self, i: int, u: np.ndarray | tuple) -> Any:
+        """Hypothesis i's evaluation at u: cached, or its run re-evaluated (at its key after an offset change, as
+        every run was before; KeyError for a point never simulated)."""
+        f, k = self.fits[i], _key(u)
+        e = f.cache.get(k)
+        if e is None:
+            e = f.cache[k] = self.evl(i, f.sims[k], k if k in f.stale else u)
+            f.stale.discard(k)
+        return e
+
+    def lowest_ssr(self) -> float:
+        """The lowest SSR of every run made so far, at the current offset."""
+        return min(self._cached(i, k).ssr for i, f in enumerate(self.fits) for k in list(f.sims))
 
     def run(self, jobs: list[tuple[int, np.ndarray]]) -> None:
         uniq: dict[tuple, tuple[int, np.ndarray]] = {}
         for i, u in jobs:
             f = self.fits[i]
-            if _key(u) not in f.cache and _key(u) in f.sims:  # simulated, its evaluation dropped (widen_floor)
-                f.cache[_key(u)] = self.evl(i, f.sims[_key(u)], u)
+            if _key(u) not in f.cache and _key(u) in f.sims:  # simulated, its evaluation dropped
+                self._cached(i, u)
             if _key(u) not in f.cache:
                 uniq.setdefault((i, _key(u)), (i, u))
         items = list(uniq.values())
@@ -94,8 +113,8 @@ class _SearchCore:
             self.fits[i].sims[_key(u)] = sim
         self.tick()
 
-    def ev_of(self, i: int, u: np.ndarray):
-        return self.fits[i].cache[_key(u)]
+    def ev_of(self, i: int, u: np.ndarray | tuple):
+        return self._cached(i, u)
 
     def ic(self, i: int) -> float:
         """Hypothesis i's information criterion at its best point, with the starting model's N_eff."""

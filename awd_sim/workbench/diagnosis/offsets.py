@@ -44,7 +44,7 @@ def _reestimated_offset(ev: Any, sim: pd.DataFrame) -> float:
     return best[0]
 
 
-def _other_offset_fits_better(ev: Any, caches: list[dict], new_offset: Callable[[float], None]) -> bool:
+def _other_offset_fits_better(ev: Any, lowest_ssr: Callable[[], float], new_offset: Callable[[float], None]) -> bool:
     """After the first screening step at the cross-correlation offset: the offset minimising the starting model's
     profiled SSR over the whole range (``ev.global_offset``), if it is more than OFFSET_SPAN_S away, is tried too;
     every simulation made so far (all hypotheses, start values and steps) is re-evaluated there, and the offset at
@@ -59,9 +59,9 @@ def _other_offset_fits_better(ev: Any, caches: list[dict], new_offset: Callable[
     alt = ev.global_offset(ev.obj.base_table)
     if abs(alt - here) <= OFFSET_SPAN_S:
         return False
-    q_here = min(e.ssr for c in caches for e in c.values())
+    q_here = lowest_ssr()
     new_offset(alt)
-    q_alt = min(e.ssr for c in caches for e in c.values())
+    q_alt = lowest_ssr()
     if DEBUG:
         print("other offset", here, q_here, "->", alt, q_alt)
     if q_alt < q_here:
@@ -186,6 +186,6 @@ class _OffsetStages:
         if sim_b is not None and self.ev.widen_floor(self.build(b, fb.u), sim_b):
             self.evaluate_base()
             for f in self.fits:
-                f.cache, f.own = {}, None
+                f.cache, f.own, f.stale = {}, None, set()
             self.run([(i, f.u) for i, f in enumerate(self.fits)])  # re-evaluated from their runs, not re-simulated
             self.n_eff0 = self.ev.n_eff(self.ev.base.r)

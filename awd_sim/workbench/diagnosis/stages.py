@@ -81,8 +81,7 @@ class _Stages:
         every = list(range(len(self.hyps)))
         self.run([(i, self.fits[i].u) for i in every])  # switched-on effects at their start values
         self.gn(every, 1, central=True)
-        caches = [f.cache for f in self.fits]
-        if self.auto_offset and self.hyps and _other_offset_fits_better(self.ev, caches, self.new_offset):
+        if self.auto_offset and self.hyps and _other_offset_fits_better(self.ev, self.lowest_ssr, self.new_offset):
             self.stage = "screening at the other offset"
             for f in self.fits:  # the screening again, from the start values, at that offset
                 f.u = np.array([p.to_u(p.nominal) for p in f.h.params] + [f.u[-1]])
