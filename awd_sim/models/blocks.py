@@ -19,7 +19,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from awd_sim.models.awd_controller import AwdController
-from awd_sim.models.chassis import ChassisInputs, ChassisModel
+from awd_sim.models.chassis import ChassisInputs, ChassisModel, carrier_speeds
 from awd_sim.models.cosim_loop import ice_args, run_ice_powertrain
 from awd_sim.models.coupling import AwdModule, clutch_capacity
 from awd_sim.models.driver import Driver
@@ -131,7 +131,7 @@ class PowertrainBlock:
         n = len(u["throttle"])
         we, gear = np.empty(n), np.empty(n)
         args = ice_args(pt)
-        carrier = 0.5 * (np.asarray(u["wheel_speed_fl"], dtype=float) + np.asarray(u["wheel_speed_fr"], dtype=float))
+        carrier = carrier_speeds([np.asarray(w, dtype=float) for w in wheel_speeds(u)])[0]
         use_gear = "gear" in self.declaration.inputs
         gear_in = np.asarray(u["gear"], dtype=float) if use_gear else np.zeros(n)
         run_ice_powertrain(self._dt, args, self._filter.args, np.asarray(times, dtype=float),
@@ -163,8 +163,7 @@ class ClutchPackBlock:
         self._c, self._f, self._min, self._scale = coupling, spring_preload, slip_min, scale_slip
 
     def output(self, t: float, u: Mapping[str, float] | None) -> dict[str, float]:
-        front = 0.5 * (u["wheel_speed_fl"] + u["wheel_speed_fr"])
-        rear = 0.5 * (u["wheel_speed_rl"] + u["wheel_speed_rr"])
+        front, rear = carrier_speeds(wheel_speeds(u))
         slip = front - rear
         if not abs(slip) >= self._min + self._scale * 0.5 * abs(front + rear):
             return {"awd_torque": math.nan}
