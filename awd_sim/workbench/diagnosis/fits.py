@@ -99,10 +99,9 @@ class _SearchCore:
     def run(self, jobs: list[tuple[int, np.ndarray]]) -> None:
         uniq: dict[tuple, tuple[int, np.ndarray]] = {}
         for i, u in jobs:
-            f = self.fits[i]
-            if _key(u) not in f.cache and _key(u) in f.sims:  # simulated, its evaluation dropped
+            if _key(u) in self.fits[i].sims:  # simulated (every cached evaluation is): re-evaluated if dropped
                 self._cached(i, u)
-            if _key(u) not in f.cache:
+            else:
                 uniq.setdefault((i, _key(u)), (i, u))
         items = list(uniq.values())
         if not items:
