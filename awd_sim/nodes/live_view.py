@@ -37,6 +37,8 @@ from dataclasses import dataclass, field
 from awd_sim.conventions import conventions
 
 NAME = "live_view"
+#: [s wall] the server stays up this long after the last message, by default (module doc)
+LINGER_S = 3.0
 NICE = 5
 QUEUE_SIZE = 20_000  # messages: 1.5 s of a 10 ms run's 13 topics
 DEFAULT_PORT = 8765
@@ -141,7 +143,7 @@ class FoxgloveView:
         time.sleep(settle_s)
         return True
 
-    def close(self, linger_s: float = 3.0) -> ViewStats:
+    def close(self, linger_s: float = LINGER_S) -> ViewStats:
         """Send what is queued, keep the server up ``linger_s`` [s wall] for the clients to receive it, stop it."""
         self._queue.put(None)
         self._sender.join()
@@ -195,7 +197,7 @@ _PARAMS: dict[str, object] = {
     "host": "127.0.0.1",
     "wait_client": False,
     "settle_s": 1.0,
-    "linger_s": 3.0,
+    "linger_s": LINGER_S,
     "drain_s": 0.3,
     "discovery_timeout": 30.0,
 }
