@@ -78,3 +78,23 @@ def test_figure_names_must_stay_inside_the_report(tmp_path):
     sec = ReportSection("bad", figures=[("../escape.png", lambda p: None)])
     with pytest.raises(ValueError, match="plain file name"):
         write_report(_result(), tmp_path, [sec], regimes=False)
+
+
+def test_signal_plots_on_forked_processes_are_the_same_files_as_in_one_process(tmp_path):
+    """plot_signals splits the signals over forked processes when there are enough of them: every PNG and the
+    page are byte for byte those of the one-process report (each plot is its own figure; nothing shared)."""
+    meas = pd.DataFrame(
+        {"t": T, **{f"wheel_speed_{w}": 30 + np.sin(T + k) for k, w in enumerate(("fl", "fr", "rl", "rr"))}}
+    )
+    meas = meas.assign(vx=10 + T, vy=0.1 * np.sin(T), ax=np.cos(T), ay=np.sin(2 * T), yaw_rate=0.2 * np.sin(T))
+    sim = meas.copy()
+    sim["ay"] += 0.3 * np.where(T > 6, 1.0, 0.0)
+    res = compare(meas, sim)
+    assert len(res.signals) >= 8  # 2 processes of at least PLOTS_PER_PROCESS plots each
+    one = write_report(res, tmp_path / "one", processes=1)
+    two = write_report(res, tmp_path / "two", processes=2)
+    assert one.read_text() == two.read_text()
+    pngs = sorted(p.name for p in one.parent.glob("signal_*.png"))
+    assert pngs == sorted(p.name for p in two.parent.glob("signal_*.png")) and len(pngs) == len(res.signals)
+    for name in pngs:
+        assert (one.parent / name).read_bytes() == (two.parent / name).read_bytes(), name

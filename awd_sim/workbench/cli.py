@@ -295,6 +295,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             title="awd_sim diagnosis report",
             first_sections=_diagnosis_sections(diag, before, after),
             overall="The starting model against the log",
+            processes=args.processes,
         )
         print(f"report: {index}")
     print(f"wall time: diagnose {wall:.2f} s", file=sys.stderr)

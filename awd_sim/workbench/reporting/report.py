@@ -19,6 +19,7 @@ and figures; a figure is ``(file_name, writer)`` where ``writer(path)`` saves a 
 from __future__ import annotations
 
 import html
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,8 @@ from awd_sim.workbench.reporting.where import regime_breakdown  # noqa: E402
 from awd_sim.workbench.residual.compare import CompareResult, SignalResult, verdict_word  # noqa: E402
 
 __all__ = [
-    "ReportSection", "plot_signal", "plot_regime_heatmap", "plot_error_vs_iteration", "write_report", "write_page",
+    "ReportSection", "plot_signal", "plot_signals", "plot_regime_heatmap", "plot_error_vs_iteration", "write_report",
+    "write_page",
 ]  # fmt: skip
 
 _PNG_META = {"Software": None}
@@ -96,6 +98,35 @@ def plot_signal(result: CompareResult, name: str, path: str | Path) -> Path:
     fig.savefig(path, dpi=90, metadata=_PNG_META)
     plt.close(fig)
     return path
+
+
+#: fewest signal plots per process worth a forked process (one plot: ~0.16 s; a fork and the result's pickle: ~0.05 s)
+PLOTS_PER_PROCESS = 4
+
+
+def plot_signals(result: CompareResult, out_dir: Path, processes: int | None = None) -> list[Path]:
+    """:func:`plot_signal` of every signal of ``result`` into ``out_dir/signal_<name>.png``, in signal order, on up
+    to ``processes`` processes forked from this one (default: this machine's cores; 0 or 1: in this process). Each plot
+    is its own figure, so the PNGs are the same bytes either way (tests/test_workbench_report.py); matplotlib
+    holds the GIL, so threads would not share the work."""
+    names = list(result.signals)
+    paths = [out_dir / f"signal_{n}.png" for n in names]
+    cores = (os.cpu_count() or 1) if processes is None else max(processes, 1)
+    n_proc = min(cores, len(names) // PLOTS_PER_PROCESS)
+    if n_proc <= 1:
+        return [plot_signal(result, n, p) for n, p in zip(names, paths, strict=True)]
+    from awd_sim.resident import forked_pool
+
+    chunks = [(result, names[k::n_proc], paths[k::n_proc]) for k in range(n_proc)]
+    with forked_pool(n_proc) as pool:
+        list(pool.map(_plot_chunk, chunks))
+    return paths
+
+
+def _plot_chunk(job: tuple[CompareResult, list[str], list[Path]]) -> None:
+    result, names, paths = job
+    for n, p in zip(names, paths, strict=True):
+        plot_signal(result, n, p)
 
 
 def plot_regime_heatmap(breakdown: pd.DataFrame, path: str | Path) -> Path:
@@ -302,10 +333,12 @@ def write_report(
     regimes: bool = True,
     first_sections: Sequence[ReportSection] = (),
     overall: str = "Overall",
+    processes: int | None = None,
 ) -> Path:
     """Write plots, ``result.json`` and ``index.html`` into ``out_dir``; returns the HTML path. ``first_sections``
     come before the whole-vehicle summary (the per-subsystem table, a diagnosis), ``extra_sections`` after the
-    signals; ``overall`` names what the comparison's PASS/FAIL line judges."""
+    signals; ``overall`` names what the comparison's PASS/FAIL line judges; ``processes``: see
+    :func:`plot_signals`."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "result.json").write_text(result.to_json() + "\n")
@@ -333,8 +366,7 @@ def write_report(
         parts += ["<h3>Signals without data (not compared)</h3>", _table_html(skipped)]
     parts += _windows_html(result)
     parts.append("<h2>Signals</h2>")
-    for n in result.signals:
-        png = plot_signal(result, n, out / f"signal_{n}.png")
+    for n, png in zip(result.signals, plot_signals(result, out, processes), strict=True):
         parts.append(f"<h3>{html.escape(n)}</h3><img src='{png.name}' alt='{html.escape(n)}'>")
     if regimes:
         parts += _regimes_html(result, out)
