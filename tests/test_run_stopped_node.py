@@ -36,10 +36,11 @@ def _progress(log) -> float:
     return float(found[-1]) if found else -1.0
 
 
-def stop_mid_run(tmp_path, node: str, salt: int) -> tuple[subprocess.Popen, str, list[int]]:
-    """``awd-sim run`` (step timeout 5 s) with ``node`` SIGSTOPped once the recorder logged progress; returns the
-    ended run, its stderr and the nodes still alive 10 s after it ended (killed then)."""
-    sc = scenario_file(tmp_path, 120.0)
+def stop_mid_run(tmp_path, node: str, salt: int, duration_s: float = 120.0) -> tuple[subprocess.Popen, str, list[int]]:
+    """``awd-sim run`` (step timeout 5 s) of a ``duration_s`` slalom with ``node`` SIGSTOPped once the recorder
+    logged progress; returns the ended run, its stderr and the nodes still alive 10 s after it ended (killed
+    then)."""
+    sc = scenario_file(tmp_path, duration_s)
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "awd_sim.cli", "run", "--vehicle", str(VEHICLE), "--scenario", str(sc)]
     argv += ["--out", str(out), "--domain-id", str(free_domain_id(100 + pick_domain_id(salt))), "--quiet"]
@@ -80,9 +81,12 @@ def test_a_node_stopped_by_sigstop_is_named_as_the_missing_publisher_with_its_wa
 
 
 def test_a_stopped_recorder_is_named_and_its_bag_is_closed(tmp_path):
-    """A stopped recorder acknowledges nothing: a lockstep node's publish fails (history full) and that node
-    exits 1; the stopped recorder is the one named, and once continued it closes its bag."""
-    proc, err, left = stop_mid_run(tmp_path, "recorder", 77)
+    """A stopped recorder acknowledges nothing. Either a lockstep node's publish fails once its writer history is
+    full (Fast DDS keeps 5000 samples: 50 s of the slalom) and that node exits 1, or, on a slower machine, DDS
+    drops the silent recorder's participant first (its lease runs out) and the simulation nodes end the run
+    without it. Both ways the stopped recorder is the one named, and once continued it closes its bag. 60 s of
+    simulated time leaves room for the first way and bounds the second (a 120 s slalom took 53 s of a CI run)."""
+    proc, err, left = stop_mid_run(tmp_path, "recorder", 77, duration_s=60.0)
     assert proc.returncode == 1, err
     first = err.strip().splitlines()[0]
     assert first.startswith(
