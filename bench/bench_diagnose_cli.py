@@ -1,7 +1,7 @@
 """CLI wall time of one diagnosis per log length (issue 18: a 20-25 s log in <= 5 s, start-up included).
 
     .venv/bin/python bench/bench_diagnose_cli.py [--set testset|truthsim|both] [--cases NAME,...] [--all]
-        [--truth-dir DIR] [--processes N]
+        [--truth-dir DIR | --truth-short] [--processes N]
 
 Each row is ``python -m awd_sim.cli diagnose LOG --vehicle VEHICLE --json OUT --quiet`` as a subprocess, timed
 from process start to exit (imports, numba cache load, log reading, the diagnosis and the JSON included). Logs:
@@ -9,9 +9,10 @@ from process start to exit (imports, numba cache load, log reading, the diagnosi
 * testset: the diagnosis test set (awd_sim.workbench.testset.cases at full length; by default one case per
   manoeuvre and length, ``--all`` every case without a plug-in), each written as its measured CSV and the
   case's model vehicle file (generation not timed);
-* truthsim: the independent-truth set (``python -m truthsim.make_cases DIR --short``: logs our model did not
-  make), made in a temporary folder unless ``--truth-dir`` names one already made; its conditions sidecars are
-  picked up by the CLI as a user's would be.
+* truthsim: the independent-truth set (``python -m truthsim.make_cases DIR``: logs our model did not make; at
+  full length, 8-20 s, so that its 20 s coast-down is among them; ``--truth-short`` for ``--short``, 60 %), made in
+  a temporary folder unless ``--truth-dir`` names one already made; its conditions sidecars are picked up by the
+  CLI as a user's would be.
 
 A first diagnosis (not in the table) loads or compiles the kernels' on-disk cache, as a user's first run does.
 Per row: log length [s], wall [s], CPU [s] of the process (user + system, its threads summed: the part that the
@@ -87,13 +88,13 @@ def testset_logs(tmp: Path, names: set[str] | None) -> list[tuple[str, float, Pa
     return out
 
 
-def truthsim_logs(folder: Path | None, tmp: Path) -> list[tuple[str, float, Path, Path]]:
+def truthsim_logs(folder: Path | None, tmp: Path, short: bool = False) -> list[tuple[str, float, Path, Path]]:
     """(name, log length, CSV, vehicle file) of the independent-truth set (made in ``tmp`` unless ``folder``)."""
     import yaml
 
     if folder is None:
         folder = tmp / "truthsim"
-        cmd = [sys.executable, "-m", "truthsim.make_cases", str(folder), "--short"]
+        cmd = [sys.executable, "-m", "truthsim.make_cases", str(folder), *(["--short"] if short else [])]
         subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
     manifest = yaml.safe_load((folder / "cases.yaml").read_text())["cases"]
     return [(c["name"], float(c["duration"]), folder / c["log"], folder / c["vehicle"]) for c in manifest]
@@ -118,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cases", help="comma-separated test-set case names (default: DEFAULT_CASES)")
     ap.add_argument("--all", action="store_true", help="every test-set case (without a plug-in)")
     ap.add_argument("--truth-dir", type=Path, help="an independent-truth set already made (default: made here)")
+    ap.add_argument("--truth-short", action="store_true", help="make the independent-truth set with --short")
     ap.add_argument("--processes", type=int, default=2, help="the CLI's --processes (default 2)")
     args = ap.parse_args(argv)
     names = None if args.all else set(args.cases.split(",") if args.cases else DEFAULT_CASES)
@@ -129,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.set in ("testset", "both"):
             logs["testset"] = testset_logs(tmp, names)
         if args.set in ("truthsim", "both"):
-            logs["truthsim"] = truthsim_logs(args.truth_dir, tmp)
+            logs["truthsim"] = truthsim_logs(args.truth_dir, tmp, args.truth_short)
         first = next(iter(logs.values()))[0]
         warm = diagnose_cli(first[2], first[3], args.processes, tmp / "warm.json")
         print(f"first diagnosis (kernel cache load or compile, not in the tables): {warm['wall']:.2f} s")
