@@ -23,7 +23,7 @@ from awd_sim.models.chassis import ChassisInputs, ChassisModel, carrier_speeds
 from awd_sim.models.cosim_loop import ice_args, run_ice_powertrain
 from awd_sim.models.coupling import AwdModule, clutch_capacity
 from awd_sim.models.driver import Driver
-from awd_sim.models.interconnect import declaration
+from awd_sim.models.interconnect import WHEEL_SPEEDS, declaration
 from awd_sim.models.powertrain_ev import EvPowertrainModel
 from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import SignalFilters
@@ -34,9 +34,12 @@ __all__ = ["ChassisBlock", "AwdModuleBlock", "DriverBlock", "AwdControllerBlock"
 NO_COUPLING = {"awd_pressure": 0.0, "awd_capacity": 0.0}  # awd_module outputs of a vehicle without coupling
 
 
+_FL, _FR, _RL, _RR = WHEEL_SPEEDS
+
+
 def wheel_speeds(u: Mapping[str, float]) -> tuple[float, float, float, float]:
-    """(fl, fr, rl, rr) wheel speeds [rad/s] of a signal mapping."""
-    return (u["wheel_speed_fl"], u["wheel_speed_fr"], u["wheel_speed_rl"], u["wheel_speed_rr"])
+    """(fl, fr, rl, rr) wheel speeds [rad/s] of a signal mapping (per step: the names unpacked once, above)."""
+    return (u[_FL], u[_FR], u[_RL], u[_RR])
 
 
 class ChassisBlock:

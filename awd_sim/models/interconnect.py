@@ -34,12 +34,15 @@ from awd_sim.conventions import conventions
 
 __all__ = [
     "Declaration", "DECLARATIONS", "NODE_BLOCKS", "Block", "AlgebraicLoopError", "declaration", "schedule",
-    "boundary", "produced", "wait_topics", "run",
+    "boundary", "produced", "wait_topics", "run", "WHEEL_SPEEDS", "WHEEL_SLIPS",
 ]  # fmt: skip
 
 #: the four wheel-speed signals of signals.yaml, in its order (fl, fr, rl, rr)
 WHEEL_SPEEDS: tuple[str, ...] = tuple(n for n in conventions().signals if n.startswith("wheel_speed_"))
 assert WHEEL_SPEEDS == ("wheel_speed_fl", "wheel_speed_fr", "wheel_speed_rl", "wheel_speed_rr")
+#: the four wheel-slip signals of signals.yaml, in the same order
+WHEEL_SLIPS: tuple[str, ...] = tuple(n for n in conventions().signals if n.startswith("wheel_slip_"))
+assert WHEEL_SLIPS == ("wheel_slip_fl", "wheel_slip_fr", "wheel_slip_rl", "wheel_slip_rr")
 
 
 @dataclass(frozen=True)

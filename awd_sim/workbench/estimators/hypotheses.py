@@ -29,24 +29,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from awd_sim.effects import CATALOGUE
-from awd_sim.models.interconnect import WHEEL_SPEEDS
+from awd_sim.models.interconnect import WHEEL_SLIPS, WHEEL_SPEEDS
 from awd_sim.params import Vehicle, with_effect
 
 __all__ = ["Param", "Hypothesis", "hypotheses", "BASE_PARAMETERS", "get_value", "set_value"]
 
-_SLIPS = ("wheel_slip_fl", "wheel_slip_fr", "wheel_slip_rl", "wheel_slip_rr")
 _LAT = ("ay", "yaw_rate", "vy", "yaw", "y")
 
 #: base parameter path -> (relative bounds (low, high) x file value, observables, text, powertrain or "")
 BASE_PARAMETERS: dict[str, tuple[tuple[float, float], tuple[str, ...], str, str]] = {
     "body.mass": ((0.8, 1.25), ("vx", "ax", "x", "engine_speed", *WHEEL_SPEEDS), "mass", ""),
     "body.yaw_inertia": ((0.6, 1.6), ("yaw_rate", "ay", "vy", "yaw"), "yaw inertia", ""),
-    "body.cg_to_front_axle": ((0.85, 1.15), ("yaw_rate", "ay", "vy", "ax", *_SLIPS), "CG to front axle", ""),
-    "body.cg_height": ((0.6, 1.5), ("ax", "ay", *_SLIPS), "CG height", ""),
+    "body.cg_to_front_axle": ((0.85, 1.15), ("yaw_rate", "ay", "vy", "ax", *WHEEL_SLIPS), "CG to front axle", ""),
+    "body.cg_height": ((0.6, 1.5), ("ax", "ay", *WHEEL_SLIPS), "CG height", ""),
     "tire.cornering_stiffness_front": ((0.5, 1.6), _LAT, "front cornering stiffness", ""),
     "tire.cornering_stiffness_rear": ((0.5, 1.6), _LAT, "rear cornering stiffness", ""),
-    "wheels.radius": ((0.95, 1.05), (*WHEEL_SPEEDS, "engine_speed", "vx", *_SLIPS), "rolling radius", ""),
-    "tire.peak_friction": ((0.4, 1.3), ("ax", "ay", *_SLIPS), "road friction", ""),
+    "wheels.radius": ((0.95, 1.05), (*WHEEL_SPEEDS, "engine_speed", "vx", *WHEEL_SLIPS), "rolling radius", ""),
+    "tire.peak_friction": ((0.4, 1.3), ("ax", "ay", *WHEEL_SLIPS), "road friction", ""),
     "ice.engine.inertia": ((0.5, 2.0), ("engine_speed", "ax"), "engine inertia", "ice"),
     "driveline.diff_inertia_rear": ((0.3, 3.0), ("ax", "wheel_speed_rl", "wheel_speed_rr"), "rear driveline inertia",
                                     ""),
