@@ -41,9 +41,11 @@ def rosbags_counts(bag_dir: Path) -> dict[str, int]:
 def test_missing_participant_is_named_instead_of_hanging(tmp_path):
     sc = scenario_file(tmp_path, 1.0)
     t0 = time.monotonic()
+    # 8 s: discovery among the nodes that are there takes 0.4-3.5 s here; with 3 s a clean-clone CI run had every
+    # node time out before it saw its peers, and the node blamed was one that was only late, not the missing one
     with pytest.raises(GraphRunError) as err:
         run(
-            VEHICLE, sc, tmp_path / "bag", exclude=("awd_controller",), domain_id=pick_domain_id(3), discovery_timeout=3
+            VEHICLE, sc, tmp_path / "bag", exclude=("awd_controller",), domain_id=pick_domain_id(3), discovery_timeout=8
         )
     assert time.monotonic() - t0 < 60
     # awd_module misses the writer of /awd/pressure_cmd, the chassis a reader of /vehicle/wheels:
@@ -55,7 +57,7 @@ def test_missing_participant_is_named_instead_of_hanging(tmp_path):
     assert (
         f"node 'awd_controller' (external: not started by this run) never appeared: node '{err.value.reporter}'" in msg
     )
-    assert topic in msg and "discovery timed out after 3 s" in msg
+    assert topic in msg and "discovery timed out after 8 s" in msg
 
 
 def test_participant_that_stops_answering_fails_the_run_with_a_valid_bag(tmp_path):
