@@ -70,12 +70,14 @@ def test_a_node_stopped_by_sigstop_is_named_as_the_missing_publisher_with_its_wa
     proc, err, left = stop_mid_run(tmp_path, "driver", 75)
     assert proc.returncode == 1, err
     first, *rest = err.strip().splitlines()
-    # the powertrain waits for /driver/command; the chassis waits for the powertrain (so it may time out first)
-    assert first.startswith(
-        "error: node 'driver' (stopped by SIGSTOP or a debugger, not running) did not publish in time: "
-        "node 'powertrain' exited with code 1 waiting for it"
-    ), first
-    assert first.endswith("/powertrain.log:"), first
+    # the powertrain and the chassis both read /driver/command (the chassis its steer and brake): whichever times
+    # out first reports it (a clean-clone CI run had the chassis first), with its own log attached
+    m = re.match(
+        r"error: node 'driver' \(stopped by SIGSTOP or a debugger, not running\) did not publish in time: "
+        r"node '(powertrain|chassis)' exited with code 1 waiting for it;",
+        first,
+    )
+    assert m and first.endswith(f"/{m.group(1)}.log:"), first
     assert "expected from node 'driver'" in rest[-1] and "no message on /driver/command" in rest[-1], rest
     assert left == [], "a node outlived the run"
 
