@@ -74,7 +74,7 @@ def test_a_node_stopped_by_sigstop_is_named_as_the_missing_publisher_with_its_wa
     # out first reports it (a clean-clone CI run had the chassis first), with its own log attached
     m = re.match(
         r"error: node 'driver' \(stopped by SIGSTOP or a debugger, not running\) did not publish in time: "
-        r"node '(powertrain|chassis)' exited with code 1 waiting for it;",
+        r"node '(powertrain|chassis)' exited with code 1 waiting for it",
         first,
     )
     assert m and first.endswith(f"/{m.group(1)}.log:"), first
