@@ -51,6 +51,7 @@ __all__ = [
     "DaskExecutor",
     "LOCAL_MIN_STEPS",
     "DASK_CHUNKS_PER_WORKER",
+    "DASK_WORKER_CONFIG",
     "as_executor",
     "executor_of",
     "add_executor_options",
@@ -67,6 +68,24 @@ LOCAL_MIN_STEPS = 1_000
 #: Dask back end: a map is split into up to this many tasks per worker (consecutive jobs each); more tasks balance
 #: uneven jobs better, fewer cost fewer round trips (bench/bench_campaign.py)
 DASK_CHUNKS_PER_WORKER = 4
+#: the Dask settings of the LocalCluster that ``--dask-local`` starts (its scheduler and workers), and the README's
+#: advice for a real cluster's workers (as environment variables: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``
+#: ``DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s``). A campaign's calls are long Python computations (fits,
+#: evaluations) on one thread of each worker, and the worker's event loop interrupts them:
+#:
+#: * the statistical profiler: every 10 ms the event loop walks the computing thread's stack (twice), holding the
+#:   GIL. Off: the 20-log campaign of bench/bench_campaign.py on a LocalCluster of 2 workers 17.0 -> 14.3 s and
+#:   13.3 -> 11.1 s (two interleaved pairs, 2026-12-25 08:37); a log's part table on a worker's actor
+#:   0.86-1.00 -> 0.55-0.82 s; the worker's event-loop thread 0.2-0.4 -> 0.04-0.07 s CPU per 3 s call.
+#: * the event loop's tick (a check that it is responsive) every 20 ms -> 1 s and the system monitor (the
+#:   dashboard's CPU and memory plots) every 0.5 -> 2 s: the worker's event-loop thread 0.41-0.52 -> 0.15-0.22 s
+#:   and the command's process (the scheduler's loop) 1.2-1.8 -> 0.5-0.7 s CPU per campaign (four interleaved
+#:   pairs, 08:45); the wall time moved within the machine's noise.
+DASK_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
 
 
 class Executor:
@@ -156,9 +175,11 @@ class LocalExecutor(Executor):
 
 class DaskExecutor(Executor):
     """The tasks of a ``dask.distributed.Client``: of the scheduler at ``scheduler`` (``tcp://host:8786``), or of a
-    LocalCluster of ``local_workers`` processes (one thread each) started here and closed by :meth:`close`."""
+    LocalCluster of ``local_workers`` processes (one thread each, :data:`DASK_WORKER_CONFIG`) started here and closed
+    by :meth:`close`."""
 
     def __init__(self, scheduler: str | None = None, local_workers: int | None = None, client: Any = None):
+        import dask
         from dask.distributed import Client, LocalCluster
 
         self._cluster = None
@@ -168,7 +189,9 @@ class DaskExecutor(Executor):
             self.client = Client(scheduler)
         else:
             n = local_workers or 2
-            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            with dask.config.set(DASK_WORKER_CONFIG):  # (a nanny takes the config its worker starts with from here)
+                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                             dashboard_address=None)  # fmt: skip
             self.client = Client(self._cluster)
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
         self._warm: dict[tuple, dict[str, tuple[int, int]]] = {}

@@ -12,7 +12,8 @@ sidecar stating the surveyed flat track (grade_angle 0: the grade held, the road
 back end: each log resident on one of 2 forked worker processes, awd_sim.resident), ``--dask-local 2`` (a
 LocalCluster of 2 worker processes started by the command: its start-up, the workers' imports and their first
 kernel loads are in the wall time) and ``--scheduler ADDR`` (a LocalCluster started by this script before the
-timing, its workers warmed by one campaign of two logs: a cluster that is up, as a user's real one is; it runs
+timing, its workers set up as the README advises (the profiler off: awd_sim.executor.DASK_WORKER_CONFIG) and
+warmed by one campaign of two logs: a cluster that is up, as a user's real one is; it runs
 only for its own row, since even idle it takes ~6 % of a core that the other rows' two processes would share).
 Prints per back end the wall time, this process' CPU time (the workers' is not in it), the speed-up over serial,
 the load average, and whether the campaign's JSON equals the serial one exactly (every number but the wall
@@ -146,11 +147,16 @@ def main() -> int:
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_campaign_"))
     logs, veh = campaign_logs(out, args.logs, args.duration)
+    import dask
     from dask.distributed import LocalCluster
 
+    from awd_sim.executor import DASK_WORKER_CONFIG
+
     def up() -> LocalCluster:
-        """The shared cluster, its workers warmed by a campaign of two logs (a cluster that is up)."""
-        c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+        """The shared cluster, its workers set up as the README advises for a real cluster (DASK_WORKER_CONFIG: the
+        workers' profiler off) and warmed by a campaign of two logs (a cluster that is up)."""
+        with dask.config.set(DASK_WORKER_CONFIG):
+            c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
         run("warm-up", logs[:2], veh, ["--scheduler", c.scheduler_address], out)
         return c
 

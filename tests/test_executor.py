@@ -95,3 +95,17 @@ def test_local_map_reading_runs_in_other_processes_in_input_order_and_raises_a_j
 
     with pytest.raises(BagError, match="bad3: refused as expected"):
         LocalExecutor(2).map_reading(_read_or_refuse, [*jobs[:3], ("bad3", 3), *jobs[4:]])
+
+
+def _event_loop_duties(dask_worker) -> tuple[bool, float]:
+    """On a Dask worker: (whether its statistical profiler runs, its event loop's tick interval in ms)."""
+    return "profile" in dask_worker.periodic_callbacks, dask_worker.periodic_callbacks["tick"].callback_time
+
+
+def test_the_local_cluster_workers_run_without_the_profiler_and_with_a_slow_tick(dask_executor):
+    # DASK_WORKER_CONFIG: the profiler and the tick interrupt a campaign's calls (executor module doc)
+    import dask
+
+    assert dask.config.get("distributed.worker.profile.enabled") is True  # this process' default: not what we test
+    duties = dask_executor.client.run(_event_loop_duties)
+    assert len(duties) == 2 and all(d == (False, 1000.0) for d in duties.values()), duties
