@@ -1,5 +1,10 @@
 """rosbag2 MCAP bag I/O without ROS (no rclpy): writer, reader, table import/export, and the
-signal <-> message-field codec driven by msg_conventions/signals.yaml."""
+signal <-> message-field codec driven by msg_conventions/signals.yaml.
+
+The table functions (:func:`bag_to_table`, :func:`table_to_bag`) are imported on first use: they need pandas, which
+the nodes (codec and writer only) would otherwise import at start-up, ~0.2 s of every node process."""
+
+from typing import Any
 
 from awd_sim.bag.codec import decode, fill, ns_to_seconds, seconds_to_ns, seconds_to_stamp, stamp_to_seconds
 from awd_sim.bag.errors import (
@@ -12,8 +17,6 @@ from awd_sim.bag.errors import (
     TruncatedBagWarning,
     UnknownMessageTypeError,
 )
-from awd_sim.bag.exporter import table_to_bag
-from awd_sim.bag.importer import bag_to_table
 from awd_sim.bag.reader import BagInfo, read_bag, read_metadata
 from awd_sim.bag.writer import BagWriter
 
@@ -39,3 +42,13 @@ __all__ = [
     "stamp_to_seconds",
     "table_to_bag",
 ]
+
+_LAZY = {"table_to_bag": "awd_sim.bag.exporter", "bag_to_table": "awd_sim.bag.importer"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'awd_sim.bag' has no attribute {name!r}")
