@@ -26,11 +26,12 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
-import pandas as pd
 
 from awd_sim.conventions import TABLE_COLUMNS
 from awd_sim.executor import Executor, as_executor
@@ -46,7 +47,9 @@ from awd_sim.models.powertrain_ev import EvPowertrainModel
 from awd_sim.models.powertrain_ice import IcePowertrainModel
 from awd_sim.models.signal_filters import InputFilters, SignalFilters, input_filters
 from awd_sim.params import Scenario, Vehicle
-from awd_sim.table import load_csv
+
+if TYPE_CHECKING:  # pandas is imported where a table is made: a node process builds its block without it
+    import pandas as pd
 
 __all__ = [
     "Components", "build_components", "SimulationError", "SimResult", "simulate", "simulate_batch", "summary",
@@ -87,6 +90,8 @@ def _load_replay(path: str) -> pd.DataFrame:
         from awd_sim.bag.importer import bag_to_table
 
         return bag_to_table(path)
+    from awd_sim.table import load_csv
+
     return load_csv(path)
 
 
@@ -246,14 +251,23 @@ def simulate(
 
 
 assert TABLE.names == tuple(TABLE_COLUMNS) and TABLE.itemsize == 8 * len(TABLE_COLUMNS)  # rows are plain f8
-_COLUMNS = pd.Index(TABLE_COLUMNS)  # immutable, shared by every table
+
+
+@cache
+def _columns() -> pd.Index:
+    """The table's column index: immutable, shared by every table."""
+    import pandas as pd
+
+    return pd.Index(TABLE_COLUMNS)
 
 
 def _frame(table: np.ndarray) -> pd.DataFrame:
     """The canonical table (TABLE_COLUMNS) of loop records: the rows viewed as a float matrix, not copied (the
     caller hands ``table`` over and writes it no more)."""
+    import pandas as pd
+
     values = np.asarray(table).view(np.float64).reshape(len(table), len(TABLE_COLUMNS))
-    return pd.DataFrame(values, columns=_COLUMNS, copy=False)
+    return pd.DataFrame(values, columns=_columns(), copy=False)
 
 
 def compile_kernels(vehicle: Vehicle, scenario: Scenario) -> float:

@@ -32,12 +32,15 @@ that does not step by ``dt``) falls back to that interpolation.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from awd_sim.models.compiled import kernel, make_dtype, record, records
 from awd_sim.params import Scenario
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["Driver", "replay_inputs", "follows_speed", "FOLLOW_GAINS", "driver_outputs", "driver_step"]
 
