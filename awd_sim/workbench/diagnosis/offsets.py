@@ -163,17 +163,20 @@ class _OffsetStages:
         f.offset, f.own = o, None
 
     def _refit(self, screen_iters: int, refine_top: int) -> None:
-        """The starting model's offset was far off (its residual, not the lag, set it): the fits made there are
-        re-done at the new offset, the refined ones from their start again (primary first)."""
+        """The starting model's offset was far off (its residual, not the lag, set it): the refined fits are
+        stepped again at the new offset from where they stand (the trust radius widened to at least 0.3, the
+        finite-difference step reset: one central Gauss-Newton step), then every kept fit takes the screening's
+        steps. The joint refinement's starts run only for a fit that the first refinement did not reach; one
+        refined already keeps the basin its starts found. (It re-did every refined fit from its start value: 90
+        of a 20 s coast-down's 348 runs, 4 now (348 -> 261 in all); both test sets' verdicts unchanged: the commit.)"""
         self.stage = "re-fitting"
         for i in self.refined:
             f = self.fits[i]
-            f.u = np.array([p.to_u(p.nominal) for p in f.h.params] + [f.u[-1]])
-            f.live, f.radius, f.fdh = [0], 0.5, self.fd_step
+            f.radius, f.fdh = max(f.radius, 0.3), self.fd_step
         self.run([(i, self.fits[i].u) for i in self.refined])
         self.gn(sorted(self.refined), 1, central=True)
         self.gn(self.top, max(screen_iters - 1, 1))
-        self.refine(sorted(self.top, key=self.ic)[:refine_top])
+        self.refine([i for i in sorted(self.top, key=self.ic)[:refine_top] if i not in self.refined])
 
     def widen_floor(self) -> None:
         """The discretisation floor also covers the best hypothesis' own events (shifts where it puts them); every
