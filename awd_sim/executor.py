@@ -52,6 +52,7 @@ __all__ = [
     "LOCAL_MIN_STEPS",
     "DASK_CHUNKS_PER_WORKER",
     "DASK_WORKER_CONFIG",
+    "local_cluster",
     "as_executor",
     "executor_of",
     "add_executor_options",
@@ -179,8 +180,7 @@ class DaskExecutor(Executor):
     by :meth:`close`."""
 
     def __init__(self, scheduler: str | None = None, local_workers: int | None = None, client: Any = None):
-        import dask
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
 
         self._cluster = None
         if client is not None:
@@ -188,10 +188,7 @@ class DaskExecutor(Executor):
         elif scheduler:
             self.client = Client(scheduler)
         else:
-            n = local_workers or 2
-            with dask.config.set(DASK_WORKER_CONFIG):  # (a nanny takes the config its worker starts with from here)
-                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                             dashboard_address=None)  # fmt: skip
+            self._cluster = local_cluster(local_workers or 2)
             self.client = Client(self._cluster)
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
         self._warm: dict[tuple, dict[str, tuple[int, int]]] = {}
@@ -229,6 +226,16 @@ class DaskExecutor(Executor):
 
     def __repr__(self) -> str:
         return f"DaskExecutor({self.client.scheduler.address}, {self.workers} workers)"
+
+
+def local_cluster(n_workers: int) -> Any:
+    """A ``dask.distributed.LocalCluster`` of ``n_workers`` one-thread worker processes set up with
+    :data:`DASK_WORKER_CONFIG` (what ``--dask-local`` runs on; the caller closes it)."""
+    import dask
+    from dask.distributed import LocalCluster
+
+    with dask.config.set(DASK_WORKER_CONFIG):  # (a nanny takes the config its worker starts with from here)
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None)
 
 
 def _or_none(fn: Callable[[Any], Any], job: Any) -> tuple[Any] | None:

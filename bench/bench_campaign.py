@@ -147,16 +147,14 @@ def main() -> int:
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_campaign_"))
     logs, veh = campaign_logs(out, args.logs, args.duration)
-    import dask
     from dask.distributed import LocalCluster
 
-    from awd_sim.executor import DASK_WORKER_CONFIG
+    from awd_sim.executor import local_cluster
 
     def up() -> LocalCluster:
-        """The shared cluster, its workers set up as the README advises for a real cluster (DASK_WORKER_CONFIG: the
-        workers' profiler off) and warmed by a campaign of two logs (a cluster that is up)."""
-        with dask.config.set(DASK_WORKER_CONFIG):
-            c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+        """The shared cluster, its workers set up as the README advises for a real cluster (executor.local_cluster:
+        DASK_WORKER_CONFIG, the workers' profiler off) and warmed by a campaign of two logs (a cluster that is up)."""
+        c = local_cluster(2)
         run("warm-up", logs[:2], veh, ["--scheduler", c.scheduler_address], out)
         return c
 
