@@ -3,6 +3,7 @@ Gauss-Newton steps (:class:`_SearchCore`)."""
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -58,7 +59,7 @@ class _SearchCore:
         return self.ev.evaluate(sim, offset=offset, mass=not self.fits[i].own_mass, mass_offset=_mass_factor(u) - 1.0)
 
     def build(self, i: int, u: np.ndarray) -> Vehicle:
-        h = self.hyps[i]
+        h = self.fits[i].h
         v = h.vehicle(self.vehicle, [p.to_x(x) for p, x in zip(h.params, u[:-1], strict=True)])
         return _mass_scaled(v, _mass_factor(u))
 
@@ -131,19 +132,20 @@ class _SearchCore:
         return f.own[1]
 
     # -- Gauss-Newton ---------------------------------------------------------------------------------------------
-    def gn(self, idx: list[int], iters: int, central: bool = False) -> None:
+    def gn(self, idx: list[int], iters: int, central: bool | Collection[int] = False) -> None:
         """Bounded Gauss-Newton steps (forward-difference Jacobian, trust radius) on the live parameters.
 
         ``central``: the first step of a one-parameter hypothesis uses both neighbours u +- h (central
         difference; the better neighbour is a candidate too): a grade or a clutch threshold makes the residual
-        one-sided, where a forward difference points the wrong way."""
+        one-sided, where a forward difference points the wrong way. ``central`` a collection: for those fits only."""
         fits = self.fits
         active = [i for i in idx if fits[i].live]
         for it in range(iters):
             if not active:
                 return
             fds = {i: _fd(fits[i].u, fits[i].live, fits[i].fdh) for i in active}
-            back = self._backward_points(active, fds) if central and it == 0 else {}
+            both = active if central is True else [i for i in active if central and i in central]
+            back = self._backward_points(both, fds) if it == 0 else {}
             self.run(
                 [(i, fits[i].u) for i in active] + [(i, v) for i in active for _, _, v in fds[i]] + list(back.items())
             )

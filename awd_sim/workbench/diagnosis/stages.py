@@ -3,6 +3,8 @@ and the mass search (module doc of :mod:`awd_sim.workbench.diagnosis`, steps 1-3
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 
@@ -96,36 +98,54 @@ class _Stages:
         """All parameters of a hypothesis together, from its primary-only fit and from REFINE_STARTS of every
         other parameter (the primary re-fitted there first): the primary fitted with the others held at their
         start can be a compensation (a side force at lever arm 0 standing in for the force and its moment), and a
-        joint Gauss-Newton step from there cannot reach a basin the others have to move far for."""
+        joint Gauss-Newton step from there cannot reach a basin the others have to move far for.
+
+        Every start of every hypothesis is a chain of its own (a copy of the fit sharing its runs, appended to
+        ``fits`` while the refinement runs), and the chains step side by side: the same steps and runs as one
+        start after another, in batches of all of them that the executor spreads over its cores."""
+        n_fits = len(self.fits)
+        chains: list[tuple[int, int, int]] = []  # (hypothesis i, its start k, the chain's fit j)
+        entry: dict[int, tuple[tuple, float]] = {}  # i: (its fit as it came (u, live, radius), its criterion)
         for i in idx:
             f = self.fits[i]
             n_par = len(f.h.params)
             if n_par < 2 or len(f.live) == n_par:
                 continue
-            saved = (f.u.copy(), list(f.live), f.radius)
-            before = self.ic(i)
-            prim = list(f.live)
-            best: tuple[float, np.ndarray] | None = None
-            for k, start in enumerate(_refine_starts(saved[0], prim, n_par)):
-                f.u = start.copy()
-                f.live, f.radius = prim, 0.5 if k > 0 else 0.3  # the primary converged at this start first
-                f.fdh = self.fd_step if k > 0 else f.fdh
-                self.run([(i, f.u)])
-                self.gn([i], REFINE_ITERS // 2, central=k > 0)
-                if k == 0 and self.ic(i) < before:  # the primary alone, converged: the reference
-                    saved, before = (f.u.copy(), list(prim), f.radius), self.ic(i)
-                f.live = list(range(n_par))
-                f.radius = 0.3
-                self.gn([i], REFINE_ITERS)
-                q = self.ic(i)
-                if DEBUG:
-                    print("refine", f.h.name, k, start, f.u, q, self.ev_of(i, f.u).ssr)
-                if best is None or q < best[0]:
-                    best = (q, f.u.copy())
-            if best is None or before - best[0] < V.DELTA_SIGNIFICANT:  # the others freed only on strong evidence
+            entry[i] = ((f.u.copy(), list(f.live), f.radius), self.ic(i))
+            for k, start in enumerate(_refine_starts(f.u, f.live, n_par)):
+                # the primary converged at the first start already: a smaller radius and its own difference step
+                chain = dataclasses.replace(f, u=start.copy(), live=list(f.live), radius=0.3 if k == 0 else 0.5,
+                                            fdh=f.fdh if k == 0 else self.fd_step)  # fmt: skip
+                self.fits.append(chain)
+                chains.append((i, k, len(self.fits) - 1))
+        if not chains:
+            return
+        js = [j for _, _, j in chains]
+        self.run([(j, self.fits[j].u) for j in js])
+        self.gn(js, REFINE_ITERS // 2, central={j for _, k, j in chains if k > 0})
+        for i, k, j in chains:
+            c = self.fits[j]
+            if k == 0 and self.ic(j) < entry[i][1]:  # the primary alone, converged: the reference
+                entry[i] = ((c.u.copy(), list(c.live), c.radius), self.ic(j))
+            c.live, c.radius = list(range(len(c.h.params))), 0.3
+        self.gn(js, REFINE_ITERS)
+        best: dict[int, tuple[float, np.ndarray]] = {}
+        last_fdh: dict[int, float] = {}
+        for i, k, j in chains:  # in start order: of equal criteria the first start's
+            c, q = self.fits[j], self.ic(j)
+            if DEBUG:
+                print("refine", c.h.name, k, c.u, q, self.ev_of(j, c.u).ssr)
+            if i not in best or q < best[i][0]:
+                best[i] = (q, c.u.copy())
+            last_fdh[i] = c.fdh
+        del self.fits[n_fits:]
+        for i, (saved, before) in entry.items():
+            f = self.fits[i]
+            f.fdh = last_fdh[i]  # the last start's, as when the starts ran one after another
+            if before - best[i][0] < V.DELTA_SIGNIFICANT:  # the others freed only on strong evidence
                 f.u, f.live, f.radius = saved
             else:
-                f.u, f.live, f.radius = best[1], list(range(n_par)), 0.3
+                f.u, f.live, f.radius = best[i][1], list(range(len(f.h.params))), 0.3
             self.refined.add(i)
 
     def search_mass(self, i: int) -> bool:
