@@ -14,6 +14,8 @@ from process start to exit (imports, numba cache load, log reading, the diagnosi
   a temporary folder unless ``--truth-dir`` names one already made; its conditions sidecars are picked up by the
   CLI as a user's would be.
 
+awd_sim's modules are byte-compiled first (``make bytecode``, which ``make env`` runs: where PYTHONDONTWRITEBYTECODE
+is set, as on this project's machines, Python never writes them, and each process compiled them again, ~0.25 s).
 A first diagnosis (not in the table) loads or compiles the kernels' on-disk cache, as a user's first run does.
 Per row: log length [s], wall [s], CPU [s] of the process (user + system, its threads summed: the part that the
 other loads of a shared machine do not inflate), exit code, verdict, simulations; summary: the max wall and CPU
@@ -24,6 +26,7 @@ count slows every wall figure). Prints figures; asserts nothing.
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import os
 import resource
@@ -122,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--truth-short", action="store_true", help="make the independent-truth set with --short")
     ap.add_argument("--processes", type=int, default=2, help="the CLI's --processes (default 2)")
     args = ap.parse_args(argv)
+    compileall.compile_dir(ROOT / "awd_sim", quiet=1)  # what make bytecode does (module doc)
     names = None if args.all else set(args.cases.split(",") if args.cases else DEFAULT_CASES)
     print(f"load average at start: {load()} on {os.cpu_count()} cores; target: a 20-25 s log <= {TARGET_S:g} s")
     rows: list[tuple] = []
