@@ -49,6 +49,20 @@ def test_fftconvolve_full_equals_scipy_bitwise(n1, n2):
     assert _bitwise(dsp.fftconvolve_full(m, b[::-1]), signal.fftconvolve(m, b[::-1], mode="full"))
 
 
+@pytest.mark.parametrize(("shape", "size", "axis"), [((2301,), 61, -1), ((13, 2000), 31, 1), ((5, 40), 101, 1),
+                                                     ((7, 3), 1, 0), ((40, 6), 9, 0), ((1,), 5, -1)])  # fmt: skip
+def test_moving_max_equals_scipy_maximum_filter1d_bitwise(shape, size, axis):
+    ndimage = pytest.importorskip("scipy.ndimage")
+    rng = np.random.default_rng(size)
+    x = np.abs(rng.normal(size=shape)) * np.where(rng.random(shape) > 0.7, 1e3, 1.0)
+    assert _bitwise(dsp.moving_max(x, size, axis=axis), ndimage.maximum_filter1d(x, size=size, axis=axis))
+
+
+def test_moving_max_refuses_an_even_window():
+    with pytest.raises(ValueError, match="odd"):
+        dsp.moving_max(np.zeros(5), 4)
+
+
 def test_bad_cut_off_is_refused():
     with pytest.raises(ValueError, match="0 < Wn < 1"):
         dsp.butter2(1.0)

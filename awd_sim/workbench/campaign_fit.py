@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
 
 from awd_sim.resident import Hosted
 from awd_sim.workbench import verdict as V
@@ -45,6 +44,7 @@ from awd_sim.workbench.diagnosis.steps import (
     trust_update,
 )
 from awd_sim.workbench.estimators.hypotheses import Hypothesis
+from awd_sim.workbench.residual.dsp import moving_max
 
 __all__ = ["JointSearch", "judge"]
 
@@ -392,7 +392,7 @@ class JointSearch:
         for l, lg in enumerate(self.logs):
             win = max(1, int(round(MODEL_FORM_WINDOW_S / lg.dt)))
             left = np.abs(lg.data_part(vec[l][self.key(i, l, self.fits[i].z)])).reshape(lg.n_signals, lg.n)
-            out.append(np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel())
+            out.append(np.maximum(1.0, moving_max(left, 2 * win + 1, axis=1)).ravel())
         return np.concatenate(out)
 
     def baseline_table(self) -> dict[str, dict[str, Any]]:

@@ -40,7 +40,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.ndimage import maximum_filter1d
 
 from awd_sim.conventions import OUTPUT_SIGNALS, conventions
 from awd_sim.executor import Executor
@@ -56,6 +55,7 @@ from awd_sim.workbench.estimators.fit import (
     effective_samples,
 )
 from awd_sim.workbench.replay.openloop import open_loop_batch
+from awd_sim.workbench.residual.dsp import moving_max
 from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["FLOOR_FRACTION", "BIAS_PRIOR", "SCALE_PRIOR", "MASS_PRIOR", "Evaluator", "Evaluation", "n_effective"]
@@ -227,7 +227,7 @@ class Evaluator:
         lf, lb = self.lowpassed(fine), self.lowpassed(coarse)
         win = max(1, int(round(DISCRETISATION_WINDOW_S / obj.dt)))
         for c in self.signals:
-            d = maximum_filter1d(np.nan_to_num(np.abs(lf[c] - lb[c])), size=2 * win + 1)
+            d = moving_max(np.nan_to_num(np.abs(lf[c] - lb[c])), 2 * win + 1)
             self._disc[c] = np.maximum(self._disc[c], d)
             self.discretisation[c] = float(np.sqrt(np.mean(self._disc[c][obj.valid[c]] ** 2)))
             self.sig_t[c] = np.sqrt(self.sigma[c] ** 2 + (DISCRETISATION_K * self._disc[c]) ** 2)

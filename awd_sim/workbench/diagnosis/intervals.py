@@ -7,7 +7,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
 
 from awd_sim.workbench import verdict as V
 from awd_sim.workbench.diagnosis.constants import (
@@ -24,6 +23,7 @@ from awd_sim.workbench.diagnosis.steps import (
     _offset_column,
 )
 from awd_sim.workbench.nuisance import MASS_STEP, Evaluator
+from awd_sim.workbench.residual.dsp import moving_max
 
 
 def _intervals(
@@ -42,7 +42,7 @@ def _intervals(
     jk_fixed = V.block_jackknife_sd(r0, jac, ev.n, nd)
     win = max(1, int(round(MODEL_FORM_WINDOW_S / ev.dt)))
     left = np.abs(ev.data_part(r0)).reshape(len(ev.signals), ev.n)
-    level = np.maximum(1.0, maximum_filter1d(left, size=2 * win + 1, axis=1)).ravel()
+    level = np.maximum(1.0, moving_max(left, 2 * win + 1, axis=1)).ravel()
     mf = V.model_form_bound(jp, level, nd)
     out = []
     for a, (par, x) in enumerate(zip(pars, xs, strict=True)):

@@ -1,4 +1,5 @@
-"""The scipy.signal routines a diagnosis needs, without importing scipy.signal (issue 18, start-up).
+"""The scipy.signal routines a diagnosis needs, without importing scipy.signal (issue 18, start-up), and the
+moving maximum of scipy.ndimage (``maximum_filter1d``; importing scipy.ndimage cost 0.1 s of every diagnosis).
 
 ``import scipy.signal`` costs 0.5-0.8 s (it imports scipy.stats, scipy.interpolate, scipy.spatial and the window
 functions): a tenth of a cached ``awd-sim diagnose``, for a 2nd-order Butterworth design, its steady-state initial
@@ -15,7 +16,7 @@ import numpy as np
 
 from awd_sim.models.compiled import array_kernel
 
-__all__ = ["butter2", "lfilter_zi", "butter2_filtfilt", "fftconvolve_full"]
+__all__ = ["butter2", "lfilter_zi", "butter2_filtfilt", "fftconvolve_full", "moving_max"]
 
 
 def _poly(roots: np.ndarray) -> np.ndarray:
@@ -121,3 +122,16 @@ def fftconvolve_full(in1: np.ndarray, in2: np.ndarray) -> np.ndarray:
     f = sp_fft.next_fast_len(n, True)
     ret = sp_fft.irfftn(sp_fft.rfftn(in1, [f], axes=[0]) * sp_fft.rfftn(in2, [f], axes=[0]), [f], axes=[0])
     return np.array(ret[:n], copy=True)
+
+
+def moving_max(x: np.ndarray, size: int, axis: int = -1) -> np.ndarray:
+    """The maximum of ``x`` over a centred window of ``size`` samples (odd) along ``axis``, the window cut at the
+    array's ends: ``scipy.ndimage.maximum_filter1d(x, size, axis)`` (its default 'reflect' mode repeats only values
+    that the cut window holds already) for finite ``x``, bit for bit (tests/test_workbench_dsp.py)."""
+    if size < 1 or size % 2 == 0:
+        raise ValueError(f"moving_max: size must be odd and >= 1, got {size}")
+    a = np.moveaxis(np.asarray(x), axis, -1)
+    w = size // 2
+    pad = [(0, 0)] * (a.ndim - 1) + [(w, w)]
+    out = np.lib.stride_tricks.sliding_window_view(np.pad(a, pad, mode="edge"), size, axis=-1).max(axis=-1)
+    return np.moveaxis(out, -1, axis)
