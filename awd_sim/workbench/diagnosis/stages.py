@@ -4,6 +4,7 @@ and the mass search (module doc of :mod:`awd_sim.workbench.diagnosis`, steps 1-3
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
@@ -27,6 +28,7 @@ from awd_sim.workbench.diagnosis.steps import (
     _mass_u,
     _refine_starts,
     mass_search,
+    mass_searches,
 )
 from awd_sim.workbench.replay.openloop import fit_initial_speed
 from awd_sim.workbench.residual.measurement import Measurement
@@ -148,9 +150,23 @@ class _Stages:
                 f.u, f.live, f.radius = best[i][1], list(range(len(f.h.params))), 0.3
             self.refined.add(i)
 
-    def search_mass(self, i: int) -> bool:
-        """mass_search for hypothesis i at its fit (the last coordinate of u; for a hypothesis on the mass, its
-        mass parameter scaled); whether it moved."""
+    def search_masses(self, idx: list[int]) -> None:
+        """mass_search for each hypothesis of ``idx`` at its fit (the last coordinate of u; for a hypothesis on the
+        mass, its mass parameter scaled), all side by side (mass_searches: two batches of runs); a fit moves to
+        its factor unless that is within MASS_MOVE of 1."""
+        moves = {i: self._mass_move(i) for i in idx}
+
+        def ssr_at(pts: list[tuple[int, float]]) -> list[float]:
+            self.run([(i, moves[i][0](factor)) for i, factor in pts])
+            return [self.ev_of(i, moves[i][0](factor)).ssr for i, factor in pts]
+
+        starts = {i: (1.0, self.ev_of(i, self.fits[i].u).ssr, moves[i][1]) for i in idx}
+        for i, (factor, _) in mass_searches(ssr_at, starts).items():
+            if abs(factor - 1.0) >= MASS_MOVE:
+                self.fits[i].u = moves[i][0](factor)
+
+    def _mass_move(self, i: int) -> tuple[Callable[[float], np.ndarray], tuple[float, ...]]:
+        """(u of hypothesis i's fit with its mass times a factor, the search's grid steps for it)."""
         f = self.fits[i]
         j = next((j for j, p in enumerate(f.h.params) if p.path in MASS_PATHS), None)
         u0 = f.u
@@ -164,18 +180,10 @@ class _Stages:
                 u[j] = np.clip(par.to_u(par.to_x(u0[j]) * factor), 0.0, 1.0)
             return u
 
-        def ssr_at(fs: list[float]) -> list[float]:
-            self.run([(i, at(factor)) for factor in fs])
-            return [self.ev_of(i, at(factor)).ssr for factor in fs]
-
-        factor, _ = mass_search(ssr_at, 1.0, self.ev_of(i, u0).ssr, MASS_SEARCH if j is None else MASS_SEARCH_OWN)
-        if abs(factor - 1.0) < MASS_MOVE:
-            return False
-        f.u = at(factor)
-        return True
+        return at, tuple(MASS_SEARCH if j is None else MASS_SEARCH_OWN)
 
     def mass_stage(self, rounds: int) -> None:
-        """search_mass for the MASS_TOP best hypotheses and those within DELTA_SIGNIFICANT of the best (up to
+        """search_masses for the MASS_TOP best hypotheses and those within DELTA_SIGNIFICANT of the best (up to
         MASS_TOP_NEAR: near ties are searched alike, or the ones searched win); each that moved is re-fitted with
         its mass factor free (two joint Gauss-Newton steps: mass, drag and the like trade along a valley that a
         search in one of them at a time does not follow)."""
@@ -187,9 +195,7 @@ class _Stages:
             lead_m = (ranked[:MASS_TOP] + [i for i in near if i not in ranked[:MASS_TOP]])[:MASS_TOP_NEAR]
             lead_m += [i for i in self.top if fits[i].own_mass and i not in lead_m]  # the mass hypothesis always
             before = {i: self.ev_of(i, fits[i].u).ssr for i in lead_m}
-            for i in lead_m:
-                if k == 0 or fits[i].own_mass:
-                    self.search_mass(i)
+            self.search_masses([i for i in lead_m if k == 0 or fits[i].own_mass])
             saved = {i: list(fits[i].live) for i in lead_m}
             for i in lead_m:
                 if not fits[i].own_mass:

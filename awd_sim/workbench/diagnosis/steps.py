@@ -93,17 +93,39 @@ def mass_search(
     Why a search: the mass nuisance's linear column (one heavier run) cannot move a gear shift. A car 2 % lighter
     reaches its shift speeds up to 0.3 s earlier; the engine speed then differs by 100 rad/s for that long, which
     the linearised column (the shift moved by a few ms) does not resemble at all."""
-    fs = [f0 * (1.0 + d) for d in steps]
-    pts = sorted([(f0, q0), *zip(fs, ssr_at(fs), strict=True)])
+    return mass_searches(lambda pts: ssr_at([f for _, f in pts]), {0: (f0, q0, steps)})[0]
+
+
+def mass_searches(
+    ssr_at: Callable[[list[tuple[int, float]]], list[float]], starts: dict[int, tuple[float, float, Sequence[float]]]
+) -> dict[int, tuple[float, float]]:
+    """:func:`mass_search` of several fits side by side: ``starts`` {fit: (f0, q0, steps)}, ``ssr_at([(fit, f),
+    ...])`` their SSRs, asked for every grid in one call and every vertex in a second (two batches of runs, not two
+    per fit). Returns {fit: (f, SSR)}, each as mass_search returns it."""
+    grid = [(i, f0 * (1.0 + d)) for i, (f0, _, steps) in starts.items() for d in steps]
+    pts: dict[int, list[tuple[float, float]]] = {i: [(f0, q0)] for i, (f0, q0, _) in starts.items()}
+    for (i, f), q in zip(grid, ssr_at(grid), strict=True):
+        pts[i].append((f, q))
+    for p in pts.values():
+        p.sort()
+    vertices = [(i, fv) for i, p in pts.items() if (fv := _parabola_vertex(p)) is not None]
+    for (i, fv), q in zip(vertices, ssr_at(vertices) if vertices else [], strict=True):
+        pts[i].append((fv, q))
+    return {i: min(p, key=lambda fq: fq[1]) for i, p in pts.items()}
+
+
+def _parabola_vertex(pts: list[tuple[float, float]]) -> float | None:
+    """The vertex of the parabola through the lowest of the sorted (f, SSR) points ``pts`` and its two neighbours,
+    if it lies between them and not on the lowest (None otherwise)."""
     k = min(range(len(pts)), key=lambda j: pts[j][1])
-    if 0 < k < len(pts) - 1:
-        (fa, qa), (fb, qb), (fc, qc) = pts[k - 1 : k + 2]
-        den = (fb - fa) * (qb - qc) - (fb - fc) * (qb - qa)
-        if den != 0.0:
-            fv = fb - 0.5 * ((fb - fa) ** 2 * (qb - qc) - (fb - fc) ** 2 * (qb - qa)) / den
-            if fa < fv < fc and abs(fv - fb) > 1e-4 * fb:
-                pts.append((fv, ssr_at([fv])[0]))
-    return min(pts, key=lambda fq: fq[1])
+    if not 0 < k < len(pts) - 1:
+        return None
+    (fa, qa), (fb, qb), (fc, qc) = pts[k - 1 : k + 2]
+    den = (fb - fa) * (qb - qc) - (fb - fc) * (qb - qa)
+    if den == 0.0:
+        return None
+    fv = fb - 0.5 * ((fb - fa) ** 2 * (qb - qc) - (fb - fc) ** 2 * (qb - qa)) / den
+    return fv if fa < fv < fc and abs(fv - fb) > 1e-4 * fb else None
 
 
 def _owns_mass(*hs: Hypothesis) -> bool:
