@@ -73,15 +73,24 @@ class _SearchCore:
                 f.cache[_key(f.u)] = self.evl(i, sim, f.u)
                 f.sims[_key(f.u)] = sim
 
-    def new_offset(self, offset: float) -> None:
+    def new_offset(self, offset: float, kept: list[tuple[dict, set]] | None = None) -> None:
         """Move the time offset: the starting model re-evaluated now, every run when it is next needed (most of
         them, difference points and earlier iterates, never are: re-evaluating them all was a fifth of a
-        diagnosis)."""
+        diagnosis). ``kept``: every fit's evaluations as :meth:`kept_evaluations` took them at ``offset`` (a
+        detour there and back, no run made meanwhile): they hold again, an evaluation being a function of the run
+        and the offset."""
         self.ev.set_time_offset(offset)
         self.evaluate_base()
-        for f in self.fits:
-            f.stale = set(f.sims)
-            f.cache = {}
+        for k, f in enumerate(self.fits):
+            if kept is not None:
+                f.cache, f.stale = kept[k]
+            else:
+                f.stale = set(f.sims)
+                f.cache = {}
+
+    def kept_evaluations(self) -> list[tuple[dict, set]]:
+        """Every fit's evaluations at the current offset (its cache and its stale keys), for :meth:`new_offset`."""
+        return [(dict(f.cache), set(f.stale)) for f in self.fits]
 
     def _cached(self, i: int, u: np.ndarray | tuple) -> Any:
         """Hypothesis i's evaluation at u: cached, or its run re-evaluated (at its key after an offset change, as

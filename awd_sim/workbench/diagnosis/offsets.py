@@ -44,11 +44,14 @@ def _reestimated_offset(ev: Any, sim: pd.DataFrame) -> float:
     return best[0]
 
 
-def _other_offset_fits_better(ev: Any, lowest_ssr: Callable[[], float], new_offset: Callable[[float], None]) -> bool:
+def _other_offset_fits_better(
+    ev: Any, lowest_ssr: Callable[[], float], new_offset: Callable[..., None], kept: Callable[[], list]
+) -> bool:
     """After the first screening step at the cross-correlation offset: the offset minimising the starting model's
     profiled SSR over the whole range (``ev.global_offset``), if it is more than OFFSET_SPAN_S away, is tried too;
     every simulation made so far (all hypotheses, start values and steps) is re-evaluated there, and the offset at
-    which the best of them fits better is kept (``new_offset`` moves to it). Whether it moved.
+    which the best of them fits better is kept (``new_offset`` moves to it). Whether it moved. Back at the first
+    offset, its evaluations (``kept`` before the detour) hold again.
 
     Both estimates can be misled by what the starting model lacks: a launch without its converter correlates well
     and has its SSR minimum 0.5 s early; a kick-down tip-in without the shift's torque phase correlates best 0.33 s
@@ -60,13 +63,14 @@ def _other_offset_fits_better(ev: Any, lowest_ssr: Callable[[], float], new_offs
     if abs(alt - here) <= OFFSET_SPAN_S:
         return False
     q_here = lowest_ssr()
+    evaluations = kept()
     new_offset(alt)
     q_alt = lowest_ssr()
     if DEBUG:
         print("other offset", here, q_here, "->", alt, q_alt)
     if q_alt < q_here:
         return True
-    new_offset(here)
+    new_offset(here, evaluations)
     return False
 
 

@@ -85,7 +85,11 @@ class _Stages:
         every = list(range(len(self.hyps)))
         self.run([(i, self.fits[i].u) for i in every])  # switched-on effects at their start values
         self.gn(every, 1, central=True)
-        if self.auto_offset and self.hyps and _other_offset_fits_better(self.ev, self.lowest_ssr, self.new_offset):
+        if (
+            self.auto_offset
+            and self.hyps
+            and _other_offset_fits_better(self.ev, self.lowest_ssr, self.new_offset, self.kept_evaluations)
+        ):
             self.stage = "screening at the other offset"
             for f in self.fits:  # the screening again, from the start values, at that offset
                 f.u = np.array([p.to_u(p.nominal) for p in f.h.params] + [f.u[-1]])
