@@ -219,8 +219,10 @@ def simulate(
     replay: pd.DataFrame | None = None,
     progress: Callable[[float], None] | None = None,
     observer: Callable[[int, Components], None] | None = None,
+    t_start: float = 0.0,
 ) -> SimResult:
-    """Run ``scenario`` on ``vehicle`` in-process; returns the canonical table (one row per co-sim step).
+    """Run ``scenario`` on ``vehicle`` in-process; returns the canonical table (one row per co-sim step), its ``t``
+    starting at ``t_start`` [s] (a replay of a log whose time starts there; the loop's own time starts at 0).
 
     The loop is compiled (awd_sim.models.cosim_loop): it runs in one kernel call, in chunks of 500 steps when
     ``progress(fraction)`` is given, step by step when ``observer(k, components)`` is (called after every step,
@@ -247,6 +249,8 @@ def simulate(
         if progress:
             progress(min(k * c.dt / scenario.duration, 1.0))
         k += chunk
+    if t_start:
+        table["t"] += t_start  # on the records: a column set on the table's frame would copy all the others
     return SimResult(_frame(table), c.chassis.energy, time.perf_counter() - t0, vehicle.name, scenario.name)
 
 

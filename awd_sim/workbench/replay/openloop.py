@@ -308,12 +308,6 @@ def check_replay_length(scenario: Scenario, source: str = "<measured log>") -> N
         )
 
 
-def _shift(sim: pd.DataFrame, t0: float) -> pd.DataFrame:
-    """``sim`` (a table just simulated, owned by the caller) with ``t`` moved by ``t0``, in place (no copy)."""
-    sim["t"] = sim["t"].to_numpy() + t0
-    return sim
-
-
 def _follow(sc: Scenario) -> bool:
     return sc.replay_longitudinal == "follow_speed"
 
@@ -337,7 +331,7 @@ def simulate_open_loop(
     sc = scenario or replay_scenario(tab, longitudinal=longitudinal)
     check_replay_length(sc, measured.source if isinstance(measured, Measurement) else "<measured log>")
     rep = replay_table(tab, _follow(sc))
-    out = _shift(simulate(vehicle, sc, replay=rep).table, float(tab["t"].iloc[0]))
+    out = simulate(vehicle, sc, replay=rep, t_start=float(tab["t"].iloc[0])).table
     fitted, refit = fit_initial_speed(tab, vehicle, sc, rep, first=out) if initial_speed == "fit" else (sc, None)
     notes = replay_notes(tab, sc)
     if refit is not None:
@@ -405,6 +399,6 @@ def _safe_table(job: tuple[Vehicle, Scenario, pd.DataFrame, float]) -> pd.DataFr
     """The shifted open-loop table of one open_loop_batch job (vehicle, scenario, replay, t0 [s]); None if it failed."""
     v, sc, rep, t0 = job
     try:
-        return _shift(simulate(v, sc, replay=rep).table, t0)
+        return simulate(v, sc, replay=rep, t_start=t0).table
     except _RUN_FAILURES:
         return None
