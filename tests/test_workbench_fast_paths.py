@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.signal import butter, filtfilt
 
-from awd_sim.workbench.estimators.fit import _fill_rows, _lowpass_rows
+from awd_sim.workbench.estimators.fit import _fill_rows, _lowpass_rows, aligned_lowpassed
 from awd_sim.workbench.threads import _controls, single_blas_thread
 
 
@@ -50,6 +50,38 @@ def test_fill_rows_equals_interpolation_over_the_finite_samples():
         ok = np.isfinite(row)
         expected.append(np.interp(idx, idx[ok], row[ok]) if ok.any() else np.zeros(300))
     np.testing.assert_array_equal(_fill_rows(y), np.vstack(expected))
+
+
+def _reference_aligned_lowpassed(t, ts, y, fs, fc):
+    """np.interp per row (NaN outside), np.interp over its finite samples, scipy's filtfilt, NaN where not finite."""
+    out = []
+    for row in y:
+        al = np.interp(t, ts, row, left=np.nan, right=np.nan)
+        ok = np.isfinite(al)
+        idx = np.arange(t.size)
+        filled = np.interp(idx, idx[ok], al[ok]) if ok.any() else np.zeros(t.size)
+        if 0 < fc < 0.5 * fs and t.size >= 16:
+            b, a = butter(2, fc / (0.5 * fs))
+            filled = filtfilt(b, a, filled, padlen=min(9, t.size - 1))
+        out.append(np.where(ok, filled, np.nan))
+    return np.vstack(out)
+
+
+@pytest.mark.parametrize(
+    ("n", "m", "shift", "fs", "fc"),
+    [(2001, 2001, 0.055, 100.0, 5.0), (2001, 2001, -0.3, 100.0, 5.0), (700, 3500, 0.0, 50.0, 10.0),
+     (999, 400, 0.013, 200.0, 2.0), (12, 12, 0.01, 100.0, 5.0), (300, 300, 0.02, 10.0, 6.0), (50, 1, 0.0, 100.0, 5.0)],
+)  # fmt: skip
+def test_aligned_lowpassed_equals_interpolation_fill_and_filtfilt(n, m, shift, fs, fc):
+    t = 3.0 + np.arange(n) / fs  # a log's time base; the simulation's own, shifted by the offset
+    ts = (3.0 + np.linspace(0.0, (n - 1) / fs, m) if m > 1 else np.array([t[n // 2]])) + shift
+    y = _rows(n + m, 5, m)
+    if m > 20:
+        y[1, 7:11] = np.nan  # a gap inside the simulated signal: interpolated over by the fill
+        y[2, -3] = np.inf  # a non-finite sample
+        y[3, :] = np.nan  # nothing finite
+        y[4, 5] = y[4, 6]  # equal neighbours
+    np.testing.assert_array_equal(aligned_lowpassed(t, ts, y, fs, fc), _reference_aligned_lowpassed(t, ts, y, fs, fc))
 
 
 def test_single_blas_thread_sets_one_thread_and_restores():

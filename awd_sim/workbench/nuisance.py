@@ -35,6 +35,7 @@ import dataclasses
 import hashlib
 import math
 import pickle
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -49,9 +50,8 @@ from awd_sim.workbench.estimators.fit import (
     FAILED_RESIDUAL,
     Objective,
     _fill,
-    _fill_rows,
     _lowpass,
-    _lowpass_rows,
+    aligned_lowpassed,
     effective_samples,
 )
 from awd_sim.workbench.replay.openloop import open_loop_batch
@@ -165,6 +165,7 @@ class Evaluator:
                     obj.valid[c] = obj.valid[c] & (vlp >= SLIP_MIN_SPEED)
         # drop signals that are NaN-only in the simulation (e.g. EV motor speeds on an ICE) or never valid
         self.signals = [c for c in obj.signals if obj.valid[c].sum() >= 20 and np.isfinite(obj.base_table[c]).any()]
+        self._matrices: dict[int, tuple[weakref.ref, tuple[np.ndarray, np.ndarray]]] = {}  # by _sim_matrix
         units = conventions().signals
         band = math.sqrt(min(1.0, 2.0 * lowpass_hz / obj.fs))
         self.sigma: dict[str, float] = {}
@@ -295,13 +296,25 @@ class Evaluator:
         return dict(zip(self.signals, self._lowpassed(sim, offset), strict=True))
 
     def _lowpassed(self, sim: pd.DataFrame, offset: float | None = None) -> np.ndarray:
-        """:meth:`lowpassed` as a signals x samples matrix (all signals filtered in one call)."""
-        al = self.obj.aligned(sim, offset)
+        """:meth:`lowpassed` as a signals x samples matrix (all signals aligned and filtered in one kernel call,
+        aligned_lowpassed)."""
         if not self.signals:
             return np.zeros((0, self.n))
-        a = np.vstack([al[c] for c in self.signals])
-        lp = _lowpass_rows(_fill_rows(a), self.obj.fs, self.obj.lowpass_hz)
-        return np.where(np.isfinite(a), lp, np.nan)
+        obj = self.obj
+        t, y = self._sim_matrix(sim)
+        return aligned_lowpassed(obj.t, t + obj.offset_of(sim, offset), y, obj.fs, obj.lowpass_hz)
+
+    def _sim_matrix(self, sim: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+        """(t [s], the used signals as a signals x samples matrix) of ``sim``, made once per table (the tables are
+        not modified after they are simulated; an entry is dropped with its table)."""
+        hit = self._matrices.get(id(sim))
+        if hit is not None and hit[0]() is sim:
+            return hit[1]
+        cols = self.obj._columns(sim)
+        got = (cols["t"], np.vstack([cols[c] for c in self.signals]))
+        self._matrices[id(sim)] = (weakref.ref(sim), got)
+        weakref.finalize(sim, self._matrices.pop, id(sim), None)
+        return got
 
     def raw(self, sim: pd.DataFrame | None, offset: float | None = None) -> np.ndarray:
         """Normalised residual without nuisance terms, concatenated over :attr:`signals`."""

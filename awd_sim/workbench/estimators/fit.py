@@ -141,6 +141,134 @@ def _lfilter2_rows(b: np.ndarray, a: np.ndarray, x: np.ndarray, z0: np.ndarray) 
     return out
 
 
+def aligned_lowpassed(t: np.ndarray, ts: np.ndarray, y: np.ndarray, fs: float, fc: float) -> np.ndarray:
+    """Every row of ``y`` (signals x samples at the times ``ts`` [s], increasing) interpolated onto ``t`` (NaN
+    outside ``ts``), its gaps filled and low-passed at ``fc`` [Hz] (``t`` sampled at ``fs`` [Hz]), NaN where the
+    interpolation is not finite: in one compiled pass, equal bit for bit to ``np.interp(t, ts, row, left=nan,
+    right=nan)`` per row, then :func:`_fill_rows`, :func:`_lowpass_rows` and the mask (checked in
+    tests/test_workbench_fast_paths.py). A diagnosis evaluates some thousand runs, and the four numpy steps cost
+    about half an evaluation."""
+    n = t.size
+    y = np.ascontiguousarray(y, dtype=float)
+    if fc <= 0 or fc >= 0.5 * fs or n < 16:
+        return _align_fill_filter(t, ts, y, np.zeros(3), np.zeros(3), np.zeros((1, 2)), 0, False)
+    wn = fc / (0.5 * fs)
+    b, a = _butter2(wn)
+    edge = min(3 * max(len(a), len(b)), n - 1)
+    return _align_fill_filter(t, ts, y, b / a[0], a / a[0], _butter2_zi(wn), edge, True)
+
+
+@array_kernel
+def _interp_nan(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, out: np.ndarray) -> None:
+    """``out[:] = np.interp(x, xp, fp, left=nan, right=nan)`` for increasing ``x`` and ``xp``: numpy's C loop
+    (the last ``j`` with xp[j] <= x; x on xp[j] or on the last point: fp[j]; else the slope from the left point,
+    from the right one if that is NaN)."""
+    m = xp.size
+    j = 0
+    for i in range(x.size):
+        xv = x[i]
+        if m == 1:
+            out[i] = fp[0] if xv == xp[0] else np.nan
+            continue
+        if xv < xp[0] or xv > xp[m - 1] or np.isnan(xv):
+            out[i] = np.nan
+            continue
+        while j + 1 < m and xp[j + 1] <= xv:
+            j += 1
+        while j > 0 and xp[j] > xv:
+            j -= 1
+        if j == m - 1 or xp[j] == xv:
+            out[i] = fp[j]
+            continue
+        slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+        v = slope * (xv - xp[j]) + fp[j]
+        if np.isnan(v):
+            v = slope * (xv - xp[j + 1]) + fp[j + 1]
+            if np.isnan(v) and fp[j] == fp[j + 1]:
+                v = fp[j]
+        out[i] = v
+
+
+@array_kernel
+def _fill_row(a: np.ndarray, out: np.ndarray) -> None:
+    """``out[:] = _fill(a)``: ``np.interp`` over the finite samples (their index as x), zeros if none."""
+    n = a.size
+    first, last, count = -1, -1, 0
+    for k in range(n):
+        if np.isfinite(a[k]):
+            if first < 0:
+                first = k
+            last = k
+            count += 1
+    if count == 0:
+        out[:] = 0.0
+        return
+    prev = first
+    for k in range(n):
+        if k <= first:
+            out[k] = a[first]
+        elif k >= last:
+            out[k] = a[last]
+        elif np.isfinite(a[k]):
+            out[k] = a[k]
+            prev = k
+        else:
+            nxt = k + 1
+            while not np.isfinite(a[nxt]):
+                nxt += 1
+            slope = (a[nxt] - a[prev]) / float(nxt - prev)
+            v = slope * float(k - prev) + a[prev]
+            if np.isnan(v):
+                v = slope * float(k - nxt) + a[nxt]
+                if np.isnan(v) and a[prev] == a[nxt]:
+                    v = a[prev]
+            out[k] = v
+
+
+@array_kernel
+def _align_fill_filter(
+    t: np.ndarray, ts: np.ndarray, y: np.ndarray, b: np.ndarray, a: np.ndarray, zi: np.ndarray, edge: int,
+    lowpass: bool,
+) -> np.ndarray:  # fmt: skip
+    """:func:`aligned_lowpassed` once the filter is designed (``lowpass`` False: interpolation and mask only)."""
+    k, n = y.shape[0], t.size
+    out = np.empty((k, n))
+    al = np.empty(n)
+    filled = np.empty(n)
+    ext = np.empty(n + 2 * edge)
+    fwd = np.empty(n + 2 * edge)
+    b0, b1, b2, a1, a2 = b[0], b[1], b[2], a[1], a[2]
+    for i in range(k):
+        _interp_nan(t, ts, y[i], al)
+        if not lowpass:
+            for q in range(n):
+                out[i, q] = al[q] if np.isfinite(al[q]) else np.nan
+            continue
+        _fill_row(al, filled)
+        for q in range(edge):  # odd extension, as _lowpass_rows
+            ext[q] = 2 * filled[0] - filled[edge - q]
+            ext[n + edge + q] = 2 * filled[n - 1] - filled[n - 2 - q]
+        ext[edge : edge + n] = filled
+        z1, z2 = zi[0, 0] * ext[0], zi[0, 1] * ext[0]
+        for q in range(ext.size):
+            xn = ext[q]
+            yn = z1 + b0 * xn
+            z1 = z2 + xn * b1 - yn * a1
+            z2 = xn * b2 - yn * a2
+            fwd[q] = yn
+        last = fwd[ext.size - 1]
+        z1, z2 = zi[0, 0] * last, zi[0, 1] * last
+        for q in range(ext.size - 1, -1, -1):  # the backward pass, written back into ext
+            xn = fwd[q]
+            yn = z1 + b0 * xn
+            z1 = z2 + xn * b1 - yn * a1
+            z2 = xn * b2 - yn * a2
+            ext[q] = yn
+        for q in range(n):
+            out[i, q] = ext[edge + q] if np.isfinite(al[q]) else np.nan
+    return out
+
+
 def _fill(y: np.ndarray) -> np.ndarray:
     ok = np.isfinite(y)
     if ok.all() or not ok.any():
@@ -289,11 +417,16 @@ class Objective:
 
         ``offset`` None: profiled (re-estimated for this ``sim``) if the objective was built with 'auto',
         else the fixed offset."""
-        if offset is None:
-            offset = self.offset_for(sim) if self.auto_offset else self.time_offset
         cols = self._columns(sim)
-        ts = cols["t"] + offset
+        ts = cols["t"] + self.offset_of(sim, offset)
         return {c: np.interp(self.t, ts, cols[c], left=np.nan, right=np.nan) for c in self.signals}
+
+    def offset_of(self, sim: pd.DataFrame, offset: float | None = None) -> float:
+        """The time offset [s] :meth:`aligned` applies to ``sim``: ``offset``, or if None the profiled or the fixed
+        one (module doc)."""
+        if offset is None:
+            return self.offset_for(sim) if self.auto_offset else self.time_offset
+        return offset
 
     def _columns(self, sim: pd.DataFrame) -> dict[str, np.ndarray]:
         """``t`` and the used signals of ``sim`` as float arrays, read from the table once per table (a diagnosis
