@@ -445,12 +445,13 @@ class Objective:
         n = self.t.size
         if sim is None:
             return np.full(n * len(self.signals), FAILED_RESIDUAL)
-        al = self.aligned(sim, offset)
-        lps = _lowpass_rows(_fill_rows(np.vstack([al[c] for c in self.signals])), self.fs, self.lowpass_hz)
+        cols = self._columns(sim)
+        y = np.vstack([cols[c] for c in self.signals])
+        lps = aligned_lowpassed(self.t, cols["t"] + self.offset_of(sim, offset), y, self.fs, self.lowpass_hz)
         parts = []
         for c, lp in zip(self.signals, lps, strict=True):
             e = (lp - self.meas_lp[c]) / self.scale[c]
-            parts.append(np.where(self.valid[c] & np.isfinite(al[c]), e, 0.0))
+            parts.append(np.where(self.valid[c] & np.isfinite(lp), e, 0.0))
         return np.concatenate(parts)
 
     def residuals(self, vehicles: Sequence[Vehicle]) -> list[np.ndarray]:
