@@ -61,7 +61,8 @@ from scipy.optimize import least_squares
 from awd_sim.executor import Executor, as_executor
 from awd_sim.params import Vehicle
 from awd_sim.simulation import SimulationError, simulate
-from awd_sim.workbench.estimators.fit import _lowpass, effective_samples
+from awd_sim.workbench.diagnosis.constants import STEER_EXCITED_RAD
+from awd_sim.workbench.estimators.fit import _fill, _lowpass, effective_samples
 from awd_sim.workbench.replay.openloop import replay_scenario, replay_table
 from awd_sim.workbench.residual.measurement import Measurement
 from awd_sim.workbench.residual.metrics import signal_metrics
@@ -123,11 +124,9 @@ def _with(veh: Vehicle, values: dict[str, float]) -> Vehicle:
 def _run(args: tuple[Vehicle, Any, pd.DataFrame, float]) -> pd.DataFrame | None:
     veh, sc, rep, t0 = args
     try:
-        out = simulate(veh, sc, replay=rep).table
+        return simulate(veh, sc, replay=rep, t_start=t0).table
     except (SimulationError, ArithmeticError, ValueError):
         return None
-    out["t"] = out["t"].to_numpy() + t0
-    return out
 
 
 def understeer_from_stiffness(veh: Vehicle, cf: float, cr: float, cov: np.ndarray | None = None) -> tuple[float, float]:
@@ -155,8 +154,11 @@ def understeer_from_data(
     (module doc). ``table``: uniform grid with t, steer [rad], vx [m/s], ay [m/s^2], yaw_rate [rad/s]."""
     t = table["t"].to_numpy(dtype=float)
     fs = 1.0 / float(np.median(np.diff(t)))
-    lp = {c: _lowpass(table[c].to_numpy(dtype=float), fs, lowpass_hz) for c in ("steer", "vx", "ay", "yaw_rate")}
+    # gaps filled first (a multi-rate log's channels have no sample on some rows): a NaN spreads through the filter
+    lp = {c: _lowpass(_fill(table[c].to_numpy(dtype=float)), fs, lowpass_hz) for c in ("steer", "vx", "ay", "yaw_rate")}
     ok = lp["vx"] >= min_speed
+    if ok.sum() < 3:
+        raise ValueError(f"the understeer regression needs samples above {min_speed:g} m/s; the log has {ok.sum()}")
     y = (steer_gain * lp["steer"] - wheelbase * (lp["yaw_rate"] - yaw_rate_bias) / np.maximum(lp["vx"], 1.0))[ok]
     x = (lp["ay"] - ay_bias)[ok]
     a = np.column_stack([x, np.ones_like(x)])
@@ -300,14 +302,6 @@ class _Problem:
         return np.concatenate(parts)
 
 
-def _fill(y: np.ndarray) -> np.ndarray:
-    ok = np.isfinite(y)
-    if ok.all() or not ok.any():
-        return np.where(ok, y, 0.0)
-    idx = np.arange(y.size)
-    return np.interp(idx, idx[ok], y[ok])
-
-
 def _metrics(
     t: np.ndarray, meas: pd.DataFrame, sim: pd.DataFrame | None, biases: dict[str, float], lowpass_hz: float
 ) -> dict[str, dict[str, float]]:
@@ -347,6 +341,13 @@ def calibrate_lateral(
     for c in ("t", "steer", "vx", *SIGNALS):
         if c not in meas.columns or not np.isfinite(meas[c].to_numpy(dtype=float)).any():
             raise ValueError(f"lateral calibration: the log needs the signal {c!r} (canonical name, SI units)")
+    steer = meas["steer"].to_numpy(dtype=float)
+    if not np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD:
+        raise ValueError(
+            f"lateral calibration: the log is not steered (|steer| <= {STEER_EXCITED_RAD:g} rad throughout), so "
+            "it does not excite the lateral dynamics; calibrate on a steered manoeuvre (slalom, step steer, sine "
+            "sweep), or choose the parameters this log excites with --params"
+        )
     pb = _Problem(meas, vehicle, lowpass_hz, min_speed, processes)
     x0 = np.array([_get(vehicle, p) for p in SIM_PARAMS])
     names = ["steer_gain", *SIM_PARAMS, *(f"{c}_bias" for c in SIGNALS)]  # biases in SIGNALS order: ay, yaw_rate
