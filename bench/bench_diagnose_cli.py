@@ -20,7 +20,8 @@ A first diagnosis (not in the table) loads or compiles the kernels' on-disk cach
 Per row: log length [s], wall [s], CPU [s] of the process (user + system, its threads summed: the part that the
 other loads of a shared machine do not inflate), exit code, verdict, simulations; summary: the max wall and CPU
 over the 20-25 s logs against the 5 s target, with the load average before and after (a load above the core
-count slows every wall figure). Prints figures; asserts nothing.
+count slows every wall figure), and a machine reference before and after (a fixed Python loop: this VM's speed moves
+between hours at the same load). Prints figures; asserts nothing.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import compileall
 import json
+import math
 import os
 import resource
 import subprocess
@@ -48,6 +50,19 @@ DEFAULT_CASES = (
     "cornering_stiffness_rear+25%/step-steer", "torque_converter/tip-in", "hydraulic_lag/pressure-steps",
     "cg_height+20%/accel-brake",
 )  # fmt: skip
+
+
+def reference_s() -> float:
+    """A fixed single-thread Python workload [s] (best of 3): how fast this machine runs at the moment (the speed
+    of this VM moves by 1.5-2x between hours at the same load average, and every wall figure with it)."""
+    best = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        acc = 0
+        for i in range(3_000_000):
+            acc += i * i
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def load() -> str:
@@ -128,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     compileall.compile_dir(ROOT / "awd_sim", quiet=1)  # what make bytecode does (module doc)
     names = None if args.all else set(args.cases.split(",") if args.cases else DEFAULT_CASES)
     print(f"load average at start: {load()} on {os.cpu_count()} cores; target: a 20-25 s log <= {TARGET_S:g} s")
+    print(f"machine reference (a fixed Python loop, best of 3): {reference_s():.3f} s")
     rows: list[tuple] = []
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -149,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
             "of 20-25 s" if long else "no log of 20-25 s"
         )  # fmt: skip
         print(f"{label}: {worst}; max wall {max(r[3] for r in mine):.2f} s over all {len(mine)} logs")
-    print(f"load average after: {load()}")
+    print(f"load average after: {load()}; machine reference: {reference_s():.3f} s")
     return 0
 
 
