@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.signal import butter, filtfilt
 
-from awd_sim.workbench.estimators.fit import _fill_rows, _lowpass_rows, aligned_lowpassed
+from awd_sim.workbench.residual.lowpass import _fill_rows, _lowpass_rows, aligned_lowpassed
 from awd_sim.workbench.threads import _controls, single_blas_thread
 
 

@@ -49,13 +49,11 @@ from awd_sim.workbench.estimators.fit import (
     EXCLUDED_SIGNALS,
     FAILED_RESIDUAL,
     Objective,
-    _fill,
-    _lowpass,
-    aligned_lowpassed,
     effective_samples,
 )
 from awd_sim.workbench.replay.openloop import open_loop_batch
 from awd_sim.workbench.residual.dsp import moving_max
+from awd_sim.workbench.residual.lowpass import _fill, _lowpass, aligned_lowpassed
 from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["FLOOR_FRACTION", "BIAS_PRIOR", "SCALE_PRIOR", "MASS_PRIOR", "Evaluator", "Evaluation", "n_effective"]

@@ -61,9 +61,9 @@ from scipy.optimize import least_squares
 from awd_sim.executor import Executor, as_executor
 from awd_sim.params import Vehicle
 from awd_sim.simulation import SimulationError, simulate
-from awd_sim.workbench.diagnosis.constants import STEER_EXCITED_RAD
-from awd_sim.workbench.estimators.fit import _fill, _lowpass, effective_samples
+from awd_sim.workbench.estimators.fit import effective_samples
 from awd_sim.workbench.replay.openloop import replay_scenario, replay_table
+from awd_sim.workbench.residual.lowpass import _fill, _lowpass
 from awd_sim.workbench.residual.measurement import Measurement
 from awd_sim.workbench.residual.metrics import signal_metrics
 from awd_sim.workbench.residual.sensors import SensorCorrection, Sensors, compose, write_sensors
@@ -341,13 +341,6 @@ def calibrate_lateral(
     for c in ("t", "steer", "vx", *SIGNALS):
         if c not in meas.columns or not np.isfinite(meas[c].to_numpy(dtype=float)).any():
             raise ValueError(f"lateral calibration: the log needs the signal {c!r} (canonical name, SI units)")
-    steer = meas["steer"].to_numpy(dtype=float)
-    if not np.nanmax(np.abs(steer)) > STEER_EXCITED_RAD:
-        raise ValueError(
-            f"lateral calibration: the log is not steered (|steer| <= {STEER_EXCITED_RAD:g} rad throughout), so "
-            "it does not excite the lateral dynamics; calibrate on a steered manoeuvre (slalom, step steer, sine "
-            "sweep), or choose the parameters this log excites with --params"
-        )
     pb = _Problem(meas, vehicle, lowpass_hz, min_speed, processes)
     x0 = np.array([_get(vehicle, p) for p in SIM_PARAMS])
     names = ["steer_gain", *SIM_PARAMS, *(f"{c}_bias" for c in SIGNALS)]  # biases in SIGNALS order: ay, yaw_rate
@@ -410,6 +403,12 @@ def calibrate_lateral(
     z0 = np.clip(z0, lo + 1e-9, hi - 1e-9)
     r0 = data(z0)
     w["s0"] = math.sqrt(float(r0 @ r0) / r0.size * r0.size / max(effective_samples(r0), 1.0))
+    if not (math.isfinite(w["s0"]) and w["s0"] > 0.0):
+        raise ValueError(
+            "lateral calibration: the starting vehicle matches the log's a_y and yaw rate exactly, so the log has no "
+            "lateral motion to fit (not steered?); calibrate on a steered manoeuvre (slalom, step steer, sine sweep), "
+            "or choose the parameters this log excites with --params"
+        )
     res = least_squares(
         fun, z0, jac=jac, bounds=(lo, hi), method="trf", max_nfev=max_nfev, xtol=1e-4, ftol=1e-5, x_scale="jac"
     )
