@@ -86,6 +86,10 @@ class CollisionError(GraphError):
     """A foreign participant (another run or graph on the same ROS domain) publishes or reads this run's topics."""
 
 
+#: [s] how long discovery must stay complete, the graph scanned meanwhile, before step 0: a participant of another
+#: run on the domain can match this node's endpoints a moment after its own nodes did (the collision test's second
+#: run once published step 0 into the first run's AWD module, which then failed: CI 2026-12-25 12:56)
+DISCOVERY_SETTLE_S = 0.3
 RECORDER_NAME = "recorder"  # the recorder node's name (awd_sim.nodes.recorder), looked for by Lockstep.finish
 _UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint whose participant info has not arrived
 
@@ -436,20 +440,24 @@ class Lockstep:
         """
         t0 = time.monotonic()
         deadline = t0 + self.discovery_timeout
+        complete_since: float | None = None
         while True:
             foreign = self.guard.scan(self.inbox, self.pubs)
             if foreign:
                 raise self.guard.error(self.name, foreign)
             # a match (the DDS count) can precede the graph's record of the matched node, so the scan above may
-            # not have seen a matched foreign endpoint yet: done only once the graph names every matched one
+            # not have seen a matched foreign endpoint yet: done only once the graph names every matched one, and
+            # that has held for DISCOVERY_SETTLE_S
             missing = self._unmatched() + self._barrier() + self._unidentified()
-            if not missing:
+            now = time.monotonic()
+            complete_since = None if missing else (complete_since if complete_since is not None else now)
+            if complete_since is not None and now - complete_since >= DISCOVERY_SETTLE_S:
                 gc.freeze()  # set-up objects (models, imports) leave the collector's scans: no long pauses in the loop
                 self.discovery_s = time.monotonic() - t0
                 self._loop_t0 = time.monotonic()
                 self._cpu_t0 = time.process_time()
                 return self.discovery_s
-            if time.monotonic() > deadline:
+            if missing and time.monotonic() > deadline:
                 raise GraphError(
                     f"{self.name}: discovery timed out after {self.discovery_timeout:g} s: " + "; ".join(missing)
                 )
