@@ -61,19 +61,28 @@ def _lowpass_rows(y: np.ndarray, fs: float, fc: float) -> np.ndarray:
 @array_kernel
 def _lfilter2_rows(b: np.ndarray, a: np.ndarray, x: np.ndarray, z0: np.ndarray) -> np.ndarray:
     """``scipy.signal.lfilter(b, a, x[i], zi=z0[i])[0]`` for every row of ``x``, for a second-order filter
-    (b, a normalised by a[0]): the transposed direct form II of scipy's C loop, the same products and sums in
-    the same order (y = z1 + b0 x; z1 = (z2 + x b1) - y a1; z2 = x b2 - y a2), so equal to it bit for bit."""
+    (b, a normalised by a[0]): :func:`_lfilter2` row by row."""
     out = np.empty_like(x)
-    b0, b1, b2, a1, a2 = b[0], b[1], b[2], a[1], a[2]
     for i in range(x.shape[0]):
-        z1, z2 = z0[i, 0], z0[i, 1]
-        for k in range(x.shape[1]):
-            xn = x[i, k]
-            yn = z1 + b0 * xn
-            z1 = z2 + xn * b1 - yn * a1
-            z2 = xn * b2 - yn * a2
-            out[i, k] = yn
+        _lfilter2(b, a, x[i], z0[i, 0], z0[i, 1], out[i], False)
     return out
+
+
+@array_kernel
+def _lfilter2(b: np.ndarray, a: np.ndarray, x: np.ndarray, z1: float, z2: float, out: np.ndarray, back: bool) -> None:
+    """``out = scipy.signal.lfilter(b, a, x, zi=[z1, z2])[0]`` for a second-order filter (b, a normalised by a[0]),
+    over ``x`` reversed when ``back`` (out then in x's order): the transposed direct form II of scipy's C loop,
+    the same products and sums in the same order (y = z1 + b0 x; z1 = (z2 + x b1) - y a1; z2 = x b2 - y a2), so
+    equal to it bit for bit."""
+    b0, b1, b2, a1, a2 = b[0], b[1], b[2], a[1], a[2]
+    n = x.size
+    for q in range(n):
+        k = n - 1 - q if back else q
+        xn = x[k]
+        yn = z1 + b0 * xn
+        z1 = z2 + xn * b1 - yn * a1
+        z2 = xn * b2 - yn * a2
+        out[k] = yn
 
 
 def aligned_lowpassed(t: np.ndarray, ts: np.ndarray, y: np.ndarray, fs: float, fc: float) -> np.ndarray:
@@ -172,7 +181,6 @@ def _align_fill_filter(
     filled = np.empty(n)
     ext = np.empty(n + 2 * edge)
     fwd = np.empty(n + 2 * edge)
-    b0, b1, b2, a1, a2 = b[0], b[1], b[2], a[1], a[2]
     for i in range(k):
         _interp_nan(t, ts, y[i], al)
         if not lowpass:
@@ -184,21 +192,9 @@ def _align_fill_filter(
             ext[q] = 2 * filled[0] - filled[edge - q]
             ext[n + edge + q] = 2 * filled[n - 1] - filled[n - 2 - q]
         ext[edge : edge + n] = filled
-        z1, z2 = zi[0, 0] * ext[0], zi[0, 1] * ext[0]
-        for q in range(ext.size):
-            xn = ext[q]
-            yn = z1 + b0 * xn
-            z1 = z2 + xn * b1 - yn * a1
-            z2 = xn * b2 - yn * a2
-            fwd[q] = yn
+        _lfilter2(b, a, ext, zi[0, 0] * ext[0], zi[0, 1] * ext[0], fwd, False)
         last = fwd[ext.size - 1]
-        z1, z2 = zi[0, 0] * last, zi[0, 1] * last
-        for q in range(ext.size - 1, -1, -1):  # the backward pass, written back into ext
-            xn = fwd[q]
-            yn = z1 + b0 * xn
-            z1 = z2 + xn * b1 - yn * a1
-            z2 = xn * b2 - yn * a2
-            ext[q] = yn
+        _lfilter2(b, a, fwd, zi[0, 0] * last, zi[0, 1] * last, ext, True)  # the backward pass, back into ext
         for q in range(n):
             out[i, q] = ext[edge + q] if np.isfinite(al[q]) else np.nan
     return out
