@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.signal import butter, filtfilt
 
-from awd_sim.workbench.residual.lowpass import _fill_rows, _lowpass_rows, aligned_lowpassed
+from awd_sim.workbench.residual.lowpass import _fill, _fill_row, _lowpass_rows, aligned_lowpassed
 from awd_sim.workbench.threads import _controls, single_blas_thread
 
 
@@ -38,7 +38,7 @@ def test_lowpass_rows_above_nyquist_is_a_copy():
     assert out is not y
 
 
-def test_fill_rows_equals_interpolation_over_the_finite_samples():
+def test_the_gap_fills_equal_interpolation_over_the_finite_samples():
     y = _rows(2, 6, 300)
     y[1, :40] = np.nan  # leading gap
     y[2, -13:] = np.nan  # trailing gap
@@ -49,7 +49,11 @@ def test_fill_rows_equals_interpolation_over_the_finite_samples():
     for row in y:
         ok = np.isfinite(row)
         expected.append(np.interp(idx, idx[ok], row[ok]) if ok.any() else np.zeros(300))
-    np.testing.assert_array_equal(_fill_rows(y), np.vstack(expected))
+    compiled = np.empty(300)
+    for row, want in zip(y, expected, strict=True):
+        _fill_row(row, compiled)  # the aligned_lowpassed kernel's fill
+        np.testing.assert_array_equal(compiled, want)
+        np.testing.assert_array_equal(_fill(row), want)
 
 
 def _reference_aligned_lowpassed(t, ts, y, fs, fc):

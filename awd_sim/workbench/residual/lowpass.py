@@ -1,5 +1,5 @@
 """A run's signals on the log's time base, gap-filled and low-passed: the zero-phase 2nd-order Butterworth filter of
-the workbench (:func:`_lowpass_rows`, equal to scipy's ``filtfilt``), the gap fill (:func:`_fill_rows`, equal to
+the workbench (:func:`_lowpass_rows`, equal to scipy's ``filtfilt``), the gap fill (:func:`_fill`, :func:`_fill_row`,
 ``np.interp`` over the finite samples) and both with the alignment in one compiled pass (:func:`aligned_lowpassed`,
 what the diagnosis' Evaluator and the calibration's Objective evaluate every run with). Equalities checked in
 tests/test_workbench_fast_paths.py."""
@@ -89,7 +89,7 @@ def aligned_lowpassed(t: np.ndarray, ts: np.ndarray, y: np.ndarray, fs: float, f
     """Every row of ``y`` (signals x samples at the times ``ts`` [s], increasing) interpolated onto ``t`` (NaN
     outside ``ts``), its gaps filled and low-passed at ``fc`` [Hz] (``t`` sampled at ``fs`` [Hz]), NaN where the
     interpolation is not finite: in one compiled pass, equal bit for bit to ``np.interp(t, ts, row, left=nan,
-    right=nan)`` per row, then :func:`_fill_rows`, :func:`_lowpass_rows` and the mask (checked in
+    right=nan)`` per row, then :func:`_fill`, :func:`_lowpass_rows` and the mask (checked in
     tests/test_workbench_fast_paths.py). A diagnosis evaluates some thousand runs, and the four numpy steps cost
     about half an evaluation."""
     n = t.size
@@ -206,30 +206,3 @@ def _fill(y: np.ndarray) -> np.ndarray:
         return np.where(ok, y, 0.0)
     idx = np.arange(y.size)
     return np.interp(idx, idx[ok], y[ok])
-
-
-def _fill_rows(y: np.ndarray) -> np.ndarray:
-    """:func:`_fill` of every row of ``y`` (signals x samples), equal to it bit for bit. A row whose finite
-    samples are one block (a simulation shifted by the time offset lacks only its first or last samples) is
-    filled by holding the block's end values, which is what the interpolation gives there; other rows with gaps
-    are interpolated."""
-    ok = np.isfinite(y)
-    out = np.where(ok, y, 0.0)
-    some = ok.any(axis=1)
-    if ok.all():
-        return out
-    n = y.shape[1]
-    first = np.argmax(ok, axis=1)
-    last = n - 1 - np.argmax(ok[:, ::-1], axis=1)
-    block = some & (ok.sum(axis=1) == last - first + 1)
-    rows = np.flatnonzero(block & ((first > 0) | (last < n - 1)))
-    if rows.size:
-        col = np.arange(n)
-        lo, hi = y[rows, first[rows]][:, None], y[rows, last[rows]][:, None]
-        part = out[rows]
-        part = np.where(col < first[rows, None], lo, np.where(col > last[rows, None], hi, part))
-        out[rows] = part
-    idx = np.arange(n)
-    for i in np.flatnonzero(some & ~block):
-        out[i] = np.interp(idx, idx[ok[i]], y[i][ok[i]])
-    return out
