@@ -35,7 +35,6 @@ import dataclasses
 import hashlib
 import math
 import pickle
-import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -53,7 +52,7 @@ from awd_sim.workbench.estimators.fit import (
 )
 from awd_sim.workbench.replay.openloop import open_loop_batch
 from awd_sim.workbench.residual.dsp import moving_max
-from awd_sim.workbench.residual.lowpass import _fill, _lowpass, aligned_lowpassed
+from awd_sim.workbench.residual.lowpass import _fill, _lowpass
 from awd_sim.workbench.residual.measurement import Measurement
 
 __all__ = ["FLOOR_FRACTION", "BIAS_PRIOR", "SCALE_PRIOR", "MASS_PRIOR", "Evaluator", "Evaluation", "n_effective"]
@@ -163,7 +162,6 @@ class Evaluator:
                     obj.valid[c] = obj.valid[c] & (vlp >= SLIP_MIN_SPEED)
         # drop signals that are NaN-only in the simulation (e.g. EV motor speeds on an ICE) or never valid
         self.signals = [c for c in obj.signals if obj.valid[c].sum() >= 20 and np.isfinite(obj.base_table[c]).any()]
-        self._matrices: dict[int, tuple[weakref.ref, tuple[np.ndarray, np.ndarray]]] = {}  # by _sim_matrix
         units = conventions().signals
         band = math.sqrt(min(1.0, 2.0 * lowpass_hz / obj.fs))
         self.sigma: dict[str, float] = {}
@@ -294,25 +292,10 @@ class Evaluator:
         return dict(zip(self.signals, self._lowpassed(sim, offset), strict=True))
 
     def _lowpassed(self, sim: pd.DataFrame, offset: float | None = None) -> np.ndarray:
-        """:meth:`lowpassed` as a signals x samples matrix (all signals aligned and filtered in one kernel call,
-        aligned_lowpassed)."""
+        """:meth:`lowpassed` as a signals x samples matrix (all signals aligned and filtered in one kernel call)."""
         if not self.signals:
             return np.zeros((0, self.n))
-        obj = self.obj
-        t, y = self._sim_matrix(sim)
-        return aligned_lowpassed(obj.t, t + obj.offset_of(sim, offset), y, obj.fs, obj.lowpass_hz)
-
-    def _sim_matrix(self, sim: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-        """(t [s], the used signals as a signals x samples matrix) of ``sim``, made once per table (the tables are
-        not modified after they are simulated; an entry is dropped with its table)."""
-        hit = self._matrices.get(id(sim))
-        if hit is not None and hit[0]() is sim:
-            return hit[1]
-        cols = self.obj._columns(sim)
-        got = (cols["t"], np.vstack([cols[c] for c in self.signals]))
-        self._matrices[id(sim)] = (weakref.ref(sim), got)
-        weakref.finalize(sim, self._matrices.pop, id(sim), None)
-        return got
+        return self.obj.lowpassed_rows(sim, offset, self.signals)
 
     def raw(self, sim: pd.DataFrame | None, offset: float | None = None) -> np.ndarray:
         """Normalised residual without nuisance terms, concatenated over :attr:`signals`."""

@@ -203,6 +203,16 @@ class Objective:
             return self.offset_for(sim) if self.auto_offset else self.time_offset
         return offset
 
+    def lowpassed_rows(
+        self, sim: pd.DataFrame, offset: float | None = None, signals: Sequence[str] | None = None
+    ) -> np.ndarray:
+        """``signals`` (default :attr:`signals`) of ``sim`` as a signals x samples matrix: aligned with the log at
+        ``offset`` (as in :meth:`aligned`), gap-filled and low-passed, NaN where ``sim`` has no sample
+        (residual.lowpass.aligned_lowpassed)."""
+        cols = self._columns(sim)
+        y = np.vstack([cols[c] for c in (self.signals if signals is None else signals)])
+        return aligned_lowpassed(self.t, cols["t"] + self.offset_of(sim, offset), y, self.fs, self.lowpass_hz)
+
     def _columns(self, sim: pd.DataFrame) -> dict[str, np.ndarray]:
         """``t`` and the used signals of ``sim`` as float arrays, read from the table once per table (a diagnosis
         aligns every simulated table many times: at each trial time offset and whenever the offset moves). The
@@ -220,11 +230,8 @@ class Objective:
         n = self.t.size
         if sim is None:
             return np.full(n * len(self.signals), FAILED_RESIDUAL)
-        cols = self._columns(sim)
-        y = np.vstack([cols[c] for c in self.signals])
-        lps = aligned_lowpassed(self.t, cols["t"] + self.offset_of(sim, offset), y, self.fs, self.lowpass_hz)
         parts = []
-        for c, lp in zip(self.signals, lps, strict=True):
+        for c, lp in zip(self.signals, self.lowpassed_rows(sim, offset), strict=True):
             e = (lp - self.meas_lp[c]) / self.scale[c]
             parts.append(np.where(self.valid[c] & np.isfinite(lp), e, 0.0))
         return np.concatenate(parts)

@@ -60,9 +60,8 @@ from scipy.optimize import least_squares
 
 from awd_sim.executor import Executor, as_executor
 from awd_sim.params import Vehicle
-from awd_sim.simulation import SimulationError, simulate
 from awd_sim.workbench.estimators.fit import effective_samples
-from awd_sim.workbench.replay.openloop import replay_scenario, replay_table
+from awd_sim.workbench.replay.openloop import _safe_table, replay_scenario, replay_table
 from awd_sim.workbench.residual.lowpass import _fill, _lowpass
 from awd_sim.workbench.residual.measurement import Measurement
 from awd_sim.workbench.residual.metrics import signal_metrics
@@ -119,14 +118,6 @@ def _with(veh: Vehicle, values: dict[str, float]) -> Vehicle:
     return dataclasses.replace(
         veh, tire=dataclasses.replace(veh.tire, **tire), body=dataclasses.replace(veh.body, **body)
     )
-
-
-def _run(args: tuple[Vehicle, Any, pd.DataFrame, float]) -> pd.DataFrame | None:
-    veh, sc, rep, t0 = args
-    try:
-        return simulate(veh, sc, replay=rep, t_start=t0).table
-    except (SimulationError, ArithmeticError, ValueError):
-        return None
 
 
 def understeer_from_stiffness(veh: Vehicle, cf: float, cr: float, cov: np.ndarray | None = None) -> tuple[float, float]:
@@ -275,7 +266,7 @@ class _Problem:
             rep["steer"] = rep["steer"] * steer_gain
         jobs = [(_with(self.vehicle, dict(zip(SIM_PARAMS, x, strict=True))), self.scenario, rep, self.t0) for x in xs]
         self.n_sims += len(jobs)
-        return as_executor(self.processes).map(_run, jobs)  # 0 or 1: serial
+        return as_executor(self.processes).map(_safe_table, jobs)  # 0 or 1: serial
 
     def lowpassed(self, sim: pd.DataFrame | None) -> dict[str, np.ndarray] | None:
         if sim is None:
